@@ -1,0 +1,387 @@
+//! The inverse problem (the paper's section 2.2, "tracking control"): pose and motion given,
+//! every cable's `(H, V, L0)` unknown.
+//!
+//! Equations: the `dof` balance equations (3 for a point mass, 6 for a rigid body)
+//!
+//! ```text
+//! Σ f_i + m (g − a) = 0,      Σ (R b_i) × f_i − (I_w α + ω × I_w ω) = 0,      f_i = (H_i u_i, V_i)
+//! ```
+//!
+//! and the two closures `x_i(L0_i) = span_i`, `z_i(L0_i) = rise_i` of every cable: `dof + 2N`
+//! equations in `3N` unknowns, square when `N = dof`. Newton's method on all of them, with the
+//! per-cable 2×2 blocks eliminated (a Schur complement), so each step solves one `dof × dof`
+//! system in the `dH_i`: the balance is linear in `(H, V)`, and each cable's linearised closure
+//! gives `dV_i, dL0_i` as affine functions of `dH_i`. Steps keep every `H_i` and `L0_i` positive
+//! and are halved until a scaled residual decreases.
+//!
+//! Cold start: the straight-chord estimate (each cable a straight line carrying half its weight
+//! at each end), which also detects a pose needing a push. Warm start: the previous solution.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use crate::cable::{VERTICAL_SPAN_M, closure, inextensible_from_h};
+use crate::error::{Result, SolverError};
+use crate::solution::{Solution, assemble};
+use crate::system::{CableGeometry, Motion, Pose, System, cable_geometry, external_load};
+
+const MAX_ITER: usize = 60;
+/// Relative tolerance of the converged residuals.
+pub(crate) const TOL: f64 = 1e-11;
+
+type M6 = SMatrix<f64, 6, 6>;
+type V6 = SVector<f64, 6>;
+
+/// Solves the inverse problem pose after pose, warm-starting from the previous solution.
+#[derive(Debug, Clone)]
+pub struct InverseSolver {
+    system: System,
+    warm: Option<Vec<(f64, f64, f64)>>,
+    geo: Vec<CableGeometry>,
+    state: Vec<(f64, f64, f64)>,
+    trial: Vec<(f64, f64, f64)>,
+    eval: Vec<Eval>,
+    trial_eval: Vec<Eval>,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Eval {
+    fx: f64,
+    fz: f64,
+    dx: [f64; 3],
+    dz: [f64; 3],
+}
+
+impl InverseSolver {
+    /// A solver for `system` (validated here). The inverse problem needs as many cables as the
+    /// body has degrees of freedom: 3 for a point mass, 6 for a rigid body.
+    pub fn new(system: System) -> Result<Self> {
+        system.validate()?;
+        let dof = system.body.dof();
+        if system.cables.len() != dof {
+            return Err(SolverError::invalid(
+                "cables",
+                format!(
+                    "the inverse problem needs exactly {dof} cables for a {} (got {}); with more \
+                     cables the tensions are not determined by equilibrium alone",
+                    if dof == 3 { "point mass" } else { "rigid body" },
+                    system.cables.len()
+                ),
+            ));
+        }
+        let n = system.cables.len();
+        Ok(Self {
+            system,
+            warm: None,
+            geo: Vec::with_capacity(n),
+            state: vec![(0.0, 0.0, 0.0); n],
+            trial: vec![(0.0, 0.0, 0.0); n],
+            eval: vec![Eval::default(); n],
+            trial_eval: vec![Eval::default(); n],
+        })
+    }
+
+    /// The system solved.
+    pub fn system(&self) -> &System {
+        &self.system
+    }
+
+    /// Forgets the warm start.
+    pub fn reset(&mut self) {
+        self.warm = None;
+    }
+
+    /// Solves at `pose` with `motion`, warm from the previous call when there was one.
+    pub fn solve(&mut self, pose: &Pose, motion: &Motion) -> Result<Solution> {
+        let iterations = self.solve_state(pose, motion)?;
+        Ok(assemble(
+            &self.system,
+            pose,
+            motion,
+            &self.state,
+            iterations,
+        ))
+    }
+
+    /// Solves and keeps the result only as internal state (the bench's hot path);
+    /// returns the iterations. [`InverseSolver::solve`] builds the full [`Solution`].
+    pub fn solve_state(&mut self, pose: &Pose, motion: &Motion) -> Result<usize> {
+        pose.validate("pose")?;
+        motion.validate("motion")?;
+        self.geo.clear();
+        for k in 0..self.system.cables.len() {
+            let g = cable_geometry(&self.system, pose, k);
+            if g.span <= VERTICAL_SPAN_M {
+                return Err(SolverError::CableGeometry {
+                    index: Some(k),
+                    reason: "the cable is vertical at this pose (its horizontal direction is \
+                             undefined); move the pose slightly"
+                        .into(),
+                });
+            }
+            self.geo.push(g);
+        }
+        let load = external_load(&self.system, pose, motion);
+        if let Some(w) = self.warm.take() {
+            self.state.copy_from_slice(&w);
+            if let Ok(it) = self.newton(load) {
+                self.warm = Some(self.state.clone());
+                return Ok(it);
+            }
+        }
+        self.cold_start(load)?;
+        match self.newton(load) {
+            Ok(it) => {
+                self.warm = Some(self.state.clone());
+                Ok(it)
+            }
+            Err(e) => Err(self.explain_failure(e)),
+        }
+    }
+
+    /// When Newton fails, name the cables whose `H` collapsed (the pose needs them to push).
+    fn explain_failure(&self, e: SolverError) -> SolverError {
+        let hmean = self.state.iter().map(|s| s.0).sum::<f64>() / self.state.len() as f64;
+        let weak: Vec<(usize, f64)> = self
+            .state
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.0 < 1e-4 * hmean)
+            .map(|(k, s)| (k, s.0))
+            .collect();
+        if weak.is_empty() {
+            e
+        } else {
+            SolverError::Infeasible { cables: weak }
+        }
+    }
+
+    /// Straight-chord estimate: cable k is straight, carries `H_k` horizontally and hangs half its
+    /// weight on the body. Linear in `H`; negative entries mean the pose needs a push.
+    fn cold_start(&mut self, (f_ext, m_ext): (Vector3<f64>, Vector3<f64>)) -> Result<()> {
+        let dof = self.system.body.dof();
+        let mut a = M6::identity();
+        let mut rhs = V6::zeros();
+        for i in 0..3 {
+            rhs[i] = -f_ext[i];
+            if dof == 6 {
+                rhs[3 + i] = -m_ext[i];
+            }
+        }
+        for (k, g) in self.geo.iter().enumerate() {
+            let w = self.system.cables[k].params.weight_n_per_m;
+            let chord = g.span.hypot(g.rise);
+            let dir = g.u + Vector3::z() * (g.rise / g.span);
+            let half_weight = Vector3::z() * (0.5 * w * chord);
+            let col = column(dof, &dir, &g.lever);
+            a.set_column(k, &col);
+            rhs += column(dof, &half_weight, &g.lever);
+        }
+        let h = a.lu().solve(&rhs).ok_or_else(|| SolverError::NoConvergence {
+            reason: "the equilibrium matrix is singular at this pose (the cables cannot resist \
+                     some motion of the body)"
+                .into(),
+            residual: f64::NAN,
+            iterations: 0,
+        })?;
+        let mut push = Vec::new();
+        for (k, g) in self.geo.iter().enumerate() {
+            if h[k] <= 0.0 {
+                push.push((k, h[k] * g.span.hypot(g.rise) / g.span));
+            }
+        }
+        if !push.is_empty() {
+            return Err(SolverError::Infeasible { cables: push });
+        }
+        for (k, g) in self.geo.iter().enumerate() {
+            let p = &self.system.cables[k].params;
+            let (v, mut l0) = inextensible_from_h(g.span, g.rise, p.weight_n_per_m, h[k])
+                .map_err(|e| e.for_cable(k))?;
+            if let Some(ea) = p.ea_n {
+                l0 /= 1.0 + h[k].hypot(v) / ea;
+            }
+            self.state[k] = (h[k], v, l0);
+        }
+        Ok(())
+    }
+
+    /// Evaluates closures and balance at `states`, filling `evals`; returns (balance, merit, done).
+    fn evaluate(
+        system: &System,
+        geo: &[CableGeometry],
+        (f_ext, m_ext): (Vector3<f64>, Vector3<f64>),
+        states: &[(f64, f64, f64)],
+        evals: &mut [Eval],
+    ) -> (V6, f64, bool) {
+        let dof = system.body.dof();
+        let w_scale = system.force_scale();
+        let mut force = f_ext;
+        let mut moment = m_ext;
+        let mut merit = 0.0;
+        let mut done = true;
+        let mut lever_scale: f64 = 1.0;
+        for (k, (g, &(h, v, l0))) in geo.iter().zip(states).enumerate() {
+            let cl = closure(&system.cables[k].params, h, v, l0);
+            let fx = cl.x - g.span;
+            let fz = cl.z - g.rise;
+            let scale = l0.max(1.0);
+            let m = (fx * fx + fz * fz) / (scale * scale);
+            merit += m;
+            if m > TOL * TOL {
+                done = false;
+            }
+            evals[k] = Eval {
+                fx,
+                fz,
+                dx: cl.dx,
+                dz: cl.dz,
+            };
+            let f = g.u * h + Vector3::z() * v;
+            force += f;
+            if dof == 6 {
+                moment += g.lever.cross(&f);
+                lever_scale = lever_scale.max(g.lever.norm());
+            }
+        }
+        let fe = force.norm_squared() / (w_scale * w_scale);
+        let me = if dof == 6 {
+            moment.norm_squared() / (w_scale * w_scale * lever_scale * lever_scale)
+        } else {
+            0.0
+        };
+        if fe > TOL * TOL || me > TOL * TOL {
+            done = false;
+        }
+        merit += fe + me;
+        let mut e = V6::zeros();
+        for i in 0..3 {
+            e[i] = force[i];
+            if dof == 6 {
+                e[3 + i] = moment[i];
+            }
+        }
+        (e, merit.sqrt(), done)
+    }
+
+    fn newton(&mut self, load: (Vector3<f64>, Vector3<f64>)) -> Result<usize> {
+        let dof = self.system.body.dof();
+        let n = self.state.len();
+        let (mut e, mut merit, mut done) =
+            Self::evaluate(&self.system, &self.geo, load, &self.state, &mut self.eval);
+        let mut dvdh = [0.0f64; 6];
+        let mut dldh = [0.0f64; 6];
+        let mut cv = [0.0f64; 6];
+        let mut cl0 = [0.0f64; 6];
+        for it in 0..MAX_ITER {
+            if done {
+                return Ok(it);
+            }
+            if !merit.is_finite() {
+                break;
+            }
+            let mut a = M6::identity();
+            let mut rhs = -e;
+            for k in 0..n {
+                let ev = &self.eval[k];
+                // [xV xL; zV zL] (dV, dL) = −F − [xH; zH] dH
+                let (p, q, r, s) = (ev.dx[1], ev.dx[2], ev.dz[1], ev.dz[2]);
+                let det = p * s - q * r;
+                if !det.is_finite() || det == 0.0 {
+                    return Err(SolverError::NoConvergence {
+                        reason: format!("cable {} closure is singular", k + 1),
+                        residual: merit,
+                        iterations: it,
+                    });
+                }
+                let inv = 1.0 / det;
+                cv[k] = -(s * ev.fx - q * ev.fz) * inv;
+                cl0[k] = -(-r * ev.fx + p * ev.fz) * inv;
+                dvdh[k] = -(s * ev.dx[0] - q * ev.dz[0]) * inv;
+                dldh[k] = -(-r * ev.dx[0] + p * ev.dz[0]) * inv;
+                let g = &self.geo[k];
+                let dir = g.u + Vector3::z() * dvdh[k];
+                a.set_column(k, &column(dof, &dir, &g.lever));
+                rhs -= column(dof, &(Vector3::z() * cv[k]), &g.lever);
+            }
+            let Some(dh) = a.lu().solve(&rhs) else {
+                return Err(SolverError::NoConvergence {
+                    reason: "the equilibrium matrix is singular at this pose (the cables cannot \
+                             resist some motion of the body)"
+                        .into(),
+                    residual: merit,
+                    iterations: it,
+                });
+            };
+            // Step limit: keep H and L0 above a tenth of their current values.
+            let mut alpha: f64 = 1.0;
+            for k in 0..n {
+                let (h, _, l) = self.state[k];
+                let d_l = cl0[k] + dldh[k] * dh[k];
+                if h + alpha * dh[k] < 0.1 * h {
+                    alpha = 0.9 * h / -dh[k];
+                }
+                if l + alpha * d_l < 0.1 * l {
+                    alpha = 0.9 * l / -d_l;
+                }
+            }
+            let mut accepted = false;
+            for _ in 0..40 {
+                for k in 0..n {
+                    let (h, v, l) = self.state[k];
+                    let d = dh[k];
+                    self.trial[k] = (
+                        h + alpha * d,
+                        v + alpha * (cv[k] + dvdh[k] * d),
+                        l + alpha * (cl0[k] + dldh[k] * d),
+                    );
+                }
+                let (e2, m2, d2) = Self::evaluate(
+                    &self.system,
+                    &self.geo,
+                    load,
+                    &self.trial,
+                    &mut self.trial_eval,
+                );
+                if m2.is_finite() && (m2 < merit * (1.0 - 1e-4 * alpha) || d2) {
+                    std::mem::swap(&mut self.state, &mut self.trial);
+                    std::mem::swap(&mut self.eval, &mut self.trial_eval);
+                    (e, merit, done) = (e2, m2, d2);
+                    accepted = true;
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            if !accepted {
+                if merit < 1e-8 {
+                    // Stalled at rounding level, well inside any practical tolerance.
+                    return Ok(it + 1);
+                }
+                return Err(SolverError::NoConvergence {
+                    reason: "line search failed".into(),
+                    residual: merit,
+                    iterations: it + 1,
+                });
+            }
+        }
+        if done {
+            return Ok(MAX_ITER);
+        }
+        Err(SolverError::NoConvergence {
+            reason: "too many iterations".into(),
+            residual: merit,
+            iterations: MAX_ITER,
+        })
+    }
+}
+
+/// The balance-equation column of a force `f` applied at lever `r`: `(f, r × f)` (or `f` alone
+/// for a point mass; the unused rows are left for the identity block).
+#[inline]
+pub(crate) fn column(dof: usize, f: &Vector3<f64>, r: &Vector3<f64>) -> V6 {
+    let m = if dof == 6 { r.cross(f) } else { Vector3::zeros() };
+    V6::new(f.x, f.y, f.z, m.x, m.y, m.z)
+}
+
+/// One-shot inverse solve (cold start).
+pub fn solve_inverse(system: &System, pose: &Pose, motion: &Motion) -> Result<Solution> {
+    InverseSolver::new(system.clone())?.solve(pose, motion)
+}

@@ -1,0 +1,195 @@
+//! What the inverse and forward solvers return.
+
+use nalgebra::Vector3;
+
+use crate::cable::{CableSolution, LowestLocation};
+use crate::system::{Motion, Pose, System};
+
+/// One cable of a solved system.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CableResult {
+    /// 0-based index in the system.
+    pub index: usize,
+    /// Anchor in the world, m.
+    pub anchor_m: Vector3<f64>,
+    /// Attachment point in the world, m.
+    pub attachment_world_m: Vector3<f64>,
+    /// Horizontal unit vector from the attachment toward the anchor (the direction of the
+    /// cable's horizontal pull on the body).
+    pub direction: Vector3<f64>,
+    /// The cable's own solution (span, rise, L0, H, V, tensions, lowest point).
+    pub cable: CableSolution,
+}
+
+impl CableResult {
+    /// The paper's section 2.3 anchor command, part 1: azimuth of the horizontal force, measured
+    /// from +x counter-clockwise seen from above (the paper's α), in (−180°, 180°].
+    pub fn azimuth_deg(&self) -> f64 {
+        self.direction.y.atan2(self.direction.x).to_degrees()
+    }
+    /// Points of the cable curve in the world frame (for drawing), `n ≥ 2`.
+    pub fn curve_world(&self, n: usize) -> Vec<Vector3<f64>> {
+        self.cable
+            .curve(n)
+            .into_iter()
+            .map(|(x, z)| self.attachment_world_m + self.direction * x + Vector3::z() * z)
+            .collect()
+    }
+    /// The lowest point of the cable in the world frame and where it lies.
+    pub fn lowest_point_world(&self) -> (Vector3<f64>, LowestLocation) {
+        let lp = self.cable.lowest_point();
+        (
+            self.attachment_world_m + self.direction * lp.span_m + Vector3::z() * lp.rise_m,
+            lp.location,
+        )
+    }
+}
+
+/// Which tension limit a cable breaks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimitKind {
+    /// Tension below the configured minimum (too slack for stiffness).
+    Min,
+    /// Tension above the configured maximum (breaking-load safety factor).
+    Max,
+}
+
+impl LimitKind {
+    /// Name used on the wire.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            LimitKind::Min => "min",
+            LimitKind::Max => "max",
+        }
+    }
+}
+
+/// A configured tension limit broken by a cable.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Violation {
+    /// 0-based cable index.
+    pub cable: usize,
+    /// Which limit.
+    pub limit: LimitKind,
+    /// The tension compared with the limit (smallest end tension for `Min`, largest for `Max`), N.
+    pub tension_n: f64,
+    /// The limit, N.
+    pub limit_n: f64,
+}
+
+impl Violation {
+    /// By how much the limit is broken, N (positive).
+    pub fn by_n(&self) -> f64 {
+        (self.tension_n - self.limit_n).abs()
+    }
+}
+
+/// A solved system at one pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// The pose (given for the inverse problem, found for the forward one).
+    pub pose: Pose,
+    /// The motion used for the inertial load.
+    pub motion: Motion,
+    /// Every cable.
+    pub cables: Vec<CableResult>,
+    /// Norm of the force balance residual, N.
+    pub residual_n: f64,
+    /// Norm of the moment balance residual, N·m (0 for a point mass).
+    pub moment_residual_n_m: f64,
+    /// Largest cable closure residual, m.
+    pub closure_residual_m: f64,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// Configured tension limits broken.
+    pub violations: Vec<Violation>,
+}
+
+impl Solution {
+    /// True when no configured tension limit is broken.
+    pub fn feasible(&self) -> bool {
+        self.violations.is_empty()
+    }
+    /// Unstretched lengths of all cables, m.
+    pub fn unstretched_lengths_m(&self) -> Vec<f64> {
+        self.cables
+            .iter()
+            .map(|c| c.cable.unstretched_length_m)
+            .collect()
+    }
+}
+
+/// Builds the full solution from converged per-cable states.
+pub(crate) fn assemble(
+    system: &System,
+    pose: &Pose,
+    motion: &Motion,
+    states: &[(f64, f64, f64)],
+    iterations: usize,
+) -> Solution {
+    let (f_ext, m_ext) = crate::system::external_load(system, pose, motion);
+    let mut force = f_ext;
+    let mut moment = m_ext;
+    let mut closure_res: f64 = 0.0;
+    let mut cables = Vec::with_capacity(states.len());
+    let mut violations = Vec::new();
+    for (k, &(h, v, l0)) in states.iter().enumerate() {
+        let g = crate::system::cable_geometry(system, pose, k);
+        let spec = &system.cables[k];
+        let f = g.u * h + Vector3::z() * v;
+        force += f;
+        moment += g.lever.cross(&f);
+        let cable = CableSolution {
+            span_m: g.span,
+            rise_m: g.rise,
+            params: spec.params,
+            unstretched_length_m: l0,
+            horizontal_tension_n: h,
+            vertical_force_body_n: v,
+            iterations,
+        };
+        let (rx, rz) = cable.closure_residual_m();
+        closure_res = closure_res.max(rx.abs()).max(rz.abs());
+        if let Some((lo, hi)) = spec.tension_limits_n {
+            let tmin = cable.tension_body_n().min(cable.tension_anchor_n());
+            let tmax = cable.tension_max_n();
+            if tmin < lo {
+                violations.push(Violation {
+                    cable: k,
+                    limit: LimitKind::Min,
+                    tension_n: tmin,
+                    limit_n: lo,
+                });
+            }
+            if tmax > hi {
+                violations.push(Violation {
+                    cable: k,
+                    limit: LimitKind::Max,
+                    tension_n: tmax,
+                    limit_n: hi,
+                });
+            }
+        }
+        cables.push(CableResult {
+            index: k,
+            anchor_m: spec.anchor_m,
+            attachment_world_m: g.attachment_world,
+            direction: g.u,
+            cable,
+        });
+    }
+    Solution {
+        pose: pose.clone(),
+        motion: *motion,
+        cables,
+        residual_n: force.norm(),
+        moment_residual_n_m: if system.body.is_point_mass() {
+            0.0
+        } else {
+            moment.norm()
+        },
+        closure_residual_m: closure_res,
+        iterations,
+        violations,
+    }
+}

@@ -1,0 +1,327 @@
+//! A body on N cables: the system description, poses and motions.
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+use crate::cable::CableParams;
+use crate::error::{Result, SolverError, finite, positive};
+
+/// The suspended body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    /// Mass, kg, > 0.
+    pub mass_kg: f64,
+    /// Inertia tensor about the centre of mass in the body frame, kg·m²; `None` for a point mass
+    /// (then only the force equations hold and the orientation is irrelevant).
+    pub inertia_kg_m2: Option<Matrix3<f64>>,
+}
+
+impl Body {
+    /// True for a point mass (3 force equations, no orientation).
+    pub fn is_point_mass(&self) -> bool {
+        self.inertia_kg_m2.is_none()
+    }
+    /// Degrees of freedom: 3 for a point mass, 6 for a rigid body.
+    pub fn dof(&self) -> usize {
+        if self.is_point_mass() { 3 } else { 6 }
+    }
+}
+
+/// One cable of a system.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CableSpec {
+    /// Anchor (the winch's pulley) in the world frame, m.
+    pub anchor_m: Vector3<f64>,
+    /// Attachment point in the body frame, m (ignored for a point mass).
+    pub attachment_m: Vector3<f64>,
+    /// Weight per metre and stiffness.
+    pub params: CableParams,
+    /// Allowed tension range `(min, max)` in N, if configured. A solution outside it is still
+    /// returned, with a violation reported.
+    pub tension_limits_n: Option<(f64, f64)>,
+}
+
+/// A spherical reflector with its focal sphere (for telescope presets).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Reflector {
+    /// Radius of curvature `R`, m.
+    pub radius_m: f64,
+    /// Aperture diameter, m.
+    pub aperture_m: f64,
+    /// Focal ratio `f/R`.
+    pub focal_ratio: f64,
+    /// Centre of curvature `C` in the world frame, m.
+    pub center_m: Vector3<f64>,
+    /// Largest zenith angle at which the feed can observe, deg.
+    pub max_zenith_deg: f64,
+    /// Largest tilt of the cabin that the cable robot takes (the rest is the cabin's rotator), deg.
+    pub max_tilt_deg: f64,
+}
+
+impl Reflector {
+    /// Radius of the focal sphere `R − f`, m.
+    pub fn focal_sphere_radius_m(&self) -> f64 {
+        self.radius_m * (1.0 - self.focal_ratio)
+    }
+}
+
+/// A site on the Earth (for sky tracking).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Site {
+    /// Geodetic latitude, deg (north positive).
+    pub latitude_deg: f64,
+    /// Longitude, deg (east positive).
+    pub longitude_deg: f64,
+    /// Height above the ellipsoid, m.
+    pub height_m: f64,
+}
+
+/// A complete description of a cable-suspended body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct System {
+    /// Short name.
+    pub name: String,
+    /// One-line description.
+    pub description: String,
+    /// Gravitational acceleration, m/s², > 0.
+    pub gravity_m_s2: f64,
+    /// The body.
+    pub body: Body,
+    /// The cables, in order (cable 1 first).
+    pub cables: Vec<CableSpec>,
+    /// The reflector, if any.
+    pub reflector: Option<Reflector>,
+    /// The site, if any.
+    pub site: Option<Site>,
+    /// A pose inside the working range, used as the default start of the forward problem.
+    pub home_pose: Option<Pose>,
+    /// Numbers in this description that are assumed rather than published.
+    pub assumptions: Vec<String>,
+}
+
+impl System {
+    /// Checks every number; errors name the field (`cables[i].…`).
+    pub fn validate(&self) -> Result<()> {
+        positive("gravity_m_s2", self.gravity_m_s2)?;
+        positive("body.mass_kg", self.body.mass_kg)?;
+        if let Some(i) = &self.body.inertia_kg_m2 {
+            if i.iter().any(|v| !v.is_finite()) {
+                return Err(SolverError::invalid(
+                    "body.inertia_kg_m2",
+                    "must hold finite numbers",
+                ));
+            }
+            if (i - i.transpose()).abs().max() > 1e-9 * i.abs().max() {
+                return Err(SolverError::invalid(
+                    "body.inertia_kg_m2",
+                    "must be symmetric",
+                ));
+            }
+            let eig = i.symmetric_eigenvalues();
+            if eig.iter().any(|&e| e <= 0.0) {
+                return Err(SolverError::invalid(
+                    "body.inertia_kg_m2",
+                    "must be positive definite",
+                ));
+            }
+        }
+        if self.cables.is_empty() {
+            return Err(SolverError::invalid("cables", "at least one cable is needed"));
+        }
+        for (k, c) in self.cables.iter().enumerate() {
+            let f = |name: &str| format!("cables[{k}].{name}");
+            for (name, v) in [("anchor_m", &c.anchor_m), ("attachment_m", &c.attachment_m)] {
+                for x in v.iter() {
+                    finite(&f(name), *x)?;
+                }
+            }
+            positive(&f("weight_n_per_m"), c.params.weight_n_per_m)?;
+            if let Some(ea) = c.params.ea_n {
+                positive(&f("ea_n"), ea)?;
+            }
+            if let Some((lo, hi)) = c.tension_limits_n {
+                finite(&f("tension_limits_n"), lo)?;
+                finite(&f("tension_limits_n"), hi)?;
+                if lo < 0.0 || hi <= lo {
+                    return Err(SolverError::invalid(
+                        f("tension_limits_n"),
+                        format!("must be [min, max] with 0 ≤ min < max, got [{lo}, {hi}]"),
+                    ));
+                }
+            }
+        }
+        if let Some(r) = &self.reflector {
+            positive("reflector.radius_m", r.radius_m)?;
+            positive("reflector.aperture_m", r.aperture_m)?;
+            positive("reflector.focal_ratio", r.focal_ratio)?;
+            if r.focal_ratio >= 1.0 {
+                return Err(SolverError::invalid(
+                    "reflector.focal_ratio",
+                    "must be < 1",
+                ));
+            }
+            positive("reflector.max_zenith_deg", r.max_zenith_deg)?;
+            finite("reflector.max_tilt_deg", r.max_tilt_deg)?;
+        }
+        if let Some(s) = &self.site {
+            finite("site.latitude_deg", s.latitude_deg)?;
+            finite("site.longitude_deg", s.longitude_deg)?;
+            finite("site.height_m", s.height_m)?;
+            if s.latitude_deg.abs() > 90.0 {
+                return Err(SolverError::invalid(
+                    "site.latitude_deg",
+                    "must be within [-90, 90]",
+                ));
+            }
+        }
+        if let Some(p) = &self.home_pose {
+            p.validate("home_pose")?;
+        }
+        Ok(())
+    }
+
+    /// Weight scale for residual tolerances: body weight plus all cables' weight (roughly), N.
+    pub(crate) fn force_scale(&self) -> f64 {
+        self.body.mass_kg * self.gravity_m_s2
+    }
+
+    /// A start pose for the forward problem: `home_pose`, or one below the anchors' centroid.
+    pub fn default_pose(&self) -> Pose {
+        if let Some(p) = &self.home_pose {
+            return p.clone();
+        }
+        let n = self.cables.len() as f64;
+        let c: Vector3<f64> = self.cables.iter().map(|c| c.anchor_m).sum::<Vector3<f64>>() / n;
+        let spread = self
+            .cables
+            .iter()
+            .map(|k| (k.anchor_m - c).xy().norm())
+            .sum::<f64>()
+            / n;
+        let zmin = self
+            .cables
+            .iter()
+            .map(|k| k.anchor_m.z)
+            .fold(f64::INFINITY, f64::min);
+        Pose::at(Vector3::new(c.x, c.y, zmin - 0.3 * spread.max(1.0)))
+    }
+}
+
+/// Position of the body's centre of mass and its orientation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pose {
+    /// Centre of mass in the world frame, m.
+    pub position_m: Vector3<f64>,
+    /// World-from-body rotation.
+    pub orientation: UnitQuaternion<f64>,
+}
+
+impl Pose {
+    /// A pose at `position` with identity orientation.
+    pub fn at(position_m: Vector3<f64>) -> Self {
+        Self {
+            position_m,
+            orientation: UnitQuaternion::identity(),
+        }
+    }
+    pub(crate) fn validate(&self, field: &str) -> Result<()> {
+        for x in self.position_m.iter() {
+            finite(&format!("{field}.position_m"), *x)?;
+        }
+        for x in self.orientation.coords.iter() {
+            finite(&format!("{field}.orientation"), *x)?;
+        }
+        Ok(())
+    }
+}
+
+/// Velocities and accelerations of the body (all zero for a static pose).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Motion {
+    /// Velocity of the centre of mass, m/s.
+    pub velocity_m_s: Vector3<f64>,
+    /// Acceleration of the centre of mass, m/s².
+    pub acceleration_m_s2: Vector3<f64>,
+    /// Angular velocity in the world frame, rad/s.
+    pub angular_velocity_rad_s: Vector3<f64>,
+    /// Angular acceleration in the world frame, rad/s².
+    pub angular_acceleration_rad_s2: Vector3<f64>,
+}
+
+impl Motion {
+    pub(crate) fn validate(&self, field: &str) -> Result<()> {
+        for (name, v) in [
+            ("velocity_m_s", &self.velocity_m_s),
+            ("acceleration_m_s2", &self.acceleration_m_s2),
+            ("angular_velocity_rad_s", &self.angular_velocity_rad_s),
+            (
+                "angular_acceleration_rad_s2",
+                &self.angular_acceleration_rad_s2,
+            ),
+        ] {
+            for x in v.iter() {
+                finite(&format!("{field}.{name}"), *x)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// d'Alembert external load on the body: force `m (g − a)` and moment `−(I_w α + ω × I_w ω)`.
+pub(crate) fn external_load(
+    system: &System,
+    pose: &Pose,
+    motion: &Motion,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let m = system.body.mass_kg;
+    let g = Vector3::new(0.0, 0.0, -system.gravity_m_s2);
+    let force = m * (g - motion.acceleration_m_s2);
+    let moment = match &system.body.inertia_kg_m2 {
+        None => Vector3::zeros(),
+        Some(i_body) => {
+            let r = pose.orientation.to_rotation_matrix();
+            let i_w = r.matrix() * i_body * r.matrix().transpose();
+            let w = motion.angular_velocity_rad_s;
+            -(i_w * motion.angular_acceleration_rad_s2 + w.cross(&(i_w * w)))
+        }
+    };
+    (force, moment)
+}
+
+/// Geometry of one cable at a pose.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CableGeometry {
+    /// Attachment point in the world, m.
+    pub attachment_world: Vector3<f64>,
+    /// Lever arm `R b` from the centre of mass, m.
+    pub lever: Vector3<f64>,
+    /// Horizontal span, m.
+    pub span: f64,
+    /// Rise of the anchor above the attachment, m.
+    pub rise: f64,
+    /// Horizontal unit vector from the attachment toward the anchor.
+    pub u: Vector3<f64>,
+}
+
+pub(crate) fn cable_geometry(system: &System, pose: &Pose, k: usize) -> CableGeometry {
+    let c = &system.cables[k];
+    let lever = if system.body.is_point_mass() {
+        Vector3::zeros()
+    } else {
+        pose.orientation * c.attachment_m
+    };
+    let p = pose.position_m + lever;
+    let d = c.anchor_m - p;
+    let span = d.x.hypot(d.y);
+    let u = if span > 0.0 {
+        Vector3::new(d.x / span, d.y / span, 0.0)
+    } else {
+        Vector3::x()
+    };
+    CableGeometry {
+        attachment_world: p,
+        lever,
+        span,
+        rise: d.z,
+        u,
+    }
+}
