@@ -1,1 +1,358 @@
-fn main(){}
+//! `feedtrack` — cable lengths, tensions and anchor forces for a cable-suspended feed cabin.
+//!
+//! The command-line front: `solve`, `bench`, `paper-example`, `presets`. Every answer comes
+//! from `feedtrack_solver::api`, the same code the HTTP server uses.
+
+use std::io::{Read, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use feedtrack_solver::api::{self, ApiError};
+use serde_json::Value;
+
+#[derive(Parser)]
+#[command(
+    name = "feedtrack",
+    version,
+    about = "Cable lengths, tensions and anchor forces of a cable-suspended feed cabin (FAST-like \
+             radio telescope) for any pose and trajectory, and the pose from the cable lengths.",
+    long_about = None,
+    after_help = "Examples:\n  \
+      echo '{\"preset\":\"fast-like\",\"pose\":{\"position_m\":[0,0,-161.67]}}' | feedtrack solve inverse\n  \
+      echo '{\"span_m\":300,\"rise_m\":100,\"weight_n_per_m\":88,\"ea_n\":1.8e8,\"unstretched_length_m\":320}' | feedtrack solve cable\n  \
+      feedtrack presets fast-like\n  \
+      feedtrack paper-example\n  \
+      feedtrack bench"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve requests read as JSON (one object, or an array of them) from stdin or --input.
+    ///
+    /// The request and answer shapes are those of the HTTP API (/api/v1/<kind>); a request names
+    /// a "preset" or gives a full "system". Answers go to stdout as JSON; errors go to stderr as
+    /// {"error": {"code", "message", "field"}} and the exit status is 1 (2 for unreadable input).
+    Solve {
+        /// What to solve.
+        kind: Kind,
+        /// Read the request from this file instead of stdin.
+        #[arg(long, short)]
+        input: Option<PathBuf>,
+        /// Output format for trajectories: one JSON document, NDJSON (one sample per line, written
+        /// as solved) or CSV (one row per sample and cable).
+        #[arg(long, value_enum, default_value_t = Format::Json)]
+        format: Format,
+        /// Pretty-print JSON.
+        #[arg(long)]
+        pretty: bool,
+    },
+    /// Measure solves per second on this machine (one JSON object per line with --json).
+    Bench {
+        /// Print one JSON object per case and line (fields: case, solves_per_s, median_ns,
+        /// mean_iterations, solves, description).
+        #[arg(long)]
+        json: bool,
+        /// Run only this case (cable, paper-3-cable-inverse, fast-like-inverse, fast-like-forward).
+        #[arg(long)]
+        case: Option<String>,
+        /// Seconds of timing per case.
+        #[arg(long, default_value_t = 2.0)]
+        seconds: f64,
+    },
+    /// Print the paper's Table 1 beside our solution, with residuals and errata.
+    PaperExample {
+        /// Print the rows as JSON instead of Markdown tables.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the built-in presets, or print one in full (usable as "system" in a request).
+    Presets {
+        /// Preset name (paper-3-cable, fast-like).
+        name: Option<String>,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Kind {
+    /// One cable from its length or its horizontal tension.
+    Cable,
+    /// Cable lengths and forces for a pose.
+    Inverse,
+    /// Pose and forces for given cable lengths.
+    Forward,
+    /// Cable lengths, forces and winch speeds along a trajectory.
+    Trajectory,
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+enum Format {
+    Json,
+    Ndjson,
+    Csv,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        None => {
+            use clap::CommandFactory;
+            let _ = Cli::command().print_help();
+            ExitCode::SUCCESS
+        }
+        Some(Command::Solve {
+            kind,
+            input,
+            format,
+            pretty,
+        }) => solve(kind, input, format, pretty),
+        Some(Command::Bench {
+            json,
+            case,
+            seconds,
+        }) => bench(json, case, seconds),
+        Some(Command::PaperExample { json }) => paper_example(json),
+        Some(Command::Presets { name }) => presets(name),
+    }
+}
+
+fn print_error(e: &ApiError) {
+    let body = serde_json::to_string(&e.body()).unwrap_or_default();
+    eprintln!("{body}");
+}
+
+fn to_json(v: &impl serde::Serialize, pretty: bool) -> String {
+    let r = if pretty {
+        serde_json::to_string_pretty(v)
+    } else {
+        serde_json::to_string(v)
+    };
+    r.unwrap_or_else(|e| format!("{{\"error\":{{\"code\":\"internal\",\"message\":\"{e}\"}}}}"))
+}
+
+/// Solves one request value; returns the answer as JSON.
+fn solve_one(kind: Kind, value: Value, prefix: &str) -> Result<Value, ApiError> {
+    let to_value = |v: Result<Value, serde_json::Error>| {
+        v.map_err(|e| ApiError::MalformedJson(format!("cannot encode the answer: {e}")))
+    };
+    match kind {
+        Kind::Cable => to_value(serde_json::to_value(api::cable(&api::from_value(value, prefix)?)?)),
+        Kind::Inverse => to_value(serde_json::to_value(api::inverse(&api::from_value(value, prefix)?)?)),
+        Kind::Forward => to_value(serde_json::to_value(api::forward(&api::from_value(value, prefix)?)?)),
+        Kind::Trajectory => to_value(serde_json::to_value(api::trajectory(&api::from_value(value, prefix)?)?)),
+    }
+}
+
+fn solve(kind: Kind, input: Option<PathBuf>, format: Format, pretty: bool) -> ExitCode {
+    let mut text = Vec::new();
+    let read = match &input {
+        Some(p) => std::fs::read(p).map(|t| text = t),
+        None => std::io::stdin().read_to_end(&mut text).map(|_| ()),
+    };
+    if let Err(e) = read {
+        let what = input.map_or("stdin".to_string(), |p| p.display().to_string());
+        print_error(&ApiError::MalformedJson(format!("cannot read {what}: {e}")));
+        return ExitCode::from(2);
+    }
+    let value: Value = match serde_json::from_slice(&text) {
+        Ok(v) => v,
+        Err(e) => {
+            print_error(&ApiError::MalformedJson(e.to_string()));
+            return ExitCode::from(2);
+        }
+    };
+    if format != Format::Json {
+        if !matches!(kind, Kind::Trajectory) || value.is_array() {
+            print_error(&ApiError::Shape {
+                field: None,
+                message: "--format ndjson|csv is for one trajectory request".into(),
+            });
+            return ExitCode::from(2);
+        }
+        return stream_trajectory(value, format);
+    }
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    match value {
+        Value::Array(items) => {
+            let mut failed = false;
+            let answers: Vec<Value> = items
+                .into_iter()
+                .enumerate()
+                .map(|(i, v)| match solve_one(kind, v, &format!("[{i}].")) {
+                    Ok(a) => a,
+                    Err(e) => {
+                        failed = true;
+                        print_error(&e);
+                        serde_json::to_value(e.body()).unwrap_or(Value::Null)
+                    }
+                })
+                .collect();
+            let _ = writeln!(out, "{}", to_json(&answers, pretty));
+            if failed {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        v => match solve_one(kind, v, "") {
+            Ok(a) => {
+                let _ = writeln!(out, "{}", to_json(&a, pretty));
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                print_error(&e);
+                ExitCode::from(1)
+            }
+        },
+    }
+}
+
+fn stream_trajectory(value: Value, format: Format) -> ExitCode {
+    let req: api::TrajectoryRequest = match api::from_value(value, "") {
+        Ok(r) => r,
+        Err(e) => {
+            print_error(&e);
+            return ExitCode::from(1);
+        }
+    };
+    let stream = match api::trajectory_stream(&req) {
+        Ok(s) => s,
+        Err(e) => {
+            print_error(&e);
+            return ExitCode::from(1);
+        }
+    };
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    if format == Format::Csv {
+        let _ = writeln!(out, "{}", api::CSV_HEADER);
+    }
+    for s in stream {
+        let r = match format {
+            Format::Csv => out.write_all(api::csv_rows(&s).as_bytes()),
+            _ => writeln!(out, "{}", to_json(&s, false)),
+        };
+        if r.is_err() {
+            // Reader went away (e.g. `| head`): stop quietly.
+            return ExitCode::SUCCESS;
+        }
+    }
+    let _ = out.flush();
+    ExitCode::SUCCESS
+}
+
+fn bench(json: bool, case: Option<String>, seconds: f64) -> ExitCode {
+    let origin = Instant::now();
+    let mut clock = move || origin.elapsed().as_secs_f64();
+    let names: Vec<String> = match case {
+        Some(c) => vec![c],
+        None => feedtrack_solver::bench::CASES
+            .iter()
+            .map(|c| c.0.to_string())
+            .collect(),
+    };
+    if !json {
+        println!(
+            "{:<24} {:>14} {:>12} {:>10}  description",
+            "case", "solves/s", "median", "iter/solve"
+        );
+    }
+    for name in names {
+        match feedtrack_solver::bench::run_case(&name, seconds, &mut clock) {
+            Ok(r) => {
+                if json {
+                    println!(
+                        "{}",
+                        serde_json::json!({
+                            "case": r.case,
+                            "solves_per_s": r.solves_per_s,
+                            "median_ns": r.median_ns,
+                            "mean_iterations": r.mean_iterations,
+                            "solves": r.solves,
+                            "description": r.description,
+                        })
+                    );
+                } else {
+                    println!(
+                        "{:<24} {:>14.0} {:>9.3} µs {:>10.2}  {}",
+                        r.case,
+                        r.solves_per_s,
+                        r.median_ns / 1000.0,
+                        r.mean_iterations,
+                        r.description
+                    );
+                }
+            }
+            Err(e) => {
+                print_error(&ApiError::Solver(e));
+                return ExitCode::from(1);
+            }
+        }
+    }
+    ExitCode::SUCCESS
+}
+
+fn paper_example(json: bool) -> ExitCode {
+    match feedtrack_solver::paper::reproduce() {
+        Ok(rows) => {
+            if json {
+                let v: Vec<Value> = rows
+                    .iter()
+                    .map(|r| {
+                        serde_json::json!({
+                            "theta_deg": r.theta_deg,
+                            "ours": api::SolutionJson::from_solution(&r.ours, 0, None),
+                            "table_residuals": residuals_json(&r.table_residuals),
+                            "our_residuals": residuals_json(&r.our_residuals),
+                        })
+                    })
+                    .collect();
+                println!("{}", to_json(&v, true));
+            } else {
+                print!("{}", feedtrack_solver::paper::report(&rows));
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            print_error(&ApiError::Solver(e));
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn residuals_json(r: &feedtrack_solver::paper::PaperResiduals) -> Value {
+    serde_json::json!({
+        "eq14_vertical_n": r.vertical_n,
+        "eq14_horizontal_paper_sign_n": r.horizontal_paper_sign_n,
+        "eq14_horizontal_centripetal_n": r.horizontal_centripetal_n,
+        "eq15_rise_error_m": r.rise_m,
+        "eq16_length_error_m": r.length_m,
+    })
+}
+
+fn presets(name: Option<String>) -> ExitCode {
+    match name {
+        None => {
+            for p in api::presets() {
+                println!("{:<16} {}", p.name, p.description);
+            }
+            ExitCode::SUCCESS
+        }
+        Some(n) => match api::preset(&n) {
+            Ok(p) => {
+                println!("{}", to_json(&p, true));
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                print_error(&e);
+                ExitCode::from(1)
+            }
+        },
+    }
+}

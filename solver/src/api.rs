@@ -1,1 +1,1498 @@
-//! todo
+//! The JSON wire shapes of the API contract (v1) and the request handlers shared by the command
+//! line (`feedtrack solve …`), the HTTP server and the viewer: one code path, so the same request
+//! gets the same answer everywhere.
+//!
+//! Field names carry units (`_m`, `_n`, `_kg`, `_s`, `_deg`, `_n_per_m`); angles are degrees at
+//! this edge only. Cables are numbered from 1 on the wire. Unknown fields are refused (a typo
+//! should not silently fall back to a default).
+
+use nalgebra::{Matrix3, Unit, UnitQuaternion, Vector3};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::cable::{CableParams, CableSolution, solve_from_horizontal_tension, solve_from_length};
+use crate::error::SolverError;
+use crate::forward::ForwardSolver;
+use crate::inverse::InverseSolver;
+use crate::presets;
+use crate::solution::{CableResult, Solution};
+use crate::system::{Body, CableSpec, Motion, Pose, Reflector, Site, System};
+use crate::trajectory::{Sample, TimedPose, Trajectory, TrajectoryRun};
+
+/// Most samples one trajectory request may ask for.
+pub const MAX_TRAJECTORY_SAMPLES: usize = 1_000_000;
+/// Most curve points per cable a request may ask for.
+pub const MAX_CURVE_POINTS: usize = 1_000;
+/// The gravity used when a request gives none.
+pub const STANDARD_GRAVITY_M_S2: f64 = 9.80665;
+
+// ---------------------------------------------------------------------------------------------
+// Errors
+
+/// Why a request got no answer. [`ApiError::status`] is the HTTP status the server uses.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ApiError {
+    /// The body is not JSON at all.
+    MalformedJson(String),
+    /// JSON, but not of the request's shape: a wrong type, a missing or unknown field.
+    Shape {
+        /// Path of the field (e.g. `pose.position_m`), when known.
+        field: Option<String>,
+        /// What serde said.
+        message: String,
+    },
+    /// The solver refused or failed.
+    Solver(SolverError),
+    /// More samples than [`MAX_TRAJECTORY_SAMPLES`].
+    TooManySamples {
+        /// Samples asked for.
+        requested: usize,
+        /// The limit.
+        limit: usize,
+    },
+}
+
+impl From<SolverError> for ApiError {
+    fn from(e: SolverError) -> Self {
+        ApiError::Solver(e)
+    }
+}
+
+/// The error body shared by every front end: `{"error": {"code", "message", "field"?}}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ErrorBody {
+    /// The error.
+    pub error: ErrorDetail,
+}
+
+/// Inside [`ErrorBody`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ErrorDetail {
+    /// Machine-readable class, e.g. `malformed_json`, `invalid_request`, `infeasible`.
+    pub code: String,
+    /// What went wrong, in words.
+    pub message: String,
+    /// The request field to blame, when there is one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// For `infeasible`: the cables (numbered from 1) that would have to push, with the
+    /// estimated tension (N, negative = push).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cables: Option<Vec<InfeasibleCable>>,
+}
+
+/// A cable that makes a pose infeasible.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InfeasibleCable {
+    /// Cable number (from 1).
+    pub cable: usize,
+    /// Straight-chord tension estimate, N (negative: it would have to push).
+    pub tension_estimate_n: f64,
+}
+
+impl ApiError {
+    /// HTTP status: 400 malformed JSON, 404 unknown preset, 422 everything else.
+    pub fn status(&self) -> u16 {
+        match self {
+            ApiError::MalformedJson(_) => 400,
+            ApiError::Solver(SolverError::Unknown { .. }) => 404,
+            _ => 422,
+        }
+    }
+
+    /// The shared error body.
+    pub fn body(&self) -> ErrorBody {
+        let (code, message, field, cables) = match self {
+            ApiError::MalformedJson(m) => ("malformed_json".into(), m.clone(), None, None),
+            ApiError::Shape { field, message } => {
+                ("invalid_request".into(), message.clone(), field.clone(), None)
+            }
+            ApiError::TooManySamples { requested, limit } => (
+                "too_many_samples".into(),
+                format!(
+                    "the trajectory has {requested} samples; the limit is {limit} per request \
+                     (use a larger step_s or split it)"
+                ),
+                Some("trajectory.step_s".into()),
+                None,
+            ),
+            ApiError::Solver(e) => {
+                let cables = match e {
+                    SolverError::Infeasible { cables } => Some(
+                        cables
+                            .iter()
+                            .map(|(i, t)| InfeasibleCable {
+                                cable: i + 1,
+                                tension_estimate_n: *t,
+                            })
+                            .collect(),
+                    ),
+                    _ => None,
+                };
+                (e.code().into(), e.to_string(), e.field(), cables)
+            }
+        };
+        ErrorBody {
+            error: ErrorDetail {
+                code,
+                message,
+                field,
+                cables,
+            },
+        }
+    }
+}
+
+/// Parses a request from JSON text; errors name the offending field.
+pub fn parse<T: DeserializeOwned>(text: &[u8]) -> Result<T, ApiError> {
+    let value: serde_json::Value =
+        serde_json::from_slice(text).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
+    from_value(value, "")
+}
+
+/// Converts an already-parsed JSON value to a request; `prefix` is prepended to field paths.
+pub fn from_value<T: DeserializeOwned>(value: serde_json::Value, prefix: &str) -> Result<T, ApiError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let field = match (prefix.is_empty(), path.as_str()) {
+            (_, ".") if prefix.is_empty() => None,
+            (_, ".") => Some(prefix.trim_end_matches('.').to_string()),
+            (true, p) => Some(p.to_string()),
+            (false, p) => Some(format!("{prefix}{p}")),
+        };
+        ApiError::Shape {
+            field,
+            message: e.into_inner().to_string(),
+        }
+    })
+}
+
+fn prefixed(e: SolverError, prefix: &str) -> SolverError {
+    match e {
+        SolverError::InvalidInput { field, reason } => SolverError::InvalidInput {
+            field: format!("{prefix}{field}"),
+            reason,
+        },
+        other => other,
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Systems
+
+/// A system description on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SystemJson {
+    /// Short name.
+    #[serde(default)]
+    pub name: String,
+    /// Description.
+    #[serde(default)]
+    pub description: String,
+    /// Gravity, m/s² (default 9.80665).
+    #[serde(default = "standard_gravity")]
+    pub gravity_m_s2: f64,
+    /// The body.
+    pub body: BodyJson,
+    /// The cables.
+    pub cables: Vec<CableSpecJson>,
+    /// A spherical reflector (telescope presets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reflector: Option<ReflectorJson>,
+    /// The site (sky tracking).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub site: Option<SiteJson>,
+    /// A pose in the working range (default start of the forward problem).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub home_pose: Option<PoseJson>,
+    /// Numbers that are assumed rather than published.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub assumptions: Vec<String>,
+}
+
+fn standard_gravity() -> f64 {
+    STANDARD_GRAVITY_M_S2
+}
+
+/// The body on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodyJson {
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Inertia about the centre of mass in the body frame, kg·m²: a 3×3 matrix (rows) or its
+    /// diagonal `[Ixx, Iyy, Izz]`; absent or null for a point mass.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia_kg_m2: Option<InertiaJson>,
+}
+
+/// Inertia: full matrix or diagonal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum InertiaJson {
+    /// Rows of the 3×3 tensor.
+    Matrix([[f64; 3]; 3]),
+    /// Principal moments `[Ixx, Iyy, Izz]`.
+    Diagonal([f64; 3]),
+}
+
+/// One cable on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CableSpecJson {
+    /// Anchor in the world, m.
+    pub anchor_m: [f64; 3],
+    /// Attachment in the body frame, m (default the centre of mass).
+    #[serde(default)]
+    pub attachment_m: [f64; 3],
+    /// Weight per unstretched metre, N/m (give this or `linear_density_kg_per_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weight_n_per_m: Option<f64>,
+    /// Mass per unstretched metre, kg/m (times gravity gives the weight).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linear_density_kg_per_m: Option<f64>,
+    /// Axial stiffness, N; absent or null = inextensible.
+    #[serde(default)]
+    pub ea_n: Option<f64>,
+    /// `[min, max]` allowed tension, N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tension_limits_n: Option<[f64; 2]>,
+}
+
+/// The reflector on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReflectorJson {
+    /// Radius of curvature, m.
+    pub radius_m: f64,
+    /// Aperture, m.
+    pub aperture_m: f64,
+    /// Focal ratio f/R.
+    pub focal_ratio: f64,
+    /// Centre of curvature, m (default the origin).
+    #[serde(default)]
+    pub center_m: [f64; 3],
+    /// Zenith limit, deg (default 40).
+    #[serde(default = "default_zenith")]
+    pub max_zenith_deg: f64,
+    /// Cable-robot tilt limit, deg (default 14).
+    #[serde(default = "default_tilt")]
+    pub max_tilt_deg: f64,
+}
+
+fn default_zenith() -> f64 {
+    40.0
+}
+fn default_tilt() -> f64 {
+    14.0
+}
+
+/// The site on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiteJson {
+    /// Latitude, deg.
+    pub latitude_deg: f64,
+    /// Longitude east, deg.
+    pub longitude_deg: f64,
+    /// Height, m.
+    #[serde(default)]
+    pub height_m: f64,
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+fn a3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl SystemJson {
+    /// The validated system; errors name the field under `system.`.
+    pub fn to_system(&self) -> Result<System, SolverError> {
+        let g = self.gravity_m_s2;
+        let mut cables = Vec::with_capacity(self.cables.len());
+        for (k, c) in self.cables.iter().enumerate() {
+            let f = |n: &str| format!("system.cables[{k}].{n}");
+            let w = match (c.weight_n_per_m, c.linear_density_kg_per_m) {
+                (Some(w), None) => w,
+                (None, Some(rho)) => rho * g,
+                (Some(_), Some(_)) => {
+                    return Err(SolverError::invalid(
+                        f("weight_n_per_m"),
+                        "give weight_n_per_m or linear_density_kg_per_m, not both",
+                    ));
+                }
+                (None, None) => {
+                    return Err(SolverError::invalid(
+                        f("weight_n_per_m"),
+                        "missing: give weight_n_per_m or linear_density_kg_per_m",
+                    ));
+                }
+            };
+            cables.push(CableSpec {
+                anchor_m: v3(c.anchor_m),
+                attachment_m: v3(c.attachment_m),
+                params: CableParams {
+                    weight_n_per_m: w,
+                    ea_n: c.ea_n,
+                },
+                tension_limits_n: c.tension_limits_n.map(|[a, b]| (a, b)),
+            });
+        }
+        let inertia = self.body.inertia_kg_m2.as_ref().map(|i| match i {
+            InertiaJson::Matrix(m) => Matrix3::from_fn(|r, c| m[r][c]),
+            InertiaJson::Diagonal(d) => Matrix3::from_diagonal(&v3(*d)),
+        });
+        let sys = System {
+            name: self.name.clone(),
+            description: self.description.clone(),
+            gravity_m_s2: g,
+            body: Body {
+                mass_kg: self.body.mass_kg,
+                inertia_kg_m2: inertia,
+            },
+            cables,
+            reflector: self.reflector.as_ref().map(|r| Reflector {
+                radius_m: r.radius_m,
+                aperture_m: r.aperture_m,
+                focal_ratio: r.focal_ratio,
+                center_m: v3(r.center_m),
+                max_zenith_deg: r.max_zenith_deg,
+                max_tilt_deg: r.max_tilt_deg,
+            }),
+            site: self.site.as_ref().map(|s| Site {
+                latitude_deg: s.latitude_deg,
+                longitude_deg: s.longitude_deg,
+                height_m: s.height_m,
+            }),
+            home_pose: match &self.home_pose {
+                Some(p) => Some(p.to_pose().map_err(|e| prefixed(e, "system."))?),
+                None => None,
+            },
+            assumptions: self.assumptions.clone(),
+        };
+        sys.validate().map_err(|e| prefixed(e, "system."))?;
+        Ok(sys)
+    }
+
+    /// The wire form of a system.
+    pub fn from_system(s: &System) -> Self {
+        SystemJson {
+            name: s.name.clone(),
+            description: s.description.clone(),
+            gravity_m_s2: s.gravity_m_s2,
+            body: BodyJson {
+                mass_kg: s.body.mass_kg,
+                inertia_kg_m2: s.body.inertia_kg_m2.map(|m| {
+                    InertiaJson::Matrix([
+                        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+                        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+                        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+                    ])
+                }),
+            },
+            cables: s
+                .cables
+                .iter()
+                .map(|c| CableSpecJson {
+                    anchor_m: a3(&c.anchor_m),
+                    attachment_m: a3(&c.attachment_m),
+                    weight_n_per_m: Some(c.params.weight_n_per_m),
+                    linear_density_kg_per_m: None,
+                    ea_n: c.params.ea_n,
+                    tension_limits_n: c.tension_limits_n.map(|(a, b)| [a, b]),
+                })
+                .collect(),
+            reflector: s.reflector.as_ref().map(|r| ReflectorJson {
+                radius_m: r.radius_m,
+                aperture_m: r.aperture_m,
+                focal_ratio: r.focal_ratio,
+                center_m: a3(&r.center_m),
+                max_zenith_deg: r.max_zenith_deg,
+                max_tilt_deg: r.max_tilt_deg,
+            }),
+            site: s.site.as_ref().map(|x| SiteJson {
+                latitude_deg: x.latitude_deg,
+                longitude_deg: x.longitude_deg,
+                height_m: x.height_m,
+            }),
+            home_pose: s.home_pose.as_ref().map(PoseJson::from_pose),
+            assumptions: s.assumptions.clone(),
+        }
+    }
+}
+
+/// A system given in full or by preset name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SystemChoice {
+    /// Name of a built-in preset.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// A full system description.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<SystemJson>,
+}
+
+fn resolve(preset: &Option<String>, system: &Option<SystemJson>) -> Result<System, ApiError> {
+    match (preset, system) {
+        (Some(name), None) => Ok(presets::preset(name)?.system),
+        (None, Some(s)) => Ok(s.to_system()?),
+        (Some(_), Some(_)) => Err(ApiError::Shape {
+            field: Some("preset".into()),
+            message: "give either preset or system, not both".into(),
+        }),
+        (None, None) => Err(ApiError::Shape {
+            field: Some("preset".into()),
+            message: format!(
+                "missing: give preset (one of {}) or a full system",
+                presets::NAMES.join(", ")
+            ),
+        }),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Poses and motions
+
+/// A pose on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseJson {
+    /// Centre of mass in the world, m.
+    pub position_m: [f64; 3],
+    /// Orientation (default identity; irrelevant for a point mass).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<OrientationJson>,
+}
+
+/// An orientation: `quaternion_wxyz`, or `axis` with `angle_deg`. Answers carry all three.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct OrientationJson {
+    /// Unit quaternion `[w, x, y, z]` (the paper's Euler parameters θ0…θ3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub quaternion_wxyz: Option<[f64; 4]>,
+    /// Rotation axis (any length > 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis: Option<[f64; 3]>,
+    /// Rotation angle about `axis`, deg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_deg: Option<f64>,
+    /// Tilt of the body's z axis from vertical, deg (in answers only; ignored on input).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tilt_deg: Option<f64>,
+}
+
+impl PoseJson {
+    /// The validated pose.
+    pub fn to_pose(&self) -> Result<Pose, SolverError> {
+        for x in self.position_m {
+            crate::error::finite("position_m", x)?;
+        }
+        let orientation = match &self.orientation {
+            None => UnitQuaternion::identity(),
+            Some(o) => o.to_quaternion()?,
+        };
+        Ok(Pose {
+            position_m: v3(self.position_m),
+            orientation,
+        })
+    }
+
+    /// The wire form (orientation in all three forms).
+    pub fn from_pose(p: &Pose) -> Self {
+        let q = p.orientation;
+        let (axis, angle) = q
+            .axis_angle()
+            .map(|(a, t)| (a.into_inner(), t))
+            .unwrap_or((Vector3::z(), 0.0));
+        PoseJson {
+            position_m: a3(&p.position_m),
+            orientation: Some(OrientationJson {
+                quaternion_wxyz: Some([q.w, q.i, q.j, q.k]),
+                axis: Some(a3(&axis)),
+                angle_deg: Some(angle.to_degrees()),
+                tilt_deg: Some(crate::rotation::tilt_rad(&q).to_degrees()),
+            }),
+        }
+    }
+}
+
+impl OrientationJson {
+    fn to_quaternion(&self) -> Result<UnitQuaternion<f64>, SolverError> {
+        match (&self.quaternion_wxyz, &self.axis, &self.angle_deg) {
+            (Some(q), None, None) => {
+                for x in q {
+                    crate::error::finite("orientation.quaternion_wxyz", *x)?;
+                }
+                let quat = nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]);
+                let n = quat.norm();
+                if (n - 1.0).abs() > 1e-6 {
+                    return Err(SolverError::invalid(
+                        "orientation.quaternion_wxyz",
+                        format!("must be a unit quaternion (its norm is {n})"),
+                    ));
+                }
+                Ok(UnitQuaternion::from_quaternion(quat))
+            }
+            (None, Some(a), Some(deg)) => {
+                for x in a {
+                    crate::error::finite("orientation.axis", *x)?;
+                }
+                crate::error::finite("orientation.angle_deg", *deg)?;
+                let axis = Unit::try_new(v3(*a), 1e-12).ok_or_else(|| {
+                    SolverError::invalid("orientation.axis", "must not be the zero vector")
+                })?;
+                Ok(UnitQuaternion::from_axis_angle(&axis, deg.to_radians()))
+            }
+            (None, None, None) => Ok(UnitQuaternion::identity()),
+            (None, Some(_), None) => Err(SolverError::invalid(
+                "orientation.angle_deg",
+                "missing: axis needs angle_deg",
+            )),
+            (None, None, Some(_)) => Err(SolverError::invalid(
+                "orientation.axis",
+                "missing: angle_deg needs axis",
+            )),
+            _ => Err(SolverError::invalid(
+                "orientation",
+                "give either quaternion_wxyz or axis with angle_deg, not both",
+            )),
+        }
+    }
+}
+
+/// Motion on the wire (every field optional, zero by default).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MotionJson {
+    /// Velocity of the centre of mass, m/s.
+    #[serde(default)]
+    pub velocity_m_s: [f64; 3],
+    /// Acceleration of the centre of mass, m/s².
+    #[serde(default)]
+    pub acceleration_m_s2: [f64; 3],
+    /// Angular velocity (world frame), rad/s.
+    #[serde(default)]
+    pub angular_velocity_rad_s: [f64; 3],
+    /// Angular acceleration (world frame), rad/s².
+    #[serde(default)]
+    pub angular_acceleration_rad_s2: [f64; 3],
+}
+
+impl MotionJson {
+    fn to_motion(self) -> Motion {
+        Motion {
+            velocity_m_s: v3(self.velocity_m_s),
+            acceleration_m_s2: v3(self.acceleration_m_s2),
+            angular_velocity_rad_s: v3(self.angular_velocity_rad_s),
+            angular_acceleration_rad_s2: v3(self.angular_acceleration_rad_s2),
+        }
+    }
+    fn from_motion(m: &Motion) -> Self {
+        MotionJson {
+            velocity_m_s: a3(&m.velocity_m_s),
+            acceleration_m_s2: a3(&m.acceleration_m_s2),
+            angular_velocity_rad_s: a3(&m.angular_velocity_rad_s),
+            angular_acceleration_rad_s2: a3(&m.angular_acceleration_rad_s2),
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// POST /cable
+
+/// One cable: geometry, material and either its length or its horizontal tension.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CableRequest {
+    /// Horizontal distance from the body attachment to the anchor, m.
+    pub span_m: f64,
+    /// Height of the anchor above the attachment (negative: below), m.
+    pub rise_m: f64,
+    /// Weight per unstretched metre, N/m (or `linear_density_kg_per_m`).
+    #[serde(default)]
+    pub weight_n_per_m: Option<f64>,
+    /// Mass per unstretched metre, kg/m.
+    #[serde(default)]
+    pub linear_density_kg_per_m: Option<f64>,
+    /// Gravity for `linear_density_kg_per_m`, m/s² (default 9.80665).
+    #[serde(default = "standard_gravity")]
+    pub gravity_m_s2: f64,
+    /// Axial stiffness, N; absent = inextensible.
+    #[serde(default)]
+    pub ea_n: Option<f64>,
+    /// Unstretched length, m (give this or `horizontal_tension_n`).
+    #[serde(default)]
+    pub unstretched_length_m: Option<f64>,
+    /// Horizontal tension, N.
+    #[serde(default)]
+    pub horizontal_tension_n: Option<f64>,
+    /// Points of the curve to return (0 = none; at most 1000).
+    #[serde(default)]
+    pub curve_points: usize,
+}
+
+/// The lowest point of a cable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LowestPointJson {
+    /// Horizontal distance from the body attachment, m.
+    pub span_m: f64,
+    /// Height relative to the body attachment, m.
+    pub rise_m: f64,
+    /// Unstretched arc length from the body attachment, m.
+    pub arc_length_m: f64,
+    /// `body`, `anchor` or `interior` (a sag below both ends).
+    pub location: String,
+}
+
+/// The answer of `POST /cable`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CableAnswer {
+    /// Span, m.
+    pub span_m: f64,
+    /// Rise, m.
+    pub rise_m: f64,
+    /// Horizontal tension, N.
+    pub horizontal_tension_n: f64,
+    /// Vertical force of the cable on the body, up positive, N.
+    pub vertical_force_body_n: f64,
+    /// Vertical force of the cable on the anchor, down positive, N (`V + w L0`).
+    pub vertical_force_anchor_n: f64,
+    /// Unstretched length, m.
+    pub unstretched_length_m: f64,
+    /// Tension at the body end, N.
+    pub tension_body_n: f64,
+    /// Tension at the anchor end, N.
+    pub tension_anchor_n: f64,
+    /// Largest tension, N.
+    pub tension_max_n: f64,
+    /// The lowest point.
+    pub lowest_point: LowestPointJson,
+    /// Newton iterations (0 for a closed form).
+    pub iterations: usize,
+    /// Points `[span, rise]` along the cable from the body end, m (if asked).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub curve_m: Vec<[f64; 2]>,
+}
+
+fn check_curve_points(n: usize) -> Result<(), ApiError> {
+    if n > MAX_CURVE_POINTS {
+        return Err(SolverError::invalid(
+            "curve_points",
+            format!("at most {MAX_CURVE_POINTS}, got {n}"),
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// `POST /cable`.
+pub fn cable(req: &CableRequest) -> Result<CableAnswer, ApiError> {
+    check_curve_points(req.curve_points)?;
+    let w = match (req.weight_n_per_m, req.linear_density_kg_per_m) {
+        (Some(w), None) => w,
+        (None, Some(rho)) => {
+            crate::error::positive("gravity_m_s2", req.gravity_m_s2)?;
+            rho * req.gravity_m_s2
+        }
+        (Some(_), Some(_)) => {
+            return Err(SolverError::invalid(
+                "weight_n_per_m",
+                "give weight_n_per_m or linear_density_kg_per_m, not both",
+            )
+            .into());
+        }
+        (None, None) => {
+            return Err(SolverError::invalid(
+                "weight_n_per_m",
+                "missing: give weight_n_per_m or linear_density_kg_per_m",
+            )
+            .into());
+        }
+    };
+    let params = CableParams::new(w, req.ea_n)?;
+    let sol = match (req.unstretched_length_m, req.horizontal_tension_n) {
+        (Some(l), None) => solve_from_length(req.span_m, req.rise_m, &params, l, None)?,
+        (None, Some(h)) => solve_from_horizontal_tension(req.span_m, req.rise_m, &params, h)?,
+        (Some(_), Some(_)) => {
+            return Err(SolverError::invalid(
+                "unstretched_length_m",
+                "give unstretched_length_m or horizontal_tension_n, not both",
+            )
+            .into());
+        }
+        (None, None) => {
+            return Err(SolverError::invalid(
+                "unstretched_length_m",
+                "missing: give unstretched_length_m or horizontal_tension_n",
+            )
+            .into());
+        }
+    };
+    Ok(cable_answer(&sol, req.curve_points))
+}
+
+fn cable_answer(sol: &CableSolution, curve_points: usize) -> CableAnswer {
+    let lp = sol.lowest_point();
+    CableAnswer {
+        span_m: sol.span_m,
+        rise_m: sol.rise_m,
+        horizontal_tension_n: sol.horizontal_tension_n,
+        vertical_force_body_n: sol.vertical_force_body_n,
+        vertical_force_anchor_n: sol.vertical_force_anchor_n(),
+        unstretched_length_m: sol.unstretched_length_m,
+        tension_body_n: sol.tension_body_n(),
+        tension_anchor_n: sol.tension_anchor_n(),
+        tension_max_n: sol.tension_max_n(),
+        lowest_point: LowestPointJson {
+            span_m: lp.span_m,
+            rise_m: lp.rise_m,
+            arc_length_m: lp.arc_length_m,
+            location: lp.location.as_str().into(),
+        },
+        iterations: sol.iterations,
+        curve_m: if curve_points >= 2 {
+            sol.curve(curve_points)
+                .into_iter()
+                .map(|(x, z)| [x, z])
+                .collect()
+        } else {
+            vec![]
+        },
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Solutions (inverse, forward, trajectory samples)
+
+/// The anchor command of the paper's section 2.3 for one cable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AnchorJson {
+    /// Anchor position in the world, m.
+    pub position_m: [f64; 3],
+    /// Horizontal force on the anchor (toward the body), N — equal to `H`.
+    pub horizontal_force_n: f64,
+    /// Vertical force on the anchor, down positive, N — `V + w L0`.
+    pub vertical_force_n: f64,
+    /// Azimuth of the cable's horizontal pull on the body (from the body toward the anchor),
+    /// from +x counter-clockwise, deg (the paper's α).
+    pub azimuth_deg: f64,
+}
+
+/// One cable of a solution on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CableJson {
+    /// Cable number, from 1.
+    pub cable: usize,
+    /// Unstretched length, m.
+    pub unstretched_length_m: f64,
+    /// Horizontal tension, N.
+    pub horizontal_tension_n: f64,
+    /// Vertical force on the body, up positive, N.
+    pub vertical_force_body_n: f64,
+    /// The anchor command.
+    pub anchor: AnchorJson,
+    /// Tension at the body end, N.
+    pub tension_body_n: f64,
+    /// Tension at the anchor end, N.
+    pub tension_anchor_n: f64,
+    /// Largest tension, N.
+    pub tension_max_n: f64,
+    /// Attachment point in the world, m.
+    pub attachment_m: [f64; 3],
+    /// Horizontal span, m.
+    pub span_m: f64,
+    /// Rise of the anchor above the attachment, m.
+    pub rise_m: f64,
+    /// Lowest point of the cable in the world, m.
+    pub lowest_point_m: [f64; 3],
+    /// `body`, `anchor` or `interior`.
+    pub lowest_point_location: String,
+    /// Winch speed `dL0/dt`, m/s (trajectories only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length_rate_m_s: Option<f64>,
+    /// Curve points in the world, m (if asked).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub curve_m: Vec<[f64; 3]>,
+}
+
+/// A configured tension limit broken.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ViolationJson {
+    /// Cable number, from 1.
+    pub cable: usize,
+    /// `min` or `max`.
+    pub limit: String,
+    /// The tension compared, N.
+    pub tension_n: f64,
+    /// The limit, N.
+    pub limit_n: f64,
+    /// By how much it is broken, N.
+    pub by_n: f64,
+}
+
+/// A solution on the wire (`POST /inverse`, `POST /forward`, each trajectory sample).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolutionJson {
+    /// The pose.
+    pub pose: PoseJson,
+    /// The motion used for the inertial load.
+    pub motion: MotionJson,
+    /// Every cable.
+    pub cables: Vec<CableJson>,
+    /// Force balance residual, N.
+    pub residual_n: f64,
+    /// Moment balance residual, N·m.
+    pub moment_residual_n_m: f64,
+    /// Largest cable closure residual, m.
+    pub closure_residual_m: f64,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// True when no configured tension limit is broken.
+    pub feasible: bool,
+    /// Tension limits broken.
+    pub violations: Vec<ViolationJson>,
+}
+
+impl SolutionJson {
+    /// The wire form of a solution (with `curve_points` per cable if ≥ 2, and winch speeds).
+    pub fn from_solution(s: &Solution, curve_points: usize, rates: Option<&[f64]>) -> Self {
+        SolutionJson {
+            pose: PoseJson::from_pose(&s.pose),
+            motion: MotionJson::from_motion(&s.motion),
+            cables: s
+                .cables
+                .iter()
+                .map(|c| cable_json(c, curve_points, rates.map(|r| r[c.index])))
+                .collect(),
+            residual_n: s.residual_n,
+            moment_residual_n_m: s.moment_residual_n_m,
+            closure_residual_m: s.closure_residual_m,
+            iterations: s.iterations,
+            feasible: s.feasible(),
+            violations: s
+                .violations
+                .iter()
+                .map(|v| ViolationJson {
+                    cable: v.cable + 1,
+                    limit: v.limit.as_str().into(),
+                    tension_n: v.tension_n,
+                    limit_n: v.limit_n,
+                    by_n: v.by_n(),
+                })
+                .collect(),
+        }
+    }
+}
+
+fn cable_json(c: &CableResult, curve_points: usize, rate: Option<f64>) -> CableJson {
+    let (low, loc) = c.lowest_point_world();
+    CableJson {
+        cable: c.index + 1,
+        unstretched_length_m: c.cable.unstretched_length_m,
+        horizontal_tension_n: c.cable.horizontal_tension_n,
+        vertical_force_body_n: c.cable.vertical_force_body_n,
+        anchor: AnchorJson {
+            position_m: a3(&c.anchor_m),
+            horizontal_force_n: c.cable.horizontal_tension_n,
+            vertical_force_n: c.cable.vertical_force_anchor_n(),
+            azimuth_deg: c.azimuth_deg(),
+        },
+        tension_body_n: c.cable.tension_body_n(),
+        tension_anchor_n: c.cable.tension_anchor_n(),
+        tension_max_n: c.cable.tension_max_n(),
+        attachment_m: a3(&c.attachment_world_m),
+        span_m: c.cable.span_m,
+        rise_m: c.cable.rise_m,
+        lowest_point_m: a3(&low),
+        lowest_point_location: loc.as_str().into(),
+        length_rate_m_s: rate,
+        curve_m: if curve_points >= 2 {
+            c.curve_world(curve_points).iter().map(a3).collect()
+        } else {
+            vec![]
+        },
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// POST /inverse, POST /forward
+
+/// `POST /inverse`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InverseRequest {
+    /// Preset name (or give `system`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// Full system (or give `preset`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<SystemJson>,
+    /// The pose.
+    pub pose: PoseJson,
+    /// Velocities and accelerations (default: static).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<MotionJson>,
+    /// Curve points per cable to return (0 = none).
+    #[serde(default)]
+    pub curve_points: usize,
+}
+
+/// The answer of `POST /inverse` and `POST /forward`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveAnswer {
+    /// The solution.
+    #[serde(flatten)]
+    pub solution: SolutionJson,
+    /// Assumed (unpublished) numbers in the system used.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub assumptions: Vec<String>,
+}
+
+/// `POST /inverse`.
+pub fn inverse(req: &InverseRequest) -> Result<SolveAnswer, ApiError> {
+    check_curve_points(req.curve_points)?;
+    let sys = resolve(&req.preset, &req.system)?;
+    let pose = req.pose.to_pose().map_err(|e| prefixed(e, "pose."))?;
+    let motion = req.motion.unwrap_or_default().to_motion();
+    let assumptions = sys.assumptions.clone();
+    let mut solver = InverseSolver::new(sys).map_err(|e| prefixed(e, "system."))?;
+    let sol = solver.solve(&pose, &motion)?;
+    Ok(SolveAnswer {
+        solution: SolutionJson::from_solution(&sol, req.curve_points, None),
+        assumptions,
+    })
+}
+
+/// `POST /forward`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForwardRequest {
+    /// Preset name (or give `system`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// Full system (or give `preset`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<SystemJson>,
+    /// Unstretched length of every cable, m (e.g. from the winch encoders).
+    pub unstretched_lengths_m: Vec<f64>,
+    /// Start of the search (default: the system's home pose). The answer is the equilibrium
+    /// connected to it; others may exist.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_pose: Option<PoseJson>,
+    /// Curve points per cable to return (0 = none).
+    #[serde(default)]
+    pub curve_points: usize,
+}
+
+/// `POST /forward`.
+pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
+    check_curve_points(req.curve_points)?;
+    let sys = resolve(&req.preset, &req.system)?;
+    let init = match &req.initial_pose {
+        Some(p) => Some(p.to_pose().map_err(|e| prefixed(e, "initial_pose."))?),
+        None => None,
+    };
+    let assumptions = sys.assumptions.clone();
+    let mut solver = ForwardSolver::new(sys).map_err(|e| prefixed(e, "system."))?;
+    let sol = solver.solve(&req.unstretched_lengths_m, init.as_ref())?;
+    Ok(SolveAnswer {
+        solution: SolutionJson::from_solution(&sol, req.curve_points, None),
+        assumptions,
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// POST /trajectory
+
+/// A waypoint or a sample: a pose at a time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimedPoseJson {
+    /// Time, s.
+    pub t_s: f64,
+    /// Position of the centre of mass, m.
+    pub position_m: [f64; 3],
+    /// Orientation (default identity).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<OrientationJson>,
+}
+
+fn default_center() -> [f64; 3] {
+    [0.0; 3]
+}
+
+/// A trajectory on the wire, by `type`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TrajectoryJson {
+    /// The paper's circle: horizontal, around a vertical axis through `center_m`.
+    Circle {
+        /// Centre, m (default the origin).
+        #[serde(default = "default_center")]
+        center_m: [f64; 3],
+        /// Radius, m.
+        radius_m: f64,
+        /// Angular velocity about +z, rad/s.
+        angular_velocity_rad_s: f64,
+        /// Angle at t = 0 from +x, deg (default 0).
+        #[serde(default)]
+        start_angle_deg: f64,
+        /// Duration, s.
+        duration_s: f64,
+        /// Sampling step, s.
+        step_s: f64,
+        /// Fixed orientation (default identity).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        orientation: Option<OrientationJson>,
+    },
+    /// Waypoints joined by a smooth quintic time law (rest at every waypoint).
+    Waypoints {
+        /// At least two, with increasing `t_s`.
+        waypoints: Vec<TimedPoseJson>,
+        /// Sampling step, s.
+        step_s: f64,
+    },
+    /// Poses as sampled (motion by central differences).
+    Samples {
+        /// Increasing `t_s`.
+        samples: Vec<TimedPoseJson>,
+    },
+    /// The feed on the system's focal sphere, zenith angle swept at constant rate at one
+    /// azimuth (needs a system with a reflector).
+    FocalArc {
+        /// Azimuth of the source from north through east, deg.
+        azimuth_deg: f64,
+        /// Zenith angle at the start, deg.
+        zenith_start_deg: f64,
+        /// Zenith angle at the end, deg.
+        zenith_end_deg: f64,
+        /// Duration, s.
+        duration_s: f64,
+        /// Sampling step, s.
+        step_s: f64,
+    },
+}
+
+fn timed(list: &[TimedPoseJson], field: &str) -> Result<Vec<TimedPose>, SolverError> {
+    list.iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let pose = PoseJson {
+                position_m: p.position_m,
+                orientation: p.orientation.clone(),
+            }
+            .to_pose()
+            .map_err(|e| prefixed(e, &format!("trajectory.{field}[{k}].")))?;
+            Ok(TimedPose { t_s: p.t_s, pose })
+        })
+        .collect()
+}
+
+impl TrajectoryJson {
+    /// The trajectory for `system`.
+    pub fn to_trajectory(&self, system: &System) -> Result<Trajectory, SolverError> {
+        let t = match self {
+            TrajectoryJson::Circle {
+                center_m,
+                radius_m,
+                angular_velocity_rad_s,
+                start_angle_deg,
+                duration_s,
+                step_s,
+                orientation,
+            } => Trajectory::Circle {
+                center_m: v3(*center_m),
+                radius_m: *radius_m,
+                angular_velocity_rad_s: *angular_velocity_rad_s,
+                start_angle_rad: start_angle_deg.to_radians(),
+                duration_s: *duration_s,
+                step_s: *step_s,
+                orientation: match orientation {
+                    Some(o) => o
+                        .to_quaternion()
+                        .map_err(|e| prefixed(e, "trajectory."))?,
+                    None => UnitQuaternion::identity(),
+                },
+            },
+            TrajectoryJson::Waypoints { waypoints, step_s } => Trajectory::Waypoints {
+                points: timed(waypoints, "waypoints")?,
+                step_s: *step_s,
+            },
+            TrajectoryJson::Samples { samples } => Trajectory::Samples {
+                samples: timed(samples, "samples")?,
+            },
+            TrajectoryJson::FocalArc {
+                azimuth_deg,
+                zenith_start_deg,
+                zenith_end_deg,
+                duration_s,
+                step_s,
+            } => {
+                let Some(reflector) = system.reflector.clone() else {
+                    return Err(SolverError::invalid(
+                        "trajectory.type",
+                        "focal_arc needs a system with a reflector",
+                    ));
+                };
+                let max = reflector.max_zenith_deg;
+                for (name, z) in [
+                    ("zenith_start_deg", zenith_start_deg),
+                    ("zenith_end_deg", zenith_end_deg),
+                ] {
+                    if !(0.0..=max).contains(z) {
+                        return Err(SolverError::invalid(
+                            format!("trajectory.{name}"),
+                            format!("must be within [0, {max}]° (the reflector's zenith limit)"),
+                        ));
+                    }
+                }
+                Trajectory::FocalArc {
+                    reflector,
+                    azimuth_rad: azimuth_deg.to_radians(),
+                    zenith_start_rad: zenith_start_deg.to_radians(),
+                    zenith_end_rad: zenith_end_deg.to_radians(),
+                    duration_s: *duration_s,
+                    step_s: *step_s,
+                }
+            }
+        };
+        t.validate()?;
+        Ok(t)
+    }
+
+    /// The wire form of a trajectory.
+    pub fn from_trajectory(t: &Trajectory) -> Self {
+        let tp = |l: &[TimedPose]| {
+            l.iter()
+                .map(|p| {
+                    let j = PoseJson::from_pose(&p.pose);
+                    TimedPoseJson {
+                        t_s: p.t_s,
+                        position_m: j.position_m,
+                        orientation: j.orientation,
+                    }
+                })
+                .collect()
+        };
+        match t {
+            Trajectory::Circle {
+                center_m,
+                radius_m,
+                angular_velocity_rad_s,
+                start_angle_rad,
+                duration_s,
+                step_s,
+                orientation,
+            } => TrajectoryJson::Circle {
+                center_m: a3(center_m),
+                radius_m: *radius_m,
+                angular_velocity_rad_s: *angular_velocity_rad_s,
+                start_angle_deg: start_angle_rad.to_degrees(),
+                duration_s: *duration_s,
+                step_s: *step_s,
+                orientation: Some(OrientationJson {
+                    quaternion_wxyz: Some([orientation.w, orientation.i, orientation.j, orientation.k]),
+                    ..Default::default()
+                }),
+            },
+            Trajectory::Waypoints { points, step_s } => TrajectoryJson::Waypoints {
+                waypoints: tp(points),
+                step_s: *step_s,
+            },
+            Trajectory::Samples { samples } => TrajectoryJson::Samples {
+                samples: tp(samples),
+            },
+            Trajectory::FocalArc {
+                azimuth_rad,
+                zenith_start_rad,
+                zenith_end_rad,
+                duration_s,
+                step_s,
+                ..
+            } => TrajectoryJson::FocalArc {
+                azimuth_deg: azimuth_rad.to_degrees(),
+                zenith_start_deg: zenith_start_rad.to_degrees(),
+                zenith_end_deg: zenith_end_rad.to_degrees(),
+                duration_s: *duration_s,
+                step_s: *step_s,
+            },
+        }
+    }
+}
+
+/// `POST /trajectory`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectoryRequest {
+    /// Preset name (or give `system`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// Full system (or give `preset`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<SystemJson>,
+    /// The trajectory with its sampling.
+    pub trajectory: TrajectoryJson,
+    /// Curve points per cable and sample (0 = none).
+    #[serde(default)]
+    pub curve_points: usize,
+}
+
+/// One sample of a trajectory answer. A sample that cannot be solved carries its own `status`
+/// and `error`; the others carry the full solution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleJson {
+    /// Time, s.
+    pub t_s: f64,
+    /// `ok` (solved, limits kept), `limits` (solved, a tension limit broken), `infeasible`
+    /// (some cable would have to push) or `error` (no equilibrium found, or bad geometry).
+    pub status: String,
+    /// The solution (absent when `status` is `infeasible` or `error`).
+    #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
+    pub solution: Option<SolutionJson>,
+    /// The pose asked for (only when there is no solution).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_requested: Option<PoseJson>,
+    /// Why there is no solution.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<ErrorDetail>,
+}
+
+impl SampleJson {
+    /// The wire form of a solved sample.
+    pub fn from_sample(s: &Sample, curve_points: usize) -> Self {
+        match &s.result {
+            Ok(sol) => SampleJson {
+                t_s: s.t_s,
+                status: if sol.feasible() { "ok" } else { "limits" }.into(),
+                solution: Some(SolutionJson::from_solution(
+                    sol,
+                    curve_points,
+                    s.length_rates_m_s.as_deref(),
+                )),
+                pose_requested: None,
+                error: None,
+            },
+            Err(e) => SampleJson {
+                t_s: s.t_s,
+                status: if matches!(e, SolverError::Infeasible { .. }) {
+                    "infeasible"
+                } else {
+                    "error"
+                }
+                .into(),
+                solution: None,
+                pose_requested: Some(PoseJson::from_pose(&s.pose)),
+                error: Some(ApiError::Solver(e.clone()).body().error),
+            },
+        }
+    }
+}
+
+/// The answer of `POST /trajectory` (JSON form).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrajectoryAnswer {
+    /// Number of samples.
+    pub sample_count: usize,
+    /// Samples that could not be solved (`infeasible` or `error`).
+    pub failed_samples: usize,
+    /// Samples breaking a tension limit.
+    pub limit_samples: usize,
+    /// Per cable, the largest `|dL0/dt|` over the trajectory, m/s.
+    pub max_length_rate_m_s: Vec<f64>,
+    /// Per cable, the smallest and largest tension over the solved samples, N.
+    pub tension_range_n: Vec<[f64; 2]>,
+    /// Every sample.
+    pub samples: Vec<SampleJson>,
+    /// Assumed (unpublished) numbers in the system used.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub assumptions: Vec<String>,
+}
+
+/// A trajectory being solved, sample by sample (for streaming).
+pub struct TrajectoryStream {
+    run: TrajectoryRun,
+    curve_points: usize,
+    /// Assumed numbers of the system.
+    pub assumptions: Vec<String>,
+    /// Number of cables.
+    pub cable_count: usize,
+}
+
+impl TrajectoryStream {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.run.len()
+    }
+    /// True when there is no sample.
+    pub fn is_empty(&self) -> bool {
+        self.run.is_empty()
+    }
+}
+
+impl Iterator for TrajectoryStream {
+    type Item = SampleJson;
+    fn next(&mut self) -> Option<SampleJson> {
+        self.run
+            .next()
+            .map(|s| SampleJson::from_sample(&s, self.curve_points))
+    }
+}
+
+/// Starts `POST /trajectory`: validates everything and checks the sample limit, then solves as
+/// the stream is read.
+pub fn trajectory_stream(req: &TrajectoryRequest) -> Result<TrajectoryStream, ApiError> {
+    check_curve_points(req.curve_points)?;
+    let sys = resolve(&req.preset, &req.system)?;
+    let traj = req.trajectory.to_trajectory(&sys)?;
+    let n = traj.len();
+    if n > MAX_TRAJECTORY_SAMPLES {
+        return Err(ApiError::TooManySamples {
+            requested: n,
+            limit: MAX_TRAJECTORY_SAMPLES,
+        });
+    }
+    let assumptions = sys.assumptions.clone();
+    let cable_count = sys.cables.len();
+    let run = TrajectoryRun::new(sys, traj).map_err(|e| prefixed(e, "system."))?;
+    Ok(TrajectoryStream {
+        run,
+        curve_points: req.curve_points,
+        assumptions,
+        cable_count,
+    })
+}
+
+/// `POST /trajectory`, the whole answer at once.
+pub fn trajectory(req: &TrajectoryRequest) -> Result<TrajectoryAnswer, ApiError> {
+    let stream = trajectory_stream(req)?;
+    let assumptions = stream.assumptions.clone();
+    let n = stream.cable_count;
+    let mut max_rate = vec![0.0f64; n];
+    let mut range = vec![[f64::INFINITY, 0.0f64]; n];
+    let mut failed = 0;
+    let mut limits = 0;
+    let samples: Vec<SampleJson> = stream
+        .inspect(|s| match &s.solution {
+            Some(sol) => {
+                if !sol.feasible {
+                    limits += 1;
+                }
+                for c in &sol.cables {
+                    let i = c.cable - 1;
+                    if let Some(r) = c.length_rate_m_s {
+                        max_rate[i] = max_rate[i].max(r.abs());
+                    }
+                    range[i][0] = range[i][0].min(c.tension_body_n.min(c.tension_anchor_n));
+                    range[i][1] = range[i][1].max(c.tension_max_n);
+                }
+            }
+            None => failed += 1,
+        })
+        .collect();
+    for r in &mut range {
+        if !r[0].is_finite() {
+            *r = [0.0, 0.0];
+        }
+    }
+    Ok(TrajectoryAnswer {
+        sample_count: samples.len(),
+        failed_samples: failed,
+        limit_samples: limits,
+        max_length_rate_m_s: max_rate,
+        tension_range_n: range,
+        samples,
+        assumptions,
+    })
+}
+
+/// Header of the CSV form of a trajectory: one row per sample and cable.
+pub const CSV_HEADER: &str = "t_s,status,cable,x_m,y_m,z_m,unstretched_length_m,length_rate_m_s,horizontal_tension_n,vertical_force_body_n,anchor_vertical_force_n,anchor_azimuth_deg,tension_body_n,tension_anchor_n,lowest_point_z_m";
+
+/// CSV rows (with trailing newlines) of one sample; a failed sample gives one row with empty
+/// cable fields.
+pub fn csv_rows(s: &SampleJson) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    match &s.solution {
+        Some(sol) => {
+            let p = sol.pose.position_m;
+            for c in &sol.cables {
+                let _ = writeln!(
+                    out,
+                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                    s.t_s,
+                    s.status,
+                    c.cable,
+                    p[0],
+                    p[1],
+                    p[2],
+                    c.unstretched_length_m,
+                    c.length_rate_m_s.map(|r| r.to_string()).unwrap_or_default(),
+                    c.horizontal_tension_n,
+                    c.vertical_force_body_n,
+                    c.anchor.vertical_force_n,
+                    c.anchor.azimuth_deg,
+                    c.tension_body_n,
+                    c.tension_anchor_n,
+                    c.lowest_point_m[2]
+                );
+            }
+        }
+        None => {
+            let p = s
+                .pose_requested
+                .as_ref()
+                .map(|p| p.position_m)
+                .unwrap_or_default();
+            let _ = writeln!(
+                out,
+                "{},{},,{},{},{},,,,,,,,,",
+                s.t_s, s.status, p[0], p[1], p[2]
+            );
+        }
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// Presets
+
+/// `GET /presets/{name}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PresetJson {
+    /// Name.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// The full system (usable as `system` in any request).
+    pub system: SystemJson,
+    /// A realistic trajectory for it.
+    pub default_trajectory: TrajectoryJson,
+    /// Assumed (unpublished) numbers.
+    pub assumptions: Vec<String>,
+}
+
+/// `GET /presets/{name}`.
+pub fn preset(name: &str) -> Result<PresetJson, ApiError> {
+    let p = presets::preset(name)?;
+    Ok(PresetJson {
+        name: p.system.name.clone(),
+        description: p.system.description.clone(),
+        system: SystemJson::from_system(&p.system),
+        default_trajectory: TrajectoryJson::from_trajectory(&p.default_trajectory),
+        assumptions: p.system.assumptions.clone(),
+    })
+}
+
+/// `GET /presets`: every preset.
+pub fn presets() -> Vec<PresetJson> {
+    presets::NAMES
+        .iter()
+        .filter_map(|n| preset(n).ok())
+        .collect()
+}

@@ -116,7 +116,14 @@ pub fn closure(params: &CableParams, h_n: f64, v_n: f64, l0_m: f64) -> Closure {
     let t0 = hyp(h_n, v_n);
     let t1 = hyp(h_n, v1);
     let tsum = t0 + t1;
-    let d = asinh_diff(v_n / h_n, wl / h_n);
+    // asinh(V1/H) − asinh(V/H), reusing T0 = H·sqrt(1 + (V/H)²) and T1 (see `asinh_diff`).
+    let d = if v_n >= 0.0 {
+        (wl * (1.0 + (v_n + v1) / tsum) / (v_n + t0)).ln_1p()
+    } else if v1 <= 0.0 {
+        (wl * (1.0 - (v_n + v1) / tsum) / (t1 - v1)).ln_1p()
+    } else {
+        ((v1 + t1) / h_n).ln() + ((t0 - v_n) / h_n).ln()
+    };
     let x = h_n * l0_m * c + h_n / w * d;
     let z = (v_n * l0_m + 0.5 * w * l0_m * l0_m) * c + l0_m * (v_n + v1) / tsum;
     // T0·T1 − V·V1 without cancellation.
@@ -367,6 +374,13 @@ pub fn solve_from_length(
         }
         let dh = -(d * rx - b * rz) / det;
         let dv = -(-cc * rx + a * rz) / det;
+        if dh.abs() < 1e-9 * h && dv.abs() < 1e-9 * h.hypot(v) {
+            // The residual after a step this small is of the order of its square.
+            sol.horizontal_tension_n = h + dh;
+            sol.vertical_force_body_n = v + dv;
+            sol.iterations = it + 1;
+            return Ok(sol);
+        }
         // Keep H positive: never shrink it by more than a factor of 10 in one step.
         let mut alpha: f64 = 1.0;
         if h + dh < 0.1 * h {

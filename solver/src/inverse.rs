@@ -27,6 +27,9 @@ use crate::system::{CableGeometry, Motion, Pose, System, cable_geometry, externa
 const MAX_ITER: usize = 60;
 /// Relative tolerance of the converged residuals.
 pub(crate) const TOL: f64 = 1e-11;
+/// A Newton step smaller than this (relative) is the last one: the residual after it is of the
+/// order of its square.
+pub(crate) const STEP_TOL: f64 = 1e-9;
 
 type M6 = SMatrix<f64, 6, 6>;
 type V6 = SVector<f64, 6>;
@@ -35,7 +38,11 @@ type V6 = SVector<f64, 6>;
 #[derive(Debug, Clone)]
 pub struct InverseSolver {
     system: System,
-    warm: Option<Vec<(f64, f64, f64)>>,
+    /// The last two solutions and their poses (for the warm start and the secant predictor).
+    history: [(Vec<(f64, f64, f64)>, Pose); 2],
+    /// How many entries of `history` are valid (0, 1 or 2); `history[0]` is the latest.
+    history_len: usize,
+    lever_scale: f64,
     geo: Vec<CableGeometry>,
     state: Vec<(f64, f64, f64)>,
     trial: Vec<(f64, f64, f64)>,
@@ -69,9 +76,17 @@ impl InverseSolver {
             ));
         }
         let n = system.cables.len();
+        let lever_scale = system
+            .cables
+            .iter()
+            .map(|c| c.attachment_m.norm())
+            .fold(1.0, f64::max);
+        let blank = (vec![(0.0, 0.0, 0.0); n], Pose::at(Vector3::zeros()));
         Ok(Self {
             system,
-            warm: None,
+            history: [blank.clone(), blank],
+            history_len: 0,
+            lever_scale,
             geo: Vec::with_capacity(n),
             state: vec![(0.0, 0.0, 0.0); n],
             trial: vec![(0.0, 0.0, 0.0); n],
@@ -87,7 +102,49 @@ impl InverseSolver {
 
     /// Forgets the warm start.
     pub fn reset(&mut self) {
-        self.warm = None;
+        self.history_len = 0;
+    }
+
+    /// Warm start: the last solution, moved along the secant of the last two when the new pose
+    /// continues their motion (`s_k ≈ s_{k−1} + λ (s_{k−1} − s_{k−2})`, λ from the poses).
+    fn predict(&mut self, pose: &Pose) {
+        let (last, last_pose) = &self.history[0];
+        self.state.copy_from_slice(last);
+        if self.history_len < 2 {
+            return;
+        }
+        let (older, older_pose) = &self.history[1];
+        let diff = |a: &Pose, b: &Pose| {
+            let dp = a.position_m - b.position_m;
+            let dr = (a.orientation * b.orientation.inverse()).scaled_axis() * self.lever_scale;
+            V6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
+        };
+        let d_old = diff(last_pose, older_pose);
+        let d_new = diff(pose, last_pose);
+        let n_old = d_old.norm_squared();
+        if n_old == 0.0 {
+            return;
+        }
+        let lam = d_new.dot(&d_old) / n_old;
+        // Only when the motion goes on roughly in the same direction and at a similar pace.
+        if !(0.0..=4.0).contains(&lam) || (d_new - d_old * lam).norm() > 0.5 * d_new.norm() {
+            return;
+        }
+        for (k, s) in self.state.iter_mut().enumerate() {
+            let (a, b) = (last[k], older[k]);
+            *s = (
+                a.0 + lam * (a.0 - b.0),
+                a.1 + lam * (a.1 - b.1),
+                a.2 + lam * (a.2 - b.2),
+            );
+        }
+    }
+
+    fn remember(&mut self, pose: &Pose) {
+        self.history.swap(0, 1);
+        self.history[0].0.copy_from_slice(&self.state);
+        self.history[0].1 = pose.clone();
+        self.history_len = (self.history_len + 1).min(2);
     }
 
     /// Solves at `pose` with `motion`, warm from the previous call when there was one.
@@ -121,17 +178,18 @@ impl InverseSolver {
             self.geo.push(g);
         }
         let load = external_load(&self.system, pose, motion);
-        if let Some(w) = self.warm.take() {
-            self.state.copy_from_slice(&w);
+        if self.history_len > 0 {
+            self.predict(pose);
             if let Ok(it) = self.newton(load) {
-                self.warm = Some(self.state.clone());
+                self.remember(pose);
                 return Ok(it);
             }
+            self.reset();
         }
         self.cold_start(load)?;
         match self.newton(load) {
             Ok(it) => {
-                self.warm = Some(self.state.clone());
+                self.remember(pose);
                 Ok(it)
             }
             Err(e) => Err(self.explain_failure(e)),
@@ -311,6 +369,24 @@ impl InverseSolver {
                     iterations: it,
                 });
             };
+            // A step this small leaves a residual of its square: apply it and stop.
+            let mut rel: f64 = 0.0;
+            for k in 0..n {
+                let (h, v, l) = self.state[k];
+                let d = dh[k];
+                rel = rel
+                    .max(d.abs() / h)
+                    .max((cv[k] + dvdh[k] * d).abs() / h.hypot(v))
+                    .max((cl0[k] + dldh[k] * d).abs() / l);
+            }
+            if rel < STEP_TOL {
+                for k in 0..n {
+                    let (h, v, l) = self.state[k];
+                    let d = dh[k];
+                    self.state[k] = (h + d, v + cv[k] + dvdh[k] * d, l + cl0[k] + dldh[k] * d);
+                }
+                return Ok(it + 1);
+            }
             // Step limit: keep H and L0 above a tenth of their current values.
             let mut alpha: f64 = 1.0;
             for k in 0..n {

@@ -103,12 +103,16 @@ pub struct FastLikeGeometry {
     pub attachment_offset_deg: f64,
 }
 
-/// The assumed geometry of the FAST-like preset.
+/// The assumed geometry of the FAST-like preset. Chosen by a design study
+/// (`cargo run --release -p feedtrack-solver --example fast_design -- -20 0 40`) for the largest
+/// smallest tension over the working range: ±40° offsets and the ring through the centre of mass
+/// keep every cable above about 75 kN there (a level ring 2 m above the centre of mass or ±15°
+/// offsets leave poses that need a push).
 pub const FAST_LIKE_GEOMETRY: FastLikeGeometry = FastLikeGeometry {
     anchor_height_m: -20.0,
     attachment_radius_m: 6.5,
-    attachment_height_m: 2.0,
-    attachment_offset_deg: 30.0,
+    attachment_height_m: 0.0,
+    attachment_offset_deg: 40.0,
 };
 
 /// A FAST-like telescope: the 300 m spherical reflector of FAST (aperture 500 m, focal ratio

@@ -224,13 +224,8 @@ impl Pose {
         }
     }
     pub(crate) fn validate(&self, field: &str) -> Result<()> {
-        for x in self.position_m.iter() {
-            finite(&format!("{field}.position_m"), *x)?;
-        }
-        for x in self.orientation.coords.iter() {
-            finite(&format!("{field}.orientation"), *x)?;
-        }
-        Ok(())
+        check_finite(field, "position_m", self.position_m.as_slice())?;
+        check_finite(field, "orientation", self.orientation.coords.as_slice())
     }
 }
 
@@ -258,11 +253,21 @@ impl Motion {
                 &self.angular_acceleration_rad_s2,
             ),
         ] {
-            for x in v.iter() {
-                finite(&format!("{field}.{name}"), *x)?;
-            }
+            check_finite(field, name, v.as_slice())?;
         }
         Ok(())
+    }
+}
+
+/// Checks that all `values` are finite, naming `field.name` only when one is not (no
+/// allocation on the hot path).
+fn check_finite(field: &str, name: &str, values: &[f64]) -> Result<()> {
+    match values.iter().find(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(x) => Err(SolverError::invalid(
+            format!("{field}.{name}"),
+            format!("must be a finite number, got {x}"),
+        )),
     }
 }
 
