@@ -352,7 +352,7 @@ impl ForwardSolver {
                 a.fixed_view_mut::<3, 3>(3, 3)
                     .copy_from(&Matrix3::identity());
             }
-            let Some(dq) = a.lu().solve(&rhs) else {
+            let Some(dq) = crate::linalg::solve6(&a, &rhs) else {
                 return Err(SolverError::NoConvergence {
                     reason: "the equilibrium is singular (the cables cannot hold some motion \
                              of the body)"

@@ -234,7 +234,7 @@ impl InverseSolver {
             a.set_column(k, &col);
             rhs += column(dof, &half_weight, &g.lever);
         }
-        let h = a.lu().solve(&rhs).ok_or_else(|| SolverError::NoConvergence {
+        let h = crate::linalg::solve6(&a, &rhs).ok_or_else(|| SolverError::NoConvergence {
             reason: "the equilibrium matrix is singular at this pose (the cables cannot resist \
                      some motion of the body)"
                 .into(),
@@ -360,7 +360,7 @@ impl InverseSolver {
                 a.set_column(k, &column(dof, &dir, &g.lever));
                 rhs -= column(dof, &(Vector3::z() * cv[k]), &g.lever);
             }
-            let Some(dh) = a.lu().solve(&rhs) else {
+            let Some(dh) = crate::linalg::solve6(&a, &rhs) else {
                 return Err(SolverError::NoConvergence {
                     reason: "the equilibrium matrix is singular at this pose (the cables cannot \
                              resist some motion of the body)"
@@ -376,7 +376,7 @@ impl InverseSolver {
                 let d = dh[k];
                 rel = rel
                     .max(d.abs() / h)
-                    .max((cv[k] + dvdh[k] * d).abs() / h.hypot(v))
+                    .max((cv[k] + dvdh[k] * d).abs() / (h * h + v * v).sqrt())
                     .max((cl0[k] + dldh[k] * d).abs() / l);
             }
             if rel < STEP_TOL {

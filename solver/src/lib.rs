@@ -29,6 +29,7 @@ pub mod cable;
 pub mod error;
 pub mod forward;
 pub mod inverse;
+mod linalg;
 pub mod paper;
 pub mod presets;
 pub mod rotation;

@@ -316,7 +316,7 @@ pub(crate) fn cable_geometry(system: &System, pose: &Pose, k: usize) -> CableGeo
     };
     let p = pose.position_m + lever;
     let d = c.anchor_m - p;
-    let span = d.x.hypot(d.y);
+    let span = (d.x * d.x + d.y * d.y).sqrt();
     let u = if span > 0.0 {
         Vector3::new(d.x / span, d.y / span, 0.0)
     } else {

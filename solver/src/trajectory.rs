@@ -11,7 +11,10 @@
 //!   (a sidereal-rate sweep), derivatives by central differences of the pose law.
 //!
 //! [`TrajectoryRun`] solves sample after sample warm-started and gives each cable's winch speed
-//! `dL0/dt` by central differences of the solved lengths (one-sided at the ends).
+//! `dL0/dt` by second-order differences of the solved lengths (central inside, three-point
+//! one-sided at the ends and next to unsolvable samples).
+
+use std::collections::VecDeque;
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -405,17 +408,18 @@ pub struct Sample {
     pub motion: Motion,
     /// The inverse solution, or why there is none at this sample.
     pub result: std::result::Result<Solution, SolverError>,
-    /// Each cable's `dL0/dt`, m/s (central differences; `None` where neighbours failed).
+    /// Each cable's `dL0/dt`, m/s (second-order differences; `None` where no neighbour was solved).
     pub length_rates_m_s: Option<Vec<f64>>,
 }
 
-/// Solves a trajectory sample by sample (an iterator; nothing is held but one sample ahead).
+/// Solves a trajectory sample by sample (an iterator holding only a few samples: two behind,
+/// two ahead, for the winch speeds).
 pub struct TrajectoryRun {
     solver: InverseSolver,
     trajectory: Trajectory,
     next: usize,
-    prev: Option<(f64, Option<Vec<f64>>)>,
-    current: Option<Sample>,
+    behind: VecDeque<(f64, Vec<f64>)>,
+    ahead: VecDeque<Sample>,
 }
 
 impl TrajectoryRun {
@@ -423,15 +427,13 @@ impl TrajectoryRun {
     pub fn new(system: System, trajectory: Trajectory) -> Result<Self> {
         trajectory.validate()?;
         let solver = InverseSolver::new(system)?;
-        let mut run = Self {
+        Ok(Self {
             solver,
             trajectory,
             next: 0,
-            prev: None,
-            current: None,
-        };
-        run.current = run.solve_next();
-        Ok(run)
+            behind: VecDeque::new(),
+            ahead: VecDeque::new(),
+        })
     }
 
     /// Number of samples in all.
@@ -470,36 +472,70 @@ fn lengths(s: &Sample) -> Option<Vec<f64>> {
     s.result.as_ref().ok().map(|r| r.unstretched_lengths_m())
 }
 
+/// Derivative at `t` of the parabola through three points (second order, any spacing).
+fn derivative3(t: f64, p: [(f64, &[f64]); 3]) -> Vec<f64> {
+    let [(ta, fa), (tb, fb), (tc, fc)] = p;
+    let ca = (2.0 * t - tb - tc) / ((ta - tb) * (ta - tc));
+    let cb = (2.0 * t - ta - tc) / ((tb - ta) * (tb - tc));
+    let cc = (2.0 * t - ta - tb) / ((tc - ta) * (tc - tb));
+    (0..fa.len())
+        .map(|i| ca * fa[i] + cb * fb[i] + cc * fc[i])
+        .collect()
+}
+
 impl Iterator for TrajectoryRun {
     type Item = Sample;
 
     fn next(&mut self) -> Option<Sample> {
-        let mut cur = self.current.take()?;
-        let ahead = self.solve_next();
-        let here = lengths(&cur);
-        let next_l = ahead.as_ref().map(|s| (s.t_s, lengths(s)));
-        let rate = |a: &(f64, Option<Vec<f64>>), b: &(f64, Option<Vec<f64>>)| match (&a.1, &b.1)
-        {
-            (Some(x), Some(y)) if b.0 > a.0 => Some(
-                x.iter()
-                    .zip(y)
-                    .map(|(p, q)| (q - p) / (b.0 - a.0))
-                    .collect::<Vec<f64>>(),
-            ),
-            _ => None,
-        };
-        let here_t = (cur.t_s, here.clone());
-        let prev = self.prev.as_ref().filter(|p| p.1.is_some());
-        let nxt = next_l.as_ref().filter(|n| n.1.is_some());
-        cur.length_rates_m_s = match (here.is_some(), prev, nxt) {
-            (false, _, _) => None,
-            (true, Some(p), Some(n)) => rate(p, n),
-            (true, None, Some(n)) => rate(&here_t, n),
-            (true, Some(p), None) => rate(p, &here_t),
-            (true, None, None) => None,
-        };
-        self.prev = Some(here_t);
-        self.current = ahead;
+        while self.ahead.len() < 3 {
+            match self.solve_next() {
+                Some(s) => self.ahead.push_back(s),
+                None => break,
+            }
+        }
+        let mut cur = self.ahead.pop_front()?;
+        if let Some(here) = lengths(&cur) {
+            // Neighbours that were solved: up to two behind and two ahead.
+            let back: Vec<(f64, &[f64])> = self
+                .behind
+                .iter()
+                .rev()
+                .map(|(t, l)| (*t, l.as_slice()))
+                .collect();
+            let fwd_l: Vec<(f64, Vec<f64>)> = self
+                .ahead
+                .iter()
+                .take(2)
+                .map_while(|s| lengths(s).map(|l| (s.t_s, l)))
+                .collect();
+            let fwd: Vec<(f64, &[f64])> = fwd_l.iter().map(|(t, l)| (*t, l.as_slice())).collect();
+            let h = (cur.t_s, here.as_slice());
+            cur.length_rates_m_s = match (back.len(), fwd.len()) {
+                (b, f) if b >= 1 && f >= 1 => Some(derivative3(cur.t_s, [back[0], h, fwd[0]])),
+                (_, 2) => Some(derivative3(cur.t_s, [h, fwd[0], fwd[1]])),
+                (2, _) => Some(derivative3(cur.t_s, [back[1], back[0], h])),
+                (_, 1) => Some(
+                    here.iter()
+                        .zip(fwd[0].1)
+                        .map(|(a, b)| (b - a) / (fwd[0].0 - cur.t_s))
+                        .collect(),
+                ),
+                (1, _) => Some(
+                    here.iter()
+                        .zip(back[0].1)
+                        .map(|(a, b)| (a - b) / (cur.t_s - back[0].0))
+                        .collect(),
+                ),
+                _ => None,
+            };
+            self.behind.push_back((cur.t_s, here));
+            if self.behind.len() > 2 {
+                self.behind.pop_front();
+            }
+        } else {
+            // A failed sample breaks the chain: no differences across it.
+            self.behind.clear();
+        }
         Some(cur)
     }
 }
