@@ -141,10 +141,18 @@ fn solve_one(kind: Kind, value: Value, prefix: &str) -> Result<Value, ApiError> 
         v.map_err(|e| ApiError::MalformedJson(format!("cannot encode the answer: {e}")))
     };
     match kind {
-        Kind::Cable => to_value(serde_json::to_value(api::cable(&api::from_value(value, prefix)?)?)),
-        Kind::Inverse => to_value(serde_json::to_value(api::inverse(&api::from_value(value, prefix)?)?)),
-        Kind::Forward => to_value(serde_json::to_value(api::forward(&api::from_value(value, prefix)?)?)),
-        Kind::Trajectory => to_value(serde_json::to_value(api::trajectory(&api::from_value(value, prefix)?)?)),
+        Kind::Cable => to_value(serde_json::to_value(api::cable(&api::from_value(
+            value, prefix,
+        )?)?)),
+        Kind::Inverse => to_value(serde_json::to_value(api::inverse(&api::from_value(
+            value, prefix,
+        )?)?)),
+        Kind::Forward => to_value(serde_json::to_value(api::forward(&api::from_value(
+            value, prefix,
+        )?)?)),
+        Kind::Trajectory => to_value(serde_json::to_value(api::trajectory(&api::from_value(
+            value, prefix,
+        )?)?)),
     }
 }
 

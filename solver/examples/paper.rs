@@ -1,3 +1,6 @@
 fn main() {
-    print!("{}", feedtrack_solver::paper::report(&feedtrack_solver::paper::reproduce().unwrap()));
+    print!(
+        "{}",
+        feedtrack_solver::paper::report(&feedtrack_solver::paper::reproduce().unwrap())
+    );
 }

@@ -104,9 +104,12 @@ impl ApiError {
     pub fn body(&self) -> ErrorBody {
         let (code, message, field, cables) = match self {
             ApiError::MalformedJson(m) => ("malformed_json".into(), m.clone(), None, None),
-            ApiError::Shape { field, message } => {
-                ("invalid_request".into(), message.clone(), field.clone(), None)
-            }
+            ApiError::Shape { field, message } => (
+                "invalid_request".into(),
+                message.clone(),
+                field.clone(),
+                None,
+            ),
             ApiError::TooManySamples { requested, limit } => (
                 "too_many_samples".into(),
                 format!(
@@ -151,7 +154,10 @@ pub fn parse<T: DeserializeOwned>(text: &[u8]) -> Result<T, ApiError> {
 }
 
 /// Converts an already-parsed JSON value to a request; `prefix` is prepended to field paths.
-pub fn from_value<T: DeserializeOwned>(value: serde_json::Value, prefix: &str) -> Result<T, ApiError> {
+pub fn from_value<T: DeserializeOwned>(
+    value: serde_json::Value,
+    prefix: &str,
+) -> Result<T, ApiError> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let field = match (prefix.is_empty(), path.as_str()) {
@@ -368,7 +374,7 @@ impl SystemJson {
                 height_m: s.height_m,
             }),
             home_pose: match &self.home_pose {
-                Some(p) => Some(p.to_pose().map_err(|e| prefixed(e, "system."))?),
+                Some(p) => Some(p.to_pose().map_err(|e| prefixed(e, "system.home_pose."))?),
                 None => None,
             },
             assumptions: self.assumptions.clone(),
@@ -524,6 +530,27 @@ impl PoseJson {
 impl OrientationJson {
     fn to_quaternion(&self) -> Result<UnitQuaternion<f64>, SolverError> {
         match (&self.quaternion_wxyz, &self.axis, &self.angle_deg) {
+            (Some(_), Some(_), Some(_)) => {
+                // All three (as in our answers): they must describe the same rotation.
+                let a = OrientationJson {
+                    axis: None,
+                    angle_deg: None,
+                    ..self.clone()
+                }
+                .to_quaternion()?;
+                let b = OrientationJson {
+                    quaternion_wxyz: None,
+                    ..self.clone()
+                }
+                .to_quaternion()?;
+                if a.angle_to(&b) > 1e-6 {
+                    return Err(SolverError::invalid(
+                        "orientation",
+                        "quaternion_wxyz and axis/angle_deg describe different rotations",
+                    ));
+                }
+                Ok(a)
+            }
             (Some(q), None, None) => {
                 for x in q {
                     crate::error::finite("orientation.quaternion_wxyz", *x)?;
@@ -1113,9 +1140,7 @@ impl TrajectoryJson {
                 duration_s: *duration_s,
                 step_s: *step_s,
                 orientation: match orientation {
-                    Some(o) => o
-                        .to_quaternion()
-                        .map_err(|e| prefixed(e, "trajectory."))?,
+                    Some(o) => o.to_quaternion().map_err(|e| prefixed(e, "trajectory."))?,
                     None => UnitQuaternion::identity(),
                 },
             },
@@ -1196,7 +1221,12 @@ impl TrajectoryJson {
                 duration_s: *duration_s,
                 step_s: *step_s,
                 orientation: Some(OrientationJson {
-                    quaternion_wxyz: Some([orientation.w, orientation.i, orientation.j, orientation.k]),
+                    quaternion_wxyz: Some([
+                        orientation.w,
+                        orientation.i,
+                        orientation.j,
+                        orientation.k,
+                    ]),
                     ..Default::default()
                 }),
             },

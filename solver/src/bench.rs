@@ -127,7 +127,7 @@ pub fn run_case(name: &str, budget_s: f64, clock: &mut dyn FnMut() -> f64) -> Re
             Box::new(move |batch| {
                 let mut it = 0;
                 for _ in 0..batch {
-                    if k % samples.len() == 0 {
+                    if k.is_multiple_of(samples.len()) {
                         solver.reset();
                     }
                     let (pose, motion) = &samples[k % samples.len()];
@@ -149,7 +149,7 @@ pub fn run_case(name: &str, budget_s: f64, clock: &mut dyn FnMut() -> f64) -> Re
             Box::new(move |batch| {
                 let mut it = 0;
                 for _ in 0..batch {
-                    if k % lengths.len() == 0 {
+                    if k.is_multiple_of(lengths.len()) {
                         fwd.reset();
                         fwd.solve(&lengths[0], Some(&samples[0].0))?;
                     }

@@ -31,7 +31,9 @@ pub enum SolverError {
         cables: Vec<(usize, f64)>,
     },
     /// Newton's method did not reach an equilibrium.
-    #[error("no equilibrium found: {reason} (residual {residual:.3e} after {iterations} iterations)")]
+    #[error(
+        "no equilibrium found: {reason} (residual {residual:.3e} after {iterations} iterations)"
+    )]
     NoConvergence {
         /// What happened.
         reason: String,

@@ -85,12 +85,10 @@ impl ForwardSolver {
             p.validate("initial_pose")?;
         }
         // Warm start.
-        if initial_pose.is_none() {
-            if let Some((pose, hv)) = self.warm.take() {
-                let mut st = State { pose, hv };
-                if let Ok(it) = self.newton(&mut st, lengths_m) {
-                    return Ok(self.finish(st, lengths_m, it));
-                }
+        if let (None, Some((pose, hv))) = (initial_pose, self.warm.take()) {
+            let mut st = State { pose, hv };
+            if let Ok(it) = self.newton(&mut st, lengths_m) {
+                return Ok(self.finish(st, lengths_m, it));
             }
         }
         let start = initial_pose
@@ -153,39 +151,36 @@ impl ForwardSolver {
 
     /// Cable forces at the start pose, and the lengths the continuation starts from.
     fn start_state(&self, start: &Pose, lengths_m: &[f64]) -> Result<(State, Vec<f64>)> {
-        if self.system.cables.len() == self.system.body.dof() {
-            if let Ok(sol) = InverseSolver::new(self.system.clone())
+        if self.system.cables.len() == self.system.body.dof()
+            && let Ok(sol) = InverseSolver::new(self.system.clone())
                 .and_then(|mut s| s.solve(start, &Motion::default()))
-            {
-                let hv = sol
-                    .cables
-                    .iter()
-                    .map(|c| (c.cable.horizontal_tension_n, c.cable.vertical_force_body_n))
-                    .collect();
-                return Ok((
-                    State {
-                        pose: start.clone(),
-                        hv,
-                    },
-                    sol.unstretched_lengths_m(),
-                ));
-            }
+        {
+            let hv = sol
+                .cables
+                .iter()
+                .map(|c| (c.cable.horizontal_tension_n, c.cable.vertical_force_body_n))
+                .collect();
+            return Ok((
+                State {
+                    pose: start.clone(),
+                    hv,
+                },
+                sol.unstretched_lengths_m(),
+            ));
         }
         // Each cable on its own at the start geometry with its requested length.
         let mut hv = Vec::with_capacity(lengths_m.len());
         for (k, &l) in lengths_m.iter().enumerate() {
             let g = cable_geometry(&self.system, start, k);
             let c = solve_from_length(g.span, g.rise, &self.system.cables[k].params, l, None)
-                .map_err(|e| {
-                    SolverError::NoConvergence {
-                        reason: format!(
-                            "cannot start from the given pose ({}); give an initial_pose nearer \
+                .map_err(|e| SolverError::NoConvergence {
+                    reason: format!(
+                        "cannot start from the given pose ({}); give an initial_pose nearer \
                              the solution",
-                            e.for_cable(k)
-                        ),
-                        residual: f64::NAN,
-                        iterations: 0,
-                    }
+                        e.for_cable(k)
+                    ),
+                    residual: f64::NAN,
+                    iterations: 0,
                 })?;
             hv.push((
                 c.horizontal_tension_n.max(1e-3 * self.system.force_scale()),
@@ -327,7 +322,8 @@ impl ForwardSolver {
                 );
                 let rx = g.lever.cross_matrix();
                 let mut jp = SMatrix::<f64, 3, 6>::zeros();
-                jp.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
+                jp.fixed_view_mut::<3, 3>(0, 0)
+                    .copy_from(&Matrix3::identity());
                 if dof == 6 {
                     jp.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-rx));
                 }
@@ -397,14 +393,14 @@ impl ForwardSolver {
                         .map(|(&(h, v), &(dh, dv))| (h + alpha * dh, v + alpha * dv))
                         .collect(),
                 };
-                if let Ok(e2) = self.evaluate(&trial, lengths) {
-                    if e2.merit.is_finite() && (e2.merit < ev.merit * (1.0 - 1e-4 * alpha) || e2.done)
-                    {
-                        *st = trial;
-                        ev = e2;
-                        accepted = true;
-                        break;
-                    }
+                if let Ok(e2) = self.evaluate(&trial, lengths)
+                    && e2.merit.is_finite()
+                    && (e2.merit < ev.merit * (1.0 - 1e-4 * alpha) || e2.done)
+                {
+                    *st = trial;
+                    ev = e2;
+                    accepted = true;
+                    break;
                 }
                 alpha *= 0.5;
             }

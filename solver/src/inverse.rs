@@ -31,6 +31,9 @@ pub(crate) const TOL: f64 = 1e-11;
 /// order of its square.
 pub(crate) const STEP_TOL: f64 = 1e-9;
 
+/// `(H, V, L0)` of one cable.
+pub(crate) type CableState = (f64, f64, f64);
+
 type M6 = SMatrix<f64, 6, 6>;
 type V6 = SVector<f64, 6>;
 
@@ -38,9 +41,9 @@ type V6 = SVector<f64, 6>;
 #[derive(Debug, Clone)]
 pub struct InverseSolver {
     system: System,
-    /// The last two solutions and their poses (for the warm start and the secant predictor).
-    history: [(Vec<(f64, f64, f64)>, Pose); 2],
-    /// How many entries of `history` are valid (0, 1 or 2); `history[0]` is the latest.
+    /// The last three solutions and their poses (for the warm start and the predictor).
+    history: [(Vec<CableState>, Pose); 3],
+    /// How many entries of `history` are valid (0…3); `history[0]` is the latest.
     history_len: usize,
     lever_scale: f64,
     geo: Vec<CableGeometry>,
@@ -84,7 +87,7 @@ impl InverseSolver {
         let blank = (vec![(0.0, 0.0, 0.0); n], Pose::at(Vector3::zeros()));
         Ok(Self {
             system,
-            history: [blank.clone(), blank],
+            history: [blank.clone(), blank.clone(), blank],
             history_len: 0,
             lever_scale,
             geo: Vec::with_capacity(n),
@@ -105,46 +108,64 @@ impl InverseSolver {
         self.history_len = 0;
     }
 
-    /// Warm start: the last solution, moved along the secant of the last two when the new pose
-    /// continues their motion (`s_k ≈ s_{k−1} + λ (s_{k−1} − s_{k−2})`, λ from the poses).
+    /// Warm start: the last solutions extrapolated to the new pose. The pose-space distances
+    /// between the last poses parametrise a quadratic (three solutions) or linear (two)
+    /// Lagrange extrapolation, used only when the new pose continues their motion roughly in
+    /// the same direction and at a similar pace; otherwise the last solution as it is.
     fn predict(&mut self, pose: &Pose) {
-        let (last, last_pose) = &self.history[0];
-        self.state.copy_from_slice(last);
+        self.state.copy_from_slice(&self.history[0].0);
         if self.history_len < 2 {
             return;
         }
-        let (older, older_pose) = &self.history[1];
         let diff = |a: &Pose, b: &Pose| {
             let dp = a.position_m - b.position_m;
             let dr = (a.orientation * b.orientation.inverse()).scaled_axis() * self.lever_scale;
             V6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
         };
-        let d_old = diff(last_pose, older_pose);
-        let d_new = diff(pose, last_pose);
-        let n_old = d_old.norm_squared();
-        if n_old == 0.0 {
+        let d1 = diff(&self.history[0].1, &self.history[1].1);
+        let d_new = diff(pose, &self.history[0].1);
+        let a = d1.norm();
+        if a == 0.0 {
             return;
         }
-        let lam = d_new.dot(&d_old) / n_old;
-        // Only when the motion goes on roughly in the same direction and at a similar pace.
-        if !(0.0..=4.0).contains(&lam) || (d_new - d_old * lam).norm() > 0.5 * d_new.norm() {
+        let t = d_new.dot(&d1) / a;
+        if !(0.0..=4.0 * a).contains(&t) || (d_new - d1 * (t / a)).norm() > 0.5 * d_new.norm() {
             return;
         }
+        // Nodes along the path: latest at 0, the one before at −a, the one before that at −a−b.
+        let weights = if self.history_len >= 3 {
+            let d2 = diff(&self.history[1].1, &self.history[2].1);
+            let b = d2.norm();
+            if b > 0.0 && d2.dot(&d1) > 0.5 * a * b {
+                let (x0, x1, x2) = (0.0, -a, -a - b);
+                [
+                    (t - x1) * (t - x2) / ((x0 - x1) * (x0 - x2)),
+                    (t - x0) * (t - x2) / ((x1 - x0) * (x1 - x2)),
+                    (t - x0) * (t - x1) / ((x2 - x0) * (x2 - x1)),
+                ]
+            } else {
+                [1.0 + t / a, -t / a, 0.0]
+            }
+        } else {
+            [1.0 + t / a, -t / a, 0.0]
+        };
         for (k, s) in self.state.iter_mut().enumerate() {
-            let (a, b) = (last[k], older[k]);
-            *s = (
-                a.0 + lam * (a.0 - b.0),
-                a.1 + lam * (a.1 - b.1),
-                a.2 + lam * (a.2 - b.2),
-            );
+            let mut acc = (0.0, 0.0, 0.0);
+            for (j, wj) in weights.iter().enumerate() {
+                if *wj != 0.0 {
+                    let h = self.history[j].0[k];
+                    acc = (acc.0 + wj * h.0, acc.1 + wj * h.1, acc.2 + wj * h.2);
+                }
+            }
+            *s = acc;
         }
     }
 
     fn remember(&mut self, pose: &Pose) {
-        self.history.swap(0, 1);
+        self.history.rotate_right(1);
         self.history[0].0.copy_from_slice(&self.state);
         self.history[0].1 = pose.clone();
-        self.history_len = (self.history_len + 1).min(2);
+        self.history_len = (self.history_len + 1).min(3);
     }
 
     /// Solves at `pose` with `motion`, warm from the previous call when there was one.
@@ -453,7 +474,11 @@ impl InverseSolver {
 /// for a point mass; the unused rows are left for the identity block).
 #[inline]
 pub(crate) fn column(dof: usize, f: &Vector3<f64>, r: &Vector3<f64>) -> V6 {
-    let m = if dof == 6 { r.cross(f) } else { Vector3::zeros() };
+    let m = if dof == 6 {
+        r.cross(f)
+    } else {
+        Vector3::zeros()
+    };
     V6::new(f.x, f.y, f.z, m.x, m.y, m.z)
 }
 

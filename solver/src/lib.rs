@@ -23,6 +23,8 @@
 //! The physics and its edge cases are described in `docs/physics.md`; `ARCHITECTURE.md` maps each
 //! formula to its file.
 #![warn(missing_docs)]
+// Numeric kernels index several parallel arrays by cable; iterator chains would hide that.
+#![allow(clippy::needless_range_loop)]
 
 pub mod bench;
 pub mod cable;

@@ -213,7 +213,8 @@ pub fn fast_like_with(geo: FastLikeGeometry) -> Preset {
         ],
     };
     // A tracking arc at the sidereal rate on the focal sphere: zenith 0 → 20° toward the south.
-    let default_trajectory = Trajectory::focal_arc(&system, 180.0, 0.0, 20.0, 3600.0 * 20.0 / 15.0, 10.0);
+    let default_trajectory =
+        Trajectory::focal_arc(&system, 180.0, 0.0, 20.0, 3600.0 * 20.0 / 15.0, 10.0);
     Preset {
         system,
         default_trajectory,

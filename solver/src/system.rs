@@ -125,7 +125,10 @@ impl System {
             }
         }
         if self.cables.is_empty() {
-            return Err(SolverError::invalid("cables", "at least one cable is needed"));
+            return Err(SolverError::invalid(
+                "cables",
+                "at least one cable is needed",
+            ));
         }
         for (k, c) in self.cables.iter().enumerate() {
             let f = |name: &str| format!("cables[{k}].{name}");
@@ -154,10 +157,7 @@ impl System {
             positive("reflector.aperture_m", r.aperture_m)?;
             positive("reflector.focal_ratio", r.focal_ratio)?;
             if r.focal_ratio >= 1.0 {
-                return Err(SolverError::invalid(
-                    "reflector.focal_ratio",
-                    "must be < 1",
-                ));
+                return Err(SolverError::invalid("reflector.focal_ratio", "must be < 1"));
             }
             positive("reflector.max_zenith_deg", r.max_zenith_deg)?;
             finite("reflector.max_tilt_deg", r.max_tilt_deg)?;

@@ -141,7 +141,10 @@ impl Trajectory {
             }
             Trajectory::Samples { samples } => {
                 if samples.is_empty() {
-                    return Err(SolverError::invalid(f("samples"), "needs at least one sample"));
+                    return Err(SolverError::invalid(
+                        f("samples"),
+                        "needs at least one sample",
+                    ));
                 }
                 check_times(samples, &f("samples"))?;
             }
@@ -173,7 +176,8 @@ impl Trajectory {
                 duration_s, step_s, ..
             } => count(*duration_s, *step_s),
             Trajectory::Waypoints { points, step_s } => {
-                let d = points.last().map_or(0.0, |p| p.t_s) - points.first().map_or(0.0, |p| p.t_s);
+                let d =
+                    points.last().map_or(0.0, |p| p.t_s) - points.first().map_or(0.0, |p| p.t_s);
                 count(d, *step_s)
             }
             Trajectory::Samples { samples } => samples.len(),
@@ -243,10 +247,7 @@ impl Trajectory {
             }
             Trajectory::Waypoints { points, .. } => waypoint_motion(points, t),
             Trajectory::Samples { samples } => {
-                let k = samples
-                    .iter()
-                    .rposition(|s| s.t_s <= t)
-                    .unwrap_or(0);
+                let k = samples.iter().rposition(|s| s.t_s <= t).unwrap_or(0);
                 sampled_motion(samples, k)
             }
             Trajectory::FocalArc {
@@ -274,7 +275,11 @@ fn count(duration_s: f64, step_s: f64) -> usize {
         return 0;
     }
     let n = (duration_s / step_s * (1.0 + 1e-12)).floor();
-    if n >= 1e15 { usize::MAX } else { n as usize + 1 }
+    if n >= 1e15 {
+        usize::MAX
+    } else {
+        n as usize + 1
+    }
 }
 
 fn check_times(points: &[TimedPose], field: &str) -> Result<()> {

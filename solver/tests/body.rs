@@ -1,7 +1,9 @@
 //! A body on N cables: inverse, forward, presets, feasibility, trajectories.
 
 use feedtrack_solver::cable::solve_from_length;
-use feedtrack_solver::presets::{FAST_LIKE_GEOMETRY, fast_like, fast_like_with, focal_pose, paper_3_cable};
+use feedtrack_solver::presets::{
+    FAST_LIKE_GEOMETRY, fast_like, fast_like_with, focal_pose, paper_3_cable,
+};
 use feedtrack_solver::rotation::{paper_rotation, tilt_rad};
 use feedtrack_solver::trajectory::{TimedPose, Trajectory, TrajectoryRun};
 use feedtrack_solver::{
@@ -38,10 +40,13 @@ pub fn balance(sys: &System, s: &Solution) -> (f64, f64) {
 fn check_closures(s: &Solution) {
     for c in &s.cables {
         let k = &c.cable;
-        let again = solve_from_length(k.span_m, k.rise_m, &k.params, k.unstretched_length_m, None)
-            .unwrap();
+        let again =
+            solve_from_length(k.span_m, k.rise_m, &k.params, k.unstretched_length_m, None).unwrap();
         let t = k.tension_max_n();
-        assert!((again.horizontal_tension_n - k.horizontal_tension_n).abs() < 1e-7 * t, "{again:?} vs {k:?}");
+        assert!(
+            (again.horizontal_tension_n - k.horizontal_tension_n).abs() < 1e-7 * t,
+            "{again:?} vs {k:?}"
+        );
         assert!((again.vertical_force_body_n - k.vertical_force_body_n).abs() < 1e-7 * t);
         let wl = k.params.weight_n_per_m * k.unstretched_length_m;
         assert!((k.vertical_force_anchor_n() - k.vertical_force_body_n - wl).abs() < 1e-9 * wl);
@@ -57,7 +62,10 @@ fn paper_rotation_e_gt_equals_nalgebra() {
         (Vector3::new(0.0, 0.0, 1.0), -45.0),
     ] {
         let ours = paper_rotation(axis, f64::to_radians(deg));
-        let q = UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(axis), f64::to_radians(deg));
+        let q = UnitQuaternion::from_axis_angle(
+            &nalgebra::Unit::new_normalize(axis),
+            f64::to_radians(deg),
+        );
         let diff = (ours - q.to_rotation_matrix().matrix()).abs().max();
         assert!(diff < 1e-14, "{axis} {deg}: {diff}");
     }
@@ -80,7 +88,8 @@ fn inverse_with_full_motion_balances_and_closes() {
     check_closures(&s);
     // The inertial load matters: the static answer differs.
     let s0 = solve_inverse(&sys, &pose, &Motion::default()).unwrap();
-    let dh = (s.cables[0].cable.horizontal_tension_n - s0.cables[0].cable.horizontal_tension_n).abs();
+    let dh =
+        (s.cables[0].cable.horizontal_tension_n - s0.cables[0].cable.horizontal_tension_n).abs();
     assert!(dh > 1.0, "{dh}");
 }
 
@@ -95,7 +104,11 @@ fn fast_like_holds_every_pose_of_its_working_range_in_tension() {
     let mut count = 0;
     for az in (0..360).step_by(15) {
         for zen in (0..=40).step_by(5) {
-            let pose = focal_pose(&refl, f64::to_radians(az as f64), f64::to_radians(zen as f64));
+            let pose = focal_pose(
+                &refl,
+                f64::to_radians(az as f64),
+                f64::to_radians(zen as f64),
+            );
             assert!(tilt_rad(&pose.orientation) <= f64::to_radians(14.0) + 1e-12);
             solver.reset();
             let s = solver
@@ -125,7 +138,10 @@ fn fast_like_yaw_is_held_by_the_cables() {
     };
     let a = solve_inverse(&sys, &base, &Motion::default()).unwrap();
     let b = solve_inverse(&sys, &yawed, &Motion::default()).unwrap();
-    let dl: Vec<f64> = a.cables.iter().zip(&b.cables)
+    let dl: Vec<f64> = a
+        .cables
+        .iter()
+        .zip(&b.cables)
         .map(|(x, y)| y.cable.unstretched_length_m - x.cable.unstretched_length_m)
         .collect();
     // Alternating attachments: odd and even cables lengthen and shorten oppositely.
@@ -136,7 +152,9 @@ fn fast_like_yaw_is_held_by_the_cables() {
     geo.attachment_offset_deg = 0.0;
     let radial = fast_like_with(geo).system;
     match solve_inverse(&radial, &base, &Motion::default()) {
-        Err(SolverError::NoConvergence { reason, .. }) => assert!(reason.contains("singular"), "{reason}"),
+        Err(SolverError::NoConvergence { reason, .. }) => {
+            assert!(reason.contains("singular"), "{reason}")
+        }
         other => panic!("{other:?}"),
     }
 }
@@ -145,7 +163,11 @@ fn fast_like_yaw_is_held_by_the_cables() {
 fn pose_needing_a_push_is_infeasible_naming_the_cables() {
     let sys = paper_3_cable().system;
     // Outside the anchors' triangle, beyond anchors 2 and 3: all cables pull toward −x.
-    match solve_inverse(&sys, &Pose::at(Vector3::new(400.0, 0.0, 0.0)), &Motion::default()) {
+    match solve_inverse(
+        &sys,
+        &Pose::at(Vector3::new(400.0, 0.0, 0.0)),
+        &Motion::default(),
+    ) {
         Err(SolverError::Infeasible { cables }) => {
             assert!(!cables.is_empty());
             assert!(cables.iter().all(|(_, t)| *t < 0.0));
@@ -191,7 +213,13 @@ fn tension_limits_are_reported_as_violations() {
 fn forward_of_inverse_is_identity_over_the_working_range_cold() {
     let sys = fast_like().system;
     let refl = sys.reflector.clone().unwrap();
-    for (az, zen) in [(0.0, 0.0), (30.0, 40.0), (135.0, 25.0), (250.0, 40.0), (300.0, 10.0)] {
+    for (az, zen) in [
+        (0.0, 0.0),
+        (30.0, 40.0),
+        (135.0, 25.0),
+        (250.0, 40.0),
+        (300.0, 10.0),
+    ] {
         let pose = focal_pose(&refl, f64::to_radians(az), f64::to_radians(zen));
         let inv = solve_inverse(&sys, &pose, &Motion::default()).unwrap();
         // Cold start from the home pose (zenith), far from the target at 40°.
@@ -206,10 +234,18 @@ fn forward_of_inverse_is_identity_over_the_working_range_cold() {
     }
     // The paper's point mass, cold from its home pose.
     let sys = paper_3_cable().system;
-    for p in [Vector3::new(0.0, 0.0, 0.0), Vector3::new(-25.0, 40.0, -10.0), Vector3::new(60.0, -30.0, 20.0)] {
+    for p in [
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(-25.0, 40.0, -10.0),
+        Vector3::new(60.0, -30.0, 20.0),
+    ] {
         let inv = solve_inverse(&sys, &Pose::at(p), &Motion::default()).unwrap();
         let fwd = solve_forward(&sys, &inv.unstretched_lengths_m(), None).unwrap();
-        assert!((fwd.pose.position_m - p).norm() < 1e-6, "{p}: {}", fwd.pose.position_m);
+        assert!(
+            (fwd.pose.position_m - p).norm() < 1e-6,
+            "{p}: {}",
+            fwd.pose.position_m
+        );
     }
 }
 
@@ -221,7 +257,10 @@ fn forward_warm_follows_a_trajectory() {
     let mut inv = InverseSolver::new(sys).unwrap();
     for k in (0..600).step_by(60) {
         let (_, pose, _) = pre.default_trajectory.sample(k);
-        let l = inv.solve(&pose, &Motion::default()).unwrap().unstretched_lengths_m();
+        let l = inv
+            .solve(&pose, &Motion::default())
+            .unwrap()
+            .unstretched_lengths_m();
         let s = fwd.solve(&l, None).unwrap();
         assert!((s.pose.position_m - pose.position_m).norm() < 1e-6);
     }
@@ -249,7 +288,12 @@ fn forward_without_equilibrium_is_an_error_not_a_panic() {
 fn mirror_symmetry_of_the_paper_example() {
     // θ = 0: the mass on the x axis; cables 2 and 3 are mirror images in y.
     let sys = paper_3_cable().system;
-    let s = solve_inverse(&sys, &Pose::at(Vector3::new(30.0, 0.0, 0.0)), &Motion::default()).unwrap();
+    let s = solve_inverse(
+        &sys,
+        &Pose::at(Vector3::new(30.0, 0.0, 0.0)),
+        &Motion::default(),
+    )
+    .unwrap();
     let (b, c) = (&s.cables[1], &s.cables[2]);
     assert!((b.cable.unstretched_length_m - c.cable.unstretched_length_m).abs() < 1e-9);
     assert!((b.cable.horizontal_tension_n - c.cable.horizontal_tension_n).abs() < 1e-8);
@@ -275,7 +319,12 @@ fn circle_winch_speeds_match_the_derivative_of_the_lengths() {
             let want = (l1[i] - l0[i]) / (2.0 * h);
             // 0.1 s samples: second-order differences, also at the ends.
             let tol = 2e-3;
-            assert!((rates[i] - want).abs() < tol * want.abs().max(0.1), "t {}: {} vs {want}", s.t_s, rates[i]);
+            assert!(
+                (rates[i] - want).abs() < tol * want.abs().max(0.1),
+                "t {}: {} vs {want}",
+                s.t_s,
+                rates[i]
+            );
         }
     }
 }
@@ -288,7 +337,16 @@ fn waypoints_rest_at_waypoints_and_move_smoothly() {
         orientation: UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.1),
     };
     let t = Trajectory::Waypoints {
-        points: vec![TimedPose { t_s: 0.0, pose: a.clone() }, TimedPose { t_s: 100.0, pose: b.clone() }],
+        points: vec![
+            TimedPose {
+                t_s: 0.0,
+                pose: a.clone(),
+            },
+            TimedPose {
+                t_s: 100.0,
+                pose: b.clone(),
+            },
+        ],
         step_s: 1.0,
     };
     t.validate().unwrap();

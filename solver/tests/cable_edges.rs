@@ -28,10 +28,20 @@ fn assert_finite(s: &feedtrack_solver::CableSolution) {
 fn jacobian_matches_finite_differences() {
     let cases = [
         (steel(), 2.0e5, 3.0e4, 320.0),
-        (steel(), 5.0e4, -2.0e4, 310.0),          // lowest point inside the span
-        (CableParams::inextensible(0.98).unwrap(), 2900.0, 370.0, 290.0),
+        (steel(), 5.0e4, -2.0e4, 310.0), // lowest point inside the span
+        (
+            CableParams::inextensible(0.98).unwrap(),
+            2900.0,
+            370.0,
+            290.0,
+        ),
         (CableParams::inextensible(50.0).unwrap(), 10.0, -400.0, 12.0), // deep sag, V < 0 < V1
-        (CableParams::new(3.0, Some(1e6)).unwrap(), 1e4, -1e4 - 1.0, 2.0), // V, V1 both < 0
+        (
+            CableParams::new(3.0, Some(1e6)).unwrap(),
+            1e4,
+            -1e4 - 1.0,
+            2.0,
+        ), // V, V1 both < 0
     ];
     for (p, h, v, l) in cases {
         let c = closure(&p, h, v, l);
@@ -48,8 +58,16 @@ fn jacobian_matches_finite_differences() {
             let fx = (xp - xm) / (2.0 * e);
             let fz = (zp - zm) / (2.0 * e);
             let tol = |a: f64| 1e-6 * a.abs().max(1e-9 * l / h.max(1.0));
-            assert!((c.dx[i] - fx).abs() <= tol(fx) + 1e-12, "dx[{i}] {} vs {fx} at {h},{v},{l}", c.dx[i]);
-            assert!((c.dz[i] - fz).abs() <= tol(fz) + 1e-12, "dz[{i}] {} vs {fz} at {h},{v},{l}", c.dz[i]);
+            assert!(
+                (c.dx[i] - fx).abs() <= tol(fx) + 1e-12,
+                "dx[{i}] {} vs {fx} at {h},{v},{l}",
+                c.dx[i]
+            );
+            assert!(
+                (c.dz[i] - fz).abs() <= tol(fz) + 1e-12,
+                "dz[{i}] {} vs {fz} at {h},{v},{l}",
+                c.dz[i]
+            );
         }
     }
 }
@@ -104,7 +122,10 @@ fn long_light_span_does_not_overflow() {
         let s = solve_from_length(1000.0, 0.0, &p, l0, None).unwrap();
         assert_finite(&s);
         let (rx, rz) = s.closure_residual_m();
-        assert!(rx.abs() < 1e-6 * l0 && rz.abs() < 1e-6 * l0, "{l0}: {rx} {rz}");
+        assert!(
+            rx.abs() < 1e-6 * l0 && rz.abs() < 1e-6 * l0,
+            "{l0}: {rx} {rz}"
+        );
         assert!(s.horizontal_tension_n > 0.0);
         // Symmetric span: half the weight at each end.
         assert!((s.vertical_force_body_n + 0.5 * 100.0 * l0).abs() < 1e-6 * 100.0 * l0);
@@ -121,7 +142,11 @@ fn nearly_taut_stiff_cable_converges() {
     // Steel far stiffer than needed, length just under and just over the chord.
     let p = CableParams::new(1.0, Some(1e12)).unwrap();
     let chord = 300.0f64.hypot(100.0);
-    for l0 in [chord * (1.0 - 1e-6), chord * (1.0 - 1e-9), chord * (1.0 + 1e-9)] {
+    for l0 in [
+        chord * (1.0 - 1e-6),
+        chord * (1.0 - 1e-9),
+        chord * (1.0 + 1e-9),
+    ] {
         let s = solve_from_length(300.0, 100.0, &p, l0, None).unwrap();
         assert_finite(&s);
         let (rx, rz) = s.closure_residual_m();
@@ -151,7 +176,10 @@ fn anchor_below_attachment_with_sag_between() {
     assert!(s.vertical_force_body_n < 0.0);
     let lp = s.lowest_point();
     assert_eq!(lp.location, LowestLocation::Interior);
-    assert!(lp.rise_m < -30.0 && lp.span_m > 0.0 && lp.span_m < 200.0, "{lp:?}");
+    assert!(
+        lp.rise_m < -30.0 && lp.span_m > 0.0 && lp.span_m < 200.0,
+        "{lp:?}"
+    );
     // Lowest point: zero slope, so the vertical tension there vanishes: s* = −V/w.
     assert!((lp.arc_length_m + s.vertical_force_body_n / 88.0).abs() < 1e-9);
     // Taut anchor-below cable: lowest at the anchor.
@@ -169,11 +197,26 @@ fn bad_inputs_are_errors_naming_the_field() {
     let cases: Vec<(Result<_, SolverError>, &str)> = vec![
         (solve_from_length(f64::NAN, 1.0, &p, 10.0, None), "span_m"),
         (solve_from_length(-1.0, 1.0, &p, 10.0, None), "span_m"),
-        (solve_from_length(1.0, f64::INFINITY, &p, 10.0, None), "rise_m"),
-        (solve_from_length(1.0, 1.0, &p, -10.0, None), "unstretched_length_m"),
-        (solve_from_length(1.0, 1.0, &p, 0.0, None), "unstretched_length_m"),
-        (solve_from_horizontal_tension(1.0, 1.0, &p, -5.0), "horizontal_tension_n"),
-        (solve_from_horizontal_tension(1.0, 1.0, &p, f64::NAN), "horizontal_tension_n"),
+        (
+            solve_from_length(1.0, f64::INFINITY, &p, 10.0, None),
+            "rise_m",
+        ),
+        (
+            solve_from_length(1.0, 1.0, &p, -10.0, None),
+            "unstretched_length_m",
+        ),
+        (
+            solve_from_length(1.0, 1.0, &p, 0.0, None),
+            "unstretched_length_m",
+        ),
+        (
+            solve_from_horizontal_tension(1.0, 1.0, &p, -5.0),
+            "horizontal_tension_n",
+        ),
+        (
+            solve_from_horizontal_tension(1.0, 1.0, &p, f64::NAN),
+            "horizontal_tension_n",
+        ),
     ];
     for (r, field) in cases {
         match r {
@@ -199,9 +242,16 @@ fn bad_inputs_are_errors_naming_the_field() {
 #[test]
 fn anchor_vertical_force_is_body_force_plus_cable_weight() {
     let p = steel();
-    for (x, z, l) in [(300.0, 120.0, 330.0), (150.0, -40.0, 200.0), (10.0, 5.0, 40.0)] {
+    for (x, z, l) in [
+        (300.0, 120.0, 330.0),
+        (150.0, -40.0, 200.0),
+        (10.0, 5.0, 40.0),
+    ] {
         let s = solve_from_length(x, z, &p, l, None).unwrap();
-        assert!((s.vertical_force_anchor_n() - s.vertical_force_body_n - 88.0 * l).abs() < 1e-9 * 88.0 * l);
+        assert!(
+            (s.vertical_force_anchor_n() - s.vertical_force_body_n - 88.0 * l).abs()
+                < 1e-9 * 88.0 * l
+        );
     }
 }
 

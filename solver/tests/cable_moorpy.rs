@@ -18,11 +18,8 @@ fn all_moorpy_cases_from_length_within_1e_6() {
     assert_eq!(cases.len(), 120);
     let mut worst: f64 = 0.0;
     for (i, c) in cases.iter().enumerate() {
-        let p = CableParams::new(
-            c["weight_n_per_m"].as_f64().unwrap(),
-            c["ea_n"].as_f64(),
-        )
-        .unwrap();
+        let p =
+            CableParams::new(c["weight_n_per_m"].as_f64().unwrap(), c["ea_n"].as_f64()).unwrap();
         let s = solve_from_length(
             c["span_m"].as_f64().unwrap(),
             c["rise_m"].as_f64().unwrap(),
@@ -52,11 +49,8 @@ fn all_moorpy_cases_from_length_within_1e_6() {
 #[test]
 fn all_moorpy_cases_from_horizontal_tension_within_1e_6() {
     for (i, c) in cases().iter().enumerate() {
-        let p = CableParams::new(
-            c["weight_n_per_m"].as_f64().unwrap(),
-            c["ea_n"].as_f64(),
-        )
-        .unwrap();
+        let p =
+            CableParams::new(c["weight_n_per_m"].as_f64().unwrap(), c["ea_n"].as_f64()).unwrap();
         let s = solve_from_horizontal_tension(
             c["span_m"].as_f64().unwrap(),
             c["rise_m"].as_f64().unwrap(),
@@ -66,8 +60,14 @@ fn all_moorpy_cases_from_horizontal_tension_within_1e_6() {
         .unwrap_or_else(|e| panic!("case {i}: {e}"));
         let l = c["unstretched_length_m"].as_f64().unwrap();
         let vb = c["v_body_n"].as_f64().unwrap();
-        let t = c["h_n"].as_f64().unwrap().hypot(c["v_anchor_n"].as_f64().unwrap());
+        let t = c["h_n"]
+            .as_f64()
+            .unwrap()
+            .hypot(c["v_anchor_n"].as_f64().unwrap());
         assert!(rel(s.unstretched_length_m, l) < 1e-6, "case {i}: {s:?}");
-        assert!((s.vertical_force_body_n - vb).abs() / t < 1e-6, "case {i}: {s:?}");
+        assert!(
+            (s.vertical_force_body_n - vb).abs() / t < 1e-6,
+            "case {i}: {s:?}"
+        );
     }
 }

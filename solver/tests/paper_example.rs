@@ -12,8 +12,18 @@ fn lengths_and_angles_match_table1() {
             let c = &row.ours.cables[i];
             let dl = c.cable.unstretched_length_m - TABLE1.l_m[k][i];
             let da = angle_diff_deg(c.azimuth_deg(), TABLE1.alpha_deg[k][i]);
-            assert!(dl.abs() <= 0.15, "θ={} cable {}: ΔL = {dl}", row.theta_deg, i + 1);
-            assert!(da.abs() <= 0.01, "θ={} cable {}: Δα = {da}", row.theta_deg, i + 1);
+            assert!(
+                dl.abs() <= 0.15,
+                "θ={} cable {}: ΔL = {dl}",
+                row.theta_deg,
+                i + 1
+            );
+            assert!(
+                da.abs() <= 0.01,
+                "θ={} cable {}: Δα = {da}",
+                row.theta_deg,
+                i + 1
+            );
         }
     }
 }
@@ -37,7 +47,12 @@ fn forces_match_reference_centripetal_within_1e_6() {
             for (ours, key) in pairs {
                 let want = r[key][i].as_f64().unwrap();
                 let tol = 1e-6 * want.abs();
-                assert!((ours - want).abs() <= tol, "θ={} cable {} {key}: {ours} vs {want}", row.theta_deg, i + 1);
+                assert!(
+                    (ours - want).abs() <= tol,
+                    "θ={} cable {} {key}: {ours} vs {want}",
+                    row.theta_deg,
+                    i + 1
+                );
             }
             let az = r["azimuth_deg"][i].as_f64().unwrap();
             assert!(angle_diff_deg(row.ours.cables[i].azimuth_deg(), az).abs() < 1e-4);
