@@ -44,8 +44,8 @@ enum Command {
         /// Read the request from this file instead of stdin.
         #[arg(long, short)]
         input: Option<PathBuf>,
-        /// Output format for trajectories: one JSON document, NDJSON (one sample per line, written
-        /// as solved) or CSV (one row per sample and cable).
+        /// Output format for trajectories: one JSON document, NDJSON (one sample per line) or CSV
+        /// (one row per sample and cable); all are written as the samples are solved.
         #[arg(long, value_enum, default_value_t = Format::Json)]
         format: Format,
         /// Pretty-print JSON.
@@ -174,15 +174,16 @@ fn solve(kind: Kind, input: Option<PathBuf>, format: Format, pretty: bool) -> Ex
             return ExitCode::from(2);
         }
     };
-    if format != Format::Json {
-        if !matches!(kind, Kind::Trajectory) || value.is_array() {
-            print_error(&ApiError::Shape {
-                field: None,
-                message: "--format ndjson|csv is for one trajectory request".into(),
-            });
-            return ExitCode::from(2);
-        }
+    if matches!(kind, Kind::Trajectory) && !value.is_array() && !pretty {
         return stream_trajectory(value, format);
+    }
+    if format != Format::Json {
+        print_error(&ApiError::Shape {
+            field: None,
+            message: "--format ndjson|csv is for one trajectory request (not an array, not --pretty)"
+                .into(),
+        });
+        return ExitCode::from(2);
     }
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
@@ -236,21 +237,17 @@ fn stream_trajectory(value: Value, format: Format) -> ExitCode {
             return ExitCode::from(1);
         }
     };
+    let format = match format {
+        Format::Json => api::TrajectoryFormat::Json,
+        Format::Ndjson => api::TrajectoryFormat::Ndjson,
+        Format::Csv => api::TrajectoryFormat::Csv,
+    };
     let stdout = std::io::stdout();
-    let mut out = std::io::BufWriter::new(stdout.lock());
-    if format == Format::Csv {
-        let _ = writeln!(out, "{}", api::CSV_HEADER);
-    }
-    for s in stream {
-        let r = match format {
-            Format::Csv => out.write_all(api::csv_rows(&s).as_bytes()),
-            _ => writeln!(out, "{}", to_json(&s, false)),
-        };
-        if r.is_err() {
-            // Reader went away (e.g. `| head`): stop quietly.
-            return ExitCode::SUCCESS;
-        }
-    }
+    let mut out = stdout.lock();
+    // Written as solved, in 64 KiB pieces; stops quietly if the reader goes away (`| head`).
+    api::write_trajectory(stream, format, 64 * 1024, &mut |chunk| {
+        out.write_all(&chunk).is_ok()
+    });
     let _ = out.flush();
     ExitCode::SUCCESS
 }

@@ -1267,45 +1267,114 @@ pub struct TrajectoryRequest {
     pub system: Option<SystemJson>,
     /// The trajectory with its sampling.
     pub trajectory: TrajectoryJson,
-    /// Curve points per cable and sample (0 = none).
+    /// `compact` (default): per sample the time series a controller follows (lengths, winch
+    /// speeds, forces at both ends, anchor commands); `full`: each sample's full solution, as
+    /// `POST /inverse` answers it.
+    #[serde(default)]
+    pub detail: Detail,
+    /// Curve points per cable and sample (0 = none; `full` detail only).
     #[serde(default)]
     pub curve_points: usize,
 }
 
-/// One sample of a trajectory answer. A sample that cannot be solved carries its own `status`
-/// and `error`; the others carry the full solution.
+/// How much each trajectory sample carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Detail {
+    /// The time series per cable.
+    #[default]
+    Compact,
+    /// The full solution per sample.
+    Full,
+}
+
+/// One cable of a compact trajectory sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SampleCableJson {
+    /// Cable number, from 1.
+    pub cable: usize,
+    /// Unstretched length, m.
+    pub unstretched_length_m: f64,
+    /// Winch speed `dL0/dt`, m/s (absent when no neighbouring sample was solved).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length_rate_m_s: Option<f64>,
+    /// Horizontal tension (= horizontal force on the anchor), N.
+    pub horizontal_tension_n: f64,
+    /// Vertical force on the body, up positive, N.
+    pub vertical_force_body_n: f64,
+    /// Vertical force on the anchor, down positive, N.
+    pub anchor_vertical_force_n: f64,
+    /// Azimuth of the horizontal force (paper's α), deg.
+    pub anchor_azimuth_deg: f64,
+    /// Largest tension along the cable (at one of its ends), N.
+    pub tension_max_n: f64,
+}
+
+/// The compact solution of a trajectory sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompactSolutionJson {
+    /// Pose: position and `quaternion_wxyz`.
+    pub pose: PoseJson,
+    /// Motion of the sample.
+    pub motion: MotionJson,
+    /// Every cable.
+    pub cables: Vec<SampleCableJson>,
+    /// Force balance residual, N.
+    pub residual_n: f64,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// True when no configured tension limit is broken.
+    pub feasible: bool,
+    /// Tension limits broken.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub violations: Vec<ViolationJson>,
+}
+
+/// What a sample carries besides its time and status.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum SampleBody {
+    /// `detail: compact`.
+    Compact(CompactSolutionJson),
+    /// `detail: full`.
+    Full(SolutionJson),
+    /// No solution at this sample.
+    Failed {
+        /// The pose asked for.
+        pose_requested: PoseJson,
+        /// Why there is no solution.
+        error: ErrorDetail,
+    },
+}
+
+/// One sample of a trajectory answer. A sample that cannot be solved carries its own `status`
+/// and `error` instead of failing the request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SampleJson {
     /// Time, s.
     pub t_s: f64,
     /// `ok` (solved, limits kept), `limits` (solved, a tension limit broken), `infeasible`
     /// (some cable would have to push) or `error` (no equilibrium found, or bad geometry).
-    pub status: String,
-    /// The solution (absent when `status` is `infeasible` or `error`).
-    #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
-    pub solution: Option<SolutionJson>,
-    /// The pose asked for (only when there is no solution).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pose_requested: Option<PoseJson>,
-    /// Why there is no solution.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub error: Option<ErrorDetail>,
+    pub status: &'static str,
+    /// The solution or the error.
+    #[serde(flatten)]
+    pub body: SampleBody,
 }
 
 impl SampleJson {
     /// The wire form of a solved sample.
-    pub fn from_sample(s: &Sample, curve_points: usize) -> Self {
+    pub fn from_sample(s: &Sample, detail: Detail, curve_points: usize) -> Self {
+        let rates = s.length_rates_m_s.as_deref();
         match &s.result {
             Ok(sol) => SampleJson {
                 t_s: s.t_s,
-                status: if sol.feasible() { "ok" } else { "limits" }.into(),
-                solution: Some(SolutionJson::from_solution(
-                    sol,
-                    curve_points,
-                    s.length_rates_m_s.as_deref(),
-                )),
-                pose_requested: None,
-                error: None,
+                status: if sol.feasible() { "ok" } else { "limits" },
+                body: match detail {
+                    Detail::Full => {
+                        SampleBody::Full(SolutionJson::from_solution(sol, curve_points, rates))
+                    }
+                    Detail::Compact => SampleBody::Compact(compact(sol, rates)),
+                },
             },
             Err(e) => SampleJson {
                 t_s: s.t_s,
@@ -1313,19 +1382,61 @@ impl SampleJson {
                     "infeasible"
                 } else {
                     "error"
-                }
-                .into(),
-                solution: None,
-                pose_requested: Some(PoseJson::from_pose(&s.pose)),
-                error: Some(ApiError::Solver(e.clone()).body().error),
+                },
+                body: SampleBody::Failed {
+                    pose_requested: PoseJson::from_pose(&s.pose),
+                    error: ApiError::Solver(e.clone()).body().error,
+                },
             },
         }
     }
 }
 
-/// The answer of `POST /trajectory` (JSON form).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrajectoryAnswer {
+fn compact(sol: &Solution, rates: Option<&[f64]>) -> CompactSolutionJson {
+    let q = sol.pose.orientation;
+    CompactSolutionJson {
+        pose: PoseJson {
+            position_m: a3(&sol.pose.position_m),
+            orientation: Some(OrientationJson {
+                quaternion_wxyz: Some([q.w, q.i, q.j, q.k]),
+                ..Default::default()
+            }),
+        },
+        motion: MotionJson::from_motion(&sol.motion),
+        cables: sol
+            .cables
+            .iter()
+            .map(|c| SampleCableJson {
+                cable: c.index + 1,
+                unstretched_length_m: c.cable.unstretched_length_m,
+                length_rate_m_s: rates.map(|r| r[c.index]),
+                horizontal_tension_n: c.cable.horizontal_tension_n,
+                vertical_force_body_n: c.cable.vertical_force_body_n,
+                anchor_vertical_force_n: c.cable.vertical_force_anchor_n(),
+                anchor_azimuth_deg: c.azimuth_deg(),
+                tension_max_n: c.cable.tension_max_n(),
+            })
+            .collect(),
+        residual_n: sol.residual_n,
+        iterations: sol.iterations,
+        feasible: sol.feasible(),
+        violations: sol
+            .violations
+            .iter()
+            .map(|v| ViolationJson {
+                cable: v.cable + 1,
+                limit: v.limit.as_str().into(),
+                tension_n: v.tension_n,
+                limit_n: v.limit_n,
+                by_n: v.by_n(),
+            })
+            .collect(),
+    }
+}
+
+/// Running totals of a trajectory: what `POST /trajectory` reports after its samples.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrajectorySummary {
     /// Number of samples.
     pub sample_count: usize,
     /// Samples that could not be solved (`infeasible` or `error`).
@@ -1334,23 +1445,62 @@ pub struct TrajectoryAnswer {
     pub limit_samples: usize,
     /// Per cable, the largest `|dL0/dt|` over the trajectory, m/s.
     pub max_length_rate_m_s: Vec<f64>,
-    /// Per cable, the smallest and largest tension over the solved samples, N.
+    /// Per cable, the smallest and largest end tension over the solved samples, N.
     pub tension_range_n: Vec<[f64; 2]>,
-    /// Every sample.
-    pub samples: Vec<SampleJson>,
     /// Assumed (unpublished) numbers in the system used.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub assumptions: Vec<String>,
+}
+
+impl TrajectorySummary {
+    fn new(cables: usize, assumptions: Vec<String>) -> Self {
+        Self {
+            sample_count: 0,
+            failed_samples: 0,
+            limit_samples: 0,
+            max_length_rate_m_s: vec![0.0; cables],
+            tension_range_n: vec![[f64::INFINITY, 0.0]; cables],
+            assumptions,
+        }
+    }
+
+    fn add(&mut self, s: &Sample) {
+        self.sample_count += 1;
+        let Ok(sol) = &s.result else {
+            self.failed_samples += 1;
+            return;
+        };
+        if !sol.feasible() {
+            self.limit_samples += 1;
+        }
+        for c in &sol.cables {
+            let i = c.index;
+            if let Some(r) = s.length_rates_m_s.as_ref().map(|r| r[i]) {
+                self.max_length_rate_m_s[i] = self.max_length_rate_m_s[i].max(r.abs());
+            }
+            let r = &mut self.tension_range_n[i];
+            let (tb, ta) = (c.cable.tension_body_n(), c.cable.tension_anchor_n());
+            r[0] = r[0].min(tb.min(ta));
+            r[1] = r[1].max(tb.max(ta));
+        }
+    }
+
+    fn finish(mut self) -> Self {
+        for r in &mut self.tension_range_n {
+            if !r[0].is_finite() {
+                *r = [0.0, 0.0];
+            }
+        }
+        self
+    }
 }
 
 /// A trajectory being solved, sample by sample (for streaming).
 pub struct TrajectoryStream {
     run: TrajectoryRun,
+    detail: Detail,
     curve_points: usize,
-    /// Assumed numbers of the system.
-    pub assumptions: Vec<String>,
-    /// Number of cables.
-    pub cable_count: usize,
+    summary: TrajectorySummary,
 }
 
 impl TrajectoryStream {
@@ -1362,14 +1512,18 @@ impl TrajectoryStream {
     pub fn is_empty(&self) -> bool {
         self.run.is_empty()
     }
+    /// The totals over the samples read so far.
+    pub fn summary(&self) -> TrajectorySummary {
+        self.summary.clone().finish()
+    }
 }
 
 impl Iterator for TrajectoryStream {
     type Item = SampleJson;
     fn next(&mut self) -> Option<SampleJson> {
-        self.run
-            .next()
-            .map(|s| SampleJson::from_sample(&s, self.curve_points))
+        let s = self.run.next()?;
+        self.summary.add(&s);
+        Some(SampleJson::from_sample(&s, self.detail, self.curve_points))
     }
 }
 
@@ -1386,107 +1540,170 @@ pub fn trajectory_stream(req: &TrajectoryRequest) -> Result<TrajectoryStream, Ap
             limit: MAX_TRAJECTORY_SAMPLES,
         });
     }
-    let assumptions = sys.assumptions.clone();
-    let cable_count = sys.cables.len();
+    let summary = TrajectorySummary::new(sys.cables.len(), sys.assumptions.clone());
     let run = TrajectoryRun::new(sys, traj).map_err(|e| prefixed(e, "system."))?;
     Ok(TrajectoryStream {
         run,
+        detail: req.detail,
         curve_points: req.curve_points,
-        assumptions,
-        cable_count,
+        summary,
     })
 }
 
-/// `POST /trajectory`, the whole answer at once.
-pub fn trajectory(req: &TrajectoryRequest) -> Result<TrajectoryAnswer, ApiError> {
-    let stream = trajectory_stream(req)?;
-    let assumptions = stream.assumptions.clone();
-    let n = stream.cable_count;
-    let mut max_rate = vec![0.0f64; n];
-    let mut range = vec![[f64::INFINITY, 0.0f64]; n];
-    let mut failed = 0;
-    let mut limits = 0;
-    let samples: Vec<SampleJson> = stream
-        .inspect(|s| match &s.solution {
-            Some(sol) => {
-                if !sol.feasible {
-                    limits += 1;
+/// Output formats of a trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrajectoryFormat {
+    /// One JSON document: `{"samples": [...], "sample_count", …}` (the summary after the
+    /// samples, so it streams too).
+    Json,
+    /// One sample per line.
+    Ndjson,
+    /// One row per sample and cable, after a header row.
+    Csv,
+}
+
+/// Writes a trajectory in `format` to `out` as it is solved, in pieces of about `chunk_bytes`
+/// (each handed to `out` whole). Stops early (returning `false`) if `out` returns `false`.
+pub fn write_trajectory(
+    mut stream: TrajectoryStream,
+    format: TrajectoryFormat,
+    chunk_bytes: usize,
+    out: &mut dyn FnMut(Vec<u8>) -> bool,
+) -> bool {
+    let mut buf: Vec<u8> = Vec::with_capacity(chunk_bytes + 8192);
+    match format {
+        TrajectoryFormat::Json => buf.extend_from_slice(b"{\"samples\":["),
+        TrajectoryFormat::Csv => {
+            buf.extend_from_slice(CSV_HEADER.as_bytes());
+            buf.push(b'\n');
+        }
+        TrajectoryFormat::Ndjson => {}
+    }
+    let mut first = true;
+    for s in stream.by_ref() {
+        match format {
+            TrajectoryFormat::Json => {
+                if !first {
+                    buf.push(b',');
                 }
-                for c in &sol.cables {
-                    let i = c.cable - 1;
-                    if let Some(r) = c.length_rate_m_s {
-                        max_rate[i] = max_rate[i].max(r.abs());
-                    }
-                    range[i][0] = range[i][0].min(c.tension_body_n.min(c.tension_anchor_n));
-                    range[i][1] = range[i][1].max(c.tension_max_n);
-                }
+                // Serialising our own types cannot fail.
+                let _ = serde_json::to_writer(&mut buf, &s);
             }
-            None => failed += 1,
-        })
-        .collect();
-    for r in &mut range {
-        if !r[0].is_finite() {
-            *r = [0.0, 0.0];
+            TrajectoryFormat::Ndjson => {
+                let _ = serde_json::to_writer(&mut buf, &s);
+                buf.push(b'\n');
+            }
+            TrajectoryFormat::Csv => csv_rows(&s, &mut buf),
+        }
+        first = false;
+        if buf.len() >= chunk_bytes
+            && !out(std::mem::replace(
+                &mut buf,
+                Vec::with_capacity(chunk_bytes + 8192),
+            ))
+        {
+            return false;
         }
     }
-    Ok(TrajectoryAnswer {
-        sample_count: samples.len(),
-        failed_samples: failed,
-        limit_samples: limits,
-        max_length_rate_m_s: max_rate,
-        tension_range_n: range,
-        samples,
-        assumptions,
-    })
+    if format == TrajectoryFormat::Json {
+        let summary = serde_json::to_value(stream.summary()).unwrap_or_default();
+        buf.extend_from_slice(b"]");
+        if let serde_json::Value::Object(map) = summary {
+            for (k, v) in map {
+                buf.push(b',');
+                let _ = serde_json::to_writer(&mut buf, &k);
+                buf.push(b':');
+                let _ = serde_json::to_writer(&mut buf, &v);
+            }
+        }
+        buf.extend_from_slice(b"}\n");
+    }
+    buf.is_empty() || out(buf)
+}
+
+/// `POST /trajectory`, the whole JSON answer at once (as a JSON value).
+pub fn trajectory(req: &TrajectoryRequest) -> Result<serde_json::Value, ApiError> {
+    let stream = trajectory_stream(req)?;
+    let mut bytes = Vec::new();
+    write_trajectory(stream, TrajectoryFormat::Json, usize::MAX, &mut |b| {
+        bytes.extend_from_slice(&b);
+        true
+    });
+    serde_json::from_slice(&bytes).map_err(|e| ApiError::MalformedJson(e.to_string()))
 }
 
 /// Header of the CSV form of a trajectory: one row per sample and cable.
-pub const CSV_HEADER: &str = "t_s,status,cable,x_m,y_m,z_m,unstretched_length_m,length_rate_m_s,horizontal_tension_n,vertical_force_body_n,anchor_vertical_force_n,anchor_azimuth_deg,tension_body_n,tension_anchor_n,lowest_point_z_m";
+pub const CSV_HEADER: &str = "t_s,status,cable,x_m,y_m,z_m,unstretched_length_m,length_rate_m_s,horizontal_tension_n,vertical_force_body_n,anchor_vertical_force_n,anchor_azimuth_deg,tension_max_n";
 
-/// CSV rows (with trailing newlines) of one sample; a failed sample gives one row with empty
-/// cable fields.
-pub fn csv_rows(s: &SampleJson) -> String {
-    use std::fmt::Write;
-    let mut out = String::new();
-    match &s.solution {
-        Some(sol) => {
-            let p = sol.pose.position_m;
-            for c in &sol.cables {
-                let _ = writeln!(
-                    out,
-                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                    s.t_s,
-                    s.status,
-                    c.cable,
-                    p[0],
-                    p[1],
-                    p[2],
-                    c.unstretched_length_m,
-                    c.length_rate_m_s.map(|r| r.to_string()).unwrap_or_default(),
-                    c.horizontal_tension_n,
-                    c.vertical_force_body_n,
-                    c.anchor.vertical_force_n,
-                    c.anchor.azimuth_deg,
-                    c.tension_body_n,
-                    c.tension_anchor_n,
-                    c.lowest_point_m[2]
-                );
-            }
-        }
-        None => {
-            let p = s
-                .pose_requested
-                .as_ref()
-                .map(|p| p.position_m)
-                .unwrap_or_default();
+/// Appends the CSV rows of one sample; a failed sample gives one row with empty cable fields.
+pub fn csv_rows(s: &SampleJson, out: &mut Vec<u8>) {
+    use std::io::Write;
+    let (pos, cables): (_, Vec<_>) = match &s.body {
+        SampleBody::Compact(c) => (
+            c.pose.position_m,
+            c.cables
+                .iter()
+                .map(|k| {
+                    (
+                        k.cable,
+                        k.unstretched_length_m,
+                        k.length_rate_m_s,
+                        k.horizontal_tension_n,
+                        k.vertical_force_body_n,
+                        k.anchor_vertical_force_n,
+                        k.anchor_azimuth_deg,
+                        k.tension_max_n,
+                    )
+                })
+                .collect(),
+        ),
+        SampleBody::Full(f) => (
+            f.pose.position_m,
+            f.cables
+                .iter()
+                .map(|k| {
+                    (
+                        k.cable,
+                        k.unstretched_length_m,
+                        k.length_rate_m_s,
+                        k.horizontal_tension_n,
+                        k.vertical_force_body_n,
+                        k.anchor.vertical_force_n,
+                        k.anchor.azimuth_deg,
+                        k.tension_max_n,
+                    )
+                })
+                .collect(),
+        ),
+        SampleBody::Failed { pose_requested, .. } => {
+            let p = pose_requested.position_m;
             let _ = writeln!(
                 out,
-                "{},{},,{},{},{},,,,,,,,,",
+                "{},{},,{},{},{},,,,,,,",
                 s.t_s, s.status, p[0], p[1], p[2]
             );
+            return;
         }
+    };
+    for (n, l, r, h, v, va, az, tm) in cables {
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            s.t_s,
+            s.status,
+            n,
+            pos[0],
+            pos[1],
+            pos[2],
+            l,
+            r.map(|r| r.to_string()).unwrap_or_default(),
+            h,
+            v,
+            va,
+            az,
+            tm
+        );
     }
-    out
 }
 
 // ---------------------------------------------------------------------------------------------
