@@ -1,7 +1,10 @@
 //! `feedtrack` — cable lengths, tensions and anchor forces for a cable-suspended feed cabin.
 //!
-//! The command-line front: `solve`, `bench`, `paper-example`, `presets`. Every answer comes
-//! from `feedtrack_solver::api`, the same code the HTTP server uses.
+//! `feedtrack serve` (also with no subcommand) runs the HTTP API, the live stream and the viewer;
+//! `solve`, `bench`, `paper-example`, `presets` and `openapi` are the command-line front. Every
+//! answer comes from `feedtrack_solver::api`, the same code for both.
+
+mod serve;
 
 use std::io::{Read, Write};
 use std::path::PathBuf;
@@ -33,6 +36,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Serve the API (/api/v1), the live WebSocket stream (/api/v1/live) and the viewer (/).
+    ///
+    /// This is also what `feedtrack` with no subcommand does (on 127.0.0.1:8080). Logs go to
+    /// stderr (RUST_LOG=warn|info|debug); SIGTERM or Ctrl-C shuts down gracefully: in-flight
+    /// requests finish and live sockets get a Close frame.
+    Serve(ServeArgs),
     /// Solve requests read as JSON (one object, or an array of them) from stdin or --input.
     ///
     /// The request and answer shapes are those of the HTTP API (/api/v1/<kind>); a request names
@@ -76,6 +85,23 @@ enum Command {
         /// Preset name (paper-3-cable, fast-like).
         name: Option<String>,
     },
+    /// Print the OpenAPI 3.1 document of the HTTP API (as served at /api/v1/openapi.json).
+    Openapi,
+}
+
+#[derive(clap::Args, Default)]
+struct ServeArgs {
+    /// Address to listen on [default: 127.0.0.1:8080]. Beyond loopback, changing the live run
+    /// needs the token (FEEDTRACK_TOKEN or `token` in the config file).
+    #[arg(long)]
+    bind: Option<std::net::SocketAddr>,
+    /// Directory of the viewer's static files [default: static].
+    #[arg(long)]
+    static_dir: Option<PathBuf>,
+    /// TOML config file (bind, static_dir, token, cors_origins, body_limit_bytes, and a [live]
+    /// table with preset, trajectory, speed); flags override it.
+    #[arg(long)]
+    config: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -100,9 +126,10 @@ enum Format {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        None => {
-            use clap::CommandFactory;
-            let _ = Cli::command().print_help();
+        None => run_server(ServeArgs::default()),
+        Some(Command::Serve(args)) => run_server(args),
+        Some(Command::Openapi) => {
+            println!("{}", serve::openapi::document());
             ExitCode::SUCCESS
         }
         Some(Command::Solve {
@@ -118,6 +145,41 @@ fn main() -> ExitCode {
         }) => bench(json, case, seconds),
         Some(Command::PaperExample { json }) => paper_example(json),
         Some(Command::Presets { name }) => presets(name),
+    }
+}
+
+fn run_server(args: ServeArgs) -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+    let config = match serve::config::load(args.config.as_deref(), args.bind, args.static_dir) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("feedtrack: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let rt = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("feedtrack: cannot start the runtime: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    match rt.block_on(serve::run(config)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("feedtrack: {e}");
+            ExitCode::from(1)
+        }
     }
 }
 
@@ -180,8 +242,9 @@ fn solve(kind: Kind, input: Option<PathBuf>, format: Format, pretty: bool) -> Ex
     if format != Format::Json {
         print_error(&ApiError::Shape {
             field: None,
-            message: "--format ndjson|csv is for one trajectory request (not an array, not --pretty)"
-                .into(),
+            message:
+                "--format ndjson|csv is for one trajectory request (not an array, not --pretty)"
+                    .into(),
         });
         return ExitCode::from(2);
     }

@@ -60,6 +60,7 @@ impl From<SolverError> for ApiError {
 
 /// The error body shared by every front end: `{"error": {"code", "message", "field"?}}`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ErrorBody {
     /// The error.
     pub error: ErrorDetail,
@@ -67,6 +68,7 @@ pub struct ErrorBody {
 
 /// Inside [`ErrorBody`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ErrorDetail {
     /// Machine-readable class, e.g. `malformed_json`, `invalid_request`, `infeasible`.
     pub code: String,
@@ -83,6 +85,7 @@ pub struct ErrorDetail {
 
 /// A cable that makes a pose infeasible.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct InfeasibleCable {
     /// Cable number (from 1).
     pub cable: usize,
@@ -188,6 +191,7 @@ fn prefixed(e: SolverError, prefix: &str) -> SolverError {
 
 /// A system description on the wire.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SystemJson {
     /// Short name.
@@ -223,6 +227,7 @@ fn standard_gravity() -> f64 {
 
 /// The body on the wire.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct BodyJson {
     /// Mass, kg.
@@ -235,6 +240,7 @@ pub struct BodyJson {
 
 /// Inertia: full matrix or diagonal.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(untagged)]
 pub enum InertiaJson {
     /// Rows of the 3×3 tensor.
@@ -245,6 +251,7 @@ pub enum InertiaJson {
 
 /// One cable on the wire.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CableSpecJson {
     /// Anchor in the world, m.
@@ -268,6 +275,7 @@ pub struct CableSpecJson {
 
 /// The reflector on the wire.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ReflectorJson {
     /// Radius of curvature, m.
@@ -296,6 +304,7 @@ fn default_tilt() -> f64 {
 
 /// The site on the wire.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SiteJson {
     /// Latitude, deg.
@@ -432,6 +441,7 @@ impl SystemJson {
 
 /// A system given in full or by preset name.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct SystemChoice {
     /// Name of a built-in preset.
@@ -465,6 +475,7 @@ fn resolve(preset: &Option<String>, system: &Option<SystemJson>) -> Result<Syste
 
 /// A pose on the wire.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PoseJson {
     /// Centre of mass in the world, m.
@@ -476,6 +487,7 @@ pub struct PoseJson {
 
 /// An orientation: `quaternion_wxyz`, or `axis` with `angle_deg`. Answers carry all three.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct OrientationJson {
     /// Unit quaternion `[w, x, y, z]` (the paper's Euler parameters θ0…θ3).
@@ -594,6 +606,7 @@ impl OrientationJson {
 
 /// Motion on the wire (every field optional, zero by default).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct MotionJson {
     /// Velocity of the centre of mass, m/s.
@@ -634,6 +647,7 @@ impl MotionJson {
 
 /// One cable: geometry, material and either its length or its horizontal tension.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CableRequest {
     /// Horizontal distance from the body attachment to the anchor, m.
@@ -665,6 +679,7 @@ pub struct CableRequest {
 
 /// The lowest point of a cable.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct LowestPointJson {
     /// Horizontal distance from the body attachment, m.
     pub span_m: f64,
@@ -678,6 +693,7 @@ pub struct LowestPointJson {
 
 /// The answer of `POST /cable`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct CableAnswer {
     /// Span, m.
     pub span_m: f64,
@@ -798,6 +814,7 @@ fn cable_answer(sol: &CableSolution, curve_points: usize) -> CableAnswer {
 
 /// The anchor command of the paper's section 2.3 for one cable.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct AnchorJson {
     /// Anchor position in the world, m.
     pub position_m: [f64; 3],
@@ -812,6 +829,7 @@ pub struct AnchorJson {
 
 /// One cable of a solution on the wire.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct CableJson {
     /// Cable number, from 1.
     pub cable: usize,
@@ -849,6 +867,7 @@ pub struct CableJson {
 
 /// A configured tension limit broken.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ViolationJson {
     /// Cable number, from 1.
     pub cable: usize,
@@ -864,6 +883,7 @@ pub struct ViolationJson {
 
 /// A solution on the wire (`POST /inverse`, `POST /forward`, each trajectory sample).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SolutionJson {
     /// The pose.
     pub pose: PoseJson,
@@ -951,6 +971,7 @@ fn cable_json(c: &CableResult, curve_points: usize, rate: Option<f64>) -> CableJ
 
 /// `POST /inverse`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct InverseRequest {
     /// Preset name (or give `system`).
@@ -971,6 +992,7 @@ pub struct InverseRequest {
 
 /// The answer of `POST /inverse` and `POST /forward`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SolveAnswer {
     /// The solution.
     #[serde(flatten)]
@@ -997,6 +1019,7 @@ pub fn inverse(req: &InverseRequest) -> Result<SolveAnswer, ApiError> {
 
 /// `POST /forward`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ForwardRequest {
     /// Preset name (or give `system`).
@@ -1038,6 +1061,7 @@ pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
 
 /// A waypoint or a sample: a pose at a time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TimedPoseJson {
     /// Time, s.
@@ -1055,6 +1079,7 @@ fn default_center() -> [f64; 3] {
 
 /// A trajectory on the wire, by `type`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TrajectoryJson {
     /// The paper's circle: horizontal, around a vertical axis through `center_m`.
@@ -1257,6 +1282,7 @@ impl TrajectoryJson {
 
 /// `POST /trajectory`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TrajectoryRequest {
     /// Preset name (or give `system`).
@@ -1279,6 +1305,7 @@ pub struct TrajectoryRequest {
 
 /// How much each trajectory sample carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Detail {
     /// The time series per cable.
@@ -1290,6 +1317,7 @@ pub enum Detail {
 
 /// One cable of a compact trajectory sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SampleCableJson {
     /// Cable number, from 1.
     pub cable: usize,
@@ -1312,6 +1340,7 @@ pub struct SampleCableJson {
 
 /// The compact solution of a trajectory sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct CompactSolutionJson {
     /// Pose: position and `quaternion_wxyz`.
     pub pose: PoseJson,
@@ -1332,6 +1361,7 @@ pub struct CompactSolutionJson {
 
 /// What a sample carries besides its time and status.
 #[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(untagged)]
 pub enum SampleBody {
     /// `detail: compact`.
@@ -1350,6 +1380,7 @@ pub enum SampleBody {
 /// One sample of a trajectory answer. A sample that cannot be solved carries its own `status`
 /// and `error` instead of failing the request.
 #[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SampleJson {
     /// Time, s.
     pub t_s: f64,
@@ -1436,6 +1467,7 @@ fn compact(sol: &Solution, rates: Option<&[f64]>) -> CompactSolutionJson {
 
 /// Running totals of a trajectory: what `POST /trajectory` reports after its samples.
 #[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct TrajectorySummary {
     /// Number of samples.
     pub sample_count: usize,
@@ -1711,6 +1743,7 @@ pub fn csv_rows(s: &SampleJson, out: &mut Vec<u8>) {
 
 /// `GET /presets/{name}`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct PresetJson {
     /// Name.
     pub name: String,
@@ -1742,4 +1775,299 @@ pub fn presets() -> Vec<PresetJson> {
         .iter()
         .filter_map(|n| preset(n).ok())
         .collect()
+}
+
+// ---------------------------------------------------------------------------------------------
+// The live stream (GET /live, WebSocket): messages, documented in docs/live.md.
+
+/// One cable in a live frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct FrameCableJson {
+    /// Unstretched length, m.
+    pub unstretched_length_m: f64,
+    /// Winch speed since the previous frame, m/s.
+    pub length_rate_m_s: f64,
+    /// Horizontal tension (= horizontal force on the anchor), N.
+    pub horizontal_tension_n: f64,
+    /// Vertical force on the body, up positive, N.
+    pub vertical_force_body_n: f64,
+    /// Vertical force on the anchor, down positive, N.
+    pub anchor_vertical_force_n: f64,
+    /// Azimuth of the horizontal force, from +x counter-clockwise, deg.
+    pub anchor_azimuth_deg: f64,
+    /// Tension at the body end, N.
+    pub tension_body_n: f64,
+    /// Tension at the anchor end, N.
+    pub tension_anchor_n: f64,
+    /// Attachment point in the world, m (the anchor is in the `hello` message's system).
+    pub attachment_m: [f64; 3],
+    /// False when this cable breaks a configured tension limit.
+    pub within_limits: bool,
+}
+
+/// A live frame: the scenario's state at scenario time `t_s`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct FrameJson {
+    /// Frame counter of the run (increases by one per computed frame; a client that skips
+    /// frames sees gaps).
+    pub seq: u64,
+    /// Scenario this frame belongs to (changes when a client sets a new scenario).
+    pub scenario_id: u64,
+    /// Scenario time, s.
+    pub t_s: f64,
+    /// UTC time the frame was computed, ms since the Unix epoch (for lag measurements).
+    pub wall_ms: f64,
+    /// Clock speed factor.
+    pub speed: f64,
+    /// True while the clock is paused.
+    pub paused: bool,
+    /// `ok`, `limits` (a tension limit broken), `infeasible` or `error`.
+    pub status: String,
+    /// Why there is no solution (when `status` is `infeasible` or `error`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    /// Body position, m.
+    pub position_m: [f64; 3],
+    /// Body orientation `[w, x, y, z]`.
+    pub quaternion_wxyz: [f64; 4],
+    /// Every cable (empty when there is no solution).
+    pub cables: Vec<FrameCableJson>,
+}
+
+impl FrameJson {
+    /// Builds a frame from a solve at `t_s` (`prev` = the previous frame's lengths and time, for
+    /// the winch speeds).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        seq: u64,
+        scenario_id: u64,
+        t_s: f64,
+        wall_ms: f64,
+        speed: f64,
+        paused: bool,
+        pose: &Pose,
+        result: &Result<Solution, SolverError>,
+        prev: Option<(f64, &[f64])>,
+    ) -> Self {
+        let q = pose.orientation;
+        let mut f = FrameJson {
+            seq,
+            scenario_id,
+            t_s,
+            wall_ms,
+            speed,
+            paused,
+            status: "ok".into(),
+            error: None,
+            position_m: a3(&pose.position_m),
+            quaternion_wxyz: [q.w, q.i, q.j, q.k],
+            cables: vec![],
+        };
+        match result {
+            Ok(sol) => {
+                if !sol.feasible() {
+                    f.status = "limits".into();
+                }
+                f.cables = sol
+                    .cables
+                    .iter()
+                    .map(|c| {
+                        let l = c.cable.unstretched_length_m;
+                        let rate = match prev {
+                            Some((tp, lp)) if t_s != tp && lp.len() > c.index => {
+                                (l - lp[c.index]) / (t_s - tp)
+                            }
+                            _ => 0.0,
+                        };
+                        FrameCableJson {
+                            unstretched_length_m: l,
+                            length_rate_m_s: rate,
+                            horizontal_tension_n: c.cable.horizontal_tension_n,
+                            vertical_force_body_n: c.cable.vertical_force_body_n,
+                            anchor_vertical_force_n: c.cable.vertical_force_anchor_n(),
+                            anchor_azimuth_deg: c.azimuth_deg(),
+                            tension_body_n: c.cable.tension_body_n(),
+                            tension_anchor_n: c.cable.tension_anchor_n(),
+                            attachment_m: a3(&c.attachment_world_m),
+                            within_limits: !sol.violations.iter().any(|v| v.cable == c.index),
+                        }
+                    })
+                    .collect();
+            }
+            Err(e) => {
+                f.status = if matches!(e, SolverError::Infeasible { .. }) {
+                    "infeasible"
+                } else {
+                    "error"
+                }
+                .into();
+                f.error = Some(e.to_string());
+            }
+        }
+        f
+    }
+}
+
+/// What a live client is told when it connects and whenever the scenario changes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ScenarioJson {
+    /// Scenario id (as in frames).
+    pub scenario_id: u64,
+    /// Preset name.
+    pub preset: String,
+    /// The system (anchors, attachments, reflector…), for drawing.
+    pub system: SystemJson,
+    /// The trajectory being run (it loops).
+    pub trajectory: TrajectoryJson,
+    /// Its duration, s.
+    pub duration_s: f64,
+    /// Assumed numbers of the system.
+    pub assumptions: Vec<String>,
+}
+
+/// A control message from a live client, by `op`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(tag = "op", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControlJson {
+    /// Stop the clock (all clients).
+    Pause {
+        /// Bearer token, when the server requires one for changes.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+    /// Restart the clock.
+    Resume {
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+    /// Set the clock's speed factor (0 < factor ≤ 100 000).
+    Speed {
+        /// Scenario seconds per wall-clock second.
+        factor: f64,
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+    /// Jump to scenario time `t_s` (within the trajectory's duration).
+    Seek {
+        /// Scenario time, s.
+        t_s: f64,
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+    /// Set this client's frame rate (default 30 Hz, at most 60).
+    Subscribe {
+        /// Frames per second.
+        rate_hz: f64,
+    },
+    /// Run another preset and trajectory (all clients see it).
+    Scenario {
+        /// Preset name.
+        preset: String,
+        /// Trajectory (default: the preset's own).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        trajectory: Option<TrajectoryJson>,
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+}
+
+impl ControlJson {
+    /// The op's name.
+    pub fn op(&self) -> &'static str {
+        match self {
+            ControlJson::Pause { .. } => "pause",
+            ControlJson::Resume { .. } => "resume",
+            ControlJson::Speed { .. } => "speed",
+            ControlJson::Seek { .. } => "seek",
+            ControlJson::Subscribe { .. } => "subscribe",
+            ControlJson::Scenario { .. } => "scenario",
+        }
+    }
+    /// The token sent with the message, if any.
+    pub fn token(&self) -> Option<&str> {
+        match self {
+            ControlJson::Pause { token }
+            | ControlJson::Resume { token }
+            | ControlJson::Speed { token, .. }
+            | ControlJson::Seek { token, .. }
+            | ControlJson::Scenario { token, .. } => token.as_deref(),
+            ControlJson::Subscribe { .. } => None,
+        }
+    }
+}
+
+/// The live clock's state, as acknowledgements report it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ClockJson {
+    /// Scenario time, s.
+    pub t_s: f64,
+    /// Speed factor.
+    pub speed: f64,
+    /// Paused?
+    pub paused: bool,
+    /// Current scenario.
+    pub scenario_id: u64,
+    /// This client's frame rate, Hz.
+    pub rate_hz: f64,
+}
+
+/// A message from the server on the live stream, by `type`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ServerMessage {
+    /// The scenario: sent first, and again whenever it changes.
+    Scenario(ScenarioJson),
+    /// A frame.
+    Frame(FrameJson),
+    /// A control message was applied.
+    Ack {
+        /// Its op.
+        op: String,
+        /// The clock after it.
+        clock: ClockJson,
+    },
+    /// A control message was refused.
+    Error {
+        /// The op, when it could be read.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        op: Option<String>,
+        /// Why.
+        error: ErrorDetail,
+    },
+}
+
+/// Builds the scenario description for a preset and trajectory.
+pub fn scenario(
+    scenario_id: u64,
+    preset_name: &str,
+    trajectory: Option<&TrajectoryJson>,
+) -> Result<(ScenarioJson, System, Trajectory), ApiError> {
+    let p = presets::preset(preset_name)?;
+    let traj = match trajectory {
+        Some(t) => t.to_trajectory(&p.system)?,
+        None => p.default_trajectory.clone(),
+    };
+    let duration = traj.time(traj.len().saturating_sub(1)) - traj.time(0);
+    Ok((
+        ScenarioJson {
+            scenario_id,
+            preset: p.system.name.clone(),
+            system: SystemJson::from_system(&p.system),
+            trajectory: TrajectoryJson::from_trajectory(&traj),
+            duration_s: duration,
+            assumptions: p.system.assumptions.clone(),
+        },
+        p.system,
+        traj,
+    ))
 }

@@ -1,0 +1,232 @@
+//! `feedtrack serve`: the HTTP API, the live WebSocket stream and the viewer's static files, in
+//! one process (axum on tokio). The server holds no physics: every answer comes from
+//! `feedtrack_solver::api`.
+
+pub mod config;
+pub mod http;
+pub mod live;
+pub mod metrics;
+pub mod openapi;
+
+use std::collections::HashMap;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use axum::Router;
+use axum::extract::{DefaultBodyLimit, MatchedPath, Query, Request, State, WebSocketUpgrade};
+use axum::http::{HeaderMap, HeaderName, HeaderValue, Method, header};
+use axum::middleware::{self, Next};
+use axum::response::Response;
+use axum::routing::{get, post};
+use tokio_util::sync::CancellationToken;
+use tokio_util::task::TaskTracker;
+use tower::ServiceBuilder;
+use tower_http::cors::{AllowOrigin, CorsLayer};
+use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+use tower_http::services::ServeDir;
+use tower_http::trace::{DefaultOnResponse, TraceLayer};
+
+use config::Config;
+use live::Engine;
+use metrics::{Metrics, RequestLabels, SolveLabels};
+
+/// Shared by every handler.
+#[derive(Clone)]
+pub struct AppState {
+    /// Effective settings.
+    pub config: Arc<Config>,
+    /// Metrics registry.
+    pub metrics: Arc<Metrics>,
+    /// The live run.
+    pub live: Arc<Engine>,
+    /// Cancelled on SIGTERM / Ctrl-C.
+    pub shutdown: CancellationToken,
+    /// Live client tasks (waited for on shutdown).
+    pub tracker: TaskTracker,
+    /// Start time.
+    pub started: Instant,
+}
+
+async fn track(State(app): State<AppState>, req: Request, next: Next) -> Response {
+    let route = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|m| m.as_str().to_owned())
+        .unwrap_or_else(|| "other".into());
+    let method = req.method().to_string();
+    let t = Instant::now();
+    let resp = next.run(req).await;
+    app.metrics
+        .requests
+        .get_or_create(&RequestLabels {
+            route: route.clone(),
+            method,
+            status: resp.status().as_u16(),
+        })
+        .inc();
+    app.metrics
+        .latency
+        .get_or_create(&SolveLabels { kind: route })
+        .observe(t.elapsed().as_secs_f64());
+    resp
+}
+
+async fn live_socket(
+    State(app): State<AppState>,
+    headers: HeaderMap,
+    Query(query): Query<HashMap<String, String>>,
+    ws: WebSocketUpgrade,
+) -> Response {
+    let bearer = headers
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "));
+    let token = bearer.or(query.get("token").map(String::as_str));
+    let authorized = app.live.token_ok(token);
+    let (engine, shutdown, tracker) = (app.live.clone(), app.shutdown.clone(), app.tracker.clone());
+    ws.read_buffer_size(4096)
+        .write_buffer_size(0)
+        .max_message_size(64 * 1024)
+        .on_upgrade(move |socket| {
+            let t2 = tracker.clone();
+            async move {
+                t2.track_future(live::client(socket, engine, authorized, shutdown, tracker))
+                    .await
+            }
+        })
+}
+
+/// The application: routes and layers.
+pub fn router(app: AppState) -> Router {
+    let api = Router::new()
+        .route("/health", get(http::health))
+        .route("/presets", get(http::presets))
+        .route("/presets/{name}", get(http::preset))
+        .route("/cable", post(http::cable))
+        .route("/inverse", post(http::inverse))
+        .route("/forward", post(http::forward))
+        .route("/trajectory", post(http::trajectory))
+        .route("/openapi.json", get(http::openapi))
+        .route("/live", get(live_socket));
+    let static_files = ServeDir::new(&app.config.static_dir)
+        .fallback(axum::routing::any(http::not_built).with_state(app.clone()));
+    let cors = (!app.config.cors_origins.is_empty()).then(|| {
+        let origins: Vec<HeaderValue> = app
+            .config
+            .cors_origins
+            .iter()
+            .filter_map(|o| HeaderValue::from_str(o).ok())
+            .collect();
+        CorsLayer::new()
+            .allow_origin(AllowOrigin::list(origins))
+            .allow_methods([Method::GET, Method::POST])
+            .allow_headers([header::CONTENT_TYPE, header::ACCEPT, header::AUTHORIZATION])
+    });
+    let request_id = HeaderName::from_static("x-request-id");
+    Router::new()
+        .nest("/api/v1", api)
+        .route("/metrics", get(http::metrics))
+        .route_layer(middleware::from_fn_with_state(app.clone(), track))
+        .fallback_service(static_files)
+        .layer(DefaultBodyLimit::max(app.config.body_limit_bytes))
+        .layer(
+            ServiceBuilder::new()
+                .layer(SetRequestIdLayer::new(request_id.clone(), MakeRequestUuid))
+                .layer(
+                    TraceLayer::new_for_http()
+                        .make_span_with(|req: &Request| {
+                            let id = req
+                                .headers()
+                                .get("x-request-id")
+                                .and_then(|v| v.to_str().ok())
+                                .unwrap_or("-");
+                            tracing::info_span!("http", method = %req.method(), uri = %req.uri(), request_id = %id)
+                        })
+                        .on_response(
+                            DefaultOnResponse::new()
+                                .level(tracing::Level::INFO)
+                                .latency_unit(tower_http::LatencyUnit::Micros),
+                        ),
+                )
+                .layer(PropagateRequestIdLayer::new(request_id))
+                .option_layer(cors),
+        )
+        .with_state(app)
+}
+
+async fn shutdown_signal(token: CancellationToken) {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {}
+        _ = term => {}
+        _ = token.cancelled() => {}
+    }
+    tracing::info!("shutting down: finishing requests, closing live sockets");
+    token.cancel();
+}
+
+/// Runs the server until SIGTERM or Ctrl-C.
+pub async fn run(config: Config) -> Result<(), String> {
+    let metrics = Arc::new(Metrics::new());
+    if config.token_required() && config.token.is_none() {
+        tracing::warn!(
+            "listening on {} without FEEDTRACK_TOKEN: the live run cannot be changed",
+            config.bind
+        );
+    }
+    let live = Engine::new(
+        &config.live_preset,
+        config.live_trajectory.as_ref(),
+        config.live_speed,
+        metrics.clone(),
+        config.token.clone(),
+        config.token_required(),
+    )
+    .map_err(|e| format!("live scenario: {}", e.body().error.message))?;
+    let shutdown = CancellationToken::new();
+    let tracker = TaskTracker::new();
+    let engine_task = tokio::spawn(live.clone().run(shutdown.clone()));
+    let listener = tokio::net::TcpListener::bind(config.bind)
+        .await
+        .map_err(|e| format!("cannot listen on {}: {e}", config.bind))?;
+    let addr = listener
+        .local_addr()
+        .map_err(|e| format!("cannot read the bound address: {e}"))?;
+    let mut config = config;
+    config.bind = addr;
+    let app = AppState {
+        config: Arc::new(config),
+        metrics,
+        live,
+        shutdown: shutdown.clone(),
+        tracker: tracker.clone(),
+        started: Instant::now(),
+    };
+    let router = router(app);
+    // The first line on stdout says where we are (tests and scripts read it).
+    println!("feedtrack listening on http://{addr}");
+    tracing::info!(%addr, "listening");
+    tokio::spawn(shutdown_signal(shutdown.clone()));
+    axum::serve(listener, router)
+        .with_graceful_shutdown(shutdown.clone().cancelled_owned())
+        .await
+        .map_err(|e| format!("server error: {e}"))?;
+    tracker.close();
+    let _ = tokio::time::timeout(Duration::from_secs(5), tracker.wait()).await;
+    let _ = engine_task.await;
+    tracing::info!("stopped");
+    Ok(())
+}

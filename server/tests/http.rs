@@ -1,0 +1,404 @@
+//! The REST API against the real server: every endpoint, every error class, CLI parity,
+//! OpenAPI drift, graceful shutdown of a streaming request.
+
+mod common;
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+use common::Server;
+use serde_json::{Value, json};
+
+fn client() -> reqwest::Client {
+    reqwest::Client::new()
+}
+
+async fn post(s: &Server, path: &str, body: &Value) -> (u16, Value) {
+    let r = client().post(s.url(path)).json(body).send().await.unwrap();
+    let status = r.status().as_u16();
+    (status, r.json().await.unwrap())
+}
+
+fn cli(kind: &str, req: &Value) -> Value {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_feedtrack"))
+        .args(["solve", kind])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(req.to_string().as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[tokio::test]
+async fn every_get_endpoint() {
+    let s = Server::start(&[], &[]);
+    let h: Value = client()
+        .get(s.url("/api/v1/health"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(h["status"], "ok");
+    assert_eq!(h["version"], env!("CARGO_PKG_VERSION"));
+    let p: Value = client()
+        .get(s.url("/api/v1/presets"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let names: Vec<&str> = p
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["paper-3-cable", "fast-like"]);
+    let f: Value = client()
+        .get(s.url("/api/v1/presets/fast-like"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert!(f["assumptions"].as_array().unwrap().len() >= 5);
+    let r = client()
+        .get(s.url("/api/v1/presets/nope"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 404);
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["error"]["code"], "not_found");
+    // The viewer is not built in this test: / says how to build it.
+    let root = client().get(s.url("/")).send().await.unwrap();
+    assert_eq!(root.status(), 200);
+    assert!(root.text().await.unwrap().contains("cargo xtask dist"));
+    let m = client()
+        .get(s.url("/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(m.contains("feedtrack_http_requests_total{route=\"/api/v1/health\",method=\"GET\",status=\"200\"} 1"), "{m}");
+    assert!(m.contains("feedtrack_live_subscribers"));
+    assert!(m.contains("feedtrack_solve_duration_seconds"));
+}
+
+#[tokio::test]
+async fn answers_equal_the_command_lines() {
+    let s = Server::start(&[], &[]);
+    let cases = [
+        (
+            "cable",
+            json!({"span_m": 300, "rise_m": 100, "weight_n_per_m": 88, "ea_n": 1.8e8, "unstretched_length_m": 320, "curve_points": 5}),
+        ),
+        (
+            "inverse",
+            json!({"preset": "fast-like", "pose": {"position_m": [20, -10, -160], "orientation": {"axis": [1, 1, 0], "angle_deg": 5}},
+                           "motion": {"velocity_m_s": [0.01, 0, 0]}}),
+        ),
+        (
+            "forward",
+            json!({"preset": "paper-3-cable", "unstretched_lengths_m": [330, 280, 305]}),
+        ),
+        (
+            "trajectory",
+            json!({"preset": "paper-3-cable", "trajectory": {"type": "circle", "radius_m": 30,
+            "angular_velocity_rad_s": 0.2618, "duration_s": 24, "step_s": 1}}),
+        ),
+        (
+            "trajectory",
+            json!({"preset": "fast-like", "detail": "full", "trajectory": {"type": "waypoints", "step_s": 5,
+            "waypoints": [{"t_s": 0, "position_m": [0, 0, -161.67]}, {"t_s": 60, "position_m": [5, 5, -161]}]}}),
+        ),
+    ];
+    for (kind, req) in cases {
+        let (status, http) = post(&s, &format!("/api/v1/{kind}"), &req).await;
+        assert_eq!(status, 200, "{kind}: {http}");
+        assert_eq!(http, cli(kind, &req), "{kind}");
+    }
+}
+
+#[tokio::test]
+async fn trajectory_formats_and_per_sample_status() {
+    let s = Server::start(&[], &[]);
+    let req = json!({"preset": "paper-3-cable", "trajectory": {"type": "samples", "samples": [
+        {"t_s": 0, "position_m": [30, 0, 0]}, {"t_s": 1000, "position_m": [400, 0, 0]}, {"t_s": 2000, "position_m": [0, 30, 0]}]}});
+    let (status, v) = post(&s, "/api/v1/trajectory", &req).await;
+    assert_eq!(status, 200);
+    let st: Vec<&str> = v["samples"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["status"].as_str().unwrap())
+        .collect();
+    assert_eq!(st, ["ok", "infeasible", "ok"]);
+    assert_eq!(v["samples"][1]["error"]["code"], "infeasible");
+    assert_eq!(v["failed_samples"], 1);
+
+    let csv = client()
+        .post(s.url("/api/v1/trajectory"))
+        .header("Accept", "text/csv")
+        .json(&req)
+        .send()
+        .await
+        .unwrap();
+    assert!(
+        csv.headers()["content-type"]
+            .to_str()
+            .unwrap()
+            .starts_with("text/csv")
+    );
+    let text = csv.text().await.unwrap();
+    assert_eq!(text.lines().count(), 1 + 3 + 1 + 3);
+    let nd = client()
+        .post(s.url("/api/v1/trajectory"))
+        .header("Accept", "application/x-ndjson")
+        .json(&req)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(nd.headers()["content-type"], "application/x-ndjson");
+    let text = nd.text().await.unwrap();
+    let lines: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    assert_eq!(lines[1]["status"], "infeasible");
+}
+
+#[tokio::test]
+async fn every_error_class() {
+    let s = Server::start(&[], &[]);
+    let raw = |body: &'static str| {
+        let c = client();
+        let url = s.url("/api/v1/inverse");
+        async move {
+            let r = c.post(url).body(body).send().await.unwrap();
+            (r.status().as_u16(), r.json::<Value>().await.unwrap())
+        }
+    };
+    // Malformed JSON → 400.
+    let (st, e) = raw("{\"preset\": ").await;
+    assert_eq!(
+        (st, e["error"]["code"].as_str()),
+        (400, Some("malformed_json"))
+    );
+    // Wrong type → 422 naming the field.
+    let (st, e) = raw(r#"{"preset": "fast-like", "pose": {"position_m": [0, 0, "deep"]}}"#).await;
+    assert_eq!(st, 422);
+    assert_eq!(e["error"]["field"], "pose.position_m[2]");
+    // Missing field → 422 naming it.
+    let (st, e) = raw(r#"{"preset": "fast-like"}"#).await;
+    assert_eq!(st, 422);
+    assert!(
+        e["error"]["message"].as_str().unwrap().contains("pose"),
+        "{e}"
+    );
+    // Unknown field (a typo) → 422 naming it.
+    let (st, e) =
+        raw(r#"{"preset": "fast-like", "pose": {"position_m": [0, 0, -160], "orientaton": {}}}"#)
+            .await;
+    assert_eq!(st, 422);
+    assert!(
+        e["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("orientaton"),
+        "{e}"
+    );
+    // Out-of-range numbers → 422 with the reason.
+    let mut sys: Value = client()
+        .get(s.url("/api/v1/presets/paper-3-cable"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let sys = sys["system"].take();
+    let mut neg = sys.clone();
+    neg["body"]["mass_kg"] = json!(-5);
+    let (st, e) = post(
+        &s,
+        "/api/v1/inverse",
+        &json!({"system": neg, "pose": {"position_m": [30, 0, 0]}}),
+    )
+    .await;
+    assert_eq!(
+        (st, e["error"]["field"].as_str()),
+        (422, Some("system.body.mass_kg"))
+    );
+    let mut none = sys.clone();
+    none["cables"] = json!([]);
+    let (st, e) = post(
+        &s,
+        "/api/v1/inverse",
+        &json!({"system": none, "pose": {"position_m": [30, 0, 0]}}),
+    )
+    .await;
+    assert_eq!(
+        (st, e["error"]["field"].as_str()),
+        (422, Some("system.cables"))
+    );
+    let mut ea = sys.clone();
+    ea["cables"][1]["ea_n"] = json!(0);
+    let (st, e) = post(
+        &s,
+        "/api/v1/inverse",
+        &json!({"system": ea, "pose": {"position_m": [30, 0, 0]}}),
+    )
+    .await;
+    assert_eq!(
+        (st, e["error"]["field"].as_str()),
+        (422, Some("system.cables[1].ea_n"))
+    );
+    let (st, e) = post(
+        &s,
+        "/api/v1/forward",
+        &json!({"preset": "paper-3-cable", "unstretched_lengths_m": [300, 300]}),
+    )
+    .await;
+    assert_eq!(
+        (st, e["error"]["field"].as_str()),
+        (422, Some("unstretched_lengths_m"))
+    );
+    let (st, _) = raw(r#"{"preset": "fast-like", "pose": {"position_m": [0, 0, 1e400]}}"#).await;
+    assert!(st == 400 || st == 422, "{st}");
+    // A pose needing a push → 422 naming the cables.
+    let (st, e) = post(
+        &s,
+        "/api/v1/inverse",
+        &json!({"preset": "paper-3-cable", "pose": {"position_m": [400, 0, 0]}}),
+    )
+    .await;
+    assert_eq!((st, e["error"]["code"].as_str()), (422, Some("infeasible")));
+    assert_eq!(e["error"]["cables"][0]["cable"], 1);
+    // Only a configured tension limit broken → 200 with feasible: false and violations.
+    let mut lim = sys.clone();
+    for c in lim["cables"].as_array_mut().unwrap() {
+        c["tension_limits_n"] = json!([0, 2800]);
+    }
+    let (st, v) = post(
+        &s,
+        "/api/v1/inverse",
+        &json!({"system": lim, "pose": {"position_m": [30, 0, 0]}}),
+    )
+    .await;
+    assert_eq!(st, 200);
+    assert_eq!(v["feasible"], false);
+    assert_eq!(v["violations"][0]["limit"], "max");
+    assert!(v["violations"][0]["by_n"].as_f64().unwrap() > 0.0);
+    // Unknown preset → 404.
+    let (st, _) = post(
+        &s,
+        "/api/v1/inverse",
+        &json!({"preset": "arecibo", "pose": {"position_m": [0, 0, 0]}}),
+    )
+    .await;
+    assert_eq!(st, 404);
+    // Body over the limit (1 MiB) → 413 in the shared shape.
+    let big = format!(
+        "{{\"preset\": \"fast-like\", \"pad\": \"{}\"}}",
+        "x".repeat(1_100_000)
+    );
+    let r = client()
+        .post(s.url("/api/v1/inverse"))
+        .body(big)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 413);
+    let e: Value = r.json().await.unwrap();
+    assert_eq!(e["error"]["code"], "payload_too_large");
+    // Too many samples → 422 saying the limit.
+    let (st, e) = post(
+        &s,
+        "/api/v1/trajectory",
+        &json!({"preset": "paper-3-cable", "trajectory": {"type": "circle",
+        "radius_m": 30, "angular_velocity_rad_s": 0.26, "duration_s": 1e7, "step_s": 1}}),
+    )
+    .await;
+    assert_eq!(
+        (st, e["error"]["code"].as_str()),
+        (422, Some("too_many_samples"))
+    );
+    assert!(e["error"]["message"].as_str().unwrap().contains("1000000"));
+    // No 5xx anywhere above.
+    let m = client()
+        .get(s.url("/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(!m.contains("status=\"5"), "{m}");
+}
+
+#[tokio::test]
+async fn served_openapi_is_the_committed_one() {
+    let s = Server::start(&[], &[]);
+    let served: Value = client()
+        .get(s.url("/api/v1/openapi.json"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let committed: Value = serde_json::from_str(include_str!("../../docs/openapi.json")).unwrap();
+    assert_eq!(served["openapi"], "3.1.0");
+    assert!(
+        served == committed,
+        "docs/openapi.json is stale: regenerate with `cargo run -- openapi > docs/openapi.json`"
+    );
+    for p in [
+        "/api/v1/health",
+        "/api/v1/presets",
+        "/api/v1/presets/{name}",
+        "/api/v1/cable",
+        "/api/v1/inverse",
+        "/api/v1/forward",
+        "/api/v1/trajectory",
+    ] {
+        assert!(served["paths"].get(p).is_some(), "{p} missing");
+    }
+}
+
+#[tokio::test]
+async fn sigterm_lets_a_streaming_request_finish() {
+    let mut s = Server::start(&[], &[]);
+    let req = json!({"preset": "fast-like", "trajectory": {"type": "focal_arc", "azimuth_deg": 0,
+        "zenith_start_deg": 0, "zenith_end_deg": 30, "duration_s": 49999, "step_s": 1}});
+    let resp = client()
+        .post(s.url("/api/v1/trajectory"))
+        .header("Accept", "application/x-ndjson")
+        .json(&req)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(resp.status(), 200);
+    s.terminate();
+    let body = resp.text().await.unwrap();
+    assert_eq!(body.lines().count(), 50_000);
+    let status = tokio::task::spawn_blocking(move || s.child.wait().unwrap())
+        .await
+        .unwrap();
+    assert!(status.success(), "{status:?}");
+}
