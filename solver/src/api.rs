@@ -2026,7 +2026,7 @@ pub struct ClockJson {
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum ServerMessage {
     /// The scenario: sent first, and again whenever it changes.
-    Scenario(ScenarioJson),
+    Scenario(Box<ScenarioJson>),
     /// A frame.
     Frame(FrameJson),
     /// A control message was applied.

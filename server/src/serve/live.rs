@@ -105,7 +105,7 @@ fn scenario_run(
 ) -> Result<ScenarioRun, ApiError> {
     let (json, system, trajectory) = api::scenario(id, preset, trajectory)?;
     let start_s = trajectory.time(0);
-    let message = serde_json::to_string(&ServerMessage::Scenario(json.clone()))
+    let message = serde_json::to_string(&ServerMessage::Scenario(Box::new(json.clone())))
         .map_err(|e| ApiError::MalformedJson(e.to_string()))?;
     Ok(ScenarioRun {
         id,
