@@ -1,0 +1,189 @@
+//! The live WebSocket stream against the real server.
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::Server;
+use futures_util::{SinkExt, StreamExt};
+use serde_json::{Value, json};
+use tokio_tungstenite::tungstenite::Message;
+
+type Ws = tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
+
+async fn connect(url: &str) -> Ws {
+    tokio_tungstenite::connect_async(url).await.expect("connect").0
+}
+
+/// Next JSON text message (pings are answered by tungstenite while reading).
+async fn next_json(ws: &mut Ws) -> Value {
+    loop {
+        let m = tokio::time::timeout(Duration::from_secs(5), ws.next())
+            .await
+            .expect("a message within 5 s")
+            .expect("open")
+            .expect("ok");
+        if let Message::Text(t) = m {
+            return serde_json::from_str(&t).unwrap();
+        }
+    }
+}
+
+async fn next_of(ws: &mut Ws, kind: &str) -> Value {
+    loop {
+        let v = next_json(ws).await;
+        if v["type"] == kind {
+            return v;
+        }
+    }
+}
+
+async fn send(ws: &mut Ws, v: Value) -> Value {
+    ws.send(Message::Text(v.to_string().into())).await.unwrap();
+    loop {
+        let r = next_json(ws).await;
+        if r["type"] == "ack" || r["type"] == "error" {
+            return r;
+        }
+    }
+}
+
+/// Frames received during `secs`.
+async fn frames_for(ws: &mut Ws, secs: f64) -> Vec<Value> {
+    let end = Instant::now() + Duration::from_secs_f64(secs);
+    let mut out = vec![];
+    while Instant::now() < end {
+        let left = end.saturating_duration_since(Instant::now());
+        match tokio::time::timeout(left, ws.next()).await {
+            Ok(Some(Ok(Message::Text(t)))) => {
+                let v: Value = serde_json::from_str(&t).unwrap();
+                if v["type"] == "frame" {
+                    out.push(v);
+                }
+            }
+            Ok(Some(Ok(_))) => {}
+            _ => break,
+        }
+    }
+    out
+}
+
+#[tokio::test]
+async fn frames_at_the_asked_rate_and_the_controls() {
+    let s = Server::start(&[], &[]);
+    let mut ws = connect(&s.ws_url("")).await;
+    let hello = next_json(&mut ws).await;
+    assert_eq!(hello["type"], "scenario");
+    assert_eq!(hello["preset"], "fast-like");
+    assert_eq!(hello["system"]["cables"].as_array().unwrap().len(), 6);
+    let f = next_of(&mut ws, "frame").await;
+    assert_eq!(f["cables"].as_array().unwrap().len(), 6);
+    assert_eq!(f["status"], "ok");
+    // Default rate 30 Hz.
+    let n = frames_for(&mut ws, 2.0).await.len();
+    assert!((50..=66).contains(&n), "{n} frames in 2 s at 30 Hz");
+    let ack = send(&mut ws, json!({"op": "subscribe", "rate_hz": 10})).await;
+    assert_eq!(ack["type"], "ack");
+    assert_eq!(ack["clock"]["rate_hz"], 10.0);
+    let n = frames_for(&mut ws, 2.0).await.len();
+    assert!((16..=23).contains(&n), "{n} frames in 2 s at 10 Hz");
+    // Pause: the clock stops.
+    let ack = send(&mut ws, json!({"op": "pause"})).await;
+    assert_eq!(ack["clock"]["paused"], true);
+    let fr = frames_for(&mut ws, 0.6).await;
+    assert!(fr.len() >= 3);
+    assert!(fr.iter().all(|f| f["t_s"] == fr[0]["t_s"] && f["paused"] == true));
+    // Resume, at 1000×: scenario time runs 1000 times faster than the wall clock.
+    send(&mut ws, json!({"op": "seek", "t_s": 100})).await;
+    assert_eq!(send(&mut ws, json!({"op": "speed", "factor": 1000})).await["clock"]["speed"], 1000.0);
+    let ack = send(&mut ws, json!({"op": "resume"})).await;
+    assert_eq!(ack["clock"]["paused"], false);
+    let fr = frames_for(&mut ws, 1.0).await;
+    let (a, b) = (&fr[0], &fr[fr.len() - 1]);
+    let rate = (b["t_s"].as_f64().unwrap() - a["t_s"].as_f64().unwrap())
+        / ((b["wall_ms"].as_f64().unwrap() - a["wall_ms"].as_f64().unwrap()) / 1000.0);
+    assert!((rate - 1000.0).abs() < 100.0, "clock runs at {rate}×");
+    assert!(a["t_s"].as_f64().unwrap() >= 100.0);
+    // Bad messages get clear errors.
+    let e = send(&mut ws, json!({"op": "speed", "factor": -2})).await;
+    assert_eq!((e["type"].as_str(), e["error"]["field"].as_str()), (Some("error"), Some("factor")));
+    let e = send(&mut ws, json!({"op": "fly"})).await;
+    assert_eq!(e["error"]["code"], "invalid_request");
+    let e = send(&mut ws, json!({"op": "seek", "t_s": 1e9})).await;
+    assert_eq!(e["error"]["field"], "t_s");
+    let e = send(&mut ws, json!({"op": "subscribe", "rate_hz": 500})).await;
+    assert_eq!(e["error"]["field"], "rate_hz");
+}
+
+#[tokio::test]
+async fn a_scenario_change_reaches_every_client() {
+    let s = Server::start(&[], &[]);
+    let mut a = connect(&s.ws_url("")).await;
+    let mut b = connect(&s.ws_url("")).await;
+    let first = next_json(&mut b).await;
+    assert_eq!(first["type"], "scenario");
+    let ack = send(&mut a, json!({"op": "scenario", "preset": "paper-3-cable",
+        "trajectory": {"type": "circle", "radius_m": 30, "angular_velocity_rad_s": 0.2618, "duration_s": 24, "step_s": 0.1}})).await;
+    assert_eq!(ack["type"], "ack", "{ack}");
+    let id = ack["clock"]["scenario_id"].as_u64().unwrap();
+    let sc = next_of(&mut b, "scenario").await;
+    assert_eq!(sc["preset"], "paper-3-cable");
+    assert_eq!(sc["scenario_id"].as_u64().unwrap(), id);
+    let f = next_of(&mut b, "frame").await;
+    assert_eq!(f["scenario_id"].as_u64().unwrap(), id);
+    assert_eq!(f["cables"].as_array().unwrap().len(), 3);
+    // A bad scenario is refused, naming the field, and changes nothing.
+    let e = send(&mut a, json!({"op": "scenario", "preset": "paper-3-cable",
+        "trajectory": {"type": "circle", "radius_m": 30, "angular_velocity_rad_s": 0.2618, "duration_s": 24, "step_s": 0}})).await;
+    assert_eq!(e["error"]["field"], "trajectory.step_s");
+    let e = send(&mut a, json!({"op": "scenario", "preset": "nope"})).await;
+    assert_eq!(e["error"]["code"], "not_found");
+}
+
+#[tokio::test]
+async fn a_client_that_never_reads_is_dropped_and_does_not_slow_the_others() {
+    let s = Server::start(&[], &[]);
+    let _silent = connect(&s.ws_url("")).await; // never read
+    let mut ws = connect(&s.ws_url("")).await;
+    // Over the silent client's whole life and its drop, the reader keeps its 30 Hz.
+    for second in 0..8 {
+        let n = frames_for(&mut ws, 1.0).await.len();
+        assert!(n >= 25, "second {second}: {n} frames");
+    }
+    let m = reqwest::get(s.url("/metrics")).await.unwrap().text().await.unwrap();
+    assert!(m.contains("feedtrack_live_dropped_clients_total 1"), "{m}");
+    assert!(m.contains("feedtrack_live_subscribers 1"), "{m}");
+}
+
+#[tokio::test]
+async fn shutdown_closes_sockets_with_a_close_frame() {
+    let mut s = Server::start(&[], &[]);
+    let mut ws = connect(&s.ws_url("")).await;
+    next_of(&mut ws, "frame").await;
+    s.terminate();
+    let mut code = None;
+    while let Ok(Some(m)) = tokio::time::timeout(Duration::from_secs(5), ws.next()).await {
+        if let Ok(Message::Close(Some(c))) = m {
+            code = Some(u16::from(c.code));
+            break;
+        }
+    }
+    assert_eq!(code, Some(1001));
+    let status = tokio::task::spawn_blocking(move || s.child.wait().unwrap()).await.unwrap();
+    assert!(status.success());
+}
+
+#[tokio::test]
+async fn beyond_loopback_changes_need_the_token() {
+    let s = Server::start(&["--bind", "0.0.0.0:0"], &[("FEEDTRACK_TOKEN", "s3cret")]);
+    let mut anon = connect(&s.ws_url("")).await;
+    let e = send(&mut anon, json!({"op": "pause"})).await;
+    assert_eq!(e["error"]["code"], "unauthorized");
+    // Reads and the client's own rate stay open.
+    assert_eq!(send(&mut anon, json!({"op": "subscribe", "rate_hz": 5})).await["type"], "ack");
+    assert_eq!(send(&mut anon, json!({"op": "pause", "token": "s3cret"})).await["type"], "ack");
+    let mut op = connect(&s.ws_url("?token=s3cret")).await;
+    assert_eq!(send(&mut op, json!({"op": "resume"})).await["type"], "ack");
+    let mut wrong = connect(&s.ws_url("?token=guess")).await;
+    assert_eq!(send(&mut wrong, json!({"op": "speed", "factor": 2})).await["error"]["code"], "unauthorized");
+}
