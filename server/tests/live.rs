@@ -9,10 +9,14 @@ use futures_util::{SinkExt, StreamExt};
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
 
-type Ws = tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
+type Ws =
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
 async fn connect(url: &str) -> Ws {
-    tokio_tungstenite::connect_async(url).await.expect("connect").0
+    tokio_tungstenite::connect_async(url)
+        .await
+        .expect("connect")
+        .0
 }
 
 /// Next JSON text message (pings are answered by tungstenite while reading).
@@ -92,10 +96,16 @@ async fn frames_at_the_asked_rate_and_the_controls() {
     assert_eq!(ack["clock"]["paused"], true);
     let fr = frames_for(&mut ws, 0.6).await;
     assert!(fr.len() >= 3);
-    assert!(fr.iter().all(|f| f["t_s"] == fr[0]["t_s"] && f["paused"] == true));
+    assert!(
+        fr.iter()
+            .all(|f| f["t_s"] == fr[0]["t_s"] && f["paused"] == true)
+    );
     // Resume, at 1000×: scenario time runs 1000 times faster than the wall clock.
     send(&mut ws, json!({"op": "seek", "t_s": 100})).await;
-    assert_eq!(send(&mut ws, json!({"op": "speed", "factor": 1000})).await["clock"]["speed"], 1000.0);
+    assert_eq!(
+        send(&mut ws, json!({"op": "speed", "factor": 1000})).await["clock"]["speed"],
+        1000.0
+    );
     let ack = send(&mut ws, json!({"op": "resume"})).await;
     assert_eq!(ack["clock"]["paused"], false);
     let fr = frames_for(&mut ws, 1.0).await;
@@ -106,7 +116,10 @@ async fn frames_at_the_asked_rate_and_the_controls() {
     assert!(a["t_s"].as_f64().unwrap() >= 100.0);
     // Bad messages get clear errors.
     let e = send(&mut ws, json!({"op": "speed", "factor": -2})).await;
-    assert_eq!((e["type"].as_str(), e["error"]["field"].as_str()), (Some("error"), Some("factor")));
+    assert_eq!(
+        (e["type"].as_str(), e["error"]["field"].as_str()),
+        (Some("error"), Some("factor"))
+    );
     let e = send(&mut ws, json!({"op": "fly"})).await;
     assert_eq!(e["error"]["code"], "invalid_request");
     let e = send(&mut ws, json!({"op": "seek", "t_s": 1e9})).await;
@@ -150,7 +163,12 @@ async fn a_client_that_never_reads_is_dropped_and_does_not_slow_the_others() {
         let n = frames_for(&mut ws, 1.0).await.len();
         assert!(n >= 25, "second {second}: {n} frames");
     }
-    let m = reqwest::get(s.url("/metrics")).await.unwrap().text().await.unwrap();
+    let m = reqwest::get(s.url("/metrics"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
     assert!(m.contains("feedtrack_live_dropped_clients_total 1"), "{m}");
     assert!(m.contains("feedtrack_live_subscribers 1"), "{m}");
 }
@@ -169,7 +187,9 @@ async fn shutdown_closes_sockets_with_a_close_frame() {
         }
     }
     assert_eq!(code, Some(1001));
-    let status = tokio::task::spawn_blocking(move || s.child.wait().unwrap()).await.unwrap();
+    let status = tokio::task::spawn_blocking(move || s.child.wait().unwrap())
+        .await
+        .unwrap();
     assert!(status.success());
 }
 
@@ -180,10 +200,19 @@ async fn beyond_loopback_changes_need_the_token() {
     let e = send(&mut anon, json!({"op": "pause"})).await;
     assert_eq!(e["error"]["code"], "unauthorized");
     // Reads and the client's own rate stay open.
-    assert_eq!(send(&mut anon, json!({"op": "subscribe", "rate_hz": 5})).await["type"], "ack");
-    assert_eq!(send(&mut anon, json!({"op": "pause", "token": "s3cret"})).await["type"], "ack");
+    assert_eq!(
+        send(&mut anon, json!({"op": "subscribe", "rate_hz": 5})).await["type"],
+        "ack"
+    );
+    assert_eq!(
+        send(&mut anon, json!({"op": "pause", "token": "s3cret"})).await["type"],
+        "ack"
+    );
     let mut op = connect(&s.ws_url("?token=s3cret")).await;
     assert_eq!(send(&mut op, json!({"op": "resume"})).await["type"], "ack");
     let mut wrong = connect(&s.ws_url("?token=guess")).await;
-    assert_eq!(send(&mut wrong, json!({"op": "speed", "factor": 2})).await["error"]["code"], "unauthorized");
+    assert_eq!(
+        send(&mut wrong, json!({"op": "speed", "factor": 2})).await["error"]["code"],
+        "unauthorized"
+    );
 }

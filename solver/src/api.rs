@@ -1594,6 +1594,72 @@ pub enum TrajectoryFormat {
     Csv,
 }
 
+/// Encodes trajectory samples in one of the [`TrajectoryFormat`]s, piece by piece (so a caller
+/// can solve on one thread and encode on another).
+#[derive(Debug, Clone)]
+pub struct TrajectoryEncoder {
+    format: TrajectoryFormat,
+    first: bool,
+}
+
+impl TrajectoryEncoder {
+    /// An encoder; [`TrajectoryEncoder::start`] writes the opening.
+    pub fn new(format: TrajectoryFormat) -> Self {
+        Self {
+            format,
+            first: true,
+        }
+    }
+
+    /// The opening (`{"samples":[` for JSON, the header row for CSV).
+    pub fn start(&mut self, buf: &mut Vec<u8>) {
+        match self.format {
+            TrajectoryFormat::Json => buf.extend_from_slice(b"{\"samples\":["),
+            TrajectoryFormat::Csv => {
+                buf.extend_from_slice(CSV_HEADER.as_bytes());
+                buf.push(b'\n');
+            }
+            TrajectoryFormat::Ndjson => {}
+        }
+    }
+
+    /// One sample.
+    pub fn sample(&mut self, buf: &mut Vec<u8>, s: &SampleJson) {
+        match self.format {
+            TrajectoryFormat::Json => {
+                if !self.first {
+                    buf.push(b',');
+                }
+                // Serialising our own types into memory cannot fail.
+                let _ = serde_json::to_writer(&mut *buf, s);
+            }
+            TrajectoryFormat::Ndjson => {
+                let _ = serde_json::to_writer(&mut *buf, s);
+                buf.push(b'\n');
+            }
+            TrajectoryFormat::Csv => csv_rows(s, buf),
+        }
+        self.first = false;
+    }
+
+    /// The closing: for JSON, the summary's fields after the samples.
+    pub fn finish(&mut self, buf: &mut Vec<u8>, summary: &TrajectorySummary) {
+        if self.format != TrajectoryFormat::Json {
+            return;
+        }
+        buf.extend_from_slice(b"]");
+        if let Ok(serde_json::Value::Object(map)) = serde_json::to_value(summary) {
+            for (k, v) in map {
+                buf.push(b',');
+                let _ = serde_json::to_writer(&mut *buf, &k);
+                buf.push(b':');
+                let _ = serde_json::to_writer(&mut *buf, &v);
+            }
+        }
+        buf.extend_from_slice(b"}\n");
+    }
+}
+
 /// Writes a trajectory in `format` to `out` as it is solved, in pieces of about `chunk_bytes`
 /// (each handed to `out` whole). Stops early (returning `false`) if `out` returns `false`.
 pub fn write_trajectory(
@@ -1602,54 +1668,17 @@ pub fn write_trajectory(
     chunk_bytes: usize,
     out: &mut dyn FnMut(Vec<u8>) -> bool,
 ) -> bool {
-    let mut buf: Vec<u8> = Vec::with_capacity(chunk_bytes + 8192);
-    match format {
-        TrajectoryFormat::Json => buf.extend_from_slice(b"{\"samples\":["),
-        TrajectoryFormat::Csv => {
-            buf.extend_from_slice(CSV_HEADER.as_bytes());
-            buf.push(b'\n');
-        }
-        TrajectoryFormat::Ndjson => {}
-    }
-    let mut first = true;
+    let mut enc = TrajectoryEncoder::new(format);
+    let fresh = || Vec::with_capacity(chunk_bytes.min(1 << 24) + 8192);
+    let mut buf = fresh();
+    enc.start(&mut buf);
     for s in stream.by_ref() {
-        match format {
-            TrajectoryFormat::Json => {
-                if !first {
-                    buf.push(b',');
-                }
-                // Serialising our own types cannot fail.
-                let _ = serde_json::to_writer(&mut buf, &s);
-            }
-            TrajectoryFormat::Ndjson => {
-                let _ = serde_json::to_writer(&mut buf, &s);
-                buf.push(b'\n');
-            }
-            TrajectoryFormat::Csv => csv_rows(&s, &mut buf),
-        }
-        first = false;
-        if buf.len() >= chunk_bytes
-            && !out(std::mem::replace(
-                &mut buf,
-                Vec::with_capacity(chunk_bytes + 8192),
-            ))
-        {
+        enc.sample(&mut buf, &s);
+        if buf.len() >= chunk_bytes && !out(std::mem::replace(&mut buf, fresh())) {
             return false;
         }
     }
-    if format == TrajectoryFormat::Json {
-        let summary = serde_json::to_value(stream.summary()).unwrap_or_default();
-        buf.extend_from_slice(b"]");
-        if let serde_json::Value::Object(map) = summary {
-            for (k, v) in map {
-                buf.push(b',');
-                let _ = serde_json::to_writer(&mut buf, &k);
-                buf.push(b':');
-                let _ = serde_json::to_writer(&mut buf, &v);
-            }
-        }
-        buf.extend_from_slice(b"}\n");
-    }
+    enc.finish(&mut buf, &stream.summary());
     buf.is_empty() || out(buf)
 }
 

@@ -220,10 +220,7 @@ pub async fn trajectory(
     let metrics = app.metrics.clone();
     tokio::task::spawn_blocking(move || {
         let t = Instant::now();
-        // Pieces of 256 KiB; a client that goes away ends the solve (send fails).
-        api::write_trajectory(stream, format, 256 * 1024, &mut |chunk| {
-            tx.blocking_send(Ok(Bytes::from(chunk))).is_ok()
-        });
+        encode_pipelined(stream, format, &tx);
         metrics.observe_solve("trajectory", t.elapsed().as_secs_f64());
     });
     let body = futures_util::stream::unfold(rx, |mut rx| async move {
@@ -233,6 +230,56 @@ pub async fn trajectory(
     resp.headers_mut()
         .insert(header::CONTENT_TYPE, HeaderValue::from_static(mime));
     resp
+}
+
+/// Solves on this thread and encodes on a second one (encoding costs more than solving), handing
+/// pieces of about 256 KiB to the response body. A client that goes away ends both.
+fn encode_pipelined(
+    mut stream: api::TrajectoryStream,
+    format: TrajectoryFormat,
+    tx: &tokio::sync::mpsc::Sender<Result<Bytes, std::io::Error>>,
+) {
+    const CHUNK: usize = 256 * 1024;
+    const BATCH: usize = 128;
+    let (samples_tx, samples_rx) = std::sync::mpsc::sync_channel::<Vec<api::SampleJson>>(8);
+    std::thread::scope(|scope| {
+        let encoder = scope.spawn(move || {
+            let mut enc = api::TrajectoryEncoder::new(format);
+            let mut buf = Vec::with_capacity(CHUNK + 16 * 1024);
+            enc.start(&mut buf);
+            for batch in samples_rx.iter() {
+                for s in &batch {
+                    enc.sample(&mut buf, s);
+                }
+                if buf.len() >= CHUNK {
+                    let piece = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK + 16 * 1024));
+                    if tx.blocking_send(Ok(Bytes::from(piece))).is_err() {
+                        return None;
+                    }
+                }
+            }
+            Some((enc, buf))
+        });
+        let mut batch = Vec::with_capacity(BATCH);
+        for s in stream.by_ref() {
+            batch.push(s);
+            if batch.len() == BATCH
+                && samples_tx
+                    .send(std::mem::replace(&mut batch, Vec::with_capacity(BATCH)))
+                    .is_err()
+            {
+                break;
+            }
+        }
+        if !batch.is_empty() {
+            let _ = samples_tx.send(batch);
+        }
+        drop(samples_tx);
+        if let Ok(Some((mut enc, mut buf))) = encoder.join() {
+            enc.finish(&mut buf, &stream.summary());
+            let _ = tx.blocking_send(Ok(Bytes::from(buf)));
+        }
+    });
 }
 
 /// `GET /metrics`.
