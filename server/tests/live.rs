@@ -94,7 +94,12 @@ async fn frames_at_the_asked_rate_and_the_controls() {
     // Pause: the clock stops.
     let ack = send(&mut ws, json!({"op": "pause"})).await;
     assert_eq!(ack["clock"]["paused"], true);
-    let fr = frames_for(&mut ws, 0.6).await;
+    // (a frame computed just before the pause may still be on its way)
+    let fr: Vec<Value> = frames_for(&mut ws, 0.6)
+        .await
+        .into_iter()
+        .skip_while(|f| f["paused"] != true)
+        .collect();
     assert!(fr.len() >= 3);
     assert!(
         fr.iter()
