@@ -2100,3 +2100,84 @@ pub fn scenario(
         traj,
     ))
 }
+
+/// A live scenario being run: the clock-driven solve shared by the server's live stream and the
+/// viewer's offline mode (so both produce the same frames).
+pub struct LiveRun {
+    /// The scenario description (sent to clients).
+    pub scenario: ScenarioJson,
+    trajectory: Trajectory,
+    solver: InverseSolver,
+    /// Scenario time of the trajectory's first sample, s.
+    pub start_s: f64,
+    prev: Option<(f64, Vec<f64>)>,
+    seq: u64,
+}
+
+impl LiveRun {
+    /// Runs `preset` along `trajectory` (default: the preset's own).
+    pub fn new(
+        scenario_id: u64,
+        preset: &str,
+        trajectory: Option<&TrajectoryJson>,
+    ) -> Result<Self, ApiError> {
+        let (scenario, system, trajectory) = scenario(scenario_id, preset, trajectory)?;
+        let start_s = trajectory.time(0);
+        Ok(Self {
+            scenario,
+            trajectory,
+            solver: InverseSolver::new(system)?,
+            start_s,
+            prev: None,
+            seq: 0,
+        })
+    }
+
+    /// `t` folded into the trajectory's time span (the run loops).
+    pub fn wrap(&self, t: f64) -> f64 {
+        let d = self.scenario.duration_s;
+        if d > 0.0 {
+            self.start_s + (t - self.start_s).rem_euclid(d)
+        } else {
+            self.start_s
+        }
+    }
+
+    /// Solves the scenario at time `t` (folded with [`LiveRun::wrap`]) and builds the frame.
+    pub fn frame(&mut self, t: f64, wall_ms: f64, speed: f64, paused: bool) -> FrameJson {
+        let t = self.wrap(t);
+        let (pose, motion) = self.trajectory.at(t);
+        let result = self.solver.solve(&pose, &motion);
+        if result.is_err() {
+            self.solver.reset();
+        }
+        self.seq += 1;
+        let prev = self
+            .prev
+            .as_ref()
+            .filter(|(tp, _)| *tp < t)
+            .map(|(tp, l)| (*tp, l.as_slice()));
+        let frame = FrameJson::new(
+            self.seq,
+            self.scenario.scenario_id,
+            t,
+            wall_ms,
+            speed,
+            paused,
+            &pose,
+            &result,
+            prev,
+        );
+        if let Ok(sol) = &result
+            && self.prev.as_ref().is_none_or(|p| p.0 != t)
+        {
+            self.prev = Some((t, sol.unstretched_lengths_m()));
+        }
+        frame
+    }
+
+    /// Frames computed so far.
+    pub fn seq(&self) -> u64 {
+        self.seq
+    }
+}

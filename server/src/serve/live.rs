@@ -13,11 +13,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket};
-use feedtrack_solver::api::{
-    self, ApiError, ClockJson, ControlJson, ErrorDetail, FrameJson, ServerMessage,
-};
-use feedtrack_solver::trajectory::Trajectory;
-use feedtrack_solver::{InverseSolver, System};
+use feedtrack_solver::api::{self, ApiError, ClockJson, ControlJson, ErrorDetail, ServerMessage};
 use futures_util::{SinkExt, StreamExt};
 use tokio::sync::{mpsc, watch};
 use tokio_util::sync::CancellationToken;
@@ -43,8 +39,7 @@ pub struct ScenarioRun {
     pub preset: String,
     /// `{"type":"scenario",…}`, serialised once.
     pub message: Utf8Bytes,
-    system: System,
-    trajectory: Trajectory,
+    trajectory: api::TrajectoryJson,
     start_s: f64,
     duration_s: f64,
 }
@@ -103,17 +98,16 @@ fn scenario_run(
     preset: &str,
     trajectory: Option<&api::TrajectoryJson>,
 ) -> Result<ScenarioRun, ApiError> {
-    let (json, system, trajectory) = api::scenario(id, preset, trajectory)?;
-    let start_s = trajectory.time(0);
+    let run = api::LiveRun::new(id, preset, trajectory)?;
+    let json = run.scenario.clone();
     let message = serde_json::to_string(&ServerMessage::Scenario(Box::new(json.clone())))
         .map_err(|e| ApiError::MalformedJson(e.to_string()))?;
     Ok(ScenarioRun {
         id,
         preset: json.preset,
         message: message.into(),
-        system,
-        trajectory,
-        start_s,
+        trajectory: json.trajectory,
+        start_s: run.start_s,
         duration_s: json.duration_s,
     })
 }
@@ -169,15 +163,13 @@ impl Engine {
     pub async fn run(self: Arc<Self>, shutdown: CancellationToken) {
         let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / ENGINE_HZ));
         tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
-        let mut solver: Option<(u64, InverseSolver)> = None;
-        let mut prev: Option<(u64, f64, Vec<f64>)> = None;
-        let mut seq = 0u64;
+        let mut run: Option<api::LiveRun> = None;
         loop {
             tokio::select! {
                 _ = shutdown.cancelled() => return,
                 _ = tick.tick() => {}
             }
-            let (run, t, speed, paused) = {
+            let (scenario, t, speed, paused) = {
                 let st = lock(&self.state);
                 (
                     st.scenario.clone(),
@@ -186,50 +178,25 @@ impl Engine {
                     st.clock.paused,
                 )
             };
-            if solver.as_ref().map(|(id, _)| *id) != Some(run.id) {
-                match InverseSolver::new(run.system.clone()) {
-                    Ok(s) => solver = Some((run.id, s)),
+            if run.as_ref().map(|r| r.scenario.scenario_id) != Some(scenario.id) {
+                match api::LiveRun::new(scenario.id, &scenario.preset, Some(&scenario.trajectory))
+                {
+                    Ok(r) => run = Some(r),
                     Err(_) => continue,
                 }
-                prev = None;
             }
-            let Some((_, s)) = solver.as_mut() else {
+            let Some(r) = run.as_mut() else {
                 continue;
             };
-            let (pose, motion) = run.trajectory.at(t);
             let started = Instant::now();
-            let result = s.solve(&pose, &motion);
+            let frame = r.frame(t, wall_ms(), speed, paused);
             self.metrics
                 .observe_solve("live", started.elapsed().as_secs_f64());
-            if result.is_err() {
-                s.reset();
-            }
-            seq += 1;
-            let prev_ref = prev
-                .as_ref()
-                .filter(|(id, tp, _)| *id == run.id && *tp < t)
-                .map(|(_, tp, l)| (*tp, l.as_slice()));
-            let frame = FrameJson::new(
-                seq,
-                run.id,
-                t,
-                wall_ms(),
-                speed,
-                paused,
-                &pose,
-                &result,
-                prev_ref,
-            );
-            if let Ok(sol) = &result
-                && prev.as_ref().is_none_or(|p| p.0 != run.id || p.1 != t)
-            {
-                prev = Some((run.id, t, sol.unstretched_lengths_m()));
-            }
             let Ok(text) = serde_json::to_string(&ServerMessage::Frame(frame)) else {
                 continue;
             };
             self.frames.send_replace(Arc::new(Published {
-                scenario: run,
+                scenario,
                 text: text.into(),
             }));
         }
