@@ -1,1 +1,158 @@
-fn main(){}
+//! `cargo xtask` — the project's build helper (the cargo-xtask convention).
+//!
+//! * `cargo xtask dist` builds `web/` for `wasm32-unknown-unknown` in release, binds it with
+//!   `wasm-bindgen-cli-support` (the same version as the `wasm-bindgen` crate, so the two always
+//!   agree) and writes `static/pkg/`, completing the static site in `static/`. It adds the wasm32
+//!   target with rustup when it is missing. Nothing is downloaded but crates.
+//! * `cargo xtask run [ARGS]` runs `dist`, then `feedtrack serve [ARGS]` (release).
+//! * `cargo xtask test [ARGS]` runs `dist`, then `cargo test --workspace [ARGS]` (the browser
+//!   tests need the built site).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+fn cargo() -> Command {
+    Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+}
+
+fn run(cmd: &mut Command) -> Result<(), String> {
+    let status = cmd
+        .status()
+        .map_err(|e| format!("cannot run {cmd:?}: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{cmd:?} failed ({status})"))
+    }
+}
+
+fn ensure_wasm_target() -> Result<(), String> {
+    let out = Command::new("rustup")
+        .args(["target", "list", "--installed"])
+        .output();
+    match out {
+        Ok(o) if String::from_utf8_lossy(&o.stdout).contains("wasm32-unknown-unknown") => Ok(()),
+        Ok(_) => {
+            eprintln!("xtask: adding the wasm32-unknown-unknown target");
+            run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))
+        }
+        // No rustup: hope the target is there (the build will say if not).
+        Err(_) => Ok(()),
+    }
+}
+
+fn target_dir(root: &Path) -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join("target"))
+}
+
+fn dist() -> Result<(), String> {
+    let root = root();
+    ensure_wasm_target()?;
+    eprintln!("xtask: building the viewer (wasm32, release)");
+    run(cargo().current_dir(&root).args([
+        "build",
+        "--release",
+        "--package",
+        "feedtrack-web",
+        "--target",
+        "wasm32-unknown-unknown",
+    ]))?;
+    let wasm = target_dir(&root).join("wasm32-unknown-unknown/release/feedtrack_web.wasm");
+    let out = root.join("static/pkg");
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    eprintln!("xtask: wasm-bindgen → {}", out.display());
+    let mut b = wasm_bindgen_cli_support::Bindgen::new();
+    b.input_path(&wasm)
+        .web(true)
+        .map_err(|e| format!("bindgen: {e}"))?
+        // The library's default is `true`, the CLI's `false`: without this the generated
+        // `init()` has no default URL for the .wasm.
+        .omit_default_module_path(false)
+        .typescript(false)
+        .generate(&out)
+        .map_err(|e| format!("bindgen: {e}"))?;
+    let wasm_out = out.join("feedtrack_web_bg.wasm");
+    let bytes = std::fs::read(&wasm_out).map_err(|e| format!("cannot read {}: {e}", wasm_out.display()))?;
+    let stripped = strip_names(&bytes)?;
+    std::fs::write(&wasm_out, &stripped).map_err(|e| format!("cannot write {}: {e}", wasm_out.display()))?;
+    let size = stripped.len();
+    eprintln!(
+        "xtask: static site ready in {} (wasm {:.2} MB)",
+        root.join("static").display(),
+        size as f64 / 1e6
+    );
+    Ok(())
+}
+
+/// Drops the `name` custom section (debug names: about 15 % of the module, unused by the page).
+fn strip_names(wasm: &[u8]) -> Result<Vec<u8>, String> {
+    fn leb(data: &[u8], mut i: usize) -> Option<(usize, usize)> {
+        let (mut v, mut shift) = (0usize, 0);
+        loop {
+            let b = *data.get(i)?;
+            i += 1;
+            v |= ((b & 0x7f) as usize) << shift;
+            shift += 7;
+            if b < 0x80 {
+                return Some((v, i));
+            }
+        }
+    }
+    if wasm.len() < 8 || &wasm[..4] != b"\0asm" {
+        return Err("not a wasm module".into());
+    }
+    let mut out = wasm[..8].to_vec();
+    let mut i = 8;
+    while i < wasm.len() {
+        let start = i;
+        let id = wasm[i];
+        let (size, body) = leb(wasm, i + 1).ok_or("truncated wasm section")?;
+        let end = body + size;
+        if end > wasm.len() {
+            return Err("truncated wasm section".into());
+        }
+        let is_name = id == 0
+            && leb(wasm, body).is_some_and(|(n, j)| wasm.get(j..j + n) == Some(b"name".as_slice()));
+        if !is_name {
+            out.extend_from_slice(&wasm[start..end]);
+        }
+        i = end;
+    }
+    Ok(out)
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = root();
+    let result = match args.first().map(String::as_str) {
+        Some("dist") => dist(),
+        Some("run") => dist().and_then(|_| {
+            run(cargo().current_dir(&root).args(["run", "--release", "--bin", "feedtrack", "--", "serve"]).args(&args[1..]))
+        }),
+        Some("test") => dist().and_then(|_| {
+            run(cargo().current_dir(&root).args(["test", "--workspace"]).args(&args[1..]))
+        }),
+        _ => {
+            eprintln!(
+                "usage: cargo xtask <command>\n\n  dist   build the viewer into static/ (wasm + bindgen)\n  run    dist, then `feedtrack serve` (release) with the remaining arguments\n  test   dist, then `cargo test --workspace` with the remaining arguments"
+            );
+            return ExitCode::from(2);
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

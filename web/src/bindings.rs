@@ -1,0 +1,279 @@
+//! What JavaScript sees: `Viewer` (the scene on a canvas), `OfflineRun` (the solver running a
+//! scenario in the page), `presets_json`, `legend_gradient`, `run_bench`.
+
+use std::collections::VecDeque;
+
+use feedtrack_solver::api::{self, FrameJson, LiveRun, ScenarioJson, ServerMessage};
+use feedtrack_solver::System;
+use nalgebra::Vector3;
+use wasm_bindgen::prelude::*;
+
+use crate::camera::OrbitCamera;
+use crate::render::Renderer;
+use crate::scene::{StaticScene, TRAIL, build_dynamic, build_static};
+
+fn now_ms() -> f64 {
+    web_sys::window()
+        .and_then(|w| w.performance())
+        .map(|p| p.now())
+        .unwrap_or(0.0)
+}
+
+fn err(e: impl std::fmt::Display) -> JsValue {
+    JsValue::from_str(&e.to_string())
+}
+
+/// The 3-D view of one canvas.
+#[wasm_bindgen]
+pub struct Viewer {
+    r: Renderer,
+    system: Option<System>,
+    scenario_id: u64,
+    stat: StaticScene,
+    camera: OrbitCamera,
+    follow: bool,
+    trail: VecDeque<[f32; 3]>,
+    frame: Option<FrameJson>,
+    dirty: bool,
+    cpu_ms: f64,
+}
+
+#[wasm_bindgen]
+impl Viewer {
+    /// Opens the renderer on `canvas`: `backend` is `webgpu`, `webgl` or `auto` (WebGPU where
+    /// the browser has it). A canvas holds one kind of context: to fall back from a failed
+    /// WebGPU start, pass a fresh canvas.
+    pub async fn create(canvas: web_sys::HtmlCanvasElement, backend: String) -> Result<Viewer, JsValue> {
+        let webgpu = match backend.as_str() {
+            "webgl" | "webgl2" => false,
+            "webgpu" => true,
+            _ => wgpu::util::is_browser_webgpu_supported().await,
+        };
+        let r = Renderer::new(canvas, webgpu).await.map_err(err)?;
+        Ok(Viewer {
+            r,
+            system: None,
+            scenario_id: 0,
+            stat: StaticScene::default(),
+            camera: OrbitCamera::new(Vector3::zeros(), 800.0),
+            follow: false,
+            trail: VecDeque::with_capacity(TRAIL),
+            frame: None,
+            dirty: true,
+            cpu_ms: 0.0,
+        })
+    }
+
+    /// `webgpu` or `webgl2`.
+    pub fn backend(&self) -> String {
+        self.r.backend.into()
+    }
+
+    /// The first GPU error, or an empty string.
+    pub fn gpu_error(&self) -> String {
+        self.r
+            .error
+            .lock()
+            .ok()
+            .and_then(|e| e.clone())
+            .unwrap_or_default()
+    }
+
+    /// Sets the scenario from a `{"type":"scenario",…}` message (or a bare scenario object).
+    pub fn set_scenario(&mut self, json: &str) -> Result<(), JsValue> {
+        let scn: ScenarioJson = match serde_json::from_str::<ServerMessage>(json) {
+            Ok(ServerMessage::Scenario(s)) => *s,
+            _ => serde_json::from_str(json).map_err(err)?,
+        };
+        let system = scn.system.to_system().map_err(err)?;
+        self.stat = build_static(&scn, &system);
+        self.r
+            .set_static(&self.stat.segments, &self.stat.mesh, &self.stat.transparent);
+        if scn.scenario_id != self.scenario_id {
+            self.camera = OrbitCamera::new(self.stat.center, 2.6 * self.stat.radius);
+            self.trail.clear();
+        }
+        self.scenario_id = scn.scenario_id;
+        self.system = Some(system);
+        self.frame = None;
+        self.dirty = true;
+        Ok(())
+    }
+
+    /// Sets the frame to draw from a `{"type":"frame",…}` message; builds the cable curves
+    /// (solver) and uploads them. Returns false if the frame is not for the current scenario.
+    pub fn set_frame(&mut self, json: &str) -> Result<bool, JsValue> {
+        let t0 = now_ms();
+        let frame: FrameJson = match serde_json::from_str::<ServerMessage>(json).map_err(err)? {
+            ServerMessage::Frame(f) => f,
+            _ => return Err(err("not a frame message")),
+        };
+        let Some(system) = &self.system else {
+            return Ok(false);
+        };
+        if frame.scenario_id != self.scenario_id {
+            return Ok(false);
+        }
+        let p = [
+            frame.position_m[0] as f32,
+            frame.position_m[1] as f32,
+            frame.position_m[2] as f32,
+        ];
+        let moved = self.trail.back().is_none_or(|q| {
+            (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2) > 1e-4
+        });
+        if moved {
+            if self.trail.len() == TRAIL {
+                self.trail.pop_front();
+            }
+            self.trail.push_back(p);
+        }
+        let d = build_dynamic(system, &frame, &self.trail, &self.stat);
+        self.r.set_dynamic(&d.segments, &d.mesh);
+        if self.follow {
+            self.camera.target = Vector3::new(p[0], p[1], p[2]);
+        }
+        self.frame = Some(frame);
+        self.dirty = true;
+        self.cpu_ms = now_ms() - t0;
+        Ok(true)
+    }
+
+    /// Draws (always; cheap when nothing changed). Returns the CPU time of the last
+    /// `set_frame` + this draw, ms.
+    pub fn render(&mut self) -> Result<f64, JsValue> {
+        let t0 = now_ms();
+        let (w, h) = self.r.size();
+        let vp = self
+            .camera
+            .view_proj(w as f32 / h.max(1) as f32, self.stat.radius);
+        self.r.draw(vp.into()).map_err(err)?;
+        self.dirty = false;
+        let total = self.cpu_ms + (now_ms() - t0);
+        self.cpu_ms = 0.0;
+        Ok(total)
+    }
+
+    /// The canvas's drawing size changed (device pixels, device pixel ratio).
+    pub fn resize(&mut self, width: u32, height: u32, pixel_ratio: f32) {
+        self.r.resize(width, height, pixel_ratio);
+        self.dirty = true;
+    }
+
+    /// A drag of `(dx, dy)` CSS pixels: button 0 rotates, 2 pans.
+    pub fn drag(&mut self, dx: f32, dy: f32, button: u32, css_height: f32) {
+        if button == 2 {
+            self.camera.pan(dx, dy, css_height);
+            self.follow = false;
+        } else {
+            self.camera.rotate(dx, dy);
+        }
+        self.dirty = true;
+    }
+
+    /// Zoom by `factor` (wheel or pinch).
+    pub fn zoom(&mut self, factor: f32) {
+        self.camera.zoom(factor);
+        self.dirty = true;
+    }
+
+    /// Toggles following the cabin; returns the new state.
+    pub fn toggle_follow(&mut self) -> bool {
+        self.follow = !self.follow;
+        if !self.follow {
+            self.camera.target = self.stat.center;
+        } else if let Some(f) = &self.frame {
+            self.camera.target = Vector3::new(
+                f.position_m[0] as f32,
+                f.position_m[1] as f32,
+                f.position_m[2] as f32,
+            );
+            self.camera.distance = self.camera.distance.min(0.6 * self.stat.radius.max(20.0));
+        }
+        self.dirty = true;
+        self.follow
+    }
+
+    /// The colour scale's range `[lo, hi]`, N.
+    pub fn tension_range(&self) -> Vec<f64> {
+        vec![self.stat.tension_range_n.0, self.stat.tension_range_n.1]
+    }
+
+    /// The planned path as a flat `[x, y, z, …]` list (for the CSV of the trajectory).
+    pub fn path(&self) -> Vec<f32> {
+        self.stat.path.iter().flatten().copied().collect()
+    }
+}
+
+/// The CSS gradient of the tension colormap (for the legend).
+#[wasm_bindgen]
+pub fn legend_gradient() -> String {
+    crate::colormap::css_gradient(12)
+}
+
+/// Every preset, as `GET /api/v1/presets` answers.
+#[wasm_bindgen]
+pub fn presets_json() -> String {
+    serde_json::to_string(&api::presets()).unwrap_or_else(|_| "[]".into())
+}
+
+/// A scenario solved in the page, frame by frame (the offline mode): the same code as the
+/// server's live run.
+#[wasm_bindgen]
+pub struct OfflineRun {
+    run: LiveRun,
+}
+
+#[wasm_bindgen]
+impl OfflineRun {
+    /// Runs `preset` along `trajectory_json` (`""` for the preset's own trajectory).
+    #[wasm_bindgen(constructor)]
+    pub fn new(preset: &str, trajectory_json: &str) -> Result<OfflineRun, JsValue> {
+        let traj: Option<api::TrajectoryJson> = if trajectory_json.trim().is_empty() {
+            None
+        } else {
+            Some(api::from_value(serde_json::from_str(trajectory_json).map_err(err)?, "trajectory.")
+                .map_err(|e| err(e.body().error.message))?)
+        };
+        let run = LiveRun::new(1, preset, traj.as_ref()).map_err(|e| err(e.body().error.message))?;
+        Ok(OfflineRun { run })
+    }
+
+    /// The `{"type":"scenario",…}` message.
+    pub fn scenario_json(&self) -> String {
+        serde_json::to_string(&ServerMessage::Scenario(Box::new(self.run.scenario.clone())))
+            .unwrap_or_default()
+    }
+
+    /// Trajectory start, s.
+    pub fn start_s(&self) -> f64 {
+        self.run.start_s
+    }
+
+    /// Trajectory duration, s.
+    pub fn duration_s(&self) -> f64 {
+        self.run.scenario.duration_s
+    }
+
+    /// Solves at scenario time `t_s` and returns the `{"type":"frame",…}` message.
+    pub fn frame_json(&mut self, t_s: f64, wall_ms: f64, speed: f64, paused: bool) -> String {
+        let f = self.run.frame(t_s, wall_ms, speed, paused);
+        serde_json::to_string(&ServerMessage::Frame(f)).unwrap_or_default()
+    }
+}
+
+/// Runs a solver bench case (see `feedtrack bench`) for `seconds` with the page's clock;
+/// returns `{"case", "solves_per_s", "median_ns", "mean_iterations", "solves"}`.
+#[wasm_bindgen]
+pub fn run_bench(case: &str, seconds: f64) -> Result<String, JsValue> {
+    let mut clock = || now_ms() / 1000.0;
+    let r = feedtrack_solver::bench::run_case(case, seconds, &mut clock).map_err(err)?;
+    Ok(serde_json::json!({
+        "case": r.case,
+        "solves_per_s": r.solves_per_s,
+        "median_ns": r.median_ns,
+        "mean_iterations": r.mean_iterations,
+        "solves": r.solves,
+    })
+    .to_string())
+}

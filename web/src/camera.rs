@@ -1,0 +1,148 @@
+//! Orbit camera around a target: drag to rotate, wheel to zoom, right-drag to pan.
+//!
+//! The view basis is built from yaw and pitch directly (right = (sin yaw, −cos yaw, 0)), not from
+//! a "look-at with up = z", so looking straight down or up (pitch ±90°) is not singular.
+
+use nalgebra::{Matrix4, Vector3};
+
+/// An orbit camera (world frame z up).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OrbitCamera {
+    /// Point looked at, m.
+    pub target: Vector3<f32>,
+    /// Azimuth of the viewing direction from +x, rad.
+    pub yaw: f32,
+    /// Elevation of the viewing direction (negative: looking down), rad, within ±π/2.
+    pub pitch: f32,
+    /// Distance from the target, m.
+    pub distance: f32,
+    /// Vertical field of view, rad.
+    pub fov_y: f32,
+}
+
+impl OrbitCamera {
+    /// Looking at `target` from `distance`, down 25°.
+    pub fn new(target: Vector3<f32>, distance: f32) -> Self {
+        Self {
+            target,
+            yaw: 0.9,
+            pitch: -0.45,
+            distance,
+            fov_y: 0.8,
+        }
+    }
+
+    /// Unit vector from the eye toward the target.
+    pub fn forward(&self) -> Vector3<f32> {
+        let (sp, cp) = self.pitch.sin_cos();
+        let (sy, cy) = self.yaw.sin_cos();
+        Vector3::new(cp * cy, cp * sy, sp)
+    }
+
+    /// Screen-right unit vector.
+    pub fn right(&self) -> Vector3<f32> {
+        let (sy, cy) = self.yaw.sin_cos();
+        Vector3::new(sy, -cy, 0.0)
+    }
+
+    /// Screen-up unit vector.
+    pub fn up(&self) -> Vector3<f32> {
+        self.right().cross(&self.forward())
+    }
+
+    /// The eye position.
+    pub fn eye(&self) -> Vector3<f32> {
+        self.target - self.forward() * self.distance
+    }
+
+    /// View-projection matrix (right-handed, depth in [0, 1] as wgpu expects).
+    pub fn view_proj(&self, aspect: f32, scene_radius: f32) -> Matrix4<f32> {
+        let (r, u, f) = (self.right(), self.up(), self.forward());
+        let e = self.eye();
+        #[rustfmt::skip]
+        let view = Matrix4::new(
+            r.x, r.y, r.z, -r.dot(&e),
+            u.x, u.y, u.z, -u.dot(&e),
+            -f.x, -f.y, -f.z, f.dot(&e),
+            0.0, 0.0, 0.0, 1.0,
+        );
+        let near = (self.distance * 0.01).max(0.05);
+        let far = self.distance + 4.0 * scene_radius.max(1.0);
+        let t = 1.0 / (0.5 * self.fov_y).tan();
+        #[rustfmt::skip]
+        let proj = Matrix4::new(
+            t / aspect.max(1e-6), 0.0, 0.0, 0.0,
+            0.0, t, 0.0, 0.0,
+            0.0, 0.0, far / (near - far), near * far / (near - far),
+            0.0, 0.0, -1.0, 0.0,
+        );
+        proj * view
+    }
+
+    /// Rotates by a drag of `(dx, dy)` CSS pixels.
+    pub fn rotate(&mut self, dx: f32, dy: f32) {
+        self.yaw -= dx * 0.006;
+        self.pitch = (self.pitch - dy * 0.006).clamp(-std::f32::consts::FRAC_PI_2, std::f32::consts::FRAC_PI_2);
+    }
+
+    /// Zooms by `factor` (< 1: closer).
+    pub fn zoom(&mut self, factor: f32) {
+        if factor.is_finite() && factor > 0.0 {
+            self.distance = (self.distance * factor).clamp(1.0, 1e5);
+        }
+    }
+
+    /// Pans by a drag of `(dx, dy)` CSS pixels in a viewport `height` pixels tall.
+    pub fn pan(&mut self, dx: f32, dy: f32, height: f32) {
+        let per_px = 2.0 * self.distance * (0.5 * self.fov_y).tan() / height.max(1.0);
+        self.target += (-self.right() * dx + self.up() * dy) * per_px;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector4;
+
+    fn project(c: &OrbitCamera, p: Vector3<f32>) -> Vector3<f32> {
+        let v = c.view_proj(1.5, 300.0) * Vector4::new(p.x, p.y, p.z, 1.0);
+        Vector3::new(v.x / v.w, v.y / v.w, v.z / v.w)
+    }
+
+    #[test]
+    fn the_target_is_at_the_centre_of_the_screen() {
+        let c = OrbitCamera::new(Vector3::new(10.0, -5.0, -150.0), 600.0);
+        let p = project(&c, c.target);
+        assert!(p.x.abs() < 1e-5 && p.y.abs() < 1e-5, "{p}");
+        assert!(p.z > 0.0 && p.z < 1.0);
+        // Something to the right of the target appears right of centre, above appears above.
+        assert!(project(&c, c.target + c.right() * 10.0).x > 0.0);
+        assert!(project(&c, c.target + c.up() * 10.0).y > 0.0);
+    }
+
+    #[test]
+    fn no_singularity_looking_straight_down() {
+        let mut c = OrbitCamera::new(Vector3::zeros(), 500.0);
+        c.rotate(0.0, 1e6); // far past the pole: clamped, looking straight down
+        assert_eq!(c.pitch, -std::f32::consts::FRAC_PI_2);
+        let m = c.view_proj(1.0, 300.0);
+        assert!(m.iter().all(|x| x.is_finite()));
+        let (r, u, f) = (c.right(), c.up(), c.forward());
+        assert!((r.norm() - 1.0).abs() < 1e-5 && (u.norm() - 1.0).abs() < 1e-5);
+        assert!(r.dot(&f).abs() < 1e-5 && u.dot(&f).abs() < 1e-5 && r.dot(&u).abs() < 1e-5);
+        let p = project(&c, Vector3::zeros());
+        assert!(p.x.abs() < 1e-5 && p.y.abs() < 1e-5);
+    }
+
+    #[test]
+    fn zoom_and_pan() {
+        let mut c = OrbitCamera::new(Vector3::zeros(), 100.0);
+        c.zoom(0.5);
+        assert_eq!(c.distance, 50.0);
+        c.zoom(f32::NAN);
+        assert_eq!(c.distance, 50.0);
+        let before = c.target;
+        c.pan(100.0, 0.0, 800.0);
+        assert!((c.target - before).dot(&c.right()) < 0.0, "drag right moves the scene right");
+    }
+}

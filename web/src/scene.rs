@@ -1,0 +1,462 @@
+//! What to draw, as plain vertex data: the static scene of a scenario (ground grid, scale bar,
+//! towers and anchors, reflector bowl, focal cap, planned path) and each frame's cables, cabin
+//! and trail. The cable curves come from the solver (`CableSolution::curve`) for the frame's
+//! `(H, V, L0)` and end points — the viewer re-implements no physics.
+
+use std::collections::VecDeque;
+
+use feedtrack_solver::api::{FrameJson, ScenarioJson};
+use feedtrack_solver::cable::CableSolution;
+use feedtrack_solver::System;
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::colormap::{ALERT, turbo};
+
+/// A line segment drawn as a screen-space ribbon (an instance of the ribbon pipeline).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Segment {
+    /// Start, world m.
+    pub p0: [f32; 3],
+    /// Width in CSS pixels.
+    pub width: f32,
+    /// End, world m.
+    pub p1: [f32; 3],
+    /// Unused (alignment).
+    pub pad: f32,
+    /// Colour at the start (sRGB, alpha).
+    pub c0: [f32; 4],
+    /// Colour at the end.
+    pub c1: [f32; 4],
+}
+
+/// A vertex of the lit-mesh pipeline.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct MeshVertex {
+    /// Position, world m.
+    pub pos: [f32; 3],
+    /// Normal.
+    pub normal: [f32; 3],
+    /// Colour (sRGB, alpha).
+    pub color: [f32; 4],
+}
+
+/// Points per cable curve.
+pub const CURVE_POINTS: usize = 48;
+/// Trail length, frames.
+pub const TRAIL: usize = 600;
+
+fn f3(v: &Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+fn seg(p0: [f32; 3], p1: [f32; 3], c0: [f32; 4], c1: [f32; 4], width: f32) -> Segment {
+    Segment {
+        p0,
+        width,
+        p1,
+        pad: 0.0,
+        c0,
+        c1,
+    }
+}
+
+fn rgba(c: [f32; 3], a: f32) -> [f32; 4] {
+    [c[0], c[1], c[2], a]
+}
+
+/// The static part of a scenario's scene.
+#[derive(Debug, Clone, Default)]
+pub struct StaticScene {
+    /// Ribbons: grid, scale bar, towers, focal cap, path.
+    pub segments: Vec<Segment>,
+    /// Opaque triangles (anchors).
+    pub mesh: Vec<MeshVertex>,
+    /// Transparent triangles (the reflector bowl).
+    pub transparent: Vec<MeshVertex>,
+    /// Centre of the scene, m.
+    pub center: Vector3<f32>,
+    /// Radius of the scene, m.
+    pub radius: f32,
+    /// Tension range of the colour scale, N.
+    pub tension_range_n: (f64, f64),
+    /// Height of the ground plane, m.
+    pub ground_z: f64,
+    /// The planned path (body positions over the trajectory), m.
+    pub path: Vec<[f32; 3]>,
+}
+
+/// Rounds a tension range outward to 10 kN (or 100 N for light systems).
+fn nice_range(lo: f64, hi: f64) -> (f64, f64) {
+    let step = if hi > 2e4 { 1e4 } else if hi > 2e3 { 1e3 } else { 100.0 };
+    let lo = (lo / step).floor() * step;
+    let hi = ((hi / step).ceil() * step).max(lo + step);
+    (lo.max(0.0), hi)
+}
+
+/// Builds the static scene: the system's geometry, and the trajectory sampled for the path and
+/// the colour scale (tensions over the planned motion).
+pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
+    let mut s = StaticScene::default();
+    let traj = scn.trajectory.to_trajectory(system).ok();
+    // Path and tension range from up to 200 samples of the trajectory.
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    if let (Some(t), Ok(mut solver)) = (&traj, feedtrack_solver::InverseSolver::new(system.clone())) {
+        let n = t.len().max(1);
+        let k = 200.min(n);
+        for j in 0..k {
+            let idx = if k > 1 { j * (n - 1) / (k - 1) } else { 0 };
+            let (_, pose, motion) = t.sample(idx);
+            s.path.push(f3(&pose.position_m));
+            if let Ok(sol) = solver.solve(&pose, &motion) {
+                for c in &sol.cables {
+                    lo = lo.min(c.cable.tension_body_n().min(c.cable.tension_anchor_n()));
+                    hi = hi.max(c.cable.tension_max_n());
+                }
+            } else {
+                solver.reset();
+            }
+        }
+    }
+    if !lo.is_finite() {
+        // Nothing solvable along the path: scale from the weight.
+        let w = system.body.mass_kg * system.gravity_m_s2;
+        lo = 0.0;
+        hi = 2.0 * w;
+    }
+    let pad = 0.1 * (hi - lo).max(1.0);
+    s.tension_range_n = nice_range(lo - pad, hi + pad);
+
+    // Extents.
+    let anchors: Vec<Vector3<f64>> = system.cables.iter().map(|c| c.anchor_m).collect();
+    let mut min = Vector3::repeat(f64::INFINITY);
+    let mut max = Vector3::repeat(f64::NEG_INFINITY);
+    let path_points = s
+        .path
+        .iter()
+        .map(|p| Vector3::new(p[0] as f64, p[1] as f64, p[2] as f64));
+    for a in anchors.iter().copied().chain(path_points) {
+        min = min.inf(&a);
+        max = max.sup(&a);
+    }
+    let span = (max - min).xy().norm().max(10.0);
+    s.ground_z = match &system.reflector {
+        Some(r) => {
+            let half = 0.5 * r.aperture_m;
+            r.center_m.z - (r.radius_m * r.radius_m - half * half).max(0.0).sqrt()
+        }
+        None => min.z - 0.15 * span,
+    };
+    let center = Vector3::new(0.5 * (min.x + max.x), 0.5 * (min.y + max.y), 0.5 * (s.ground_z + max.z));
+    s.center = center.cast::<f32>();
+    s.radius = (0.5 * span).max(0.5 * (max.z - s.ground_z)) as f32;
+
+    // Ground grid (50 m, or 10 m for small scenes) and a scale bar.
+    let step = if span > 200.0 { 50.0 } else { 10.0 };
+    let half = ((0.75 * span) / step).ceil() * step;
+    let gz = s.ground_z as f32;
+    let grid = [0.55, 0.6, 0.65, 0.35];
+    let mut x = -half;
+    while x <= half + 1e-9 {
+        let (cx, cy) = (center.x, center.y);
+        s.segments.push(seg(
+            [(cx + x) as f32, (cy - half) as f32, gz],
+            [(cx + x) as f32, (cy + half) as f32, gz],
+            grid,
+            grid,
+            1.0,
+        ));
+        s.segments.push(seg(
+            [(cx - half) as f32, (cy + x) as f32, gz],
+            [(cx + half) as f32, (cy + x) as f32, gz],
+            grid,
+            grid,
+            1.0,
+        ));
+        x += step;
+    }
+    let bar = if span > 200.0 { 100.0 } else { 20.0 };
+    let (bx, by) = ((center.x - half) as f32, (center.y - half) as f32);
+    let white = [1.0, 1.0, 1.0, 0.9];
+    s.segments.push(seg([bx, by, gz], [bx + bar as f32, by, gz], white, white, 4.0));
+    for t in [0.0, bar as f32] {
+        s.segments.push(seg([bx + t, by - 3.0, gz], [bx + t, by + 3.0, gz], white, white, 2.0));
+    }
+
+    // Towers and anchors.
+    let tower = [0.42, 0.45, 0.5, 1.0];
+    for a in &anchors {
+        let top = f3(a);
+        s.segments.push(seg([top[0], top[1], gz], top, tower, tower, 6.0));
+        cube(&mut s.mesh, top, 0.01 * span as f32, [0.85, 0.85, 0.9, 1.0]);
+    }
+
+    // Reflector bowl and the focal sphere's working cap.
+    if let Some(r) = &system.reflector {
+        let c = r.center_m;
+        let theta_max = (0.5 * r.aperture_m / r.radius_m).clamp(0.0, 1.0).asin();
+        let (nt, np) = (16usize, 48usize);
+        let pt = |i: usize, j: usize| {
+            let th = theta_max * i as f64 / nt as f64;
+            let ph = std::f64::consts::TAU * j as f64 / np as f64;
+            let d = Vector3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), -th.cos());
+            (c + d * r.radius_m, -d)
+        };
+        let bowl = [0.78, 0.82, 0.88, 0.28];
+        for i in 0..nt {
+            for j in 0..np {
+                let q = [pt(i, j), pt(i + 1, j), pt(i + 1, j + 1), pt(i, j + 1)];
+                for k in [0, 1, 2, 0, 2, 3] {
+                    s.transparent.push(MeshVertex {
+                        pos: f3(&q[k].0),
+                        normal: f3(&q[k].1),
+                        color: bowl,
+                    });
+                }
+            }
+        }
+        let rf = r.focal_sphere_radius_m();
+        let cap = [0.3, 0.9, 0.95, 0.55];
+        let zmax = r.max_zenith_deg.to_radians();
+        let on_cap = |zen: f64, az: f64| {
+            let sdir = Vector3::new(zen.sin() * az.sin(), zen.sin() * az.cos(), zen.cos());
+            f3(&(c - sdir * rf))
+        };
+        let rings = 4;
+        for k in 1..=rings {
+            let zen = zmax * k as f64 / rings as f64;
+            for j in 0..72 {
+                let a0 = std::f64::consts::TAU * j as f64 / 72.0;
+                let a1 = std::f64::consts::TAU * (j + 1) as f64 / 72.0;
+                s.segments.push(seg(on_cap(zen, a0), on_cap(zen, a1), cap, cap, 1.5));
+            }
+        }
+        for m in 0..12 {
+            let az = std::f64::consts::TAU * m as f64 / 12.0;
+            for j in 0..10 {
+                let z0 = zmax * j as f64 / 10.0;
+                let z1 = zmax * (j + 1) as f64 / 10.0;
+                s.segments.push(seg(on_cap(z0, az), on_cap(z1, az), cap, cap, 1.0));
+            }
+        }
+    }
+
+    // Planned path (dim).
+    let path_c = [1.0, 1.0, 1.0, 0.25];
+    for w in s.path.windows(2) {
+        s.segments.push(seg(w[0], w[1], path_c, path_c, 1.5));
+    }
+    s
+}
+
+/// An axis-aligned cube of half-size `h` at `c`.
+pub fn cube(out: &mut Vec<MeshVertex>, c: [f32; 3], h: f32, color: [f32; 4]) {
+    let faces: [([f32; 3], [f32; 3], [f32; 3]); 6] = [
+        ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]),
+        ([-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]),
+        ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]),
+        ([0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+        ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]),
+    ];
+    for (n, a, b) in faces {
+        let corner = |sa: f32, sb: f32| {
+            [
+                c[0] + h * (n[0] + sa * a[0] + sb * b[0]),
+                c[1] + h * (n[1] + sa * a[1] + sb * b[1]),
+                c[2] + h * (n[2] + sa * a[2] + sb * b[2]),
+            ]
+        };
+        let q = [corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)];
+        for k in [0, 1, 2, 0, 2, 3] {
+            out.push(MeshVertex {
+                pos: q[k],
+                normal: n,
+                color,
+            });
+        }
+    }
+}
+
+/// The per-frame part: cables, cabin, attachments, axis, trail, path ahead.
+#[derive(Debug, Clone, Default)]
+pub struct DynamicScene {
+    /// Ribbons.
+    pub segments: Vec<Segment>,
+    /// Opaque triangles.
+    pub mesh: Vec<MeshVertex>,
+}
+
+/// Builds a frame's geometry. `trail` holds the last body positions (newest last).
+pub fn build_dynamic(
+    system: &System,
+    frame: &FrameJson,
+    trail: &VecDeque<[f32; 3]>,
+    stat: &StaticScene,
+) -> DynamicScene {
+    let mut d = DynamicScene::default();
+    let (lo, hi) = stat.tension_range_n;
+    for (k, c) in frame.cables.iter().enumerate() {
+        let Some(spec) = system.cables.get(k) else {
+            continue;
+        };
+        let p = Vector3::new(c.attachment_m[0], c.attachment_m[1], c.attachment_m[2]);
+        let a = spec.anchor_m;
+        let dd = a - p;
+        let span = dd.xy().norm();
+        let u = if span > 1e-9 {
+            Vector3::new(dd.x / span, dd.y / span, 0.0)
+        } else {
+            Vector3::x()
+        };
+        let sol = CableSolution {
+            span_m: span,
+            rise_m: dd.z,
+            params: spec.params,
+            unstretched_length_m: c.unstretched_length_m,
+            horizontal_tension_n: c.horizontal_tension_n,
+            vertical_force_body_n: c.vertical_force_body_n,
+            iterations: 0,
+        };
+        let alert = !c.within_limits || c.horizontal_tension_n <= 0.0;
+        let pts: Vec<[f32; 3]> = sol
+            .curve(CURVE_POINTS)
+            .into_iter()
+            .map(|(x, z)| f3(&(p + u * x + Vector3::z() * z)))
+            .collect();
+        let w = spec.params.weight_n_per_m;
+        let color_at = |s: f64| {
+            if alert {
+                rgba(ALERT, 1.0)
+            } else {
+                let t = c.horizontal_tension_n.hypot(c.vertical_force_body_n + w * s);
+                rgba(turbo(((t - lo) / (hi - lo)) as f32), 1.0)
+            }
+        };
+        let ds = c.unstretched_length_m / (CURVE_POINTS - 1) as f64;
+        for (j, win) in pts.windows(2).enumerate() {
+            d.segments.push(seg(
+                win[0],
+                win[1],
+                color_at(j as f64 * ds),
+                color_at((j + 1) as f64 * ds),
+                if alert { 7.0 } else { 4.0 },
+            ));
+        }
+        cube(&mut d.mesh, f3(&p), 0.006 * stat.radius.max(10.0), [0.95, 0.95, 0.95, 1.0]);
+    }
+    // The cabin: a cylinder through the attachment ring (or a small box for a point mass).
+    let pos = Vector3::new(frame.position_m[0], frame.position_m[1], frame.position_m[2]);
+    let q = frame.quaternion_wxyz;
+    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
+    let ring = system
+        .cables
+        .iter()
+        .map(|c| c.attachment_m.xy().norm())
+        .fold(0.0, f64::max);
+    let cabin = [0.98, 0.66, 0.25, 1.0];
+    if system.body.is_point_mass() || ring < 0.5 {
+        cube(&mut d.mesh, f3(&pos), 0.012 * stat.radius.max(10.0), cabin);
+    } else {
+        cylinder(&mut d.mesh, &pos, &rot, ring, 4.0, cabin);
+    }
+    // Axis of the cabin (body z), 4 ring radii long.
+    let axis_len = if ring > 0.5 { 4.0 * ring } else { 0.05 * stat.radius as f64 };
+    let tip = pos + rot * Vector3::z() * axis_len;
+    let axis_c = [1.0, 0.9, 0.3, 1.0];
+    d.segments.push(seg(f3(&pos), f3(&tip), axis_c, axis_c, 3.0));
+    // Trail, fading.
+    let n = trail.len();
+    for (j, w) in trail.iter().collect::<Vec<_>>().windows(2).enumerate() {
+        let a0 = 0.9 * j as f32 / n.max(1) as f32;
+        let a1 = 0.9 * (j + 1) as f32 / n.max(1) as f32;
+        d.segments.push(seg(*w[0], *w[1], [1.0, 0.85, 0.4, a0], [1.0, 0.85, 0.4, a1], 3.0));
+    }
+    d
+}
+
+fn cylinder(
+    out: &mut Vec<MeshVertex>,
+    pos: &Vector3<f64>,
+    rot: &UnitQuaternion<f64>,
+    radius: f64,
+    height: f64,
+    color: [f32; 4],
+) {
+    let n = 32;
+    let at = |j: usize, z: f64| {
+        let a = std::f64::consts::TAU * j as f64 / n as f64;
+        let local = Vector3::new(radius * a.cos(), radius * a.sin(), z);
+        (pos + rot * local, rot * Vector3::new(a.cos(), a.sin(), 0.0))
+    };
+    let (zb, zt) = (-0.5 * height, 0.5 * height);
+    let top_n = f3(&(rot * Vector3::z()));
+    let bot_n = f3(&(rot * -Vector3::z()));
+    let top_c = f3(&(pos + rot * Vector3::new(0.0, 0.0, zt)));
+    let bot_c = f3(&(pos + rot * Vector3::new(0.0, 0.0, zb)));
+    for j in 0..n {
+        let (a0, n0) = at(j, zb);
+        let (a1, n1) = at(j + 1, zb);
+        let (b0, _) = at(j, zt);
+        let (b1, _) = at(j + 1, zt);
+        let v = |p: Vector3<f64>, nn: Vector3<f64>| MeshVertex {
+            pos: f3(&p),
+            normal: f3(&nn),
+            color,
+        };
+        out.extend([v(a0, n0), v(a1, n1), v(b1, n1), v(a0, n0), v(b1, n1), v(b0, n0)]);
+        out.extend([
+            MeshVertex { pos: top_c, normal: top_n, color },
+            MeshVertex { pos: f3(&b0), normal: top_n, color },
+            MeshVertex { pos: f3(&b1), normal: top_n, color },
+            MeshVertex { pos: bot_c, normal: bot_n, color },
+            MeshVertex { pos: f3(&a1), normal: bot_n, color },
+            MeshVertex { pos: f3(&a0), normal: bot_n, color },
+        ]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use feedtrack_solver::api::LiveRun;
+
+    #[test]
+    fn cable_ribbons_run_from_attachment_to_anchor() {
+        let mut run = LiveRun::new(1, "fast-like", None).unwrap();
+        let system = run.scenario.system.to_system().unwrap();
+        let frame = run.frame(100.0, 0.0, 1.0, false);
+        let stat = build_static(&run.scenario, &system);
+        let (lo, hi) = stat.tension_range_n;
+        assert!(lo < 77_000.0 && hi > 200_000.0 && hi < 400_000.0, "{lo} {hi}");
+        let dynamic = build_dynamic(&system, &frame, &VecDeque::new(), &stat);
+        let per = CURVE_POINTS - 1;
+        for (k, c) in frame.cables.iter().enumerate() {
+            let first = dynamic.segments[k * per];
+            let last = dynamic.segments[k * per + per - 1];
+            for i in 0..3 {
+                assert!((first.p0[i] as f64 - c.attachment_m[i]).abs() < 1e-3);
+                assert!((last.p1[i] as f64 - system.cables[k].anchor_m[i]).abs() < 1e-2, "{last:?}");
+            }
+            // Coloured by tension, increasing toward the anchor (the cable's weight).
+            assert!(first.c0 != last.c1);
+        }
+        assert!(!stat.transparent.is_empty(), "the reflector bowl");
+        assert!(stat.path.len() > 10);
+    }
+
+    #[test]
+    fn an_over_limit_cable_is_marked() {
+        let mut run = LiveRun::new(1, "paper-3-cable", None).unwrap();
+        let system = run.scenario.system.to_system().unwrap();
+        let mut frame = run.frame(0.0, 0.0, 1.0, false);
+        frame.cables[1].within_limits = false;
+        let stat = build_static(&run.scenario, &system);
+        let d = build_dynamic(&system, &frame, &VecDeque::new(), &stat);
+        let per = CURVE_POINTS - 1;
+        assert_eq!(d.segments[per].c0, rgba(ALERT, 1.0));
+        assert!(d.segments[per].width > d.segments[0].width);
+        assert_ne!(d.segments[0].c0, rgba(ALERT, 1.0));
+    }
+}
