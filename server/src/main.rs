@@ -4,7 +4,7 @@
 //! `solve`, `bench`, `paper-example`, `presets` and `openapi` are the command-line front. Every
 //! answer comes from `feedtrack_solver::api`, the same code for both.
 
-mod serve;
+use feedtrack::serve;
 
 use std::io::{Read, Write};
 use std::path::PathBuf;

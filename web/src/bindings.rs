@@ -3,8 +3,8 @@
 
 use std::collections::VecDeque;
 
-use feedtrack_solver::api::{self, FrameJson, LiveRun, ScenarioJson, ServerMessage};
 use feedtrack_solver::System;
+use feedtrack_solver::api::{self, FrameJson, LiveRun, ScenarioJson, ServerMessage};
 use nalgebra::Vector3;
 use wasm_bindgen::prelude::*;
 
@@ -43,7 +43,10 @@ impl Viewer {
     /// Opens the renderer on `canvas`: `backend` is `webgpu`, `webgl` or `auto` (WebGPU where
     /// the browser has it). A canvas holds one kind of context: to fall back from a failed
     /// WebGPU start, pass a fresh canvas.
-    pub async fn create(canvas: web_sys::HtmlCanvasElement, backend: String) -> Result<Viewer, JsValue> {
+    pub async fn create(
+        canvas: web_sys::HtmlCanvasElement,
+        backend: String,
+    ) -> Result<Viewer, JsValue> {
         let webgpu = match backend.as_str() {
             "webgl" | "webgl2" => false,
             "webgpu" => true,
@@ -139,8 +142,7 @@ impl Viewer {
         Ok(true)
     }
 
-    /// Draws (always; cheap when nothing changed). Returns the CPU time of the last
-    /// `set_frame` + this draw, ms.
+    /// Draws the current frame; returns the CPU time of the draw call, ms.
     pub fn render(&mut self) -> Result<f64, JsValue> {
         let t0 = now_ms();
         let (w, h) = self.r.size();
@@ -149,9 +151,12 @@ impl Viewer {
             .view_proj(w as f32 / h.max(1) as f32, self.stat.radius);
         self.r.draw(vp.into()).map_err(err)?;
         self.dirty = false;
-        let total = self.cpu_ms + (now_ms() - t0);
-        self.cpu_ms = 0.0;
-        Ok(total)
+        Ok(now_ms() - t0)
+    }
+
+    /// CPU time of the last `set_frame` (parse, cable curves from the solver, upload), ms.
+    pub fn set_frame_ms(&self) -> f64 {
+        self.cpu_ms
     }
 
     /// The canvas's drawing size changed (device pixels, device pixel ratio).
@@ -232,17 +237,25 @@ impl OfflineRun {
         let traj: Option<api::TrajectoryJson> = if trajectory_json.trim().is_empty() {
             None
         } else {
-            Some(api::from_value(serde_json::from_str(trajectory_json).map_err(err)?, "trajectory.")
-                .map_err(|e| err(e.body().error.message))?)
+            Some(
+                api::from_value(
+                    serde_json::from_str(trajectory_json).map_err(err)?,
+                    "trajectory.",
+                )
+                .map_err(|e| err(e.body().error.message))?,
+            )
         };
-        let run = LiveRun::new(1, preset, traj.as_ref()).map_err(|e| err(e.body().error.message))?;
+        let run =
+            LiveRun::new(1, preset, traj.as_ref()).map_err(|e| err(e.body().error.message))?;
         Ok(OfflineRun { run })
     }
 
     /// The `{"type":"scenario",…}` message.
     pub fn scenario_json(&self) -> String {
-        serde_json::to_string(&ServerMessage::Scenario(Box::new(self.run.scenario.clone())))
-            .unwrap_or_default()
+        serde_json::to_string(&ServerMessage::Scenario(Box::new(
+            self.run.scenario.clone(),
+        )))
+        .unwrap_or_default()
     }
 
     /// Trajectory start, s.

@@ -82,7 +82,8 @@ impl OrbitCamera {
     /// Rotates by a drag of `(dx, dy)` CSS pixels.
     pub fn rotate(&mut self, dx: f32, dy: f32) {
         self.yaw -= dx * 0.006;
-        self.pitch = (self.pitch - dy * 0.006).clamp(-std::f32::consts::FRAC_PI_2, std::f32::consts::FRAC_PI_2);
+        self.pitch = (self.pitch - dy * 0.006)
+            .clamp(-std::f32::consts::FRAC_PI_2, std::f32::consts::FRAC_PI_2);
     }
 
     /// Zooms by `factor` (< 1: closer).
@@ -143,6 +144,9 @@ mod tests {
         assert_eq!(c.distance, 50.0);
         let before = c.target;
         c.pan(100.0, 0.0, 800.0);
-        assert!((c.target - before).dot(&c.right()) < 0.0, "drag right moves the scene right");
+        assert!(
+            (c.target - before).dot(&c.right()) < 0.0,
+            "drag right moves the scene right"
+        );
     }
 }

@@ -67,7 +67,10 @@ mod tests {
         let mid = turbo(0.5);
         let hi = turbo(0.95);
         assert!(lo[2] > lo[0], "low end is blue: {lo:?}");
-        assert!(mid[1] > mid[0] && mid[1] > mid[2], "middle is green: {mid:?}");
+        assert!(
+            mid[1] > mid[0] && mid[1] > mid[2],
+            "middle is green: {mid:?}"
+        );
         assert!(hi[0] > hi[1] && hi[0] > hi[2], "high end is red: {hi:?}");
     }
 

@@ -156,11 +156,14 @@ impl Renderer {
         let caps = surface.get_capabilities(&adapter);
         // An explicit, non-sRGB format where offered (WebGPU lists Rgba8Unorm/Bgra8Unorm, WebGL
         // Rgba8UnormSrgb first): the shader then writes the same sRGB values on both.
-        let format = [wgpu::TextureFormat::Rgba8Unorm, wgpu::TextureFormat::Bgra8Unorm]
-            .into_iter()
-            .find(|f| caps.formats.contains(f))
-            .or_else(|| caps.formats.first().copied())
-            .ok_or("the surface offers no format")?;
+        let format = [
+            wgpu::TextureFormat::Rgba8Unorm,
+            wgpu::TextureFormat::Bgra8Unorm,
+        ]
+        .into_iter()
+        .find(|f| caps.formats.contains(f))
+        .or_else(|| caps.formats.first().copied())
+        .ok_or("the surface offers no format")?;
         let mut config = surface
             .get_default_config(&adapter, w, h)
             .ok_or("the surface is not supported by the adapter")?;
@@ -331,9 +334,11 @@ impl Renderer {
             srgb_target: if self.srgb { 1.0 } else { 0.0 },
             light_dir: [0.3, -0.4, 0.87, 0.0],
         };
-        self.queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
+        self.queue
+            .write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
         let frame = match self.surface.get_current_texture() {
-            wgpu::CurrentSurfaceTexture::Success(t) | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
+            wgpu::CurrentSurfaceTexture::Success(t)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
             wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
                 self.surface.configure(&self.device, &self.config);
                 return Ok(());
@@ -398,7 +403,11 @@ impl Renderer {
 
     fn background(&self) -> wgpu::Color {
         // #16202e in sRGB; linear when the target is sRGB.
-        let c = [0x16 as f64 / 255.0, 0x20 as f64 / 255.0, 0x2e as f64 / 255.0];
+        let c = [
+            0x16 as f64 / 255.0,
+            0x20 as f64 / 255.0,
+            0x2e as f64 / 255.0,
+        ];
         let f = |x: f64| {
             if !self.srgb {
                 x

@@ -5,9 +5,9 @@
 
 use std::collections::VecDeque;
 
+use feedtrack_solver::System;
 use feedtrack_solver::api::{FrameJson, ScenarioJson};
 use feedtrack_solver::cable::CableSolution;
-use feedtrack_solver::System;
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::colormap::{ALERT, turbo};
@@ -89,7 +89,13 @@ pub struct StaticScene {
 
 /// Rounds a tension range outward to 10 kN (or 100 N for light systems).
 fn nice_range(lo: f64, hi: f64) -> (f64, f64) {
-    let step = if hi > 2e4 { 1e4 } else if hi > 2e3 { 1e3 } else { 100.0 };
+    let step = if hi > 2e4 {
+        1e4
+    } else if hi > 2e3 {
+        1e3
+    } else {
+        100.0
+    };
     let lo = (lo / step).floor() * step;
     let hi = ((hi / step).ceil() * step).max(lo + step);
     (lo.max(0.0), hi)
@@ -102,7 +108,8 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
     let traj = scn.trajectory.to_trajectory(system).ok();
     // Path and tension range from up to 200 samples of the trajectory.
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-    if let (Some(t), Ok(mut solver)) = (&traj, feedtrack_solver::InverseSolver::new(system.clone())) {
+    if let (Some(t), Ok(mut solver)) = (&traj, feedtrack_solver::InverseSolver::new(system.clone()))
+    {
         let n = t.len().max(1);
         let k = 200.min(n);
         for j in 0..k {
@@ -148,7 +155,11 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
         }
         None => min.z - 0.15 * span,
     };
-    let center = Vector3::new(0.5 * (min.x + max.x), 0.5 * (min.y + max.y), 0.5 * (s.ground_z + max.z));
+    let center = Vector3::new(
+        0.5 * (min.x + max.x),
+        0.5 * (min.y + max.y),
+        0.5 * (s.ground_z + max.z),
+    );
     s.center = center.cast::<f32>();
     s.radius = (0.5 * span).max(0.5 * (max.z - s.ground_z)) as f32;
 
@@ -179,16 +190,29 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
     let bar = if span > 200.0 { 100.0 } else { 20.0 };
     let (bx, by) = ((center.x - half) as f32, (center.y - half) as f32);
     let white = [1.0, 1.0, 1.0, 0.9];
-    s.segments.push(seg([bx, by, gz], [bx + bar as f32, by, gz], white, white, 4.0));
+    s.segments.push(seg(
+        [bx, by, gz],
+        [bx + bar as f32, by, gz],
+        white,
+        white,
+        4.0,
+    ));
     for t in [0.0, bar as f32] {
-        s.segments.push(seg([bx + t, by - 3.0, gz], [bx + t, by + 3.0, gz], white, white, 2.0));
+        s.segments.push(seg(
+            [bx + t, by - 3.0, gz],
+            [bx + t, by + 3.0, gz],
+            white,
+            white,
+            2.0,
+        ));
     }
 
     // Towers and anchors.
     let tower = [0.42, 0.45, 0.5, 1.0];
     for a in &anchors {
         let top = f3(a);
-        s.segments.push(seg([top[0], top[1], gz], top, tower, tower, 6.0));
+        s.segments
+            .push(seg([top[0], top[1], gz], top, tower, tower, 6.0));
         cube(&mut s.mesh, top, 0.01 * span as f32, [0.85, 0.85, 0.9, 1.0]);
     }
 
@@ -229,7 +253,8 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             for j in 0..72 {
                 let a0 = std::f64::consts::TAU * j as f64 / 72.0;
                 let a1 = std::f64::consts::TAU * (j + 1) as f64 / 72.0;
-                s.segments.push(seg(on_cap(zen, a0), on_cap(zen, a1), cap, cap, 1.5));
+                s.segments
+                    .push(seg(on_cap(zen, a0), on_cap(zen, a1), cap, cap, 1.5));
             }
         }
         for m in 0..12 {
@@ -237,7 +262,8 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             for j in 0..10 {
                 let z0 = zmax * j as f64 / 10.0;
                 let z1 = zmax * (j + 1) as f64 / 10.0;
-                s.segments.push(seg(on_cap(z0, az), on_cap(z1, az), cap, cap, 1.0));
+                s.segments
+                    .push(seg(on_cap(z0, az), on_cap(z1, az), cap, cap, 1.0));
             }
         }
     }
@@ -268,7 +294,12 @@ pub fn cube(out: &mut Vec<MeshVertex>, c: [f32; 3], h: f32, color: [f32; 4]) {
                 c[2] + h * (n[2] + sa * a[2] + sb * b[2]),
             ]
         };
-        let q = [corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)];
+        let q = [
+            corner(-1.0, -1.0),
+            corner(1.0, -1.0),
+            corner(1.0, 1.0),
+            corner(-1.0, 1.0),
+        ];
         for k in [0, 1, 2, 0, 2, 3] {
             out.push(MeshVertex {
                 pos: q[k],
@@ -330,7 +361,9 @@ pub fn build_dynamic(
             if alert {
                 rgba(ALERT, 1.0)
             } else {
-                let t = c.horizontal_tension_n.hypot(c.vertical_force_body_n + w * s);
+                let t = c
+                    .horizontal_tension_n
+                    .hypot(c.vertical_force_body_n + w * s);
                 rgba(turbo(((t - lo) / (hi - lo)) as f32), 1.0)
             }
         };
@@ -344,10 +377,19 @@ pub fn build_dynamic(
                 if alert { 7.0 } else { 4.0 },
             ));
         }
-        cube(&mut d.mesh, f3(&p), 0.006 * stat.radius.max(10.0), [0.95, 0.95, 0.95, 1.0]);
+        cube(
+            &mut d.mesh,
+            f3(&p),
+            0.006 * stat.radius.max(10.0),
+            [0.95, 0.95, 0.95, 1.0],
+        );
     }
     // The cabin: a cylinder through the attachment ring (or a small box for a point mass).
-    let pos = Vector3::new(frame.position_m[0], frame.position_m[1], frame.position_m[2]);
+    let pos = Vector3::new(
+        frame.position_m[0],
+        frame.position_m[1],
+        frame.position_m[2],
+    );
     let q = frame.quaternion_wxyz;
     let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
     let ring = system
@@ -362,16 +404,27 @@ pub fn build_dynamic(
         cylinder(&mut d.mesh, &pos, &rot, ring, 4.0, cabin);
     }
     // Axis of the cabin (body z), 4 ring radii long.
-    let axis_len = if ring > 0.5 { 4.0 * ring } else { 0.05 * stat.radius as f64 };
+    let axis_len = if ring > 0.5 {
+        4.0 * ring
+    } else {
+        0.05 * stat.radius as f64
+    };
     let tip = pos + rot * Vector3::z() * axis_len;
     let axis_c = [1.0, 0.9, 0.3, 1.0];
-    d.segments.push(seg(f3(&pos), f3(&tip), axis_c, axis_c, 3.0));
+    d.segments
+        .push(seg(f3(&pos), f3(&tip), axis_c, axis_c, 3.0));
     // Trail, fading.
     let n = trail.len();
     for (j, w) in trail.iter().collect::<Vec<_>>().windows(2).enumerate() {
         let a0 = 0.9 * j as f32 / n.max(1) as f32;
         let a1 = 0.9 * (j + 1) as f32 / n.max(1) as f32;
-        d.segments.push(seg(*w[0], *w[1], [1.0, 0.85, 0.4, a0], [1.0, 0.85, 0.4, a1], 3.0));
+        d.segments.push(seg(
+            *w[0],
+            *w[1],
+            [1.0, 0.85, 0.4, a0],
+            [1.0, 0.85, 0.4, a1],
+            3.0,
+        ));
     }
     d
 }
@@ -405,14 +458,45 @@ fn cylinder(
             normal: f3(&nn),
             color,
         };
-        out.extend([v(a0, n0), v(a1, n1), v(b1, n1), v(a0, n0), v(b1, n1), v(b0, n0)]);
         out.extend([
-            MeshVertex { pos: top_c, normal: top_n, color },
-            MeshVertex { pos: f3(&b0), normal: top_n, color },
-            MeshVertex { pos: f3(&b1), normal: top_n, color },
-            MeshVertex { pos: bot_c, normal: bot_n, color },
-            MeshVertex { pos: f3(&a1), normal: bot_n, color },
-            MeshVertex { pos: f3(&a0), normal: bot_n, color },
+            v(a0, n0),
+            v(a1, n1),
+            v(b1, n1),
+            v(a0, n0),
+            v(b1, n1),
+            v(b0, n0),
+        ]);
+        out.extend([
+            MeshVertex {
+                pos: top_c,
+                normal: top_n,
+                color,
+            },
+            MeshVertex {
+                pos: f3(&b0),
+                normal: top_n,
+                color,
+            },
+            MeshVertex {
+                pos: f3(&b1),
+                normal: top_n,
+                color,
+            },
+            MeshVertex {
+                pos: bot_c,
+                normal: bot_n,
+                color,
+            },
+            MeshVertex {
+                pos: f3(&a1),
+                normal: bot_n,
+                color,
+            },
+            MeshVertex {
+                pos: f3(&a0),
+                normal: bot_n,
+                color,
+            },
         ]);
     }
 }
@@ -429,7 +513,10 @@ mod tests {
         let frame = run.frame(100.0, 0.0, 1.0, false);
         let stat = build_static(&run.scenario, &system);
         let (lo, hi) = stat.tension_range_n;
-        assert!(lo < 77_000.0 && hi > 200_000.0 && hi < 400_000.0, "{lo} {hi}");
+        assert!(
+            lo < 77_000.0 && hi > 200_000.0 && hi < 400_000.0,
+            "{lo} {hi}"
+        );
         let dynamic = build_dynamic(&system, &frame, &VecDeque::new(), &stat);
         let per = CURVE_POINTS - 1;
         for (k, c) in frame.cables.iter().enumerate() {
@@ -437,7 +524,10 @@ mod tests {
             let last = dynamic.segments[k * per + per - 1];
             for i in 0..3 {
                 assert!((first.p0[i] as f64 - c.attachment_m[i]).abs() < 1e-3);
-                assert!((last.p1[i] as f64 - system.cables[k].anchor_m[i]).abs() < 1e-2, "{last:?}");
+                assert!(
+                    (last.p1[i] as f64 - system.cables[k].anchor_m[i]).abs() < 1e-2,
+                    "{last:?}"
+                );
             }
             // Coloured by tension, increasing toward the anchor (the cable's weight).
             assert!(first.c0 != last.c1);

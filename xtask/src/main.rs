@@ -81,9 +81,11 @@ fn dist() -> Result<(), String> {
         .generate(&out)
         .map_err(|e| format!("bindgen: {e}"))?;
     let wasm_out = out.join("feedtrack_web_bg.wasm");
-    let bytes = std::fs::read(&wasm_out).map_err(|e| format!("cannot read {}: {e}", wasm_out.display()))?;
+    let bytes =
+        std::fs::read(&wasm_out).map_err(|e| format!("cannot read {}: {e}", wasm_out.display()))?;
     let stripped = strip_names(&bytes)?;
-    std::fs::write(&wasm_out, &stripped).map_err(|e| format!("cannot write {}: {e}", wasm_out.display()))?;
+    std::fs::write(&wasm_out, &stripped)
+        .map_err(|e| format!("cannot write {}: {e}", wasm_out.display()))?;
     let size = stripped.len();
     eprintln!(
         "xtask: static site ready in {} (wasm {:.2} MB)",
@@ -136,10 +138,16 @@ fn main() -> ExitCode {
     let result = match args.first().map(String::as_str) {
         Some("dist") => dist(),
         Some("run") => dist().and_then(|_| {
-            run(cargo().current_dir(&root).args(["run", "--release", "--bin", "feedtrack", "--", "serve"]).args(&args[1..]))
+            run(cargo()
+                .current_dir(&root)
+                .args(["run", "--release", "--bin", "feedtrack", "--", "serve"])
+                .args(&args[1..]))
         }),
         Some("test") => dist().and_then(|_| {
-            run(cargo().current_dir(&root).args(["test", "--workspace"]).args(&args[1..]))
+            run(cargo()
+                .current_dir(&root)
+                .args(["test", "--workspace"])
+                .args(&args[1..]))
         }),
         _ => {
             eprintln!(

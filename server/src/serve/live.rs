@@ -179,8 +179,7 @@ impl Engine {
                 )
             };
             if run.as_ref().map(|r| r.scenario.scenario_id) != Some(scenario.id) {
-                match api::LiveRun::new(scenario.id, &scenario.preset, Some(&scenario.trajectory))
-                {
+                match api::LiveRun::new(scenario.id, &scenario.preset, Some(&scenario.trajectory)) {
                     Ok(r) => run = Some(r),
                     Err(_) => continue,
                 }

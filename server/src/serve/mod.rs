@@ -178,8 +178,18 @@ async fn shutdown_signal(token: CancellationToken) {
     token.cancel();
 }
 
-/// Runs the server until SIGTERM or Ctrl-C.
-pub async fn run(config: Config) -> Result<(), String> {
+/// A started server.
+pub struct Running {
+    /// The address it listens on.
+    pub addr: std::net::SocketAddr,
+    /// Cancel to shut down gracefully.
+    pub shutdown: CancellationToken,
+    /// Ends when the server has stopped.
+    pub task: tokio::task::JoinHandle<Result<(), String>>,
+}
+
+/// Binds and starts the server (without signal handling: see [`run`]).
+pub async fn start(config: Config) -> Result<Running, String> {
     let metrics = Arc::new(Metrics::new());
     if config.token_required() && config.token.is_none() {
         tracing::warn!(
@@ -216,17 +226,35 @@ pub async fn run(config: Config) -> Result<(), String> {
         started: Instant::now(),
     };
     let router = router(app);
+    let token = shutdown.clone();
+    let task = tokio::spawn(async move {
+        axum::serve(listener, router)
+            .with_graceful_shutdown(token.cancelled_owned())
+            .await
+            .map_err(|e| format!("server error: {e}"))?;
+        tracker.close();
+        let _ = tokio::time::timeout(Duration::from_secs(5), tracker.wait()).await;
+        let _ = engine_task.await;
+        Ok(())
+    });
+    Ok(Running {
+        addr,
+        shutdown,
+        task,
+    })
+}
+
+/// Runs the server until SIGTERM or Ctrl-C.
+pub async fn run(config: Config) -> Result<(), String> {
+    let running = start(config).await?;
     // The first line on stdout says where we are (tests and scripts read it).
-    println!("feedtrack listening on http://{addr}");
-    tracing::info!(%addr, "listening");
-    tokio::spawn(shutdown_signal(shutdown.clone()));
-    axum::serve(listener, router)
-        .with_graceful_shutdown(shutdown.clone().cancelled_owned())
+    println!("feedtrack listening on http://{}", running.addr);
+    tracing::info!(addr = %running.addr, "listening");
+    tokio::spawn(shutdown_signal(running.shutdown.clone()));
+    running
+        .task
         .await
-        .map_err(|e| format!("server error: {e}"))?;
-    tracker.close();
-    let _ = tokio::time::timeout(Duration::from_secs(5), tracker.wait()).await;
-    let _ = engine_task.await;
+        .map_err(|e| format!("server task: {e}"))??;
     tracing::info!("stopped");
     Ok(())
 }

@@ -1,0 +1,422 @@
+//! The viewer in headless Chromium (Debian `chromium` + `chromedriver`), for WebGL2 and WebGPU,
+//! live and offline: frames drawn without error, the scene's pixels on screen (not a black
+//! canvas), pause and play, no API request offline, live readouts equal to the server's frame,
+//! and the in-page solver bench beside the native one.
+//!
+//! Needs the built site (`cargo xtask dist`; `cargo xtask test` does it). Set
+//! `FEEDTRACK_SKIP_BROWSER=1` to skip where Chromium is not installed.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use fantoccini::{Client, ClientBuilder, Locator};
+use feedtrack::serve::{self, config};
+use futures_util::StreamExt;
+use serde_json::{Value, json};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+struct Driver(Child, u16);
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn chromedriver() -> Driver {
+    let port = free_port();
+    let child = Command::new("chromedriver")
+        .arg(format!("--port={port}"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect(
+            "chromedriver not found: install Debian's chromium and chromium-driver (see README)",
+        );
+    Driver(child, port)
+}
+
+const COMMON: [&str; 10] = [
+    "--headless",
+    "--no-sandbox",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-quic",
+    "--disable-dev-shm-usage",
+    "--window-size=1400,1000",
+    "--hide-scrollbars",
+];
+
+async fn session(driver: &Driver, backend: &str) -> Client {
+    let profile = std::env::temp_dir().join(format!(
+        "feedtrack-chrome-{}-{}",
+        std::process::id(),
+        free_port()
+    ));
+    let mut args: Vec<String> = COMMON.iter().map(|s| s.to_string()).collect();
+    args.push(format!("--user-data-dir={}", profile.display()));
+    if backend == "webgpu" {
+        // All four are needed, else WebGPU "works" and the canvas stays black.
+        args.extend(
+            [
+                "--enable-unsafe-webgpu",
+                "--enable-features=Vulkan",
+                "--use-vulkan=swiftshader",
+                "--use-angle=swiftshader",
+            ]
+            .map(String::from),
+        );
+    } else {
+        args.extend(["--use-angle=swiftshader", "--enable-unsafe-swiftshader"].map(String::from));
+    }
+    let mut caps = serde_json::Map::new();
+    caps.insert(
+        "goog:chromeOptions".into(),
+        json!({"binary": "/usr/bin/chromium", "args": args}),
+    );
+    let url = format!("http://127.0.0.1:{}", driver.1);
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        match ClientBuilder::new(hyper_util::client::legacy::connect::HttpConnector::new())
+            .capabilities(caps.clone())
+            .connect(&url)
+            .await
+        {
+            Ok(c) => return c,
+            Err(e) if Instant::now() < deadline => {
+                let _ = e;
+                tokio::time::sleep(Duration::from_millis(300)).await;
+            }
+            Err(e) => panic!("cannot open a Chromium session: {e}"),
+        }
+    }
+}
+
+async fn js(c: &Client, script: &str) -> Value {
+    c.execute(script, vec![]).await.unwrap()
+}
+
+async fn status(c: &Client) -> Value {
+    js(c, "const s = document.getElementById('status'); return {frames: +s.dataset.frames, error: s.dataset.error, backend: s.dataset.backend, mode: s.dataset.mode, text: s.textContent};").await
+}
+
+async fn wait_frames(c: &Client, n: f64) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let s = status(c).await;
+        if !s["error"].as_str().unwrap_or("").is_empty() {
+            panic!("page error: {s}");
+        }
+        if s["frames"].as_f64().unwrap_or(0.0) > n
+            && c.execute("return window.feedtrack.frame !== null", vec![])
+                .await
+                .unwrap()
+                == json!(true)
+        {
+            return s;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "fewer than {n} frames after 60 s: {s}"
+        );
+        tokio::time::sleep(Duration::from_millis(200)).await;
+    }
+}
+
+/// Pixel checks of the canvas: not black or empty, the background, and cable colours.
+fn check_pixels(png_bytes: &[u8], label: &str) {
+    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let ch = info.color_type.samples();
+    let px: Vec<[u8; 3]> = buf[..info.buffer_size()]
+        .chunks(ch)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    let n = px.len() as f64;
+    let black = px.iter().filter(|p| p.iter().all(|&c| c < 8)).count() as f64 / n;
+    let background = px
+        .iter()
+        .filter(|p| {
+            (p[0] as i32 - 0x16).abs() < 6
+                && (p[1] as i32 - 0x20).abs() < 6
+                && (p[2] as i32 - 0x2e).abs() < 6
+        })
+        .count() as f64
+        / n;
+    // Cables: saturated greens/yellows/oranges of the turbo colormap.
+    let cable = px
+        .iter()
+        .filter(|p| {
+            let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
+            g > 150 && b < 110 && (g - b) > 80 && r > 60
+        })
+        .count();
+    let mut distinct: Vec<[u8; 3]> = px
+        .iter()
+        .map(|p| [p[0] & 0xf0, p[1] & 0xf0, p[2] & 0xf0])
+        .collect();
+    distinct.sort();
+    distinct.dedup();
+    assert!(black < 0.05, "{label}: {:.0} % black", black * 100.0);
+    assert!(
+        background > 0.2,
+        "{label}: background only {:.0} %",
+        background * 100.0
+    );
+    assert!(cable > 300, "{label}: only {cable} cable-coloured pixels");
+    assert!(
+        distinct.len() > 40,
+        "{label}: only {} colours",
+        distinct.len()
+    );
+}
+
+async fn t_s(c: &Client) -> f64 {
+    js(c, "return window.feedtrack.t_s").await.as_f64().unwrap()
+}
+
+async fn pause_and_play(c: &Client, label: &str) {
+    c.find(Locator::Id("play"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    let a = t_s(c).await;
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    let b = t_s(c).await;
+    assert_eq!(a, b, "{label}: clock moved while paused");
+    assert_eq!(
+        js(c, "return document.getElementById('play').textContent").await,
+        "Play"
+    );
+    c.find(Locator::Id("play"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    let d = t_s(c).await;
+    assert!(d > b, "{label}: clock did not resume ({b} → {d})");
+}
+
+async fn api_requests(base: &str) -> f64 {
+    let m = reqwest::get(format!("{base}/metrics"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    m.lines()
+        .filter(|l| l.starts_with("feedtrack_http_requests_total{route=\"/api/v1"))
+        .filter_map(|l| l.rsplit(' ').next()?.parse::<f64>().ok())
+        .sum()
+}
+
+/// JSON equality with numbers compared as f64 (JavaScript writes 0.0 as 0).
+fn same_numbers(a: &Value, b: &Value) -> bool {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => x.as_f64() == y.as_f64(),
+        (Value::Array(x), Value::Array(y)) => {
+            x.len() == y.len() && x.iter().zip(y).all(|(p, q)| same_numbers(p, q))
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            x.len() == y.len()
+                && x.iter()
+                    .all(|(k, v)| y.get(k).is_some_and(|w| same_numbers(v, w)))
+        }
+        _ => a == b,
+    }
+}
+
+/// Latest frame from our own live client (the server's frame).
+async fn server_frame(addr: &str) -> Value {
+    let (mut ws, _) = tokio_tungstenite::connect_async(format!("ws://{addr}/api/v1/live"))
+        .await
+        .unwrap();
+    loop {
+        let m = ws.next().await.unwrap().unwrap();
+        if let tokio_tungstenite::tungstenite::Message::Text(t) = m {
+            let v: Value = serde_json::from_str(&t).unwrap();
+            if v["type"] == "frame" {
+                return v;
+            }
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn viewer_in_headless_chromium() {
+    if std::env::var("FEEDTRACK_SKIP_BROWSER").is_ok_and(|v| v == "1") {
+        eprintln!("FEEDTRACK_SKIP_BROWSER=1: browser tests skipped");
+        return;
+    }
+    let static_dir = root().join("static");
+    assert!(
+        static_dir.join("pkg/feedtrack_web_bg.wasm").exists(),
+        "the viewer is not built: run `cargo xtask dist` (or `cargo xtask test`)"
+    );
+    let cfg = config::load(None, Some("127.0.0.1:0".parse().unwrap()), Some(static_dir)).unwrap();
+    let server = serve::start(cfg).await.unwrap();
+    let base = format!("http://{}", server.addr);
+    let driver = chromedriver();
+
+    for backend in ["webgl", "webgpu"] {
+        for mode in ["offline", "live"] {
+            let label = format!("{backend}/{mode}");
+            let c = session(&driver, backend).await;
+            let before = api_requests(&base).await;
+            let t0 = Instant::now();
+            c.goto(&format!("{base}/?backend={backend}&mode={mode}"))
+                .await
+                .unwrap();
+            let s = wait_frames(&c, 30.0).await;
+            let first = js(&c, "return window.feedtrack.first_frame_ms")
+                .await
+                .as_f64()
+                .unwrap();
+            eprintln!(
+                "{label}: first frame {first:.0} ms after navigation start; 30 frames after {:.1} s",
+                t0.elapsed().as_secs_f64()
+            );
+            // 2 s is the target (0.5–1.5 s measured here); allow for a loaded CI machine.
+            assert!(first < 4000.0, "{label}: first frame after {first} ms");
+            assert_eq!(
+                s["backend"],
+                if backend == "webgpu" {
+                    "webgpu"
+                } else {
+                    "webgl2"
+                },
+                "{label}"
+            );
+            assert_eq!(s["mode"], mode, "{label}");
+            // Let the first frames settle, then look at the pixels of the canvas.
+            tokio::time::sleep(Duration::from_millis(500)).await;
+            let shot = c
+                .find(Locator::Id("canvas"))
+                .await
+                .unwrap()
+                .screenshot()
+                .await
+                .unwrap();
+            if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS") {
+                let page = c.screenshot().await.unwrap();
+                std::fs::write(Path::new(&dir).join(format!("{backend}-{mode}.png")), page)
+                    .unwrap();
+            }
+            check_pixels(&shot, &label);
+            pause_and_play(&c, &label).await;
+            let cpu = js(
+                &c,
+                "return [window.feedtrack.frame_cpu_ms, window.feedtrack.draw_cpu_ms]",
+            )
+            .await;
+            eprintln!(
+                "{label}: CPU per frame: solve + curves + upload {:.3} ms, draw call {:.3} ms (software GPU)",
+                cpu[0].as_f64().unwrap(),
+                cpu[1].as_f64().unwrap()
+            );
+            if mode == "offline" {
+                // No request of the page reached the API.
+                let names = js(
+                    &c,
+                    "return performance.getEntriesByType('resource').map(e => e.name)",
+                )
+                .await;
+                let hits: Vec<&Value> = names
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .filter(|n| n.as_str().unwrap().contains("/api/v1"))
+                    .collect();
+                assert!(hits.is_empty(), "{label}: {hits:?}");
+                assert_eq!(
+                    api_requests(&base).await,
+                    before,
+                    "{label}: the server saw API requests"
+                );
+                if backend == "webgl" {
+                    // The solver bench in the page, beside the native one (same case).
+                    let wasm = js(
+                        &c,
+                        "return window.feedtrack.runBench('fast-like-inverse', 2.0)",
+                    )
+                    .await;
+                    let origin = Instant::now();
+                    let mut clock = move || origin.elapsed().as_secs_f64();
+                    let native =
+                        feedtrack_solver::bench::run_case("fast-like-inverse", 2.0, &mut clock)
+                            .unwrap();
+                    let w = wasm["solves_per_s"].as_f64().unwrap_or(0.0);
+                    eprintln!(
+                        "bench fast-like-inverse: wasm {w:.0} solves/s, native {:.0} solves/s, wasm/native {:.2}",
+                        native.solves_per_s,
+                        w / native.solves_per_s
+                    );
+                    assert!(w > 0.0);
+                }
+            } else {
+                // Pause the run so the page and our own client see the same frame, then compare.
+                js(&c, "document.getElementById('play').click(); return true").await;
+                tokio::time::sleep(Duration::from_millis(1500)).await;
+                let page = js(&c, "return window.feedtrack.frame").await;
+                let ours = server_frame(&server.addr.to_string()).await;
+                assert_eq!(
+                    page["t_s"], ours["t_s"],
+                    "{label}: page and server at different times"
+                );
+                assert!(
+                    same_numbers(&page["cables"], &ours["cables"]),
+                    "{label}: page frame differs from the server's:\n{}\n{}",
+                    page["cables"],
+                    ours["cables"]
+                );
+                let row = js(&c, "return [...document.querySelectorAll('#cable-1 td')].map(td => td.textContent)").await;
+                let c1 = &ours["cables"][0];
+                assert_eq!(
+                    row[1],
+                    format!("{:.3}", c1["unstretched_length_m"].as_f64().unwrap()),
+                    "{label}: L0 readout"
+                );
+                assert_eq!(
+                    row[4],
+                    format!("{:.2}", c1["tension_anchor_n"].as_f64().unwrap() / 1000.0),
+                    "{label}: tension readout"
+                );
+                assert_eq!(
+                    row[7],
+                    format!("{:.2}", c1["anchor_azimuth_deg"].as_f64().unwrap()),
+                    "{label}: azimuth readout"
+                );
+                js(&c, "document.getElementById('play').click(); return true").await;
+                tokio::time::sleep(Duration::from_millis(300)).await;
+            }
+            c.close().await.unwrap();
+        }
+    }
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}

@@ -1,0 +1,1 @@
+//! Cross-crate tests live in browser.rs (this library is empty).
