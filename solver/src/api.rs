@@ -1114,6 +1114,23 @@ pub enum TrajectoryJson {
         /// Increasing `t_s`.
         samples: Vec<TimedPoseJson>,
     },
+    /// The feed tracking a source across the sky (needs a system with a reflector and a site).
+    Track {
+        /// The source (ICRS, J2000).
+        source: SourceJson,
+        /// Start of the track, UTC (`2026-12-12T22:00:00Z`).
+        start_utc: String,
+        /// Duration, s.
+        duration_s: f64,
+        /// Sampling step, s.
+        step_s: f64,
+        /// UT1 − UTC, s (default 0).
+        #[serde(default)]
+        ut1_minus_utc_s: f64,
+        /// Polar motion `[x, y]`, arcsec (default 0).
+        #[serde(default)]
+        polar_motion_arcsec: [f64; 2],
+    },
     /// The feed on the system's focal sphere, zenith angle swept at constant rate at one
     /// azimuth (needs a system with a reflector).
     FocalArc {
@@ -1128,6 +1145,20 @@ pub enum TrajectoryJson {
         /// Sampling step, s.
         step_s: f64,
     },
+}
+
+/// A source in the ICRS (J2000).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SourceJson {
+    /// Right ascension, deg.
+    pub ra_deg: f64,
+    /// Declination, deg.
+    pub dec_deg: f64,
+    /// A name, for display.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
 }
 
 fn timed(list: &[TimedPoseJson], field: &str) -> Result<Vec<TimedPose>, SolverError> {
@@ -1176,6 +1207,50 @@ impl TrajectoryJson {
             TrajectoryJson::Samples { samples } => Trajectory::Samples {
                 samples: timed(samples, "samples")?,
             },
+            TrajectoryJson::Track {
+                source,
+                start_utc,
+                duration_s,
+                step_s,
+                ut1_minus_utc_s,
+                polar_motion_arcsec,
+            } => {
+                let (Some(reflector), Some(site)) = (system.reflector.clone(), system.site.clone())
+                else {
+                    return Err(SolverError::invalid(
+                        "trajectory.type",
+                        "track needs a system with a reflector and a site",
+                    ));
+                };
+                crate::error::finite("trajectory.source.ra_deg", source.ra_deg)?;
+                crate::error::finite("trajectory.source.dec_deg", source.dec_deg)?;
+                if source.dec_deg.abs() > 90.0 {
+                    return Err(SolverError::invalid(
+                        "trajectory.source.dec_deg",
+                        "must be within [-90, 90]",
+                    ));
+                }
+                crate::error::finite("trajectory.ut1_minus_utc_s", *ut1_minus_utc_s)?;
+                for x in polar_motion_arcsec {
+                    crate::error::finite("trajectory.polar_motion_arcsec", *x)?;
+                }
+                Trajectory::Track {
+                    reflector,
+                    site,
+                    source: crate::sky::Source {
+                        ra_deg: source.ra_deg,
+                        dec_deg: source.dec_deg,
+                    },
+                    start: crate::sky::Utc::parse(start_utc, "trajectory.start_utc")?,
+                    eop: crate::sky::EarthOrientation {
+                        ut1_minus_utc_s: *ut1_minus_utc_s,
+                        polar_x_arcsec: polar_motion_arcsec[0],
+                        polar_y_arcsec: polar_motion_arcsec[1],
+                    },
+                    duration_s: *duration_s,
+                    step_s: *step_s,
+                }
+            }
             TrajectoryJson::FocalArc {
                 azimuth_deg,
                 zenith_start_deg,
@@ -1261,6 +1336,25 @@ impl TrajectoryJson {
             },
             Trajectory::Samples { samples } => TrajectoryJson::Samples {
                 samples: tp(samples),
+            },
+            Trajectory::Track {
+                source,
+                start,
+                eop,
+                duration_s,
+                step_s,
+                ..
+            } => TrajectoryJson::Track {
+                source: SourceJson {
+                    ra_deg: source.ra_deg,
+                    dec_deg: source.dec_deg,
+                    name: None,
+                },
+                start_utc: start.to_iso(),
+                duration_s: *duration_s,
+                step_s: *step_s,
+                ut1_minus_utc_s: eop.ut1_minus_utc_s,
+                polar_motion_arcsec: [eop.polar_x_arcsec, eop.polar_y_arcsec],
             },
             Trajectory::FocalArc {
                 azimuth_rad,
@@ -1385,20 +1479,52 @@ pub struct SampleJson {
     /// Time, s.
     pub t_s: f64,
     /// `ok` (solved, limits kept), `limits` (solved, a tension limit broken), `infeasible`
-    /// (some cable would have to push) or `error` (no equilibrium found, or bad geometry).
+    /// (some cable would have to push), `not_observable` (a track's source beyond the zenith
+    /// limit) or `error` (no equilibrium found, or bad geometry).
     pub status: &'static str,
+    /// For a `track`: where the source is and how the cabin follows it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sky: Option<SkyJson>,
     /// The solution or the error.
     #[serde(flatten)]
     pub body: SampleBody,
+}
+
+/// The source's place in the sky at a track sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct SkyJson {
+    /// Azimuth from north through east, deg.
+    pub azimuth_deg: f64,
+    /// Elevation, deg (no refraction).
+    pub elevation_deg: f64,
+    /// Zenith angle, deg.
+    pub zenith_deg: f64,
+    /// Tilt taken by the cable robot (at most the reflector's tilt limit), deg.
+    pub robot_tilt_deg: f64,
+    /// The rest, left to the cabin's rotator, deg.
+    pub rotator_tilt_deg: f64,
 }
 
 impl SampleJson {
     /// The wire form of a solved sample.
     pub fn from_sample(s: &Sample, detail: Detail, curve_points: usize) -> Self {
         let rates = s.length_rates_m_s.as_deref();
+        let sky = s.sky.map(|(az, el)| {
+            let zen = 90.0 - el.to_degrees();
+            let robot = crate::rotation::tilt_rad(&s.pose.orientation).to_degrees();
+            SkyJson {
+                azimuth_deg: az.to_degrees(),
+                elevation_deg: el.to_degrees(),
+                zenith_deg: zen,
+                robot_tilt_deg: robot,
+                rotator_tilt_deg: (zen - robot).max(0.0),
+            }
+        });
         match &s.result {
             Ok(sol) => SampleJson {
                 t_s: s.t_s,
+                sky,
                 status: if sol.feasible() { "ok" } else { "limits" },
                 body: match detail {
                     Detail::Full => {
@@ -1409,10 +1535,11 @@ impl SampleJson {
             },
             Err(e) => SampleJson {
                 t_s: s.t_s,
-                status: if matches!(e, SolverError::Infeasible { .. }) {
-                    "infeasible"
-                } else {
-                    "error"
+                sky,
+                status: match e {
+                    SolverError::Infeasible { .. } => "infeasible",
+                    SolverError::NotObservable { .. } => "not_observable",
+                    _ => "error",
                 },
                 body: SampleBody::Failed {
                     pose_requested: PoseJson::from_pose(&s.pose),

@@ -42,6 +42,16 @@ pub enum SolverError {
         /// Iterations spent.
         iterations: usize,
     },
+    /// The source is beyond the reflector's zenith limit: not observable (no extrapolation).
+    #[error(
+        "the source is {zenith_deg:.2}° from the zenith, beyond the {limit_deg}° limit: not observable"
+    )]
+    NotObservable {
+        /// Its zenith angle, deg.
+        zenith_deg: f64,
+        /// The limit, deg.
+        limit_deg: f64,
+    },
     /// A name that does not exist (a preset, a bench case, …).
     #[error("unknown {kind} '{name}'; known: {known}")]
     Unknown {
@@ -99,6 +109,7 @@ impl SolverError {
             SolverError::CableGeometry { .. } => "cable_geometry",
             SolverError::Infeasible { .. } => "infeasible",
             SolverError::NoConvergence { .. } => "no_equilibrium",
+            SolverError::NotObservable { .. } => "not_observable",
             SolverError::Unknown { .. } => "not_found",
         }
     }

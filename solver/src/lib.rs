@@ -35,6 +35,7 @@ mod linalg;
 pub mod paper;
 pub mod presets;
 pub mod rotation;
+pub mod sky;
 pub mod solution;
 pub mod system;
 pub mod trajectory;

@@ -21,8 +21,9 @@ use nalgebra::{UnitQuaternion, Vector3};
 use crate::error::{Result, SolverError, positive};
 use crate::inverse::InverseSolver;
 use crate::presets::focal_pose;
+use crate::sky::{EarthOrientation, Source, Utc, observe};
 use crate::solution::Solution;
-use crate::system::{Motion, Pose, Reflector, System};
+use crate::system::{Motion, Pose, Reflector, Site, System};
 
 /// A pose at a time.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,6 +65,24 @@ pub enum Trajectory {
     Samples {
         /// The samples.
         samples: Vec<TimedPose>,
+    },
+    /// The feed tracking a sky source from `start` (the source's direction from IAU SOFA via
+    /// `sky::observe`; motion from the sky's rotation about the celestial pole).
+    Track {
+        /// The reflector.
+        reflector: Reflector,
+        /// The site.
+        site: Site,
+        /// The source.
+        source: Source,
+        /// Start of the track (t = 0).
+        start: Utc,
+        /// UT1−UTC and polar motion.
+        eop: EarthOrientation,
+        /// Duration, s.
+        duration_s: f64,
+        /// Sampling step, s.
+        step_s: f64,
     },
     /// The feed on the focal sphere of `reflector`, sweeping the zenith angle at constant rate
     /// at one azimuth (tilt as in [`focal_pose`]).
@@ -148,6 +167,12 @@ impl Trajectory {
                 }
                 check_times(samples, &f("samples"))?;
             }
+            Trajectory::Track {
+                duration_s, step_s, ..
+            } => {
+                crate::error::non_negative(&f("duration_s"), *duration_s)?;
+                positive(&f("step_s"), *step_s)?;
+            }
             Trajectory::FocalArc {
                 duration_s,
                 step_s,
@@ -172,6 +197,9 @@ impl Trajectory {
             Trajectory::Circle {
                 duration_s, step_s, ..
             }
+            | Trajectory::Track {
+                duration_s, step_s, ..
+            }
             | Trajectory::FocalArc {
                 duration_s, step_s, ..
             } => count(*duration_s, *step_s),
@@ -192,9 +220,9 @@ impl Trajectory {
     /// Time of sample `k`, s.
     pub fn time(&self, k: usize) -> f64 {
         match self {
-            Trajectory::Circle { step_s, .. } | Trajectory::FocalArc { step_s, .. } => {
-                k as f64 * step_s
-            }
+            Trajectory::Circle { step_s, .. }
+            | Trajectory::Track { step_s, .. }
+            | Trajectory::FocalArc { step_s, .. } => k as f64 * step_s,
             Trajectory::Waypoints { points, step_s } => {
                 let t0 = points[0].t_s;
                 let t1 = points[points.len() - 1].t_s;
@@ -250,6 +278,27 @@ impl Trajectory {
                 let k = samples.iter().rposition(|s| s.t_s <= t).unwrap_or(0);
                 sampled_motion(samples, k)
             }
+            Trajectory::Track {
+                reflector,
+                site,
+                source,
+                start,
+                eop,
+                ..
+            } => {
+                let s0 = match observe(site, start.plus_seconds(t), *source, *eop) {
+                    Ok((az, el)) => enu(az, el),
+                    Err(_) => Vector3::z(),
+                };
+                let pole = celestial_pole(site);
+                let f = |dt: f64| {
+                    // The sky turns about the celestial pole at the sidereal rate (westward).
+                    let s = UnitQuaternion::from_scaled_axis(pole * (-EARTH_RATE_RAD_S * dt)) * s0;
+                    let (az, zen) = az_zen(&s);
+                    focal_pose(reflector, az, zen)
+                };
+                (f(0.0), differentiate(&f, 0.0))
+            }
             Trajectory::FocalArc {
                 reflector,
                 azimuth_rad,
@@ -267,6 +316,45 @@ impl Trajectory {
                 (f(t), differentiate(&f, t))
             }
         }
+    }
+}
+
+/// Earth's rotation rate relative to the stars (sidereal), rad/s.
+pub const EARTH_RATE_RAD_S: f64 = 7.292_115_146_706_979e-5;
+
+/// Unit vector (east, north, up) of azimuth `az` (from north through east) and elevation `el`.
+pub fn enu(az: f64, el: f64) -> Vector3<f64> {
+    Vector3::new(el.cos() * az.sin(), el.cos() * az.cos(), el.sin())
+}
+
+/// Azimuth (from north through east) and zenith angle of a unit vector (east, north, up).
+pub fn az_zen(s: &Vector3<f64>) -> (f64, f64) {
+    (
+        s.x.atan2(s.y).rem_euclid(std::f64::consts::TAU),
+        s.z.clamp(-1.0, 1.0).acos(),
+    )
+}
+
+/// The north celestial pole in the site's east-north-up frame.
+pub fn celestial_pole(site: &Site) -> Vector3<f64> {
+    let phi = site.latitude_deg.to_radians();
+    Vector3::new(0.0, phi.cos(), phi.sin())
+}
+
+/// Where the source of a `Track` is at time `t`: `(azimuth, elevation, zenith limit)`, rad.
+pub fn track_sky(t: &Trajectory, time_s: f64) -> Option<(f64, f64, f64)> {
+    match t {
+        Trajectory::Track {
+            reflector,
+            site,
+            source,
+            start,
+            eop,
+            ..
+        } => observe(site, start.plus_seconds(time_s), *source, *eop)
+            .ok()
+            .map(|(az, el)| (az, el, reflector.max_zenith_deg.to_radians())),
+        _ => None,
     }
 }
 
@@ -415,6 +503,8 @@ pub struct Sample {
     pub result: std::result::Result<Solution, SolverError>,
     /// Each cable's `dL0/dt`, m/s (second-order differences; `None` where no neighbour was solved).
     pub length_rates_m_s: Option<Vec<f64>>,
+    /// For a `Track`: the source's azimuth (from north through east) and elevation, rad.
+    pub sky: Option<(f64, f64)>,
 }
 
 /// Solves a trajectory sample by sample (an iterator holding only a few samples: two behind,
@@ -458,7 +548,16 @@ impl TrajectoryRun {
         let k = self.next;
         self.next += 1;
         let (t, pose, motion) = self.trajectory.sample(k);
-        let result = self.solver.solve(&pose, &motion);
+        let sky = track_sky(&self.trajectory, t);
+        let result = match sky {
+            Some((_, el, limit)) if std::f64::consts::FRAC_PI_2 - el > limit => {
+                Err(SolverError::NotObservable {
+                    zenith_deg: (std::f64::consts::FRAC_PI_2 - el).to_degrees(),
+                    limit_deg: limit.to_degrees(),
+                })
+            }
+            _ => self.solver.solve(&pose, &motion),
+        };
         if result.is_err() {
             self.solver.reset();
         }
@@ -469,6 +568,7 @@ impl TrajectoryRun {
             motion,
             result,
             length_rates_m_s: None,
+            sky: sky.map(|(az, el, _)| (az, el)),
         })
     }
 }

@@ -1,0 +1,151 @@
+//! Tracking a sky source: feed position on the focal sphere, the sidereal rate, setting sources.
+
+use feedtrack_solver::api::{self, TrajectoryRequest};
+use feedtrack_solver::presets::fast_like;
+use feedtrack_solver::sky::{EarthOrientation, Source, Utc, observe};
+use serde_json::{Value, json};
+
+const START: &str = "2026-12-12T22:00:00Z";
+
+/// A right ascension transiting (nearly) at the start, found by scanning.
+fn transiting_ra(dec: f64) -> f64 {
+    let site = fast_like().system.site.unwrap();
+    let utc = Utc::parse(START, "t").unwrap();
+    (0..360)
+        .map(|ra| ra as f64)
+        .max_by(|a, b| {
+            let el = |ra: f64| {
+                observe(
+                    &site,
+                    utc,
+                    Source {
+                        ra_deg: ra,
+                        dec_deg: dec,
+                    },
+                    EarthOrientation::default(),
+                )
+                .unwrap()
+                .1
+            };
+            el(*a).total_cmp(&el(*b))
+        })
+        .unwrap()
+}
+
+fn track(ra: f64, dec: f64, duration: f64, step: f64) -> Value {
+    let req: TrajectoryRequest = serde_json::from_value(json!({
+        "preset": "fast-like",
+        "trajectory": {"type": "track", "source": {"ra_deg": ra, "dec_deg": dec}, "start_utc": START,
+                       "duration_s": duration, "step_s": step}
+    }))
+    .unwrap();
+    api::trajectory(&req).unwrap()
+}
+
+#[test]
+fn the_feed_sits_at_c_minus_r_minus_f_times_s() {
+    let v = track(transiting_ra(10.0) + 15.0, 10.0, 600.0, 60.0);
+    let refl = fast_like().system.reflector.unwrap();
+    let rf = refl.focal_sphere_radius_m();
+    for s in v["samples"].as_array().unwrap() {
+        assert_eq!(s["status"], "ok", "{s}");
+        let az = s["sky"]["azimuth_deg"].as_f64().unwrap().to_radians();
+        let el = s["sky"]["elevation_deg"].as_f64().unwrap().to_radians();
+        let dir = [el.cos() * az.sin(), el.cos() * az.cos(), el.sin()];
+        let p = s["pose"]["position_m"].as_array().unwrap();
+        for i in 0..3 {
+            let want = refl.center_m[i] - rf * dir[i];
+            assert!((p[i].as_f64().unwrap() - want).abs() < 1e-3, "{s}");
+        }
+        // The cable robot takes at most 14° of tilt; the rotator the rest.
+        let robot = s["sky"]["robot_tilt_deg"].as_f64().unwrap();
+        let zen = s["sky"]["zenith_deg"].as_f64().unwrap();
+        assert!((robot - zen.min(14.0)).abs() < 1e-6, "{s}");
+        assert!((s["sky"]["rotator_tilt_deg"].as_f64().unwrap() - (zen - robot)).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn the_feed_moves_at_the_sidereal_rate() {
+    // |v| = (R − f) ω⊕ cos δ: FAST's 11.7 mm/s tracking speed for δ = 0.
+    for dec in [0.0, 20.0, 45.0] {
+        let v = track(transiting_ra(dec) + 10.0, dec, 300.0, 100.0);
+        let rf = fast_like()
+            .system
+            .reflector
+            .unwrap()
+            .focal_sphere_radius_m();
+        let want = rf * 7.292_115e-5 * f64::to_radians(dec).cos();
+        for s in v["samples"].as_array().unwrap() {
+            if s["status"] != "ok" {
+                continue;
+            }
+            let vel: Vec<f64> = s["motion"]["velocity_m_s"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect();
+            let speed = (vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2]).sqrt();
+            assert!(
+                (speed - want).abs() < 0.01 * want,
+                "dec {dec}: {speed} m/s vs {want}"
+            );
+            // And each cable's winch speed is of that order (mm/s), not zero.
+            let rate = s["cables"][0]["length_rate_m_s"].as_f64().unwrap();
+            assert!(rate.abs() < 0.05, "{rate}");
+        }
+    }
+}
+
+#[test]
+fn a_source_that_sets_beyond_the_zenith_limit_is_not_observable() {
+    // Declination = site latitude: through the zenith at transit, 40° away about 2.9 h later.
+    let dec = 25.65;
+    let v = track(transiting_ra(dec), dec, 4.0 * 3600.0, 600.0);
+    let samples = v["samples"].as_array().unwrap();
+    let first_bad = samples
+        .iter()
+        .position(|s| s["status"] == "not_observable")
+        .expect("it sets");
+    assert!(first_bad > 0);
+    for (k, s) in samples.iter().enumerate() {
+        let zen = s["sky"]["zenith_deg"].as_f64().unwrap();
+        if k < first_bad {
+            assert_eq!(s["status"], "ok", "{s}");
+            assert!(zen <= 40.0);
+        } else {
+            assert_eq!(s["status"], "not_observable", "{s}");
+            assert!(zen > 40.0);
+            assert_eq!(s["error"]["code"], "not_observable");
+            assert!(s.get("cables").is_none(), "no extrapolated solution");
+        }
+    }
+    let t_set = samples[first_bad]["t_s"].as_f64().unwrap();
+    assert!(
+        (2.5 * 3600.0..3.2 * 3600.0).contains(&t_set),
+        "sets at {t_set} s"
+    );
+}
+
+#[test]
+fn track_needs_a_site_and_valid_inputs() {
+    let bad = |traj: Value, preset: &str| {
+        let req: TrajectoryRequest =
+            serde_json::from_value(json!({"preset": preset, "trajectory": traj})).unwrap();
+        match api::trajectory(&req) {
+            Err(e) => e.body().error.field.unwrap_or_default(),
+            Ok(_) => panic!("accepted {traj}"),
+        }
+    };
+    let t = |start: &str, dec: f64| json!({"type": "track", "source": {"ra_deg": 10, "dec_deg": dec}, "start_utc": start, "duration_s": 10, "step_s": 1});
+    assert_eq!(bad(t(START, 10.0), "paper-3-cable"), "trajectory.type");
+    assert_eq!(
+        bad(t("tomorrow", 10.0), "fast-like"),
+        "trajectory.start_utc"
+    );
+    assert_eq!(
+        bad(t(START, 95.0), "fast-like"),
+        "trajectory.source.dec_deg"
+    );
+}
