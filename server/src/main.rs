@@ -87,6 +87,20 @@ enum Command {
     },
     /// Print the OpenAPI 3.1 document of the HTTP API (as served at /api/v1/openapi.json).
     Openapi,
+    /// Print the workspace map of a preset with a reflector: feasibility and tension margin over
+    /// the focal cap (as GET /api/v1/presets/{name}/workspace).
+    Workspace {
+        /// Preset name (fast-like).
+        preset: String,
+        /// Azimuth step, deg.
+        #[arg(long, default_value_t = 10.0)]
+        azimuth_step_deg: f64,
+        /// Zenith-angle step, deg.
+        #[arg(long, default_value_t = 5.0)]
+        zenith_step_deg: f64,
+    },
+    /// List the built-in radio source catalogue (J2000; rounded positions).
+    Catalogue,
 }
 
 #[derive(clap::Args, Default)]
@@ -130,6 +144,29 @@ fn main() -> ExitCode {
         Some(Command::Serve(args)) => run_server(args),
         Some(Command::Openapi) => {
             println!("{}", serve::openapi::document());
+            ExitCode::SUCCESS
+        }
+        Some(Command::Workspace {
+            preset,
+            azimuth_step_deg,
+            zenith_step_deg,
+        }) => match api::workspace(&preset, azimuth_step_deg, zenith_step_deg) {
+            Ok(w) => {
+                println!("{}", to_json(&w, true));
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                print_error(&e);
+                ExitCode::from(1)
+            }
+        },
+        Some(Command::Catalogue) => {
+            for c in api::catalogue() {
+                println!(
+                    "{:<22} ra {:>9.4}°  dec {:>+8.4}°",
+                    c.name, c.ra_deg, c.dec_deg
+                );
+            }
             ExitCode::SUCCESS
         }
         Some(Command::Solve {

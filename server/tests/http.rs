@@ -81,6 +81,45 @@ async fn every_get_endpoint() {
     assert_eq!(r.status(), 404);
     let e: Value = r.json().await.unwrap();
     assert_eq!(e["error"]["code"], "not_found");
+    // The workspace map over the focal cap, and the source catalogue.
+    let w: Value = client()
+        .get(s.url("/api/v1/presets/fast-like/workspace?azimuth_step_deg=30&zenith_step_deg=10"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert_eq!(w["points"].as_array().unwrap().len(), 12 * 5);
+    assert_eq!(w["feasible_points"], 60);
+    assert!(
+        w["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|p| p["margin_n"].as_f64().unwrap() > 0.0)
+    );
+    let r = client()
+        .get(s.url("/api/v1/presets/paper-3-cable/workspace"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 422);
+    let r = client()
+        .get(s.url("/api/v1/presets/fast-like/workspace?zenith_step_deg=abc"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 422);
+    let cat: Value = client()
+        .get(s.url("/api/v1/catalogue"))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    assert!(cat.as_array().unwrap().iter().any(|c| c["name"] == "Cas A"));
     // The viewer is not built in this test: / says how to build it.
     let root = client().get(s.url("/")).send().await.unwrap();
     assert_eq!(root.status(), 200);

@@ -83,6 +83,13 @@ async fn frames_at_the_asked_rate_and_the_controls() {
     let f = next_of(&mut ws, "frame").await;
     assert_eq!(f["cables"].as_array().unwrap().len(), 6);
     assert_eq!(f["status"], "ok");
+    // By default the cabin tracks the catalogue source best placed now (when one is up).
+    let kind = hello["trajectory"]["type"].as_str().unwrap();
+    assert!(kind == "track" || kind == "focal_arc", "{kind}");
+    if kind == "track" {
+        assert!(f["sky"]["zenith_deg"].as_f64().unwrap() <= 40.0, "{f}");
+        assert!(f["utc"].as_str().unwrap().ends_with('Z'));
+    }
     // Default rate 30 Hz.
     let n = frames_for(&mut ws, 2.0).await.len();
     assert!((50..=66).contains(&n), "{n} frames in 2 s at 30 Hz");
@@ -113,7 +120,11 @@ async fn frames_at_the_asked_rate_and_the_controls() {
     );
     let ack = send(&mut ws, json!({"op": "resume"})).await;
     assert_eq!(ack["clock"]["paused"], false);
-    let fr = frames_for(&mut ws, 1.0).await;
+    let fr: Vec<Value> = frames_for(&mut ws, 1.5)
+        .await
+        .into_iter()
+        .skip_while(|f| f["paused"] == true || f["speed"] != 1000.0)
+        .collect();
     let (a, b) = (&fr[0], &fr[fr.len() - 1]);
     let rate = (b["t_s"].as_f64().unwrap() - a["t_s"].as_f64().unwrap())
         / ((b["wall_ms"].as_f64().unwrap() - a["wall_ms"].as_f64().unwrap()) / 1000.0);

@@ -1510,17 +1510,7 @@ impl SampleJson {
     /// The wire form of a solved sample.
     pub fn from_sample(s: &Sample, detail: Detail, curve_points: usize) -> Self {
         let rates = s.length_rates_m_s.as_deref();
-        let sky = s.sky.map(|(az, el)| {
-            let zen = 90.0 - el.to_degrees();
-            let robot = crate::rotation::tilt_rad(&s.pose.orientation).to_degrees();
-            SkyJson {
-                azimuth_deg: az.to_degrees(),
-                elevation_deg: el.to_degrees(),
-                zenith_deg: zen,
-                robot_tilt_deg: robot,
-                rotator_tilt_deg: (zen - robot).max(0.0),
-            }
-        });
+        let sky = s.sky.map(|(az, el)| sky_json(az, el, &s.pose));
         match &s.result {
             Ok(sol) => SampleJson {
                 t_s: s.t_s,
@@ -1990,6 +1980,12 @@ pub struct FrameJson {
     pub quaternion_wxyz: [f64; 4],
     /// Every cable (empty when there is no solution).
     pub cables: Vec<FrameCableJson>,
+    /// For a track: the scenario time as UTC.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub utc: Option<String>,
+    /// For a track: where the source is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sky: Option<SkyJson>,
 }
 
 impl FrameJson {
@@ -2020,6 +2016,8 @@ impl FrameJson {
             position_m: a3(&pose.position_m),
             quaternion_wxyz: [q.w, q.i, q.j, q.k],
             cables: vec![],
+            utc: None,
+            sky: None,
         };
         match result {
             Ok(sol) => {
@@ -2053,16 +2051,28 @@ impl FrameJson {
                     .collect();
             }
             Err(e) => {
-                f.status = if matches!(e, SolverError::Infeasible { .. }) {
-                    "infeasible"
-                } else {
-                    "error"
+                f.status = match e {
+                    SolverError::Infeasible { .. } => "infeasible",
+                    SolverError::NotObservable { .. } => "not_observable",
+                    _ => "error",
                 }
                 .into();
                 f.error = Some(e.to_string());
             }
         }
         f
+    }
+}
+
+fn sky_json(az: f64, el: f64, pose: &Pose) -> SkyJson {
+    let zen = 90.0 - el.to_degrees();
+    let robot = crate::rotation::tilt_rad(&pose.orientation).to_degrees();
+    SkyJson {
+        azimuth_deg: az.to_degrees(),
+        elevation_deg: el.to_degrees(),
+        zenith_deg: zen,
+        robot_tilt_deg: robot,
+        rotator_tilt_deg: (zen - robot).max(0.0),
     }
 }
 
@@ -2274,7 +2284,16 @@ impl LiveRun {
     pub fn frame(&mut self, t: f64, wall_ms: f64, speed: f64, paused: bool) -> FrameJson {
         let t = self.wrap(t);
         let (pose, motion) = self.trajectory.at(t);
-        let result = self.solver.solve(&pose, &motion);
+        let sky = crate::trajectory::track_sky(&self.trajectory, t);
+        let result = match sky {
+            Some((_, el, limit)) if std::f64::consts::FRAC_PI_2 - el > limit => {
+                Err(SolverError::NotObservable {
+                    zenith_deg: 90.0 - el.to_degrees(),
+                    limit_deg: limit.to_degrees(),
+                })
+            }
+            _ => self.solver.solve(&pose, &motion),
+        };
         if result.is_err() {
             self.solver.reset();
         }
@@ -2300,6 +2319,13 @@ impl LiveRun {
         {
             self.prev = Some((t, sol.unstretched_lengths_m()));
         }
+        let mut frame = frame;
+        if let (Some((az, el, _)), crate::trajectory::Trajectory::Track { start, .. }) =
+            (sky, &self.trajectory)
+        {
+            frame.utc = Some(start.plus_seconds(t).to_iso());
+            frame.sky = Some(sky_json(az, el, &pose));
+        }
         frame
     }
 
@@ -2307,4 +2333,191 @@ impl LiveRun {
     pub fn seq(&self) -> u64 {
         self.seq
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Sky: the default live run, the catalogue, the workspace map
+
+/// `now` as UTC from milliseconds since the Unix epoch.
+pub fn utc_from_unix_ms(ms: f64) -> crate::sky::Utc {
+    crate::sky::Utc {
+        jd1: 2_440_587.5,
+        jd2: ms / 86_400_000.0,
+    }
+}
+
+/// A track of the catalogue source best placed at `now` (nearest the zenith) for a preset with a
+/// site and a reflector, for as long as it stays observable (at most `max_s`). `None` when the
+/// preset has no site, or no catalogue source is up.
+pub fn best_track(
+    preset_name: &str,
+    now: crate::sky::Utc,
+    max_s: f64,
+    step_s: f64,
+) -> Option<(String, TrajectoryJson)> {
+    let p = presets::preset(preset_name).ok()?;
+    let (site, refl) = (p.system.site.as_ref()?, p.system.reflector.as_ref()?);
+    let (name, src, _) = crate::sky::best_source(site, now, refl.max_zenith_deg - 0.5)?;
+    let dur = crate::sky::observable_for(site, now, src, refl.max_zenith_deg, 60.0, max_s);
+    let dur = (dur / step_s).floor() * step_s;
+    Some((
+        name.to_string(),
+        TrajectoryJson::Track {
+            source: SourceJson {
+                ra_deg: src.ra_deg,
+                dec_deg: src.dec_deg,
+                name: Some(name.to_string()),
+            },
+            start_utc: now.to_iso(),
+            duration_s: dur.max(step_s),
+            step_s,
+            ut1_minus_utc_s: 0.0,
+            polar_motion_arcsec: [0.0, 0.0],
+        },
+    ))
+}
+
+/// One source of the built-in catalogue.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct CatalogueEntry {
+    /// Name.
+    pub name: String,
+    /// Right ascension (J2000), deg.
+    pub ra_deg: f64,
+    /// Declination (J2000), deg.
+    pub dec_deg: f64,
+}
+
+/// The built-in source catalogue (positions rounded; an assumption to check before real use).
+pub fn catalogue() -> Vec<CatalogueEntry> {
+    crate::sky::CATALOGUE
+        .iter()
+        .map(|&(n, ra, dec)| CatalogueEntry {
+            name: n.into(),
+            ra_deg: ra,
+            dec_deg: dec,
+        })
+        .collect()
+}
+
+/// One point of the workspace map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct WorkspacePoint {
+    /// Source azimuth, from north through east, deg.
+    pub azimuth_deg: f64,
+    /// Source zenith angle, deg.
+    pub zenith_deg: f64,
+    /// All cables in tension and within their configured limits.
+    pub feasible: bool,
+    /// Smallest distance of any cable's end tensions to its limits (or to zero tension without
+    /// limits), N; negative when a limit is broken.
+    pub margin_n: Option<f64>,
+    /// Cable (from 1) with the smallest margin.
+    pub critical_cable: Option<usize>,
+    /// Why there is no solution, if none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// `GET /presets/{name}/workspace`: the tension-feasible region over the focal cap.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct WorkspaceJson {
+    /// Preset.
+    pub preset: String,
+    /// Azimuth step, deg.
+    pub azimuth_step_deg: f64,
+    /// Zenith step, deg.
+    pub zenith_step_deg: f64,
+    /// The reflector's zenith limit, deg.
+    pub max_zenith_deg: f64,
+    /// Every grid point (azimuth-major).
+    pub points: Vec<WorkspacePoint>,
+    /// Points that are feasible.
+    pub feasible_points: usize,
+    /// Assumed numbers of the system.
+    pub assumptions: Vec<String>,
+}
+
+/// The workspace map of a preset with a reflector: a grid over azimuth × zenith angle (cabin
+/// tilted toward the source as when tracking), each point solved.
+pub fn workspace(
+    name: &str,
+    azimuth_step_deg: f64,
+    zenith_step_deg: f64,
+) -> Result<WorkspaceJson, ApiError> {
+    for (f, v) in [
+        ("azimuth_step_deg", azimuth_step_deg),
+        ("zenith_step_deg", zenith_step_deg),
+    ] {
+        if !(v.is_finite() && (0.5..=90.0).contains(&v)) {
+            return Err(
+                SolverError::invalid(f, format!("must be within [0.5, 90], got {v}")).into(),
+            );
+        }
+    }
+    let p = presets::preset(name)?;
+    let Some(refl) = p.system.reflector.clone() else {
+        return Err(
+            SolverError::invalid("preset", "this preset has no reflector (no focal cap)").into(),
+        );
+    };
+    let mut solver = InverseSolver::new(p.system.clone())?;
+    let mut points = Vec::new();
+    let na = (360.0 / azimuth_step_deg).round() as usize;
+    let nz = (refl.max_zenith_deg / zenith_step_deg).floor() as usize;
+    for i in 0..na {
+        let az = i as f64 * azimuth_step_deg;
+        solver.reset();
+        for j in 0..=nz {
+            let zen = j as f64 * zenith_step_deg;
+            let pose = presets::focal_pose(&refl, az.to_radians(), zen.to_radians());
+            let pt = match solver.solve(&pose, &Motion::default()) {
+                Ok(sol) => {
+                    let mut best: Option<(f64, usize)> = None;
+                    for c in &sol.cables {
+                        let (lo, hi) = p.system.cables[c.index]
+                            .tension_limits_n
+                            .unwrap_or((0.0, f64::INFINITY));
+                        let tmin = c.cable.tension_body_n().min(c.cable.tension_anchor_n());
+                        let m = (tmin - lo).min(hi - c.cable.tension_max_n());
+                        if best.is_none_or(|b| m < b.0) {
+                            best = Some((m, c.index + 1));
+                        }
+                    }
+                    WorkspacePoint {
+                        azimuth_deg: az,
+                        zenith_deg: zen,
+                        feasible: sol.feasible(),
+                        margin_n: best.map(|b| b.0),
+                        critical_cable: best.map(|b| b.1),
+                        error: None,
+                    }
+                }
+                Err(e) => {
+                    solver.reset();
+                    WorkspacePoint {
+                        azimuth_deg: az,
+                        zenith_deg: zen,
+                        feasible: false,
+                        margin_n: None,
+                        critical_cable: None,
+                        error: Some(e.to_string()),
+                    }
+                }
+            };
+            points.push(pt);
+        }
+    }
+    Ok(WorkspaceJson {
+        preset: p.system.name.clone(),
+        azimuth_step_deg,
+        zenith_step_deg,
+        max_zenith_deg: refl.max_zenith_deg,
+        feasible_points: points.iter().filter(|p| p.feasible).count(),
+        points,
+        assumptions: p.system.assumptions.clone(),
+    })
 }

@@ -125,3 +125,63 @@ pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> 
         std::f64::consts::FRAC_PI_2 - zob,
     ))
 }
+
+/// A short catalogue of well-known radio sources, J2000 positions rounded to about an
+/// arcsecond. **Assumption:** typed from standard catalogues for demonstrations and defaults;
+/// check a catalogue before using them for real pointing.
+pub const CATALOGUE: [(&str, f64, f64); 11] = [
+    ("Crab Nebula (Tau A)", 83.633_08, 22.014_5),
+    ("Cas A", 350.850_0, 58.815_0),
+    ("Cyg A", 299.868_2, 40.733_9),
+    ("Vir A (M87)", 187.705_9, 12.391_1),
+    ("3C 273", 187.277_9, 2.052_4),
+    ("3C 286", 202.784_5, 30.509_2),
+    ("3C 48", 24.422_1, 33.159_8),
+    ("PSR B0329+54", 53.247_4, 54.578_8),
+    ("PSR B1937+21", 294.910_7, 21.583_1),
+    ("Orion Nebula (M42)", 83.822_1, -5.391_1),
+    ("Sgr A*", 266.416_8, -29.007_8),
+];
+
+/// The catalogue source nearest the zenith of `site` at `utc`, if any is within
+/// `max_zenith_deg`: `(name, source, zenith angle in deg)`.
+pub fn best_source(
+    site: &Site,
+    utc: Utc,
+    max_zenith_deg: f64,
+) -> Option<(&'static str, Source, f64)> {
+    CATALOGUE
+        .iter()
+        .filter_map(|&(name, ra_deg, dec_deg)| {
+            let src = Source { ra_deg, dec_deg };
+            let (_, el) = observe(site, utc, src, EarthOrientation::default()).ok()?;
+            let zen = 90.0 - el.to_degrees();
+            (zen <= max_zenith_deg).then_some((name, src, zen))
+        })
+        .min_by(|a, b| a.2.total_cmp(&b.2))
+}
+
+/// Seconds from `utc` until `source` is beyond `max_zenith_deg` (checked every `step_s` up to
+/// `horizon_s`; `horizon_s` if it stays observable).
+pub fn observable_for(
+    site: &Site,
+    utc: Utc,
+    source: Source,
+    max_zenith_deg: f64,
+    step_s: f64,
+    horizon_s: f64,
+) -> f64 {
+    let mut t = 0.0;
+    while t <= horizon_s {
+        match observe(
+            site,
+            utc.plus_seconds(t),
+            source,
+            EarthOrientation::default(),
+        ) {
+            Ok((_, el)) if 90.0 - el.to_degrees() <= max_zenith_deg => t += step_s,
+            _ => return (t - step_s).max(0.0),
+        }
+    }
+    horizon_s
+}

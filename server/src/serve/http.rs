@@ -118,6 +118,65 @@ pub async fn preset(Path(name): Path<String>) -> Response {
     }
 }
 
+/// Query of `GET /presets/{name}/workspace`.
+#[derive(serde::Deserialize, utoipa::IntoParams)]
+pub struct WorkspaceQuery {
+    /// Azimuth step, deg (default 10).
+    azimuth_step_deg: Option<f64>,
+    /// Zenith-angle step, deg (default 5).
+    zenith_step_deg: Option<f64>,
+}
+
+#[utoipa::path(get, path = "/api/v1/presets/{name}/workspace", tag = "presets",
+    params(("name" = String, Path, description = "a preset with a reflector (fast-like)"), WorkspaceQuery),
+    responses((status = 200, description = "Feasibility and tension margin over the focal cap \
+                (azimuth × zenith angle, cabin tilted as when tracking)", body = api::WorkspaceJson),
+              (status = 404, description = "No such preset", body = ErrorBody),
+              (status = 422, description = "Bad steps, or a preset without a reflector", body = ErrorBody)))]
+pub async fn workspace(
+    State(app): State<AppState>,
+    Path(name): Path<String>,
+    query: Result<axum::extract::Query<WorkspaceQuery>, axum::extract::rejection::QueryRejection>,
+) -> Response {
+    let q = match query {
+        Ok(q) => q.0,
+        Err(e) => {
+            return plain_error(
+                StatusCode::UNPROCESSABLE_ENTITY,
+                "invalid_request",
+                e.body_text(),
+            );
+        }
+    };
+    let t = Instant::now();
+    let r = tokio::task::spawn_blocking(move || {
+        api::workspace(
+            &name,
+            q.azimuth_step_deg.unwrap_or(10.0),
+            q.zenith_step_deg.unwrap_or(5.0),
+        )
+    })
+    .await;
+    app.metrics
+        .observe_solve("workspace", t.elapsed().as_secs_f64());
+    match r {
+        Ok(Ok(w)) => Json(w).into_response(),
+        Ok(Err(e)) => error_response(&e),
+        Err(_) => plain_error(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            "interrupted".into(),
+        ),
+    }
+}
+
+#[utoipa::path(get, path = "/api/v1/catalogue", tag = "presets",
+    responses((status = 200, description = "Built-in radio sources (J2000, rounded; check a \
+                catalogue before real pointing)", body = Vec<api::CatalogueEntry>)))]
+pub async fn catalogue() -> Json<Vec<api::CatalogueEntry>> {
+    Json(api::catalogue())
+}
+
 #[utoipa::path(post, path = "/api/v1/cable", tag = "solve", request_body = CableRequest,
     responses((status = 200, description = "The cable's forces and shape", body = CableAnswer),
               (status = 400, description = "Malformed JSON", body = ErrorBody),

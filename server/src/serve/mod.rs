@@ -102,6 +102,8 @@ pub fn router(app: AppState) -> Router {
         .route("/health", get(http::health))
         .route("/presets", get(http::presets))
         .route("/presets/{name}", get(http::preset))
+        .route("/presets/{name}/workspace", get(http::workspace))
+        .route("/catalogue", get(http::catalogue))
         .route("/cable", post(http::cable))
         .route("/inverse", post(http::inverse))
         .route("/forward", post(http::forward))
@@ -189,8 +191,25 @@ pub struct Running {
 }
 
 /// Binds and starts the server (without signal handling: see [`run`]).
-pub async fn start(config: Config) -> Result<Running, String> {
+pub async fn start(mut config: Config) -> Result<Running, String> {
     let metrics = Arc::new(Metrics::new());
+    if config.live_trajectory.is_none() {
+        // The real thing: track the catalogue source best placed now, while it is observable.
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs_f64() * 1e3)
+            .unwrap_or(0.0);
+        let utc = feedtrack_solver::api::utc_from_unix_ms(now);
+        match feedtrack_solver::api::best_track(&config.live_preset, utc, 4.0 * 3600.0, 1.0) {
+            Some((name, t)) => {
+                tracing::info!(source = %name, "live run: tracking the best-placed catalogue source");
+                config.live_trajectory = Some(t);
+            }
+            None => {
+                tracing::info!("live run: the preset's own trajectory (no source up, or no site)")
+            }
+        }
+    }
     if config.token_required() && config.token.is_none() {
         tracing::warn!(
             "listening on {} without FEEDTRACK_TOKEN: the live run cannot be changed",

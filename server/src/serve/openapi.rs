@@ -23,6 +23,8 @@ use super::http;
         http::health,
         http::presets,
         http::preset,
+        http::workspace,
+        http::catalogue,
         http::cable,
         http::inverse,
         http::forward,
