@@ -1,7 +1,7 @@
 // feedtrack viewer page: the DOM around the wgpu canvas. The physics and the drawing are in
 // the wasm module (pkg/feedtrack_web.js, built by `cargo xtask dist`); this file wires the
 // controls, the live WebSocket (or the offline solver), the readouts and the plots.
-import init, { Viewer, OfflineRun, presets_json, legend_gradient, run_bench } from './pkg/feedtrack_web.js';
+import init, { Viewer, OfflineRun, presets_json, catalogue_json, legend_gradient, run_bench } from './pkg/feedtrack_web.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
@@ -112,6 +112,9 @@ function onScenario(text) {
   $('legend-lo').textContent = (lo / 1000).toFixed(lo < 1e4 ? 1 : 0) + ' kN';
   $('legend-hi').textContent = (hi / 1000).toFixed(hi < 1e4 ? 1 : 0) + ' kN';
   $('scale-note').textContent = m.system.reflector ? 'grid 50 m · bar 100 m' : 'grid 10 m · bar 20 m';
+  const [clo, chi] = viewer.cap_margin_range();
+  $('cap-note').textContent = chi > 0
+    ? `focal cap: tension margin ${(clo / 1000).toFixed(0)}–${(chi / 1000).toFixed(0)} kN (same colours)` : '';
   const ts = $('time');
   ts.min = String(m.trajectory.type === 'waypoints' || m.trajectory.type === 'samples' ? 0 : 0);
   ts.max = String(m.duration_s);
@@ -155,7 +158,9 @@ function updateDom(f) {
   const [w, x, y, z] = f.quaternion_wxyz;
   const tilt = Math.acos(Math.max(-1, Math.min(1, 1 - 2 * (x * x + y * y)))) * 180 / Math.PI;
   const p = f.position_m;
-  const items = [['t', f.t_s.toFixed(1) + ' s'], ['x, y, z', p.map((q) => q.toFixed(3)).join(', ') + ' m'],
+  const sky = f.sky ? [['source', `az ${f.sky.azimuth_deg.toFixed(2)}° · el ${f.sky.elevation_deg.toFixed(2)}° · zenith ${f.sky.zenith_deg.toFixed(2)}°`],
+    ['tilt split', `cable robot ${f.sky.robot_tilt_deg.toFixed(2)}° · rotator ${f.sky.rotator_tilt_deg.toFixed(2)}°`]] : [];
+  const items = [['t', f.t_s.toFixed(1) + ' s' + (f.utc ? ' · ' + f.utc : '')], ...sky, ['x, y, z', p.map((q) => q.toFixed(3)).join(', ') + ' m'],
     ['tilt', tilt.toFixed(2) + '°'], ['status', f.status + (f.error ? ': ' + f.error : '')],
     ['frame', f.seq + ' · ' + state.frame_cpu_ms.toFixed(2) + ' ms solve+curves+upload · ' +
       state.draw_cpu_ms.toFixed(2) + ' ms draw']];
@@ -164,8 +169,8 @@ function updateDom(f) {
     const dd = document.createElement('dd'); dd.textContent = v;
     return [dt, dd];
   }));
-  $('clock').textContent = new Date(f.wall_ms || Date.now()).toISOString().slice(0, 19).replace('T', ' ') +
-    ' UTC · t = ' + f.t_s.toFixed(1) + ' s';
+  const utc = f.utc ? f.utc : new Date(f.wall_ms || Date.now()).toISOString();
+  $('clock').textContent = utc.slice(0, 19).replace('T', ' ') + ' UTC · t = ' + f.t_s.toFixed(1) + ' s';
   const ts = $('time');
   if (document.activeElement !== ts) ts.value = String(f.t_s - (offline ? offline.start_s() : 0));
   $('play').textContent = f.paused ? 'Play' : 'Pause';
@@ -296,8 +301,19 @@ function rebase() {
   clock.wall0 = performance.now();
 }
 
-function startOffline(preset) {
-  offline = new OfflineRun(preset, '');
+function trackJson(name, ra, dec) {
+  return { type: 'track', source: { ra_deg: ra, dec_deg: dec, name }, start_utc: new Date().toISOString(),
+    duration_s: 6 * 3600, step_s: 1 };
+}
+
+function startTrack(name, ra, dec) {
+  const traj = trackJson(name, ra, dec);
+  if (state.mode === 'live') send({ op: 'scenario', preset: 'fast-like', trajectory: traj });
+  else startOffline('fast-like', JSON.stringify(traj));
+}
+
+function startOffline(preset, trajectory = '') {
+  offline = new OfflineRun(preset, trajectory);
   clock = { t0: offline.start_s(), wall0: performance.now(), speed: clock.speed, paused: clock.paused };
   onScenario(offline.scenario_json());
   setConn('offline — the solver runs in this page', true);
@@ -314,8 +330,33 @@ function setupControls(presets) {
     sel.appendChild(o);
   }
   sel.addEventListener('change', () => {
+    $('source').value = '';
     if (state.mode === 'live') send({ op: 'scenario', preset: sel.value });
     else startOffline(sel.value);
+  });
+  const src = $('source');
+  for (const c of JSON.parse(catalogue_json())) {
+    const o = document.createElement('option');
+    o.value = JSON.stringify(c);
+    o.textContent = c.name;
+    src.appendChild(o);
+  }
+  src.addEventListener('change', () => {
+    if (!src.value) {
+      if (state.mode === 'live') send({ op: 'scenario', preset: sel.value });
+      else startOffline(sel.value);
+      return;
+    }
+    const c = JSON.parse(src.value);
+    startTrack(c.name, c.ra_deg, c.dec_deg);
+  });
+  $('track').addEventListener('click', () => {
+    const ra = Number($('ra').value), dec = Number($('dec').value);
+    if (!($('ra').value && $('dec').value && isFinite(ra) && isFinite(dec) && Math.abs(dec) <= 90)) {
+      $('benchout').textContent = 'give RA and Dec in degrees (J2000), Dec within ±90';
+      return;
+    }
+    startTrack(`RA ${ra} Dec ${dec}`, ((ra % 360) + 360) % 360, dec);
   });
   $('play').addEventListener('click', () => {
     const paused = state.frame ? state.frame.paused : clock.paused;

@@ -195,6 +195,14 @@ async fn t_s(c: &Client) -> f64 {
     js(c, "return window.feedtrack.t_s").await.as_f64().unwrap()
 }
 
+async fn wait_for(c: &Client, script: &str, what: &str) {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while js(c, script).await != json!(true) {
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
 async fn pause_and_play(c: &Client, label: &str) {
     c.find(Locator::Id("play"))
         .await
@@ -202,7 +210,12 @@ async fn pause_and_play(c: &Client, label: &str) {
         .click()
         .await
         .unwrap();
-    tokio::time::sleep(Duration::from_millis(800)).await;
+    wait_for(
+        c,
+        "return window.feedtrack.paused === true",
+        "the pause to show",
+    )
+    .await;
     let a = t_s(c).await;
     tokio::time::sleep(Duration::from_millis(1000)).await;
     let b = t_s(c).await;
@@ -217,7 +230,14 @@ async fn pause_and_play(c: &Client, label: &str) {
         .click()
         .await
         .unwrap();
-    tokio::time::sleep(Duration::from_millis(1200)).await;
+    wait_for(
+        c,
+        "return window.feedtrack.paused === false",
+        "play to show",
+    )
+    .await;
+    let script = format!("return window.feedtrack.t_s > {b}");
+    wait_for(c, &script, "the clock to move again").await;
     let d = t_s(c).await;
     assert!(d > b, "{label}: clock did not resume ({b} → {d})");
 }
@@ -381,7 +401,8 @@ async fn viewer_in_headless_chromium() {
             } else {
                 // Pause the run so the page and our own client see the same frame, then compare.
                 js(&c, "document.getElementById('play').click(); return true").await;
-                tokio::time::sleep(Duration::from_millis(1500)).await;
+                wait_for(&c, "return window.feedtrack.paused === true", "the pause").await;
+                tokio::time::sleep(Duration::from_millis(500)).await;
                 let page = js(&c, "return window.feedtrack.frame").await;
                 let ours = server_frame(&server.addr.to_string()).await;
                 assert_eq!(

@@ -204,6 +204,14 @@ impl Viewer {
         vec![self.stat.tension_range_n.0, self.stat.tension_range_n.1]
     }
 
+    /// The focal cap's tension-margin colour range `[lo, hi]`, N (`[0, 0]` without a cap).
+    pub fn cap_margin_range(&self) -> Vec<f64> {
+        vec![
+            self.stat.cap_margin_range_n.0,
+            self.stat.cap_margin_range_n.1,
+        ]
+    }
+
     /// The planned path as a flat `[x, y, z, …]` list (for the CSV of the trajectory).
     pub fn path(&self) -> Vec<f32> {
         self.stat.path.iter().flatten().copied().collect()
@@ -214,6 +222,12 @@ impl Viewer {
 #[wasm_bindgen]
 pub fn legend_gradient() -> String {
     crate::colormap::css_gradient(12)
+}
+
+/// The built-in source catalogue, as `GET /api/v1/catalogue` answers.
+#[wasm_bindgen]
+pub fn catalogue_json() -> String {
+    serde_json::to_string(&api::catalogue()).unwrap_or_else(|_| "[]".into())
 }
 
 /// Every preset, as `GET /api/v1/presets` answers.

@@ -85,6 +85,8 @@ pub struct StaticScene {
     pub ground_z: f64,
     /// The planned path (body positions over the trajectory), m.
     pub path: Vec<[f32; 3]>,
+    /// Tension-margin range of the focal cap's colours, N.
+    pub cap_margin_range_n: (f64, f64),
 }
 
 /// Rounds a tension range outward to 10 kN (or 100 N for light systems).
@@ -111,7 +113,13 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
     if let (Some(t), Ok(mut solver)) = (&traj, feedtrack_solver::InverseSolver::new(system.clone()))
     {
         let n = t.len().max(1);
-        let k = 200.min(n);
+        // A track's samples each cost a full SOFA evaluation: fewer of them (the path is smooth).
+        let most = if matches!(t, feedtrack_solver::trajectory::Trajectory::Track { .. }) {
+            48
+        } else {
+            200
+        };
+        let k = most.min(n);
         for j in 0..k {
             let idx = if k > 1 { j * (n - 1) / (k - 1) } else { 0 };
             let (_, pose, motion) = t.sample(idx);
@@ -241,7 +249,36 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             }
         }
         let rf = r.focal_sphere_radius_m();
-        let cap = [0.3, 0.9, 0.95, 0.55];
+        // The working cap coloured by tension margin (the workspace map; magenta where some
+        // pose cannot be held).
+        let ws = feedtrack_solver::api::workspace(&scn.preset, 15.0, 5.0).ok();
+        let max_margin = ws
+            .as_ref()
+            .and_then(|w| w.points.iter().filter_map(|p| p.margin_n).reduce(f64::max))
+            .unwrap_or(1.0)
+            .max(1.0);
+        s.cap_margin_range_n = (0.0, max_margin);
+        let cap_color = |zen: f64, az: f64| -> [f32; 4] {
+            let Some(w) = &ws else {
+                return [0.3, 0.9, 0.95, 0.55];
+            };
+            let (zd, ad) = (zen.to_degrees(), az.to_degrees().rem_euclid(360.0));
+            let best = w.points.iter().min_by(|a, b| {
+                let d = |p: &feedtrack_solver::api::WorkspacePoint| {
+                    let da = (p.azimuth_deg - ad).abs();
+                    let da = da.min(360.0 - da);
+                    (p.zenith_deg - zd).powi(2) + (da * zd.to_radians().sin()).powi(2)
+                };
+                d(a).total_cmp(&d(b))
+            });
+            match best {
+                Some(p) if p.feasible => {
+                    let m = p.margin_n.unwrap_or(0.0) / max_margin;
+                    rgba(turbo(m as f32), 0.8)
+                }
+                _ => rgba(ALERT, 0.9),
+            }
+        };
         let zmax = r.max_zenith_deg.to_radians();
         let on_cap = |zen: f64, az: f64| {
             let sdir = Vector3::new(zen.sin() * az.sin(), zen.sin() * az.cos(), zen.cos());
@@ -253,8 +290,13 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             for j in 0..72 {
                 let a0 = std::f64::consts::TAU * j as f64 / 72.0;
                 let a1 = std::f64::consts::TAU * (j + 1) as f64 / 72.0;
-                s.segments
-                    .push(seg(on_cap(zen, a0), on_cap(zen, a1), cap, cap, 1.5));
+                s.segments.push(seg(
+                    on_cap(zen, a0),
+                    on_cap(zen, a1),
+                    cap_color(zen, a0),
+                    cap_color(zen, a1),
+                    2.0,
+                ));
             }
         }
         for m in 0..12 {
@@ -262,8 +304,13 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             for j in 0..10 {
                 let z0 = zmax * j as f64 / 10.0;
                 let z1 = zmax * (j + 1) as f64 / 10.0;
-                s.segments
-                    .push(seg(on_cap(z0, az), on_cap(z1, az), cap, cap, 1.0));
+                s.segments.push(seg(
+                    on_cap(z0, az),
+                    on_cap(z1, az),
+                    cap_color(z0, az),
+                    cap_color(z1, az),
+                    1.5,
+                ));
             }
         }
     }
