@@ -83,18 +83,32 @@ function setupCanvas() {
   new ResizeObserver(fit).observe(canvas);
   fit();
   let drag = null;
+  const touches = new Map();   // two fingers: pinch to zoom
+  let pinch = 0;
   canvas.addEventListener('contextmenu', (e) => e.preventDefault());
   canvas.addEventListener('pointerdown', (e) => {
     canvas.setPointerCapture(e.pointerId);
-    drag = { x: e.clientX, y: e.clientY, button: e.button };
+    touches.set(e.pointerId, [e.clientX, e.clientY]);
+    drag = touches.size === 1 ? { x: e.clientX, y: e.clientY, button: e.button } : null;
+    pinch = 0;
   });
   canvas.addEventListener('pointermove', (e) => {
+    if (touches.has(e.pointerId)) touches.set(e.pointerId, [e.clientX, e.clientY]);
+    if (touches.size === 2) {
+      const [a, b] = [...touches.values()];
+      const d = Math.hypot(a[0] - b[0], a[1] - b[1]);
+      if (pinch > 0 && d > 0) viewer.zoom(pinch / d);
+      pinch = d;
+      return;
+    }
     if (!drag) return;
     viewer.drag(e.clientX - drag.x, e.clientY - drag.y, drag.button, canvas.clientHeight);
     drag.x = e.clientX;
     drag.y = e.clientY;
   });
-  canvas.addEventListener('pointerup', () => { drag = null; });
+  const up = (e) => { touches.delete(e.pointerId); drag = null; pinch = 0; };
+  canvas.addEventListener('pointerup', up);
+  canvas.addEventListener('pointercancel', up);
   canvas.addEventListener('wheel', (e) => {
     e.preventDefault();
     viewer.zoom(Math.exp(e.deltaY * (e.ctrlKey ? 0.01 : 0.0015)));   // ctrlKey: pinch

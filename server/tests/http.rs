@@ -441,3 +441,32 @@ async fn sigterm_lets_a_streaming_request_finish() {
         .unwrap();
     assert!(status.success(), "{status:?}");
 }
+
+#[tokio::test]
+async fn cors_is_same_origin_unless_configured() {
+    let preflight = |s: &Server| {
+        let c = client();
+        let url = s.url("/api/v1/inverse");
+        async move {
+            c.request(reqwest::Method::OPTIONS, url)
+                .header("Origin", "https://ops.example.org")
+                .header("Access-Control-Request-Method", "POST")
+                .send()
+                .await
+                .unwrap()
+                .headers()
+                .get("access-control-allow-origin")
+                .map(|v| v.to_str().unwrap().to_string())
+        }
+    };
+    let plain = Server::start(&[], &[]);
+    assert_eq!(preflight(&plain).await, None);
+    let cfg = std::env::temp_dir().join(format!("feedtrack-cors-{}.toml", std::process::id()));
+    std::fs::write(&cfg, "cors_origins = [\"https://ops.example.org\"]\n").unwrap();
+    let open = Server::start(&["--config", cfg.to_str().unwrap()], &[]);
+    assert_eq!(
+        preflight(&open).await.as_deref(),
+        Some("https://ops.example.org")
+    );
+    std::fs::remove_file(&cfg).ok();
+}

@@ -87,6 +87,8 @@ pub struct StaticScene {
     pub path: Vec<[f32; 3]>,
     /// Tension-margin range of the focal cap's colours, N.
     pub cap_margin_range_n: (f64, f64),
+    /// Scenario time of each path point, s.
+    pub path_t: Vec<f64>,
 }
 
 /// Rounds a tension range outward to 10 kN (or 100 N for light systems).
@@ -122,8 +124,9 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
         let k = most.min(n);
         for j in 0..k {
             let idx = if k > 1 { j * (n - 1) / (k - 1) } else { 0 };
-            let (_, pose, motion) = t.sample(idx);
+            let (time, pose, motion) = t.sample(idx);
             s.path.push(f3(&pose.position_m));
+            s.path_t.push(time);
             if let Ok(sol) = solver.solve(&pose, &motion) {
                 for c in &sol.cables {
                     lo = lo.min(c.cable.tension_body_n().min(c.cable.tension_anchor_n()));
@@ -460,6 +463,17 @@ pub fn build_dynamic(
     let axis_c = [1.0, 0.9, 0.3, 1.0];
     d.segments
         .push(seg(f3(&pos), f3(&tip), axis_c, axis_c, 3.0));
+    // The planned path ahead (the next tenth of the trajectory), brighter than the rest.
+    if let (Some(&t0), Some(&t1)) = (stat.path_t.first(), stat.path_t.last()) {
+        let horizon = 0.1 * (t1 - t0);
+        let ahead = [0.55, 0.95, 1.0, 0.8];
+        for (k, w) in stat.path.windows(2).enumerate() {
+            let (ta, tb) = (stat.path_t[k], stat.path_t[k + 1]);
+            if tb > frame.t_s && ta < frame.t_s + horizon {
+                d.segments.push(seg(w[0], w[1], ahead, ahead, 2.5));
+            }
+        }
+    }
     // Trail, fading.
     let n = trail.len();
     for (j, w) in trail.iter().collect::<Vec<_>>().windows(2).enumerate() {
