@@ -316,6 +316,22 @@ pub struct SiteJson {
     pub height_m: f64,
 }
 
+/// The weight per metre from exactly one of `weight_n_per_m` and `linear_density_kg_per_m`.
+fn weight(w: Option<f64>, rho: Option<f64>, g: f64, field: &str) -> Result<f64, SolverError> {
+    match (w, rho) {
+        (Some(w), None) => Ok(w),
+        (None, Some(rho)) => Ok(rho * g),
+        (Some(_), Some(_)) => Err(SolverError::invalid(
+            field,
+            "give weight_n_per_m or linear_density_kg_per_m, not both",
+        )),
+        (None, None) => Err(SolverError::invalid(
+            field,
+            "missing: give weight_n_per_m or linear_density_kg_per_m",
+        )),
+    }
+}
+
 fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
 }
@@ -330,22 +346,12 @@ impl SystemJson {
         let mut cables = Vec::with_capacity(self.cables.len());
         for (k, c) in self.cables.iter().enumerate() {
             let f = |n: &str| format!("system.cables[{k}].{n}");
-            let w = match (c.weight_n_per_m, c.linear_density_kg_per_m) {
-                (Some(w), None) => w,
-                (None, Some(rho)) => rho * g,
-                (Some(_), Some(_)) => {
-                    return Err(SolverError::invalid(
-                        f("weight_n_per_m"),
-                        "give weight_n_per_m or linear_density_kg_per_m, not both",
-                    ));
-                }
-                (None, None) => {
-                    return Err(SolverError::invalid(
-                        f("weight_n_per_m"),
-                        "missing: give weight_n_per_m or linear_density_kg_per_m",
-                    ));
-                }
-            };
+            let w = weight(
+                c.weight_n_per_m,
+                c.linear_density_kg_per_m,
+                g,
+                &f("weight_n_per_m"),
+            )?;
             cables.push(CableSpec {
                 anchor_m: v3(c.anchor_m),
                 attachment_m: v3(c.attachment_m),
@@ -736,27 +742,15 @@ fn check_curve_points(n: usize) -> Result<(), ApiError> {
 /// `POST /cable`.
 pub fn cable(req: &CableRequest) -> Result<CableAnswer, ApiError> {
     check_curve_points(req.curve_points)?;
-    let w = match (req.weight_n_per_m, req.linear_density_kg_per_m) {
-        (Some(w), None) => w,
-        (None, Some(rho)) => {
-            crate::error::positive("gravity_m_s2", req.gravity_m_s2)?;
-            rho * req.gravity_m_s2
-        }
-        (Some(_), Some(_)) => {
-            return Err(SolverError::invalid(
-                "weight_n_per_m",
-                "give weight_n_per_m or linear_density_kg_per_m, not both",
-            )
-            .into());
-        }
-        (None, None) => {
-            return Err(SolverError::invalid(
-                "weight_n_per_m",
-                "missing: give weight_n_per_m or linear_density_kg_per_m",
-            )
-            .into());
-        }
-    };
+    if req.linear_density_kg_per_m.is_some() {
+        crate::error::positive("gravity_m_s2", req.gravity_m_s2)?;
+    }
+    let w = weight(
+        req.weight_n_per_m,
+        req.linear_density_kg_per_m,
+        req.gravity_m_s2,
+        "weight_n_per_m",
+    )?;
     let params = CableParams::new(w, req.ea_n)?;
     let sol = match (req.unstretched_length_m, req.horizontal_tension_n) {
         (Some(l), None) => solve_from_length(req.span_m, req.rise_m, &params, l, None)?,
@@ -2284,19 +2278,8 @@ impl LiveRun {
     pub fn frame(&mut self, t: f64, wall_ms: f64, speed: f64, paused: bool) -> FrameJson {
         let t = self.wrap(t);
         let (pose, motion) = self.trajectory.at(t);
-        let sky = crate::trajectory::track_sky(&self.trajectory, t);
-        let result = match sky {
-            Some((_, el, limit)) if std::f64::consts::FRAC_PI_2 - el > limit => {
-                Err(SolverError::NotObservable {
-                    zenith_deg: 90.0 - el.to_degrees(),
-                    limit_deg: limit.to_degrees(),
-                })
-            }
-            _ => self.solver.solve(&pose, &motion),
-        };
-        if result.is_err() {
-            self.solver.reset();
-        }
+        let (result, sky) =
+            crate::trajectory::solve_at(&mut self.solver, &self.trajectory, t, &pose, &motion);
         self.seq += 1;
         let prev = self
             .prev
@@ -2320,7 +2303,7 @@ impl LiveRun {
             self.prev = Some((t, sol.unstretched_lengths_m()));
         }
         let mut frame = frame;
-        if let (Some((az, el, _)), crate::trajectory::Trajectory::Track { start, .. }) =
+        if let (Some((az, el)), crate::trajectory::Trajectory::Track { start, .. }) =
             (sky, &self.trajectory)
         {
             frame.utc = Some(start.plus_seconds(t).to_iso());

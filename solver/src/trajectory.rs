@@ -548,19 +548,7 @@ impl TrajectoryRun {
         let k = self.next;
         self.next += 1;
         let (t, pose, motion) = self.trajectory.sample(k);
-        let sky = track_sky(&self.trajectory, t);
-        let result = match sky {
-            Some((_, el, limit)) if std::f64::consts::FRAC_PI_2 - el > limit => {
-                Err(SolverError::NotObservable {
-                    zenith_deg: (std::f64::consts::FRAC_PI_2 - el).to_degrees(),
-                    limit_deg: limit.to_degrees(),
-                })
-            }
-            _ => self.solver.solve(&pose, &motion),
-        };
-        if result.is_err() {
-            self.solver.reset();
-        }
+        let (result, sky) = solve_at(&mut self.solver, &self.trajectory, t, &pose, &motion);
         Some(Sample {
             index: k,
             t_s: t,
@@ -568,9 +556,38 @@ impl TrajectoryRun {
             motion,
             result,
             length_rates_m_s: None,
-            sky: sky.map(|(az, el, _)| (az, el)),
+            sky,
         })
     }
+}
+
+/// Solves `trajectory` at time `t` (its pose and motion given): a track's source beyond the
+/// zenith limit is `NotObservable` (nothing extrapolated); a failure resets the warm start.
+/// Also returns a track's source azimuth and elevation, rad.
+pub fn solve_at(
+    solver: &mut InverseSolver,
+    trajectory: &Trajectory,
+    t: f64,
+    pose: &Pose,
+    motion: &Motion,
+) -> (
+    std::result::Result<Solution, SolverError>,
+    Option<(f64, f64)>,
+) {
+    let sky = track_sky(trajectory, t);
+    let result = match sky {
+        Some((_, el, limit)) if std::f64::consts::FRAC_PI_2 - el > limit => {
+            Err(SolverError::NotObservable {
+                zenith_deg: (std::f64::consts::FRAC_PI_2 - el).to_degrees(),
+                limit_deg: limit.to_degrees(),
+            })
+        }
+        _ => solver.solve(pose, motion),
+    };
+    if result.is_err() {
+        solver.reset();
+    }
+    (result, sky.map(|(az, el, _)| (az, el)))
 }
 
 fn lengths(s: &Sample) -> Option<Vec<f64>> {
