@@ -101,6 +101,16 @@ enum Command {
     },
     /// List the built-in radio source catalogue (J2000; rounded positions).
     Catalogue,
+    /// Plan observations: read a plan request (as POST /api/v1/plan) from stdin or --input and
+    /// print each observation's track, the slews between them and the feasibility report.
+    Plan {
+        /// Read the request from this file instead of stdin.
+        #[arg(long, short)]
+        input: Option<PathBuf>,
+        /// Output as JSON (default), NDJSON (one item per line) or CSV (one row per item and cable).
+        #[arg(long, value_enum, default_value_t = Format::Json)]
+        format: Format,
+    },
 }
 
 #[derive(clap::Args, Default)]
@@ -160,6 +170,7 @@ fn main() -> ExitCode {
                 ExitCode::from(1)
             }
         },
+        Some(Command::Plan { input, format }) => plan(input, format),
         Some(Command::Catalogue) => {
             for c in api::catalogue() {
                 println!(
@@ -439,6 +450,48 @@ fn residuals_json(r: &feedtrack_solver::paper::PaperResiduals) -> Value {
         "eq15_rise_error_m": r.rise_m,
         "eq16_length_error_m": r.length_m,
     })
+}
+
+fn plan(input: Option<PathBuf>, format: Format) -> ExitCode {
+    let text = match &input {
+        Some(p) => std::fs::read(p),
+        None => {
+            let mut t = Vec::new();
+            std::io::stdin().read_to_end(&mut t).map(|_| t)
+        }
+    };
+    let text = match text {
+        Ok(t) => t,
+        Err(e) => {
+            print_error(&ApiError::MalformedJson(format!(
+                "cannot read the request: {e}"
+            )));
+            return ExitCode::from(2);
+        }
+    };
+    let answer = api::parse::<api::PlanRequest>(&text).and_then(|r| api::plan(&r));
+    match answer {
+        Ok(p) => {
+            match format {
+                Format::Csv => print!("{}", api::plan_csv(&p)),
+                Format::Ndjson => {
+                    for it in &p.items {
+                        println!("{}", to_json(it, false));
+                    }
+                }
+                Format::Json => println!("{}", to_json(&p, false)),
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            print_error(&e);
+            ExitCode::from(if matches!(e, ApiError::MalformedJson(_)) {
+                2
+            } else {
+                1
+            })
+        }
+    }
 }
 
 fn presets(name: Option<String>) -> ExitCode {

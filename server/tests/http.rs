@@ -470,3 +470,70 @@ async fn cors_is_same_origin_unless_configured() {
     );
     std::fs::remove_file(&cfg).ok();
 }
+
+#[tokio::test]
+async fn plan_in_json_csv_and_ndjson() {
+    let s = Server::start(&[], &[]);
+    let req = json!({"preset": "fast-like", "step_s": 60, "observations": [
+        {"source": {"ra_deg": 83.633, "dec_deg": 22.0145, "name": "Crab"}, "start_utc": "2026-12-12T17:00:00Z", "duration_s": 1800},
+        {"source": {"ra_deg": 53.247, "dec_deg": 54.579, "name": "B0329+54"}, "start_utc": "2026-12-12T18:00:00Z", "duration_s": 1800}]});
+    let (st, v) = post(&s, "/api/v1/plan", &req).await;
+    assert_eq!(st, 200, "{v}");
+    let kinds: Vec<&str> = v["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["kind"].as_str().unwrap())
+        .collect();
+    assert_eq!(kinds, ["observation", "slew", "observation"]);
+    assert_eq!(v, cli_plan(&req));
+    let csv = client()
+        .post(s.url("/api/v1/plan"))
+        .header("Accept", "text/csv")
+        .json(&req)
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3 * 6);
+    let nd = client()
+        .post(s.url("/api/v1/plan"))
+        .header("Accept", "application/x-ndjson")
+        .json(&req)
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert_eq!(nd.lines().count(), 3);
+    let (st, e) = post(
+        &s,
+        "/api/v1/plan",
+        &json!({"preset": "fast-like", "observations": []}),
+    )
+    .await;
+    assert_eq!(
+        (st, e["error"]["field"].as_str()),
+        (422, Some("observations"))
+    );
+}
+
+fn cli_plan(req: &Value) -> Value {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_feedtrack"))
+        .args(["plan"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(req.to_string().as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    serde_json::from_slice(&out.stdout).unwrap()
+}

@@ -2504,3 +2504,484 @@ pub fn workspace(
         assumptions: p.system.assumptions.clone(),
     })
 }
+
+// ---------------------------------------------------------------------------------------------
+// POST /plan: an observation schedule
+
+/// One observation of a plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ObservationJson {
+    /// The source.
+    pub source: SourceJson,
+    /// Start, UTC.
+    pub start_utc: String,
+    /// Duration, s.
+    pub duration_s: f64,
+}
+
+/// Limits of the slews between observations. **Assumed defaults** (FAST's slew figures are not
+/// published in what we found).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SlewJson {
+    /// Largest cabin speed, m/s (default 0.4, assumed).
+    #[serde(default = "default_slew_speed")]
+    pub max_speed_m_s: f64,
+    /// Largest cabin acceleration, m/s² (default 0.01, assumed).
+    #[serde(default = "default_slew_acc")]
+    pub max_acceleration_m_s2: f64,
+}
+
+fn default_slew_speed() -> f64 {
+    0.4
+}
+fn default_slew_acc() -> f64 {
+    0.01
+}
+
+impl Default for SlewJson {
+    fn default() -> Self {
+        Self {
+            max_speed_m_s: default_slew_speed(),
+            max_acceleration_m_s2: default_slew_acc(),
+        }
+    }
+}
+
+/// `POST /plan`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct PlanRequest {
+    /// Preset with a site and a reflector (`fast-like`).
+    pub preset: String,
+    /// The observations, in time order.
+    pub observations: Vec<ObservationJson>,
+    /// Sampling step of tracks and slews, s (default 10).
+    #[serde(default = "default_plan_step")]
+    pub step_s: f64,
+    /// Slew limits.
+    #[serde(default)]
+    pub slew: SlewJson,
+    /// Largest allowed winch speed `|dL0/dt|`, m/s (default 0.5, assumed).
+    #[serde(default = "default_winch")]
+    pub max_winch_speed_m_s: f64,
+    /// Include every sample of every track and slew (compact form).
+    #[serde(default)]
+    pub include_samples: bool,
+}
+
+fn default_plan_step() -> f64 {
+    10.0
+}
+fn default_winch() -> f64 {
+    0.5
+}
+
+/// A limit broken in a plan item.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct PlanWarning {
+    /// `not_observable`, `tension_min`, `tension_max`, `winch_speed`, `infeasible`, `no_time`.
+    pub kind: String,
+    /// First time it happens, s from the item's start.
+    pub t_s: f64,
+    /// The same as UTC.
+    pub utc: String,
+    /// Cable (from 1), when one is to blame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cable: Option<usize>,
+    /// In words.
+    pub message: String,
+}
+
+/// Per-cable summary of a plan item.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct PlanCable {
+    /// Cable (from 1).
+    pub cable: usize,
+    /// Smallest end tension, N.
+    pub tension_min_n: f64,
+    /// Largest tension, N.
+    pub tension_max_n: f64,
+    /// Its configured limits, N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tension_limits_n: Option<[f64; 2]>,
+    /// Largest `|dL0/dt|`, m/s.
+    pub max_length_rate_m_s: f64,
+}
+
+/// One observation or slew of a plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct PlanItem {
+    /// `observation` or `slew`.
+    pub kind: String,
+    /// Observation index (from 0); for a slew, the observation it leads to.
+    pub index: usize,
+    /// Source name (or "RA … Dec …").
+    pub name: String,
+    /// Start, UTC.
+    pub start_utc: String,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Samples solved.
+    pub sample_count: usize,
+    /// Time with the source beyond the zenith limit, s.
+    pub time_above_zenith_limit_s: f64,
+    /// Per cable.
+    pub cables: Vec<PlanCable>,
+    /// Largest winch speed of any cable, m/s.
+    pub max_winch_speed_m_s: f64,
+    /// Limits broken, each at its first time.
+    pub warnings: Vec<PlanWarning>,
+    /// No warning.
+    pub ok: bool,
+    /// The samples (with `include_samples`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub samples: Vec<SampleJson>,
+}
+
+/// The answer of `POST /plan`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct PlanAnswer {
+    /// Observations and slews, in time order.
+    pub items: Vec<PlanItem>,
+    /// Items with warnings.
+    pub items_with_warnings: usize,
+    /// The slew limits used.
+    pub slew: SlewJson,
+    /// The winch speed limit used, m/s.
+    pub max_winch_speed_m_s: f64,
+    /// Assumed numbers (system, slew and winch defaults).
+    pub assumptions: Vec<String>,
+}
+
+/// Summarises solved samples of one plan item.
+#[allow(clippy::too_many_arguments)]
+fn plan_item(
+    kind: &str,
+    index: usize,
+    name: String,
+    start: crate::sky::Utc,
+    duration_s: f64,
+    system: &System,
+    samples: Vec<Sample>,
+    max_winch: f64,
+    keep: bool,
+    step_s: f64,
+) -> PlanItem {
+    let n = system.cables.len();
+    let mut cables: Vec<PlanCable> = (0..n)
+        .map(|i| PlanCable {
+            cable: i + 1,
+            tension_min_n: f64::INFINITY,
+            tension_max_n: 0.0,
+            tension_limits_n: system.cables[i].tension_limits_n.map(|(a, b)| [a, b]),
+            max_length_rate_m_s: 0.0,
+        })
+        .collect();
+    let mut warnings: Vec<PlanWarning> = Vec::new();
+    let mut warn = |kind: &str, t: f64, cable: Option<usize>, message: String| {
+        if !warnings.iter().any(|w| w.kind == kind && w.cable == cable) {
+            warnings.push(PlanWarning {
+                kind: kind.into(),
+                t_s: t,
+                utc: start.plus_seconds(t).to_iso(),
+                cable,
+                message,
+            });
+        }
+    };
+    let mut above = 0.0;
+    let mut kept = Vec::new();
+    let t0 = samples.first().map_or(0.0, |s| s.t_s);
+    for s in &samples {
+        let t = s.t_s - t0;
+        match &s.result {
+            Ok(sol) => {
+                for c in &sol.cables {
+                    let pc = &mut cables[c.index];
+                    let tmin = c.cable.tension_body_n().min(c.cable.tension_anchor_n());
+                    pc.tension_min_n = pc.tension_min_n.min(tmin);
+                    pc.tension_max_n = pc.tension_max_n.max(c.cable.tension_max_n());
+                    if let Some(r) = s.length_rates_m_s.as_ref().map(|r| r[c.index]) {
+                        pc.max_length_rate_m_s = pc.max_length_rate_m_s.max(r.abs());
+                        if r.abs() > max_winch {
+                            warn(
+                                "winch_speed",
+                                t,
+                                Some(c.index + 1),
+                                format!(
+                                    "cable {} winch speed {:.4} m/s exceeds {max_winch} m/s",
+                                    c.index + 1,
+                                    r.abs()
+                                ),
+                            );
+                        }
+                    }
+                }
+                for v in &sol.violations {
+                    let kind = if v.limit == crate::solution::LimitKind::Min {
+                        "tension_min"
+                    } else {
+                        "tension_max"
+                    };
+                    warn(
+                        kind,
+                        t,
+                        Some(v.cable + 1),
+                        format!(
+                            "cable {} tension {:.0} N beyond its {} limit {:.0} N",
+                            v.cable + 1,
+                            v.tension_n,
+                            v.limit.as_str(),
+                            v.limit_n
+                        ),
+                    );
+                }
+            }
+            Err(SolverError::NotObservable {
+                zenith_deg,
+                limit_deg,
+            }) => {
+                above += step_s;
+                warn(
+                    "not_observable",
+                    t,
+                    None,
+                    format!(
+                        "the source is {zenith_deg:.2}° from the zenith, beyond the {limit_deg}° limit"
+                    ),
+                );
+            }
+            Err(e) => warn("infeasible", t, None, e.to_string()),
+        }
+        if keep {
+            kept.push(SampleJson::from_sample(s, Detail::Compact, 0));
+        }
+    }
+    for c in &mut cables {
+        if !c.tension_min_n.is_finite() {
+            c.tension_min_n = 0.0;
+        }
+    }
+    let max_winch_seen = cables
+        .iter()
+        .map(|c| c.max_length_rate_m_s)
+        .fold(0.0, f64::max);
+    PlanItem {
+        kind: kind.into(),
+        index,
+        name,
+        start_utc: start.to_iso(),
+        duration_s,
+        sample_count: samples.len(),
+        time_above_zenith_limit_s: above,
+        cables,
+        max_winch_speed_m_s: max_winch_seen,
+        ok: warnings.is_empty(),
+        warnings,
+        samples: kept,
+    }
+}
+
+/// `POST /plan`: each observation's track, then a slew to the next (straight line, trapezoidal
+/// speed profile within the slew limits, orientation interpolated), with a feasibility report.
+pub fn plan(req: &PlanRequest) -> Result<PlanAnswer, ApiError> {
+    crate::error::positive("step_s", req.step_s)?;
+    crate::error::positive("slew.max_speed_m_s", req.slew.max_speed_m_s)?;
+    crate::error::positive("slew.max_acceleration_m_s2", req.slew.max_acceleration_m_s2)?;
+    crate::error::positive("max_winch_speed_m_s", req.max_winch_speed_m_s)?;
+    if req.observations.is_empty() {
+        return Err(SolverError::invalid("observations", "give at least one observation").into());
+    }
+    let sys = presets::preset(&req.preset)?.system;
+    let mut total = 0usize;
+    let mut tracks = Vec::new();
+    for (k, o) in req.observations.iter().enumerate() {
+        let field = format!("observations[{k}].");
+        let tj = TrajectoryJson::Track {
+            source: o.source.clone(),
+            start_utc: o.start_utc.clone(),
+            duration_s: o.duration_s,
+            step_s: req.step_s,
+            ut1_minus_utc_s: 0.0,
+            polar_motion_arcsec: [0.0, 0.0],
+        };
+        let t = tj.to_trajectory(&sys).map_err(|e| prefixed(e, &field))?;
+        total += t.len();
+        tracks.push(t);
+    }
+    if total > MAX_TRAJECTORY_SAMPLES {
+        return Err(ApiError::TooManySamples {
+            requested: total,
+            limit: MAX_TRAJECTORY_SAMPLES,
+        });
+    }
+    let name_of = |o: &ObservationJson| {
+        o.source
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("RA {} Dec {}", o.source.ra_deg, o.source.dec_deg))
+    };
+    let mut items = Vec::new();
+    let mut last_end: Option<(crate::sky::Utc, Pose)> = None;
+    for (k, (o, t)) in req.observations.iter().zip(&tracks).enumerate() {
+        let Trajectory::Track { start, .. } = t else {
+            continue;
+        };
+        let (_, first_pose, _) = t.sample(0);
+        // Slew from where the previous observation ended.
+        if let Some((end_utc, end_pose)) = last_end.take() {
+            let gap = (start.jd1 - end_utc.jd1 + start.jd2 - end_utc.jd2) * 86_400.0;
+            let d = (first_pose.position_m - end_pose.position_m).norm();
+            let (v, a) = (req.slew.max_speed_m_s, req.slew.max_acceleration_m_s2);
+            let dur = if d <= v * v / a {
+                2.0 * (d / a).sqrt()
+            } else {
+                d / v + v / a
+            };
+            // Sampled finely enough to resolve the acceleration phases (winch speeds by differences).
+            let dt = req.step_s.min(0.25 * v / a).max(1e-3);
+            let n = ((dur / dt).ceil() as usize).clamp(2, 20_000);
+            let poses: Vec<TimedPose> = (0..=n)
+                .map(|j| {
+                    let time = dur * j as f64 / n as f64;
+                    let s = trapezoid(time, d, v, a);
+                    let frac = if d > 0.0 { s / d } else { 1.0 };
+                    TimedPose {
+                        t_s: time,
+                        pose: Pose {
+                            position_m: end_pose.position_m
+                                + (first_pose.position_m - end_pose.position_m) * frac,
+                            orientation: end_pose.orientation.slerp(&first_pose.orientation, frac),
+                        },
+                    }
+                })
+                .collect();
+            let samples: Vec<Sample> =
+                match TrajectoryRun::new(sys.clone(), Trajectory::Samples { samples: poses }) {
+                    Ok(run) => run.collect(),
+                    Err(_) => vec![],
+                };
+            let mut item = plan_item(
+                "slew",
+                k,
+                format!("slew to {}", name_of(o)),
+                end_utc,
+                dur,
+                &sys,
+                samples,
+                req.max_winch_speed_m_s,
+                req.include_samples,
+                dur / n as f64,
+            );
+            if dur > gap {
+                item.warnings.push(PlanWarning {
+                    kind: "no_time".into(),
+                    t_s: gap.max(0.0),
+                    utc: end_utc.plus_seconds(gap.max(0.0)).to_iso(),
+                    cable: None,
+                    message: format!("the slew of {d:.1} m needs {dur:.0} s within the limits; the gap is {gap:.0} s"),
+                });
+                item.ok = false;
+            }
+            items.push(item);
+        }
+        let samples: Vec<Sample> = TrajectoryRun::new(sys.clone(), t.clone())?.collect();
+        let end = samples
+            .iter()
+            .rev()
+            .find(|s| s.result.is_ok())
+            .map(|s| s.pose.clone())
+            .unwrap_or_else(|| first_pose.clone());
+        last_end = Some((start.plus_seconds(o.duration_s), end));
+        items.push(plan_item(
+            "observation",
+            k,
+            name_of(o),
+            *start,
+            o.duration_s,
+            &sys,
+            samples,
+            req.max_winch_speed_m_s,
+            req.include_samples,
+            req.step_s,
+        ));
+    }
+    let mut assumptions = sys.assumptions.clone();
+    assumptions.push(format!(
+        "slew limits {} m/s and {} m/s², winch speed limit {} m/s (defaults assumed unless given)",
+        req.slew.max_speed_m_s, req.slew.max_acceleration_m_s2, req.max_winch_speed_m_s
+    ));
+    Ok(PlanAnswer {
+        items_with_warnings: items.iter().filter(|i| !i.ok).count(),
+        items,
+        slew: req.slew,
+        max_winch_speed_m_s: req.max_winch_speed_m_s,
+        assumptions,
+    })
+}
+
+/// Distance covered at `t` by a rest-to-rest trapezoidal profile over `d` (speed ≤ `v`,
+/// acceleration ≤ `a`).
+fn trapezoid(t: f64, d: f64, v: f64, a: f64) -> f64 {
+    if d <= v * v / a {
+        let th = (d / a).sqrt();
+        if t <= th {
+            0.5 * a * t * t
+        } else {
+            d - 0.5 * a * (2.0 * th - t).max(0.0).powi(2)
+        }
+    } else {
+        let ta = v / a;
+        let tc = d / v - ta;
+        if t <= ta {
+            0.5 * a * t * t
+        } else if t <= ta + tc {
+            0.5 * a * ta * ta + v * (t - ta)
+        } else {
+            let tt = (2.0 * ta + tc - t).max(0.0);
+            d - 0.5 * a * tt * tt
+        }
+    }
+}
+
+/// CSV of a plan: one row per item and cable.
+pub fn plan_csv(p: &PlanAnswer) -> String {
+    use std::fmt::Write;
+    let mut s = String::from(
+        "kind,index,name,start_utc,duration_s,cable,tension_min_n,tension_max_n,max_length_rate_m_s,time_above_zenith_limit_s,warnings\n",
+    );
+    for it in &p.items {
+        let w: Vec<String> = it
+            .warnings
+            .iter()
+            .map(|w| format!("{}@{:.0}s", w.kind, w.t_s))
+            .collect();
+        for c in &it.cables {
+            let _ = writeln!(
+                s,
+                "{},{},\"{}\",{},{},{},{},{},{},{},{}",
+                it.kind,
+                it.index,
+                it.name.replace('"', "'"),
+                it.start_utc,
+                it.duration_s,
+                c.cable,
+                c.tension_min_n,
+                c.tension_max_n,
+                c.max_length_rate_m_s,
+                it.time_above_zenith_limit_s,
+                w.join(" ")
+            );
+        }
+    }
+    s
+}

@@ -341,6 +341,57 @@ fn encode_pipelined(
     });
 }
 
+#[utoipa::path(post, path = "/api/v1/plan", tag = "solve", request_body = api::PlanRequest,
+    responses((status = 200, description = "Each observation's track and the slews between them, \
+                with a feasibility report per item: JSON (default), CSV (`Accept: text/csv`, one row \
+                per item and cable) or NDJSON (`Accept: application/x-ndjson`, one item per line)",
+                content((api::PlanAnswer = "application/json"), (String = "application/x-ndjson"), (String = "text/csv"))),
+              (status = 400, description = "Malformed JSON", body = ErrorBody),
+              (status = 404, description = "Unknown preset", body = ErrorBody),
+              (status = 422, description = "Invalid observations or limits", body = ErrorBody)))]
+pub async fn plan(
+    State(app): State<AppState>,
+    headers: HeaderMap,
+    body: Result<Bytes, BytesRejection>,
+) -> Response {
+    let bytes = match body_or_error(body) {
+        Ok(b) => b,
+        Err(r) => return r,
+    };
+    let req: api::PlanRequest = match api::parse(&bytes) {
+        Ok(r) => r,
+        Err(e) => return error_response(&e),
+    };
+    let t = Instant::now();
+    let answer = tokio::task::spawn_blocking(move || api::plan(&req)).await;
+    app.metrics.observe_solve("plan", t.elapsed().as_secs_f64());
+    let p = match answer {
+        Ok(Ok(p)) => p,
+        Ok(Err(e)) => return error_response(&e),
+        Err(_) => {
+            return plain_error(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                "internal",
+                "interrupted".into(),
+            );
+        }
+    };
+    match negotiate(&headers) {
+        (TrajectoryFormat::Csv, mime) => {
+            ([(header::CONTENT_TYPE, mime)], api::plan_csv(&p)).into_response()
+        }
+        (TrajectoryFormat::Ndjson, mime) => {
+            let mut out = String::new();
+            for it in &p.items {
+                out.push_str(&serde_json::to_string(it).unwrap_or_default());
+                out.push('\n');
+            }
+            ([(header::CONTENT_TYPE, mime)], out).into_response()
+        }
+        _ => Json(p).into_response(),
+    }
+}
+
 /// `GET /metrics`.
 pub async fn metrics(State(app): State<AppState>) -> Response {
     (

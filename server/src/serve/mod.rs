@@ -108,6 +108,7 @@ pub fn router(app: AppState) -> Router {
         .route("/inverse", post(http::inverse))
         .route("/forward", post(http::forward))
         .route("/trajectory", post(http::trajectory))
+        .route("/plan", post(http::plan))
         .route("/openapi.json", get(http::openapi))
         .route("/live", get(live_socket));
     let static_files = ServeDir::new(&app.config.static_dir)
@@ -156,17 +157,22 @@ pub fn router(app: AppState) -> Router {
         .with_state(app)
 }
 
-async fn shutdown_signal(token: CancellationToken) {
+/// Waits for SIGTERM or Ctrl-C (handlers registered by the caller before it announces itself,
+/// so a signal right after start-up is never the default "terminate now").
+async fn shutdown_signal(
+    token: CancellationToken,
+    #[cfg(unix)] mut term: Option<tokio::signal::unix::Signal>,
+) {
     let ctrl_c = async {
         let _ = tokio::signal::ctrl_c().await;
     };
     #[cfg(unix)]
     let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
+        match term.as_mut() {
+            Some(s) => {
                 s.recv().await;
             }
-            Err(_) => std::future::pending::<()>().await,
+            None => std::future::pending::<()>().await,
         }
     };
     #[cfg(not(unix))]
@@ -265,11 +271,19 @@ pub async fn start(mut config: Config) -> Result<Running, String> {
 
 /// Runs the server until SIGTERM or Ctrl-C.
 pub async fn run(config: Config) -> Result<(), String> {
+    #[cfg(unix)]
+    let term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
     let running = start(config).await?;
+    tokio::spawn(shutdown_signal(
+        running.shutdown.clone(),
+        #[cfg(unix)]
+        term,
+    ));
+    // Let the Ctrl-C handler register too before we say where we are.
+    tokio::task::yield_now().await;
     // The first line on stdout says where we are (tests and scripts read it).
     println!("feedtrack listening on http://{}", running.addr);
     tracing::info!(addr = %running.addr, "listening");
-    tokio::spawn(shutdown_signal(running.shutdown.clone()));
     running
         .task
         .await

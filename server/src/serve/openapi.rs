@@ -28,7 +28,8 @@ use super::http;
         http::cable,
         http::inverse,
         http::forward,
-        http::trajectory
+        http::trajectory,
+        http::plan
     ),
     components(schemas(
         api::ServerMessage,

@@ -1,0 +1,138 @@
+//! Observation plans against hand-checked cases: a source that sets, a slew too fast for the
+//! winches, a gap too short for the slew, and a nominal schedule.
+
+use feedtrack_solver::api::{self, PlanRequest};
+use feedtrack_solver::presets::fast_like;
+use feedtrack_solver::sky::{EarthOrientation, Source, Utc, observe};
+use serde_json::json;
+
+const START: &str = "2026-12-12T22:00:00Z";
+
+fn transiting_ra(dec: f64) -> f64 {
+    let site = fast_like().system.site.unwrap();
+    let utc = Utc::parse(START, "t").unwrap();
+    (0..360)
+        .map(|ra| ra as f64)
+        .max_by(|a, b| {
+            let el = |ra: f64| {
+                observe(
+                    &site,
+                    utc,
+                    Source {
+                        ra_deg: ra,
+                        dec_deg: dec,
+                    },
+                    EarthOrientation::default(),
+                )
+                .unwrap()
+                .1
+            };
+            el(*a).total_cmp(&el(*b))
+        })
+        .unwrap()
+}
+
+fn plan(v: serde_json::Value) -> api::PlanAnswer {
+    let req: PlanRequest = serde_json::from_value(v).unwrap();
+    api::plan(&req).unwrap()
+}
+
+#[test]
+fn a_source_that_sets_mid_observation() {
+    let dec = 25.65; // through the zenith at transit; 40° away about 2.9 h later
+    let p = plan(
+        json!({"preset": "fast-like", "step_s": 60, "observations": [
+        {"source": {"ra_deg": transiting_ra(dec), "dec_deg": dec, "name": "zenith source"}, "start_utc": START, "duration_s": 4 * 3600}]}),
+    );
+    assert_eq!(p.items.len(), 1);
+    let o = &p.items[0];
+    assert!(!o.ok);
+    let w = o
+        .warnings
+        .iter()
+        .find(|w| w.kind == "not_observable")
+        .unwrap();
+    assert!((2.5 * 3600.0..3.2 * 3600.0).contains(&w.t_s), "{w:?}");
+    // From then on to the end: above the limit.
+    assert!(
+        (o.time_above_zenith_limit_s - (4.0 * 3600.0 - w.t_s)).abs() <= 120.0,
+        "{}",
+        o.time_above_zenith_limit_s
+    );
+    // While observable, the cables stay well in tension.
+    assert!(
+        o.cables.iter().all(|c| c.tension_min_n > 50_000.0),
+        "{:?}",
+        o.cables
+    );
+}
+
+#[test]
+fn a_slew_faster_than_the_winches_and_a_gap_too_short() {
+    let (ra1, ra2) = (transiting_ra(10.0) - 20.0, transiting_ra(40.0) + 15.0);
+    let obs = |gap_s: f64| {
+        json!([
+        {"source": {"ra_deg": ra1, "dec_deg": 10.0}, "start_utc": START, "duration_s": 600},
+        {"source": {"ra_deg": ra2, "dec_deg": 40.0}, "start_utc": Utc::parse(START, "t").unwrap().plus_seconds(600.0 + gap_s).to_iso(), "duration_s": 600}])
+    };
+    // Generous gap, default limits: every item fine.
+    let p = plan(json!({"preset": "fast-like", "step_s": 30, "observations": obs(3600.0)}));
+    assert_eq!(
+        p.items.iter().map(|i| i.kind.as_str()).collect::<Vec<_>>(),
+        ["observation", "slew", "observation"]
+    );
+    assert!(
+        p.items.iter().all(|i| i.ok),
+        "{:?}",
+        p.items.iter().map(|i| &i.warnings).collect::<Vec<_>>()
+    );
+    let slew = &p.items[1];
+    // The slew's winch speeds are far above the sidereal tracking ones.
+    assert!(slew.max_winch_speed_m_s > 10.0 * p.items[0].max_winch_speed_m_s);
+    // A tight winch limit is broken during the slew, not while tracking.
+    let p = plan(
+        json!({"preset": "fast-like", "step_s": 30, "max_winch_speed_m_s": 0.02, "observations": obs(3600.0)}),
+    );
+    assert!(p.items[0].ok && p.items[2].ok);
+    let w = p.items[1]
+        .warnings
+        .iter()
+        .find(|w| w.kind == "winch_speed")
+        .expect("winch speed warning");
+    assert!(
+        w.cable.is_some() && w.t_s > 0.0 && w.t_s < p.items[1].duration_s,
+        "{w:?} {}",
+        p.items[1].duration_s
+    );
+    // A 10 s gap cannot hold a slew of tens of metres at ≤ 0.4 m/s.
+    let p = plan(json!({"preset": "fast-like", "step_s": 30, "observations": obs(10.0)}));
+    assert!(p.items[1].warnings.iter().any(|w| w.kind == "no_time"));
+    assert_eq!(p.items_with_warnings, 1);
+    assert!(api::plan_csv(&p).lines().count() == 1 + 3 * 6);
+}
+
+#[test]
+fn plan_inputs_are_checked() {
+    let bad = |v: serde_json::Value| {
+        let req: PlanRequest = serde_json::from_value(v).unwrap();
+        api::plan(&req)
+            .unwrap_err()
+            .body()
+            .error
+            .field
+            .unwrap_or_default()
+    };
+    assert_eq!(
+        bad(json!({"preset": "fast-like", "observations": []})),
+        "observations"
+    );
+    assert_eq!(
+        bad(json!({"preset": "fast-like", "step_s": 0, "observations": []})),
+        "step_s"
+    );
+    assert_eq!(
+        bad(json!({"preset": "fast-like", "observations": [
+        {"source": {"ra_deg": 1, "dec_deg": 1}, "start_utc": "soon", "duration_s": 60}]})),
+        "observations[0].trajectory.start_utc"
+    );
+}
