@@ -19,9 +19,15 @@ async fn post(s: &Server, path: &str, body: &Value) -> (u16, Value) {
     (status, r.json().await.unwrap())
 }
 
+/// The command line's answer: `feedtrack solve KIND`, or `feedtrack plan` for "plan".
 fn cli(kind: &str, req: &Value) -> Value {
+    let args: Vec<&str> = if kind == "plan" {
+        vec!["plan"]
+    } else {
+        vec!["solve", kind]
+    };
     let mut child = Command::new(env!("CARGO_BIN_EXE_feedtrack"))
-        .args(["solve", kind])
+        .args(args)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
@@ -486,7 +492,7 @@ async fn plan_in_json_csv_and_ndjson() {
         .map(|i| i["kind"].as_str().unwrap())
         .collect();
     assert_eq!(kinds, ["observation", "slew", "observation"]);
-    assert_eq!(v, cli_plan(&req));
+    assert_eq!(v, cli("plan", &req));
     let csv = client()
         .post(s.url("/api/v1/plan"))
         .header("Accept", "text/csv")
@@ -519,21 +525,4 @@ async fn plan_in_json_csv_and_ndjson() {
         (st, e["error"]["field"].as_str()),
         (422, Some("observations"))
     );
-}
-
-fn cli_plan(req: &Value) -> Value {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_feedtrack"))
-        .args(["plan"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(req.to_string().as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    serde_json::from_slice(&out.stdout).unwrap()
 }

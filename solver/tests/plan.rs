@@ -2,35 +2,12 @@
 //! winches, a gap too short for the slew, and a nominal schedule.
 
 use feedtrack_solver::api::{self, PlanRequest};
-use feedtrack_solver::presets::fast_like;
-use feedtrack_solver::sky::{EarthOrientation, Source, Utc, observe};
+use feedtrack_solver::sky::Utc;
 use serde_json::json;
 
-const START: &str = "2026-12-12T22:00:00Z";
+mod common;
 
-fn transiting_ra(dec: f64) -> f64 {
-    let site = fast_like().system.site.unwrap();
-    let utc = Utc::parse(START, "t").unwrap();
-    (0..360)
-        .map(|ra| ra as f64)
-        .max_by(|a, b| {
-            let el = |ra: f64| {
-                observe(
-                    &site,
-                    utc,
-                    Source {
-                        ra_deg: ra,
-                        dec_deg: dec,
-                    },
-                    EarthOrientation::default(),
-                )
-                .unwrap()
-                .1
-            };
-            el(*a).total_cmp(&el(*b))
-        })
-        .unwrap()
-}
+use common::{START, transiting_ra};
 
 fn plan(v: serde_json::Value) -> api::PlanAnswer {
     let req: PlanRequest = serde_json::from_value(v).unwrap();

@@ -2,35 +2,11 @@
 
 use feedtrack_solver::api::{self, TrajectoryRequest};
 use feedtrack_solver::presets::fast_like;
-use feedtrack_solver::sky::{EarthOrientation, Source, Utc, observe};
 use serde_json::{Value, json};
 
-const START: &str = "2026-12-12T22:00:00Z";
+mod common;
 
-/// A right ascension transiting (nearly) at the start, found by scanning.
-fn transiting_ra(dec: f64) -> f64 {
-    let site = fast_like().system.site.unwrap();
-    let utc = Utc::parse(START, "t").unwrap();
-    (0..360)
-        .map(|ra| ra as f64)
-        .max_by(|a, b| {
-            let el = |ra: f64| {
-                observe(
-                    &site,
-                    utc,
-                    Source {
-                        ra_deg: ra,
-                        dec_deg: dec,
-                    },
-                    EarthOrientation::default(),
-                )
-                .unwrap()
-                .1
-            };
-            el(*a).total_cmp(&el(*b))
-        })
-        .unwrap()
-}
+use common::{START, transiting_ra};
 
 fn track(ra: f64, dec: f64, duration: f64, step: f64) -> Value {
     let req: TrajectoryRequest = serde_json::from_value(json!({
