@@ -1,7 +1,7 @@
 // feedtrack viewer page: the DOM around the wgpu canvas. The physics and the drawing are in
 // the wasm module (pkg/feedtrack_web.js, built by `cargo xtask dist`); this file wires the
 // controls, the live WebSocket (or the offline solver), the readouts and the plots.
-import init, { Viewer, OfflineRun, presets_json, catalogue_json, legend_gradient, run_bench } from './pkg/feedtrack_web.js';
+import init, { Viewer, OfflineRun, presets_json, catalogue_json, plan_json, legend_gradient, run_bench } from './pkg/feedtrack_web.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
@@ -397,6 +397,8 @@ function setupControls(presets) {
     }
   });
   $('shot').addEventListener('click', () => { wantShot = true; });
+  $('plan-request').value = JSON.stringify(defaultPlan(), null, 1);
+  $('plan-run').addEventListener('click', runPlan);
   $('csv').addEventListener('click', exportCsv);
   $('bench').addEventListener('click', () => {
     $('benchout').textContent = 'bench running (2 s)…';
@@ -407,6 +409,67 @@ function setupControls(presets) {
         `(${(r.median_ns / 1000).toFixed(2)} µs median) — compare \`feedtrack bench\` natively`;
     }, 30);
   });
+}
+
+// ---------------------------------------------------------------- the plan timeline
+
+function defaultPlan() {
+  // Three catalogue sources, half an hour each, an hour apart from now (edit freely).
+  const cat = JSON.parse(catalogue_json());
+  const pick = ['Crab Nebula (Tau A)', 'Cas A', '3C 286'].map((n) => cat.find((c) => c.name === n)).filter(Boolean);
+  const t0 = Date.now();
+  return {
+    preset: 'fast-like', step_s: 60,
+    observations: pick.map((c, i) => ({
+      source: { ra_deg: c.ra_deg, dec_deg: c.dec_deg, name: c.name },
+      start_utc: new Date(t0 + i * 3600e3).toISOString(), duration_s: 1800,
+    })),
+  };
+}
+
+async function runPlan() {
+  const text = $('plan-request').value;
+  let answer;
+  try {
+    if (state.mode === 'live') {
+      const r = await fetch('api/v1/plan', { method: 'POST', body: text, headers: { 'Content-Type': 'application/json' } });
+      answer = await r.json();
+      if (!r.ok) throw new Error(answer.error ? answer.error.message : r.statusText);
+    } else {
+      answer = JSON.parse(plan_json(text));
+    }
+  } catch (e) {
+    $('plan-warnings').replaceChildren(Object.assign(document.createElement('li'), { textContent: String(e.message || e) }));
+    return;
+  }
+  state.plan = answer;
+  drawPlan(answer);
+}
+
+function drawPlan(p) {
+  const line = $('plan-timeline');
+  const total = p.items.reduce((s, it) => s + Math.max(it.duration_s, 1), 0);
+  line.replaceChildren(...p.items.map((it) => {
+    const d = document.createElement('div');
+    d.className = 'item ' + (it.ok ? it.kind : 'warn');
+    d.style.flex = String(Math.max(it.duration_s, 1) / total);
+    d.title = `${it.kind} ${it.name}: ${it.start_utc}, ${Math.round(it.duration_s)} s` +
+      (it.warnings.length ? ' — ' + it.warnings.map((w) => w.kind).join(', ') : '');
+    d.textContent = it.kind === 'slew' ? '→' : it.name;
+    for (const w of it.warnings) {
+      const m = document.createElement('span');
+      m.className = 'mark';
+      m.style.left = (100 * Math.min(1, w.t_s / Math.max(it.duration_s, 1))) + '%';
+      m.title = `${w.kind} at ${w.utc}: ${w.message}`;
+      d.appendChild(m);
+    }
+    return d;
+  }));
+  $('plan-warnings').replaceChildren(...p.items.flatMap((it) => it.warnings.map((w) => {
+    const li = document.createElement('li');
+    li.textContent = `${it.kind} ${it.name}: ${w.kind} from ${w.utc.slice(11, 19)} UTC — ${w.message}`;
+    return li;
+  })));
 }
 
 function download(name, blob) {

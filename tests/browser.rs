@@ -349,6 +349,14 @@ async fn viewer_in_headless_chromium() {
             }
             check_pixels(&shot, &label);
             pause_and_play(&c, &label).await;
+            // The plan timeline: three observations and the slews between them, warnings marked.
+            js(&c, "document.getElementById('plan-box').open = true; document.getElementById('plan-run').click(); return true").await;
+            wait_for(&c, "return !!(window.feedtrack.plan && document.querySelectorAll('#plan-timeline .item').length === 5)", "the plan timeline").await;
+            let marks = js(&c, "return [document.querySelectorAll('#plan-timeline .mark').length, window.feedtrack.plan.items.reduce((n, it) => n + it.warnings.length, 0)]").await;
+            assert_eq!(
+                marks[0], marks[1],
+                "{label}: every warning marked on the timeline"
+            );
             let cpu = js(
                 &c,
                 "return [window.feedtrack.frame_cpu_ms, window.feedtrack.draw_cpu_ms]",

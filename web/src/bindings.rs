@@ -224,6 +224,15 @@ pub fn legend_gradient() -> String {
     crate::colormap::css_gradient(12)
 }
 
+/// Plans observations in the page, as `POST /api/v1/plan` answers (the offline mode).
+#[wasm_bindgen]
+pub fn plan_json(request: &str) -> Result<String, JsValue> {
+    let req: api::PlanRequest =
+        api::parse(request.as_bytes()).map_err(|e| err(e.body().error.message))?;
+    let p = api::plan(&req).map_err(|e| err(e.body().error.message))?;
+    serde_json::to_string(&p).map_err(err)
+}
+
 /// The built-in source catalogue, as `GET /api/v1/catalogue` answers.
 #[wasm_bindgen]
 pub fn catalogue_json() -> String {
