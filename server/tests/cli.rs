@@ -44,7 +44,7 @@ fn solve_inverse_for_a_preset() {
     for c in cables {
         assert!((c["unstretched_length_m"].as_f64().unwrap() - l0).abs() < 1e-6);
         assert!(
-            c["anchor"]["vertical_force_n"].as_f64().unwrap()
+            c["vertical_force_anchor_n"].as_f64().unwrap()
                 > c["vertical_force_body_n"].as_f64().unwrap()
         );
     }

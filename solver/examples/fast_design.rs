@@ -1,5 +1,5 @@
 //! Design study for the fast-like preset: min/max tension over the working grid.
-use feedtrack_solver::presets::{FastLikeGeometry, fast_like_with, focal_pose};
+use feedtrack_solver::presets::{FastLikeGeometry, fast_like_with};
 use feedtrack_solver::{InverseSolver, Motion};
 
 fn main() {
@@ -26,7 +26,7 @@ fn main() {
                 if tiltmode == 0 {
                     r.max_tilt_deg = 0.0;
                 }
-                let pose = focal_pose(&r, (az as f64).to_radians(), (zen as f64).to_radians());
+                let pose = r.focal_pose((az as f64).to_radians(), (zen as f64).to_radians());
                 s.reset();
                 match s.solve(&pose, &Motion::default()) {
                     Ok(sol) => {

@@ -2,7 +2,8 @@
 //!
 //! The mechanics of a body hung from long, sagging cables — the feed cabin of a FAST-like radio
 //! telescope, or the point mass of the reference paper (Liu Mingzhi et al., *Applied Mathematics
-//! and Mechanics* 26(9), 2005). No I/O, no async, no GPU: it builds for native targets and for
+//! and Mechanics* 26(9), 2005). No I/O, no async, no GPU, no serialisation (the wire contract is the `feedtrack-api`
+//! crate): it builds for native targets and for
 //! `wasm32-unknown-unknown`.
 //!
 //! * [`cable`] — one elastic catenary: closure equations, analytic Jacobian, solves from the
@@ -11,12 +12,15 @@
 //! * [`inverse`] — pose (and motion, d'Alembert inertia) → every cable's `L0`, `H`, `V` and the
 //!   anchor command.
 //! * [`forward`] — unstretched lengths → pose and cable forces.
-//! * [`trajectory`] — circle, waypoints and sampled poses; solving along them warm-started, with
-//!   winch speeds `dL0/dt`.
+//! * [`trajectory`] — circle, waypoints, sampled poses, sky tracks and focal arcs; solving along
+//!   them warm-started, with winch speeds `dL0/dt`.
 //! * [`presets`] — `paper-3-cable` and `fast-like`.
 //! * [`paper`] — the paper's Table 1 and the residuals of its equations.
-//! * [`api`] (feature `serde`) — the JSON request and answer shapes shared by the command line,
-//!   the server and the viewer.
+//! * [`sky`] — ICRS → observed place (IAU SOFA via `sofars`), UTC, the source catalogue, the
+//!   site's frame and the sidereal rate.
+//! * [`plan`] — observation plans: tracks, trapezoidal slews, per-item feasibility report.
+//! * [`workspace`] — the feasible region over a reflector's focal cap.
+//! * [`live`] — a trajectory solved at the instants of a clock (speed, pause, seek, loop).
 //! * [`bench`] — the benchmark cases, with a caller-supplied clock (so it also runs in a browser).
 //!
 //! Conventions: SI units inside (m, kg, N, s, rad); world frame z up; names carry units.
@@ -32,16 +36,16 @@ pub mod error;
 pub mod forward;
 pub mod inverse;
 mod linalg;
+pub mod live;
 pub mod paper;
+pub mod plan;
 pub mod presets;
 pub mod rotation;
 pub mod sky;
 pub mod solution;
 pub mod system;
 pub mod trajectory;
-
-#[cfg(feature = "serde")]
-pub mod api;
+pub mod workspace;
 
 pub use cable::{CableParams, CableSolution};
 pub use error::{Result, SolverError};

@@ -220,26 +220,3 @@ pub fn fast_like_with(geo: FastLikeGeometry) -> Preset {
         default_trajectory,
     }
 }
-
-/// Feed pose on the focal sphere for a source at azimuth `az` (from north through east) and
-/// zenith angle `zen`, both rad: position `C − (R − f) s` and the cabin tilted toward `s` by at
-/// most the reflector's `max_tilt_deg` (the rest is the cabin rotator's).
-pub fn focal_pose(reflector: &Reflector, az_rad: f64, zen_rad: f64) -> Pose {
-    let s = Vector3::new(
-        zen_rad.sin() * az_rad.sin(),
-        zen_rad.sin() * az_rad.cos(),
-        zen_rad.cos(),
-    );
-    let position = reflector.center_m - s * reflector.focal_sphere_radius_m();
-    let tilt = zen_rad.min(reflector.max_tilt_deg.to_radians());
-    let axis = Vector3::z().cross(&s);
-    let orientation = if axis.norm() < 1e-12 {
-        UnitQuaternion::identity()
-    } else {
-        UnitQuaternion::from_scaled_axis(axis.normalize() * tilt)
-    };
-    Pose {
-        position_m: position,
-        orientation,
-    }
-}

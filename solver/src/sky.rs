@@ -4,7 +4,9 @@
 //! right ascension and declination (J2000) come from the IAU SOFA algorithms as implemented by
 //! the `sofars` crate (`atco13`: ICRS → observed), with refraction off (pressure 0) and
 //! optional UT1−UTC and polar motion (0 by default). The feed then sits on the focal sphere at
-//! `C − (R − f) s` (`presets::focal_pose`).
+//! `C − (R − f) s` (`Reflector::focal_pose`).
+
+use nalgebra::Vector3;
 
 use crate::error::{Result, SolverError};
 use crate::system::Site;
@@ -73,6 +75,19 @@ impl Utc {
     }
 
     /// This instant plus `seconds` (a UTC day is taken as 86 400 s: off by at most the one
+    /// Seconds from `earlier` to `self` (a UTC day counted as 86 400 s).
+    pub fn seconds_since(&self, earlier: &Utc) -> f64 {
+        ((self.jd1 - earlier.jd1) + (self.jd2 - earlier.jd2)) * 86_400.0
+    }
+
+    /// The instant `ms` milliseconds after the Unix epoch.
+    pub fn from_unix_ms(ms: f64) -> Self {
+        Utc {
+            jd1: 2_440_587.5,
+            jd2: ms / 86_400_000.0,
+        }
+    }
+
     /// second of a leap second inserted in between).
     pub fn plus_seconds(&self, seconds: f64) -> Self {
         Utc {
@@ -184,4 +199,26 @@ pub fn observable_for(
         }
     }
     horizon_s
+}
+
+/// Earth's rotation rate relative to the stars (sidereal), rad/s.
+pub const EARTH_RATE_RAD_S: f64 = 7.292_115_146_706_979e-5;
+
+/// Unit vector (east, north, up) of azimuth `az` (from north through east) and elevation `el`.
+pub fn enu(az: f64, el: f64) -> Vector3<f64> {
+    Vector3::new(el.cos() * az.sin(), el.cos() * az.cos(), el.sin())
+}
+
+/// Azimuth (from north through east) and zenith angle of a unit vector (east, north, up).
+pub fn az_zen(s: &Vector3<f64>) -> (f64, f64) {
+    (
+        s.x.atan2(s.y).rem_euclid(std::f64::consts::TAU),
+        s.z.clamp(-1.0, 1.0).acos(),
+    )
+}
+
+/// The north celestial pole in the site's east-north-up frame.
+pub fn celestial_pole(site: &Site) -> Vector3<f64> {
+    let phi = site.latitude_deg.to_radians();
+    Vector3::new(0.0, phi.cos(), phi.sin())
 }

@@ -62,6 +62,29 @@ impl Reflector {
     pub fn focal_sphere_radius_m(&self) -> f64 {
         self.radius_m * (1.0 - self.focal_ratio)
     }
+
+    /// Feed pose on the focal sphere for a source at azimuth `az_rad` (from north through east)
+    /// and zenith angle `zen_rad`: position `C − (R − f) s` and the cabin tilted toward `s` by
+    /// at most [`Reflector::max_tilt_deg`] (the rest is the cabin rotator's).
+    pub fn focal_pose(&self, az_rad: f64, zen_rad: f64) -> Pose {
+        let s = Vector3::new(
+            zen_rad.sin() * az_rad.sin(),
+            zen_rad.sin() * az_rad.cos(),
+            zen_rad.cos(),
+        );
+        let position = self.center_m - s * self.focal_sphere_radius_m();
+        let tilt = zen_rad.min(self.max_tilt_deg.to_radians());
+        let axis = Vector3::z().cross(&s);
+        let orientation = if axis.norm() < 1e-12 {
+            UnitQuaternion::identity()
+        } else {
+            UnitQuaternion::from_scaled_axis(axis.normalize() * tilt)
+        };
+        Pose {
+            position_m: position,
+            orientation,
+        }
+    }
 }
 
 /// A site on the Earth (for sky tracking).

@@ -20,8 +20,9 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::error::{Result, SolverError, positive};
 use crate::inverse::InverseSolver;
-use crate::presets::focal_pose;
-use crate::sky::{EarthOrientation, Source, Utc, observe};
+use crate::sky::{
+    EARTH_RATE_RAD_S, EarthOrientation, Source, Utc, az_zen, celestial_pole, enu, observe,
+};
 use crate::solution::Solution;
 use crate::system::{Motion, Pose, Reflector, Site, System};
 
@@ -85,7 +86,7 @@ pub enum Trajectory {
         step_s: f64,
     },
     /// The feed on the focal sphere of `reflector`, sweeping the zenith angle at constant rate
-    /// at one azimuth (tilt as in [`focal_pose`]).
+    /// at one azimuth (tilt as in [`Reflector::focal_pose`]).
     FocalArc {
         /// The reflector.
         reflector: Reflector,
@@ -295,7 +296,7 @@ impl Trajectory {
                     // The sky turns about the celestial pole at the sidereal rate (westward).
                     let s = UnitQuaternion::from_scaled_axis(pole * (-EARTH_RATE_RAD_S * dt)) * s0;
                     let (az, zen) = az_zen(&s);
-                    focal_pose(reflector, az, zen)
+                    reflector.focal_pose(az, zen)
                 };
                 (f(0.0), differentiate(&f, 0.0))
             }
@@ -312,33 +313,11 @@ impl Trajectory {
                 } else {
                     0.0
                 };
-                let f = |t: f64| focal_pose(reflector, *azimuth_rad, zenith_start_rad + rate * t);
+                let f = |t: f64| reflector.focal_pose(*azimuth_rad, zenith_start_rad + rate * t);
                 (f(t), differentiate(&f, t))
             }
         }
     }
-}
-
-/// Earth's rotation rate relative to the stars (sidereal), rad/s.
-pub const EARTH_RATE_RAD_S: f64 = 7.292_115_146_706_979e-5;
-
-/// Unit vector (east, north, up) of azimuth `az` (from north through east) and elevation `el`.
-pub fn enu(az: f64, el: f64) -> Vector3<f64> {
-    Vector3::new(el.cos() * az.sin(), el.cos() * az.cos(), el.sin())
-}
-
-/// Azimuth (from north through east) and zenith angle of a unit vector (east, north, up).
-pub fn az_zen(s: &Vector3<f64>) -> (f64, f64) {
-    (
-        s.x.atan2(s.y).rem_euclid(std::f64::consts::TAU),
-        s.z.clamp(-1.0, 1.0).acos(),
-    )
-}
-
-/// The north celestial pole in the site's east-north-up frame.
-pub fn celestial_pole(site: &Site) -> Vector3<f64> {
-    let phi = site.latitude_deg.to_radians();
-    Vector3::new(0.0, phi.cos(), phi.sin())
 }
 
 /// Where the source of a `Track` is at time `t`: `(azimuth, elevation, zenith limit)`, rad.

@@ -1,9 +1,7 @@
 //! A body on N cables: inverse, forward, presets, feasibility, trajectories.
 
 use feedtrack_solver::cable::solve_from_length;
-use feedtrack_solver::presets::{
-    FAST_LIKE_GEOMETRY, fast_like, fast_like_with, focal_pose, paper_3_cable,
-};
+use feedtrack_solver::presets::{FAST_LIKE_GEOMETRY, fast_like, fast_like_with, paper_3_cable};
 use feedtrack_solver::rotation::{paper_rotation, tilt_rad};
 use feedtrack_solver::trajectory::{TimedPose, Trajectory, TrajectoryRun};
 use feedtrack_solver::{
@@ -75,7 +73,7 @@ fn paper_rotation_e_gt_equals_nalgebra() {
 fn inverse_with_full_motion_balances_and_closes() {
     let sys = fast_like().system;
     let refl = sys.reflector.clone().unwrap();
-    let pose = focal_pose(&refl, 0.7, 0.5);
+    let pose = refl.focal_pose(0.7, 0.5);
     let motion = Motion {
         velocity_m_s: Vector3::new(0.02, -0.01, 0.005),
         acceleration_m_s2: Vector3::new(0.05, 0.02, -0.03),
@@ -104,11 +102,7 @@ fn fast_like_holds_every_pose_of_its_working_range_in_tension() {
     let mut count = 0;
     for az in (0..360).step_by(15) {
         for zen in (0..=40).step_by(5) {
-            let pose = focal_pose(
-                &refl,
-                f64::to_radians(az as f64),
-                f64::to_radians(zen as f64),
-            );
+            let pose = refl.focal_pose(f64::to_radians(az as f64), f64::to_radians(zen as f64));
             assert!(tilt_rad(&pose.orientation) <= f64::to_radians(14.0) + 1e-12);
             solver.reset();
             let s = solver
@@ -194,7 +188,11 @@ fn tension_limits_are_reported_as_violations() {
     for c in &mut sys.cables {
         c.tension_limits_n = Some((150_000.0, 160_000.0));
     }
-    let pose = focal_pose(sys.reflector.as_ref().unwrap(), 0.0, f64::to_radians(30.0));
+    let pose = sys
+        .reflector
+        .as_ref()
+        .unwrap()
+        .focal_pose(0.0, f64::to_radians(30.0));
     let s = solve_inverse(&sys, &pose, &Motion::default()).unwrap();
     assert!(!s.feasible());
     for v in &s.violations {
@@ -220,7 +218,7 @@ fn forward_of_inverse_is_identity_over_the_working_range_cold() {
         (250.0, 40.0),
         (300.0, 10.0),
     ] {
-        let pose = focal_pose(&refl, f64::to_radians(az), f64::to_radians(zen));
+        let pose = refl.focal_pose(f64::to_radians(az), f64::to_radians(zen));
         let inv = solve_inverse(&sys, &pose, &Motion::default()).unwrap();
         // Cold start from the home pose (zenith), far from the target at 40°.
         let fwd = solve_forward(&sys, &inv.unstretched_lengths_m(), None).unwrap();

@@ -2,7 +2,7 @@
 //! forward ∘ inverse = identity, the inextensible limit, end-swap and mirror symmetry.
 
 use feedtrack_solver::cable::{CableParams, solve_from_length};
-use feedtrack_solver::presets::{fast_like, focal_pose};
+use feedtrack_solver::presets::fast_like;
 use feedtrack_solver::{
     Body, CableSpec, Motion, Pose, Solution, SolverError, System, solve_forward, solve_inverse,
 };
@@ -88,7 +88,7 @@ fn rigid_system() -> impl Strategy<Value = (System, Pose)> {
             }
             sys.body.mass_kg *= mscale;
             let refl = sys.reflector.clone().unwrap();
-            let mut pose = focal_pose(&refl, f64::to_radians(az), f64::to_radians(zen));
+            let mut pose = refl.focal_pose(f64::to_radians(az), f64::to_radians(zen));
             pose.orientation =
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), f64::to_radians(yaw))
                     * pose.orientation;

@@ -3,8 +3,10 @@
 
 use std::collections::VecDeque;
 
+use feedtrack_api::ops::{self as api, LiveRun};
+use feedtrack_api::wire::{FrameJson, PlanRequest, ScenarioJson, ServerMessage, TrajectoryJson};
+use feedtrack_api::{from_value, parse};
 use feedtrack_solver::System;
-use feedtrack_solver::api::{self, FrameJson, LiveRun, ScenarioJson, ServerMessage};
 use nalgebra::Vector3;
 use wasm_bindgen::prelude::*;
 
@@ -227,8 +229,7 @@ pub fn legend_gradient() -> String {
 /// Plans observations in the page, as `POST /api/v1/plan` answers (the offline mode).
 #[wasm_bindgen]
 pub fn plan_json(request: &str) -> Result<String, JsValue> {
-    let req: api::PlanRequest =
-        api::parse(request.as_bytes()).map_err(|e| err(e.body().error.message))?;
+    let req: PlanRequest = parse(request.as_bytes()).map_err(|e| err(e.body().error.message))?;
     let p = api::plan(&req).map_err(|e| err(e.body().error.message))?;
     serde_json::to_string(&p).map_err(err)
 }
@@ -257,11 +258,11 @@ impl OfflineRun {
     /// Runs `preset` along `trajectory_json` (`""` for the preset's own trajectory).
     #[wasm_bindgen(constructor)]
     pub fn new(preset: &str, trajectory_json: &str) -> Result<OfflineRun, JsValue> {
-        let traj: Option<api::TrajectoryJson> = if trajectory_json.trim().is_empty() {
+        let traj: Option<TrajectoryJson> = if trajectory_json.trim().is_empty() {
             None
         } else {
             Some(
-                api::from_value(
+                from_value(
                     serde_json::from_str(trajectory_json).map_err(err)?,
                     "trajectory.",
                 )
@@ -283,7 +284,7 @@ impl OfflineRun {
 
     /// Trajectory start, s.
     pub fn start_s(&self) -> f64 {
-        self.run.start_s
+        self.run.start_s()
     }
 
     /// Trajectory duration, s.

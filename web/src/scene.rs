@@ -5,8 +5,8 @@
 
 use std::collections::VecDeque;
 
+use feedtrack_api::wire::{FrameJson, ScenarioJson};
 use feedtrack_solver::System;
-use feedtrack_solver::api::{FrameJson, ScenarioJson};
 use feedtrack_solver::cable::CableSolution;
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -254,10 +254,15 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
         let rf = r.focal_sphere_radius_m();
         // The working cap coloured by tension margin (the workspace map; magenta where some
         // pose cannot be held).
-        let ws = feedtrack_solver::api::workspace(&scn.preset, 15.0, 5.0).ok();
+        let ws = feedtrack_solver::workspace::workspace(system, 15.0, 5.0).ok();
         let max_margin = ws
             .as_ref()
-            .and_then(|w| w.points.iter().filter_map(|p| p.margin_n).reduce(f64::max))
+            .and_then(|w| {
+                w.points
+                    .iter()
+                    .filter_map(|p| p.margin.map(|m| m.0))
+                    .reduce(f64::max)
+            })
             .unwrap_or(1.0)
             .max(1.0);
         s.cap_margin_range_n = (0.0, max_margin);
@@ -267,7 +272,7 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             };
             let (zd, ad) = (zen.to_degrees(), az.to_degrees().rem_euclid(360.0));
             let best = w.points.iter().min_by(|a, b| {
-                let d = |p: &feedtrack_solver::api::WorkspacePoint| {
+                let d = |p: &feedtrack_solver::workspace::WorkspacePoint| {
                     let da = (p.azimuth_deg - ad).abs();
                     let da = da.min(360.0 - da);
                     (p.zenith_deg - zd).powi(2) + (da * zd.to_radians().sin()).powi(2)
@@ -276,7 +281,7 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             });
             match best {
                 Some(p) if p.feasible => {
-                    let m = p.margin_n.unwrap_or(0.0) / max_margin;
+                    let m = p.margin.map_or(0.0, |m| m.0) / max_margin;
                     rgba(turbo(m as f32), 0.8)
                 }
                 _ => rgba(ALERT, 0.9),
@@ -565,7 +570,7 @@ fn cylinder(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use feedtrack_solver::api::LiveRun;
+    use feedtrack_api::ops::LiveRun;
 
     #[test]
     fn cable_ribbons_run_from_attachment_to_anchor() {

@@ -3,7 +3,7 @@
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
-use feedtrack_solver::api::TrajectoryJson;
+use feedtrack_api::wire::TrajectoryJson;
 use serde::Deserialize;
 
 /// The `--config FILE` format (every key optional).
@@ -97,6 +97,20 @@ pub fn load(
         .ok()
         .filter(|t| !t.is_empty())
         .or(file.token);
+    for o in &file.cors_origins {
+        if o.trim() == "*" {
+            return Err(
+                "cors_origins: \"*\" is not allowed (any web page could drive this server); \
+                 list the origins, e.g. [\"https://ops.example.org\"]"
+                    .into(),
+            );
+        }
+        if axum::http::HeaderValue::from_str(o).is_err() || !o.contains("://") {
+            return Err(format!(
+                "cors_origins: {o:?} is not an origin (scheme://host[:port])"
+            ));
+        }
+    }
     let speed = file.live.speed.unwrap_or(60.0);
     if !(speed.is_finite() && speed > 0.0 && speed <= 1e5) {
         return Err(format!("live.speed must be in (0, 100000], got {speed}"));

@@ -1,23 +1,31 @@
 //! `feedtrack serve`: the HTTP API, the live WebSocket stream and the viewer's static files, in
 //! one process (axum on tokio). The server holds no physics: every answer comes from
-//! `feedtrack_solver::api`.
+//! `feedtrack_api::ops`.
+//!
+//! * [`openapi`] — the route list, registered once, and the OpenAPI document built from it;
+//! * [`handlers`] — the REST handlers; [`extract`] — the JSON body extractor;
+//!   [`error`] — the one error → status mapping and the blocking-pool helper;
+//! * [`live`] — the live engine and its WebSocket clients;
+//! * [`config`] — flags over TOML; [`metrics`] — Prometheus.
 
 pub mod config;
-pub mod http;
+pub mod error;
+pub mod extract;
+pub mod handlers;
 pub mod live;
 pub mod metrics;
 pub mod openapi;
 
-use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use axum::Router;
-use axum::extract::{DefaultBodyLimit, MatchedPath, Query, Request, State, WebSocketUpgrade};
-use axum::http::{HeaderMap, HeaderName, HeaderValue, Method, header};
+use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
+use axum::http::{HeaderName, HeaderValue, Method, header};
 use axum::middleware::{self, Next};
-use axum::response::Response;
-use axum::routing::{get, post};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{any, get};
+use feedtrack_api::ErrorCode;
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 use tower::ServiceBuilder;
@@ -27,8 +35,14 @@ use tower_http::services::ServeDir;
 use tower_http::trace::{DefaultOnResponse, TraceLayer};
 
 use config::Config;
+use error::HttpError;
 use live::Engine;
 use metrics::{Metrics, RequestLabels, SolveLabels};
+
+/// Longest request URI, bytes (longer: 414).
+pub const MAX_URI_BYTES: usize = 8 * 1024;
+/// Most bytes of all request headers together (more: 431).
+pub const MAX_HEADER_BYTES: usize = 32 * 1024;
 
 /// Shared by every handler.
 #[derive(Clone)]
@@ -45,6 +59,8 @@ pub struct AppState {
     pub tracker: TaskTracker,
     /// Start time.
     pub started: Instant,
+    /// The OpenAPI document, built once.
+    pub openapi: bytes::Bytes,
 }
 
 async fn track(State(app): State<AppState>, req: Request, next: Next) -> Response {
@@ -71,48 +87,41 @@ async fn track(State(app): State<AppState>, req: Request, next: Next) -> Respons
     resp
 }
 
-async fn live_socket(
-    State(app): State<AppState>,
-    headers: HeaderMap,
-    Query(query): Query<HashMap<String, String>>,
-    ws: WebSocketUpgrade,
-) -> Response {
-    let bearer = headers
-        .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "));
-    let token = bearer.or(query.get("token").map(String::as_str));
-    let authorized = app.live.token_ok(token);
-    let (engine, shutdown, tracker) = (app.live.clone(), app.shutdown.clone(), app.tracker.clone());
-    ws.read_buffer_size(4096)
-        .write_buffer_size(0)
-        .max_message_size(64 * 1024)
-        .on_upgrade(move |socket| {
-            let t2 = tracker.clone();
-            async move {
-                t2.track_future(live::client(socket, engine, authorized, shutdown, tracker))
-                    .await
-            }
-        })
+/// URIs and headers over the limits get the JSON error before any handler runs (hyper's own
+/// limits are far higher and answer without a body).
+async fn limits(req: Request, next: Next) -> Response {
+    let uri_len = req.uri().to_string().len();
+    if uri_len > MAX_URI_BYTES {
+        return HttpError::new(
+            ErrorCode::UriTooLong,
+            format!("the request URI has {uri_len} bytes; the limit is {MAX_URI_BYTES}"),
+        )
+        .into_response();
+    }
+    let header_len: usize = req
+        .headers()
+        .iter()
+        .map(|(k, v)| k.as_str().len() + v.len() + 4)
+        .sum();
+    if header_len > MAX_HEADER_BYTES {
+        return HttpError::new(
+            ErrorCode::HeadersTooLarge,
+            format!("the request headers have {header_len} bytes; the limit is {MAX_HEADER_BYTES}"),
+        )
+        .into_response();
+    }
+    next.run(req).await
 }
 
 /// The application: routes and layers.
 pub fn router(app: AppState) -> Router {
-    let api = Router::new()
-        .route("/health", get(http::health))
-        .route("/presets", get(http::presets))
-        .route("/presets/{name}", get(http::preset))
-        .route("/presets/{name}/workspace", get(http::workspace))
-        .route("/catalogue", get(http::catalogue))
-        .route("/cable", post(http::cable))
-        .route("/inverse", post(http::inverse))
-        .route("/forward", post(http::forward))
-        .route("/trajectory", post(http::trajectory))
-        .route("/plan", post(http::plan))
-        .route("/openapi.json", get(http::openapi))
-        .route("/live", get(live_socket));
+    let (api, _) = openapi::api_routes().split_for_parts();
+    let api = api
+        .route("/api/{*rest}", any(handlers::api_not_found))
+        .route("/api", any(handlers::api_not_found))
+        .method_not_allowed_fallback(handlers::method_not_allowed);
     let static_files = ServeDir::new(&app.config.static_dir)
-        .fallback(axum::routing::any(http::not_built).with_state(app.clone()));
+        .fallback(any(handlers::not_built).with_state(app.clone()));
     let cors = (!app.config.cors_origins.is_empty()).then(|| {
         let origins: Vec<HeaderValue> = app
             .config
@@ -126,12 +135,11 @@ pub fn router(app: AppState) -> Router {
             .allow_headers([header::CONTENT_TYPE, header::ACCEPT, header::AUTHORIZATION])
     });
     let request_id = HeaderName::from_static("x-request-id");
-    Router::new()
-        .nest("/api/v1", api)
-        .route("/metrics", get(http::metrics))
+    api.route("/metrics", get(handlers::metrics))
         .route_layer(middleware::from_fn_with_state(app.clone(), track))
         .fallback_service(static_files)
         .layer(DefaultBodyLimit::max(app.config.body_limit_bytes))
+        .layer(middleware::from_fn(limits))
         .layer(
             ServiceBuilder::new()
                 .layer(SetRequestIdLayer::new(request_id.clone(), MakeRequestUuid))
@@ -205,8 +213,8 @@ pub async fn start(mut config: Config) -> Result<Running, String> {
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_secs_f64() * 1e3)
             .unwrap_or(0.0);
-        let utc = feedtrack_solver::api::utc_from_unix_ms(now);
-        match feedtrack_solver::api::best_track(&config.live_preset, utc, 4.0 * 3600.0, 1.0) {
+        let utc = feedtrack_solver::sky::Utc::from_unix_ms(now);
+        match feedtrack_api::ops::best_track(&config.live_preset, utc, 4.0 * 3600.0, 1.0) {
             Some((name, t)) => {
                 tracing::info!(source = %name, "live run: tracking the best-placed catalogue source");
                 config.live_trajectory = Some(t);
@@ -249,6 +257,7 @@ pub async fn start(mut config: Config) -> Result<Running, String> {
         shutdown: shutdown.clone(),
         tracker: tracker.clone(),
         started: Instant::now(),
+        openapi: bytes::Bytes::from(openapi::document()),
     };
     let router = router(app);
     let token = shutdown.clone();

@@ -1,15 +1,17 @@
 //! Observation plans against hand-checked cases: a source that sets, a slew too fast for the
 //! winches, a gap too short for the slew, and a nominal schedule.
 
-use feedtrack_solver::api::{self, PlanRequest};
+use feedtrack_api::ops as api;
+use feedtrack_api::wire::{ItemKindJson, PlanAnswer, PlanRequest, WarningKindJson};
 use feedtrack_solver::sky::Utc;
 use serde_json::json;
 
+#[path = "../../solver/tests/common/mod.rs"]
 mod common;
 
 use common::{START, transiting_ra};
 
-fn plan(v: serde_json::Value) -> api::PlanAnswer {
+fn plan(v: serde_json::Value) -> PlanAnswer {
     let req: PlanRequest = serde_json::from_value(v).unwrap();
     api::plan(&req).unwrap()
 }
@@ -27,7 +29,7 @@ fn a_source_that_sets_mid_observation() {
     let w = o
         .warnings
         .iter()
-        .find(|w| w.kind == "not_observable")
+        .find(|w| w.kind == WarningKindJson::NotObservable)
         .unwrap();
     assert!((2.5 * 3600.0..3.2 * 3600.0).contains(&w.t_s), "{w:?}");
     // From then on to the end: above the limit.
@@ -55,8 +57,12 @@ fn a_slew_faster_than_the_winches_and_a_gap_too_short() {
     // Generous gap, default limits: every item fine.
     let p = plan(json!({"preset": "fast-like", "step_s": 30, "observations": obs(3600.0)}));
     assert_eq!(
-        p.items.iter().map(|i| i.kind.as_str()).collect::<Vec<_>>(),
-        ["observation", "slew", "observation"]
+        p.items.iter().map(|i| i.kind).collect::<Vec<_>>(),
+        [
+            ItemKindJson::Observation,
+            ItemKindJson::Slew,
+            ItemKindJson::Observation
+        ]
     );
     assert!(
         p.items.iter().all(|i| i.ok),
@@ -74,7 +80,7 @@ fn a_slew_faster_than_the_winches_and_a_gap_too_short() {
     let w = p.items[1]
         .warnings
         .iter()
-        .find(|w| w.kind == "winch_speed")
+        .find(|w| w.kind == WarningKindJson::WinchSpeed)
         .expect("winch speed warning");
     assert!(
         w.cable.is_some() && w.t_s > 0.0 && w.t_s < p.items[1].duration_s,
@@ -83,9 +89,20 @@ fn a_slew_faster_than_the_winches_and_a_gap_too_short() {
     );
     // A 10 s gap cannot hold a slew of tens of metres at ≤ 0.4 m/s.
     let p = plan(json!({"preset": "fast-like", "step_s": 30, "observations": obs(10.0)}));
-    assert!(p.items[1].warnings.iter().any(|w| w.kind == "no_time"));
+    assert!(
+        p.items[1]
+            .warnings
+            .iter()
+            .any(|w| w.kind == WarningKindJson::NoTime)
+    );
     assert_eq!(p.items_with_warnings, 1);
-    assert!(api::plan_csv(&p).lines().count() == 1 + 3 * 6);
+    assert!(
+        feedtrack_api::encode::plan::plan_csv(&p)
+            .unwrap()
+            .lines()
+            .count()
+            == 1 + 3 * 6
+    );
 }
 
 #[test]
@@ -110,6 +127,6 @@ fn plan_inputs_are_checked() {
     assert_eq!(
         bad(json!({"preset": "fast-like", "observations": [
         {"source": {"ra_deg": 1, "dec_deg": 1}, "start_utc": "soon", "duration_s": 60}]})),
-        "observations[0].trajectory.start_utc"
+        "observations[0].start_utc"
     );
 }

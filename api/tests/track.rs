@@ -1,9 +1,11 @@
 //! Tracking a sky source: feed position on the focal sphere, the sidereal rate, setting sources.
 
-use feedtrack_solver::api::{self, TrajectoryRequest};
+use feedtrack_api::ops as api;
+use feedtrack_api::wire::TrajectoryRequest;
 use feedtrack_solver::presets::fast_like;
 use serde_json::{Value, json};
 
+#[path = "../../solver/tests/common/mod.rs"]
 mod common;
 
 use common::{START, transiting_ra};

@@ -1,0 +1,65 @@
+//! A plan as CSV (one row per item and cable, RFC 4180 quoting by the `csv` crate) and as
+//! NDJSON (one item per line).
+
+use crate::wire::PlanAnswer;
+
+/// Columns of the plan CSV.
+pub const PLAN_CSV_HEADER: [&str; 11] = [
+    "kind",
+    "index",
+    "name",
+    "start_utc",
+    "duration_s",
+    "cable",
+    "tension_min_n",
+    "tension_max_n",
+    "max_length_rate_m_s",
+    "time_above_zenith_limit_s",
+    "warnings",
+];
+
+/// CSV of a plan: one row per item and cable.
+pub fn plan_csv(p: &PlanAnswer) -> Result<String, csv::Error> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(PLAN_CSV_HEADER)?;
+    for it in &p.items {
+        let warnings: Vec<String> = it
+            .warnings
+            .iter()
+            .map(|w| format!("{}@{:.0}s", w.kind.as_str(), w.t_s))
+            .collect();
+        let kind = match it.kind {
+            crate::wire::ItemKindJson::Observation => "observation",
+            crate::wire::ItemKindJson::Slew => "slew",
+        };
+        for c in &it.cables {
+            w.write_record([
+                kind.to_string(),
+                it.index.to_string(),
+                it.name.clone(),
+                it.start_utc.clone(),
+                it.duration_s.to_string(),
+                c.cable.to_string(),
+                c.tension_min_n.to_string(),
+                c.tension_max_n.to_string(),
+                c.max_length_rate_m_s.to_string(),
+                it.time_above_zenith_limit_s.to_string(),
+                warnings.join(" "),
+            ])?;
+        }
+    }
+    let bytes = w
+        .into_inner()
+        .map_err(|e| csv::Error::from(e.into_error()))?;
+    Ok(String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// NDJSON of a plan: one item per line.
+pub fn plan_ndjson(p: &PlanAnswer) -> Result<String, serde_json::Error> {
+    let mut out = String::new();
+    for it in &p.items {
+        out.push_str(&serde_json::to_string(it)?);
+        out.push('\n');
+    }
+    Ok(out)
+}

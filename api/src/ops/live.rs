@@ -1,0 +1,165 @@
+//! The live run on the wire: a scenario description and its frames, shared by the server's
+//! live stream and the viewer's offline mode (so both produce the same frames).
+
+use feedtrack_solver::live::{LiveFrame, LiveRun as SolverRun};
+use feedtrack_solver::sky::{self, Utc};
+use feedtrack_solver::trajectory::Trajectory;
+use feedtrack_solver::{System, presets};
+
+use crate::error::ApiError;
+use crate::wire::sky::sky_json;
+use crate::wire::system::a3;
+use crate::wire::{
+    FrameCableJson, FrameJson, ScenarioJson, SourceJson, Status, SystemJson, TrajectoryJson,
+};
+
+/// Builds the scenario description for a preset and trajectory (default: the preset's own).
+pub fn scenario(
+    scenario_id: u64,
+    preset_name: &str,
+    trajectory: Option<&TrajectoryJson>,
+) -> Result<(ScenarioJson, System, Trajectory), ApiError> {
+    let p = presets::preset(preset_name)?;
+    let traj = match trajectory {
+        Some(t) => t.to_trajectory(&p.system)?,
+        None => p.default_trajectory.clone(),
+    };
+    let duration = traj.time(traj.len().saturating_sub(1)) - traj.time(0);
+    Ok((
+        ScenarioJson {
+            scenario_id,
+            preset: p.system.name.clone(),
+            system: SystemJson::from_system(&p.system),
+            trajectory: TrajectoryJson::from_trajectory(&traj),
+            duration_s: duration,
+            assumptions: p.system.assumptions.clone(),
+        },
+        p.system,
+        traj,
+    ))
+}
+
+/// A live scenario being run: the solver's [`feedtrack_solver::live::LiveRun`] with its
+/// scenario description, giving wire frames.
+pub struct LiveRun {
+    /// The scenario description (sent to clients).
+    pub scenario: ScenarioJson,
+    run: SolverRun,
+    seq: u64,
+}
+
+impl LiveRun {
+    /// Runs `preset` along `trajectory` (default: the preset's own).
+    pub fn new(
+        scenario_id: u64,
+        preset: &str,
+        trajectory: Option<&TrajectoryJson>,
+    ) -> Result<Self, ApiError> {
+        let (scenario, system, trajectory) = scenario(scenario_id, preset, trajectory)?;
+        Ok(Self {
+            scenario,
+            run: SolverRun::new(system, trajectory)?,
+            seq: 0,
+        })
+    }
+
+    /// Scenario time of the trajectory's first sample, s.
+    pub fn start_s(&self) -> f64 {
+        self.run.start_s()
+    }
+
+    /// `t` folded into the trajectory's time span (the run loops).
+    pub fn wrap(&self, t: f64) -> f64 {
+        self.run.wrap(t)
+    }
+
+    /// Solves the scenario at time `t` (folded) and builds the frame.
+    pub fn frame(&mut self, t: f64, wall_ms: f64, speed: f64, paused: bool) -> FrameJson {
+        let f = self.run.frame(t);
+        self.seq += 1;
+        frame_json(
+            &f,
+            self.seq,
+            self.scenario.scenario_id,
+            wall_ms,
+            speed,
+            paused,
+        )
+    }
+}
+
+fn frame_json(
+    f: &LiveFrame,
+    seq: u64,
+    scenario_id: u64,
+    wall_ms: f64,
+    speed: f64,
+    paused: bool,
+) -> FrameJson {
+    let q = f.pose.orientation;
+    let cables = match &f.result {
+        Ok(sol) => sol
+            .cables
+            .iter()
+            .map(|c| FrameCableJson {
+                unstretched_length_m: c.cable.unstretched_length_m,
+                length_rate_m_s: f.length_rates_m_s.get(c.index).copied().unwrap_or(0.0),
+                horizontal_tension_n: c.cable.horizontal_tension_n,
+                vertical_force_body_n: c.cable.vertical_force_body_n,
+                vertical_force_anchor_n: c.cable.vertical_force_anchor_n(),
+                anchor_azimuth_deg: c.azimuth_deg(),
+                tension_body_n: c.cable.tension_body_n(),
+                tension_anchor_n: c.cable.tension_anchor_n(),
+                attachment_m: a3(&c.attachment_world_m),
+                within_limits: !sol.violations.iter().any(|v| v.cable == c.index),
+            })
+            .collect(),
+        Err(_) => vec![],
+    };
+    FrameJson {
+        seq,
+        scenario_id,
+        t_s: f.t_s,
+        wall_ms,
+        speed,
+        paused,
+        status: Status::of(&f.result),
+        error: f.result.as_ref().err().map(|e| e.to_string()),
+        position_m: a3(&f.pose.position_m),
+        quaternion_wxyz: [q.w, q.i, q.j, q.k],
+        cables,
+        utc: f.utc.map(|u| u.to_iso()),
+        sky: f.sky.map(|(az, el)| sky_json(az, el, &f.pose)),
+    }
+}
+
+/// A track of the catalogue source best placed at `now` (nearest the zenith) for a preset with a
+/// site and a reflector, for as long as it stays observable (at most `max_s`). `None` when the
+/// preset has no site, or no catalogue source is up.
+pub fn best_track(
+    preset_name: &str,
+    now: Utc,
+    max_s: f64,
+    step_s: f64,
+) -> Option<(String, TrajectoryJson)> {
+    let p = presets::preset(preset_name).ok()?;
+    let (site, refl) = (p.system.site.as_ref()?, p.system.reflector.as_ref()?);
+    let (name, src, _) = sky::best_source(site, now, refl.max_zenith_deg - 0.5)?;
+    let dur = sky::observable_for(site, now, src, refl.max_zenith_deg, 60.0, max_s);
+    let dur = (dur / step_s).floor() * step_s;
+    Some((
+        name.to_string(),
+        TrajectoryJson::Track {
+            source: SourceJson {
+                ra_deg: src.ra_deg,
+                dec_deg: src.dec_deg,
+                name: Some(name.to_string()),
+            },
+            start_utc: now.to_iso(),
+            duration_s: dur.max(step_s),
+            step_s,
+            ut1_minus_utc_s: 0.0,
+            polar_motion_arcsec: [0.0, 0.0],
+        },
+    ))
+}

@@ -1,0 +1,162 @@
+//! `POST /plan`: an observation schedule, solved and reported.
+
+use feedtrack_solver::plan::{self, Observation, PlanOptions, SlewLimits};
+use feedtrack_solver::trajectory::Trajectory;
+use feedtrack_solver::{SolverError, System, presets};
+
+use crate::MAX_TRAJECTORY_SAMPLES;
+use crate::error::ApiError;
+use crate::wire::trajectory::track;
+use crate::wire::{
+    Detail, ObservationJson, PlanAnswer, PlanCable, PlanItem, PlanRequest, PlanWarning, SampleJson,
+};
+
+fn name_of(o: &ObservationJson) -> String {
+    o.source
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("RA {} Dec {}", o.source.ra_deg, o.source.dec_deg))
+}
+
+fn options(req: &PlanRequest) -> PlanOptions {
+    PlanOptions {
+        step_s: req.step_s,
+        slew: SlewLimits {
+            max_speed_m_s: req.slew.max_speed_m_s,
+            max_acceleration_m_s2: req.slew.max_acceleration_m_s2,
+        },
+        max_winch_speed_m_s: req.max_winch_speed_m_s,
+        keep_samples: req.include_samples,
+    }
+}
+
+/// The plan's tracks, validated (errors name `observations[k].…`).
+fn observations(req: &PlanRequest, sys: &System) -> Result<Vec<Observation>, ApiError> {
+    plan::check_options(&options(req))?;
+    if req.observations.is_empty() {
+        return Err(SolverError::invalid("observations", "give at least one observation").into());
+    }
+    req.observations
+        .iter()
+        .enumerate()
+        .map(|(k, o)| {
+            let t = track(
+                sys,
+                &o.source,
+                &o.start_utc,
+                o.duration_s,
+                req.step_s,
+                0.0,
+                [0.0, 0.0],
+                &format!("observations[{k}]."),
+            )?;
+            Ok(Observation {
+                name: name_of(o),
+                track: t,
+                duration_s: o.duration_s,
+            })
+        })
+        .collect()
+}
+
+/// Samples the plan will solve, tracks and slews together, counted without overflow before
+/// any solving. Every track pose lies on the focal sphere, so a slew covers at most its
+/// diameter: that bounds each slew's samples.
+pub fn plan_sample_count(req: &PlanRequest) -> Result<usize, ApiError> {
+    let sys = presets::preset(&req.preset)?.system;
+    let obs = observations(req, &sys)?;
+    Ok(count(&obs, &sys, &options(req)))
+}
+
+fn count(obs: &[Observation], sys: &System, opts: &PlanOptions) -> usize {
+    let tracks = obs
+        .iter()
+        .fold(0usize, |n, o| n.saturating_add(o.track.len()));
+    let diameter = sys
+        .reflector
+        .as_ref()
+        .map_or(0.0, |r| 2.0 * r.focal_sphere_radius_m());
+    let per_slew = plan::slew_intervals(
+        opts.slew.duration_s(diameter),
+        opts.slew.step_s(opts.step_s),
+    ) + 1;
+    let slews = obs.len().saturating_sub(1).saturating_mul(per_slew);
+    tracks.saturating_add(slews)
+}
+
+/// `POST /plan`: each observation's track, then a slew to the next (straight line, trapezoidal
+/// speed profile within the slew limits, orientation interpolated), with a feasibility report.
+pub fn plan(req: &PlanRequest) -> Result<PlanAnswer, ApiError> {
+    let sys = presets::preset(&req.preset)?.system;
+    let obs = observations(req, &sys)?;
+    let n = count(&obs, &sys, &options(req));
+    if n > MAX_TRAJECTORY_SAMPLES {
+        return Err(ApiError::TooManySamples {
+            requested: n,
+            limit: MAX_TRAJECTORY_SAMPLES,
+            field: "step_s".into(),
+        });
+    }
+    if let Some((k, _)) = obs
+        .iter()
+        .enumerate()
+        .find(|(_, o)| !matches!(o.track, Trajectory::Track { .. }))
+    {
+        return Err(SolverError::invalid(format!("observations[{k}]"), "not a track").into());
+    }
+    let items = plan::plan(&sys, &obs, &options(req))?;
+    let items: Vec<PlanItem> = items
+        .into_iter()
+        .map(|it| PlanItem {
+            kind: it.kind.into(),
+            index: it.index,
+            ok: it.ok(),
+            name: it.name,
+            start_utc: it.start.to_iso(),
+            duration_s: it.duration_s,
+            sample_count: it.sample_count,
+            time_above_zenith_limit_s: it.time_above_zenith_limit_s,
+            cables: it
+                .cables
+                .iter()
+                .enumerate()
+                .map(|(i, c)| PlanCable {
+                    cable: i + 1,
+                    tension_min_n: c.tension_min_n,
+                    tension_max_n: c.tension_max_n,
+                    tension_limits_n: c.tension_limits_n.map(|(a, b)| [a, b]),
+                    max_length_rate_m_s: c.max_length_rate_m_s,
+                })
+                .collect(),
+            max_winch_speed_m_s: it.max_winch_speed_m_s,
+            warnings: it
+                .warnings
+                .iter()
+                .map(|w| PlanWarning {
+                    kind: w.kind.into(),
+                    t_s: w.t_s,
+                    utc: w.utc.to_iso(),
+                    cable: w.cable.map(|c| c + 1),
+                    message: w.message.clone(),
+                })
+                .collect(),
+            samples: it
+                .samples
+                .iter()
+                .map(|s| SampleJson::from_sample(s, Detail::Compact, 0))
+                .collect(),
+        })
+        .collect();
+    let mut assumptions = sys.assumptions.clone();
+    assumptions.push(format!(
+        "slew limits {} m/s and {} m/s², winch speed limit {} m/s (defaults assumed unless given)",
+        req.slew.max_speed_m_s, req.slew.max_acceleration_m_s2, req.max_winch_speed_m_s
+    ));
+    Ok(PlanAnswer {
+        items_with_warnings: items.iter().filter(|i| !i.ok).count(),
+        items,
+        slew: req.slew,
+        max_winch_speed_m_s: req.max_winch_speed_m_s,
+        assumptions,
+    })
+}

@@ -1,0 +1,78 @@
+//! `POST /trajectory`: a trajectory solved sample by sample, as a stream.
+
+use feedtrack_solver::trajectory::TrajectoryRun;
+
+use super::{check_curve_points, resolve};
+use crate::MAX_TRAJECTORY_SAMPLES;
+use crate::encode::{TrajectoryFormat, write_trajectory};
+use crate::error::ApiError;
+use crate::parse::prefixed;
+use crate::wire::{Detail, SampleJson, TrajectoryRequest, TrajectorySummary};
+
+/// A trajectory being solved, sample by sample (for streaming).
+pub struct TrajectoryStream {
+    run: TrajectoryRun,
+    detail: Detail,
+    curve_points: usize,
+    summary: TrajectorySummary,
+}
+
+impl TrajectoryStream {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.run.len()
+    }
+    /// True when there is no sample.
+    pub fn is_empty(&self) -> bool {
+        self.run.is_empty()
+    }
+    /// The totals over the samples read so far.
+    pub fn summary(&self) -> TrajectorySummary {
+        self.summary.clone().finish()
+    }
+}
+
+impl Iterator for TrajectoryStream {
+    type Item = SampleJson;
+    fn next(&mut self) -> Option<SampleJson> {
+        let s = self.run.next()?;
+        self.summary.add(&s);
+        Some(SampleJson::from_sample(&s, self.detail, self.curve_points))
+    }
+}
+
+/// Starts `POST /trajectory`: validates everything and checks the sample limit, then solves as
+/// the stream is read.
+pub fn trajectory_stream(req: &TrajectoryRequest) -> Result<TrajectoryStream, ApiError> {
+    let sys = resolve(&req.preset, &req.system)?;
+    check_curve_points(req.curve_points, sys.cables.len())?;
+    let traj = req.trajectory.to_trajectory(&sys)?;
+    let n = traj.len();
+    if n > MAX_TRAJECTORY_SAMPLES {
+        return Err(ApiError::TooManySamples {
+            requested: n,
+            limit: MAX_TRAJECTORY_SAMPLES,
+            field: "trajectory.step_s".into(),
+        });
+    }
+    let summary = TrajectorySummary::new(sys.cables.len(), sys.assumptions.clone());
+    let run = TrajectoryRun::new(sys, traj).map_err(|e| prefixed(e, "system."))?;
+    Ok(TrajectoryStream {
+        run,
+        detail: req.detail,
+        curve_points: req.curve_points,
+        summary,
+    })
+}
+
+/// `POST /trajectory`, the whole JSON answer at once (as a JSON value).
+pub fn trajectory(req: &TrajectoryRequest) -> Result<serde_json::Value, ApiError> {
+    let stream = trajectory_stream(req)?;
+    let mut bytes = Vec::new();
+    write_trajectory(stream, TrajectoryFormat::Json, usize::MAX, &mut |b| {
+        bytes.extend_from_slice(&b);
+        true
+    });
+    serde_json::from_slice(&bytes)
+        .map_err(|e| ApiError::new(crate::ErrorCode::Internal, e.to_string()))
+}

@@ -1,0 +1,208 @@
+//! The live stream's messages (`GET /api/v1/live`, WebSocket), documented in `docs/live.md`.
+
+use serde::{Deserialize, Serialize};
+
+use super::sky::SkyJson;
+use super::solution::Status;
+use super::system::SystemJson;
+use super::trajectory::TrajectoryJson;
+use crate::error::ErrorDetail;
+
+/// One cable in a live frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct FrameCableJson {
+    /// Unstretched length, m.
+    pub unstretched_length_m: f64,
+    /// Winch speed since the previous frame, m/s.
+    pub length_rate_m_s: f64,
+    /// Horizontal tension (= horizontal force on the anchor), N.
+    pub horizontal_tension_n: f64,
+    /// Vertical force on the body, up positive, N.
+    pub vertical_force_body_n: f64,
+    /// Vertical force on the anchor, down positive, N.
+    #[serde(alias = "anchor_vertical_force_n")]
+    pub vertical_force_anchor_n: f64,
+    /// Azimuth of the horizontal force, from +x counter-clockwise, deg.
+    pub anchor_azimuth_deg: f64,
+    /// Tension at the body end, N.
+    pub tension_body_n: f64,
+    /// Tension at the anchor end, N.
+    pub tension_anchor_n: f64,
+    /// Attachment point in the world, m (the anchor is in the `hello` message's system).
+    pub attachment_m: [f64; 3],
+    /// False when this cable breaks a configured tension limit.
+    pub within_limits: bool,
+}
+
+/// A live frame: the scenario's state at scenario time `t_s`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct FrameJson {
+    /// Frame counter of the run (increases by one per computed frame; a client that skips
+    /// frames sees gaps).
+    pub seq: u64,
+    /// Scenario this frame belongs to (changes when a client sets a new scenario).
+    pub scenario_id: u64,
+    /// Scenario time, s.
+    pub t_s: f64,
+    /// UTC time the frame was computed, ms since the Unix epoch (for lag measurements).
+    pub wall_ms: f64,
+    /// Clock speed factor.
+    pub speed: f64,
+    /// True while the clock is paused.
+    pub paused: bool,
+    /// What this frame is.
+    pub status: Status,
+    /// Why there is no solution (when `status` is `infeasible` or `error`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    /// Body position, m.
+    pub position_m: [f64; 3],
+    /// Body orientation `[w, x, y, z]`.
+    pub quaternion_wxyz: [f64; 4],
+    /// Every cable (empty when there is no solution).
+    pub cables: Vec<FrameCableJson>,
+    /// For a track: the scenario time as UTC.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub utc: Option<String>,
+    /// For a track: where the source is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sky: Option<SkyJson>,
+}
+
+/// What a live client is told when it connects and whenever the scenario changes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ScenarioJson {
+    /// Scenario id (as in frames).
+    pub scenario_id: u64,
+    /// Preset name.
+    pub preset: String,
+    /// The system (anchors, attachments, reflector…), for drawing.
+    pub system: SystemJson,
+    /// The trajectory being run (it loops).
+    pub trajectory: TrajectoryJson,
+    /// Its duration, s.
+    pub duration_s: f64,
+    /// Assumed numbers of the system.
+    pub assumptions: Vec<String>,
+}
+
+/// A control message from a live client, by `op`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(tag = "op", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ControlJson {
+    /// Stop the clock (all clients).
+    Pause {
+        /// Bearer token, when the server requires one for changes.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+    /// Restart the clock.
+    Resume {
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+    /// Set the clock's speed factor (0 < factor ≤ 100 000).
+    Speed {
+        /// Scenario seconds per wall-clock second.
+        factor: f64,
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+    /// Jump to scenario time `t_s` (within the trajectory's duration).
+    Seek {
+        /// Scenario time, s.
+        t_s: f64,
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+    /// Set this client's frame rate (default 30 Hz, at most 60).
+    Subscribe {
+        /// Frames per second.
+        rate_hz: f64,
+    },
+    /// Run another preset and trajectory (all clients see it).
+    Scenario {
+        /// Preset name.
+        preset: String,
+        /// Trajectory (default: the preset's own).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        trajectory: Option<TrajectoryJson>,
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+}
+
+impl ControlJson {
+    /// The op's name.
+    pub fn op(&self) -> &'static str {
+        match self {
+            ControlJson::Pause { .. } => "pause",
+            ControlJson::Resume { .. } => "resume",
+            ControlJson::Speed { .. } => "speed",
+            ControlJson::Seek { .. } => "seek",
+            ControlJson::Subscribe { .. } => "subscribe",
+            ControlJson::Scenario { .. } => "scenario",
+        }
+    }
+    /// The token sent with the message, if any.
+    pub fn token(&self) -> Option<&str> {
+        match self {
+            ControlJson::Pause { token }
+            | ControlJson::Resume { token }
+            | ControlJson::Speed { token, .. }
+            | ControlJson::Seek { token, .. }
+            | ControlJson::Scenario { token, .. } => token.as_deref(),
+            ControlJson::Subscribe { .. } => None,
+        }
+    }
+}
+
+/// The live clock's state, as acknowledgements report it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ClockJson {
+    /// Scenario time, s.
+    pub t_s: f64,
+    /// Speed factor.
+    pub speed: f64,
+    /// Paused?
+    pub paused: bool,
+    /// Current scenario.
+    pub scenario_id: u64,
+    /// This client's frame rate, Hz.
+    pub rate_hz: f64,
+}
+
+/// A message from the server on the live stream, by `type`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ServerMessage {
+    /// The scenario: sent first, and again whenever it changes.
+    Scenario(Box<ScenarioJson>),
+    /// A frame.
+    Frame(FrameJson),
+    /// A control message was applied.
+    Ack {
+        /// Its op.
+        op: String,
+        /// The clock after it.
+        clock: ClockJson,
+    },
+    /// A control message was refused.
+    Error {
+        /// The op, when it could be read.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        op: Option<String>,
+        /// Why.
+        error: ErrorDetail,
+    },
+}

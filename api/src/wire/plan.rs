@@ -1,0 +1,227 @@
+//! Observation plans on the wire (`POST /plan`).
+
+use feedtrack_solver::plan::{ItemKind, WarningKind};
+use serde::{Deserialize, Serialize};
+
+use super::sample::SampleJson;
+use super::trajectory::SourceJson;
+
+/// What a plan item is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum ItemKindJson {
+    /// Tracking a source.
+    Observation,
+    /// Moving between two observations.
+    Slew,
+}
+
+impl From<ItemKind> for ItemKindJson {
+    fn from(k: ItemKind) -> Self {
+        match k {
+            ItemKind::Observation => ItemKindJson::Observation,
+            ItemKind::Slew => ItemKindJson::Slew,
+        }
+    }
+}
+
+/// What a plan warning is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum WarningKindJson {
+    /// The source is beyond the zenith limit.
+    NotObservable,
+    /// A cable's tension is below its minimum.
+    TensionMin,
+    /// A cable's tension is above its maximum.
+    TensionMax,
+    /// A winch would have to run faster than allowed.
+    WinchSpeed,
+    /// No equilibrium with every cable in tension.
+    Infeasible,
+    /// The slew does not fit in the gap between the observations.
+    NoTime,
+}
+
+impl From<WarningKind> for WarningKindJson {
+    fn from(k: WarningKind) -> Self {
+        match k {
+            WarningKind::NotObservable => WarningKindJson::NotObservable,
+            WarningKind::TensionMin => WarningKindJson::TensionMin,
+            WarningKind::TensionMax => WarningKindJson::TensionMax,
+            WarningKind::WinchSpeed => WarningKindJson::WinchSpeed,
+            WarningKind::Infeasible => WarningKindJson::Infeasible,
+            WarningKind::NoTime => WarningKindJson::NoTime,
+        }
+    }
+}
+
+impl WarningKindJson {
+    /// The name on the wire.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            WarningKindJson::NotObservable => "not_observable",
+            WarningKindJson::TensionMin => "tension_min",
+            WarningKindJson::TensionMax => "tension_max",
+            WarningKindJson::WinchSpeed => "winch_speed",
+            WarningKindJson::Infeasible => "infeasible",
+            WarningKindJson::NoTime => "no_time",
+        }
+    }
+}
+
+/// One observation of a plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ObservationJson {
+    /// The source.
+    pub source: SourceJson,
+    /// Start, UTC.
+    pub start_utc: String,
+    /// Duration, s.
+    pub duration_s: f64,
+}
+
+/// Limits of the slews between observations. **Assumed defaults** (FAST's slew figures are not
+/// published in what we found).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SlewJson {
+    /// Largest cabin speed, m/s (default 0.4, assumed).
+    #[serde(default = "default_slew_speed")]
+    pub max_speed_m_s: f64,
+    /// Largest cabin acceleration, m/s² (default 0.01, assumed).
+    #[serde(default = "default_slew_acc")]
+    pub max_acceleration_m_s2: f64,
+}
+
+pub(crate) fn default_slew_speed() -> f64 {
+    0.4
+}
+fn default_slew_acc() -> f64 {
+    0.01
+}
+
+impl Default for SlewJson {
+    fn default() -> Self {
+        Self {
+            max_speed_m_s: default_slew_speed(),
+            max_acceleration_m_s2: default_slew_acc(),
+        }
+    }
+}
+
+/// `POST /plan`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct PlanRequest {
+    /// Preset with a site and a reflector (`fast-like`).
+    pub preset: String,
+    /// The observations, in time order.
+    pub observations: Vec<ObservationJson>,
+    /// Sampling step of tracks and slews, s (default 10).
+    #[serde(default = "default_plan_step")]
+    pub step_s: f64,
+    /// Slew limits.
+    #[serde(default)]
+    pub slew: SlewJson,
+    /// Largest allowed winch speed `|dL0/dt|`, m/s (default 0.5, assumed).
+    #[serde(default = "default_winch")]
+    pub max_winch_speed_m_s: f64,
+    /// Include every sample of every track and slew (compact form).
+    #[serde(default)]
+    pub include_samples: bool,
+}
+
+fn default_plan_step() -> f64 {
+    10.0
+}
+fn default_winch() -> f64 {
+    0.5
+}
+
+/// A limit broken in a plan item.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct PlanWarning {
+    /// What is broken.
+    pub kind: WarningKindJson,
+    /// First time it happens, s from the item's start.
+    pub t_s: f64,
+    /// The same as UTC.
+    pub utc: String,
+    /// Cable (from 1), when one is to blame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cable: Option<usize>,
+    /// In words.
+    pub message: String,
+}
+
+/// Per-cable summary of a plan item.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct PlanCable {
+    /// Cable (from 1).
+    pub cable: usize,
+    /// Smallest end tension, N.
+    pub tension_min_n: f64,
+    /// Largest tension, N.
+    pub tension_max_n: f64,
+    /// Its configured limits, N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tension_limits_n: Option<[f64; 2]>,
+    /// Largest `|dL0/dt|`, m/s.
+    pub max_length_rate_m_s: f64,
+}
+
+/// One observation or slew of a plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct PlanItem {
+    /// Observation or slew.
+    pub kind: ItemKindJson,
+    /// Observation index (from 0); for a slew, the observation it leads to.
+    pub index: usize,
+    /// Source name (or "RA … Dec …").
+    pub name: String,
+    /// Start, UTC.
+    pub start_utc: String,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Samples solved.
+    pub sample_count: usize,
+    /// Time with the source beyond the zenith limit, s.
+    pub time_above_zenith_limit_s: f64,
+    /// Per cable.
+    pub cables: Vec<PlanCable>,
+    /// Largest winch speed of any cable, m/s.
+    pub max_winch_speed_m_s: f64,
+    /// Limits broken, each at its first time.
+    pub warnings: Vec<PlanWarning>,
+    /// No warning.
+    pub ok: bool,
+    /// The samples (with `include_samples`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub samples: Vec<SampleJson>,
+}
+
+/// The answer of `POST /plan`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct PlanAnswer {
+    /// Observations and slews, in time order.
+    pub items: Vec<PlanItem>,
+    /// Items with warnings.
+    pub items_with_warnings: usize,
+    /// The slew limits used.
+    pub slew: SlewJson,
+    /// The winch speed limit used, m/s.
+    pub max_winch_speed_m_s: f64,
+    /// Assumed numbers (system, slew and winch defaults).
+    pub assumptions: Vec<String>,
+}

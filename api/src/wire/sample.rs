@@ -1,0 +1,223 @@
+//! Trajectory samples on the wire (compact or full), and the totals after them.
+
+use feedtrack_solver::Solution;
+use feedtrack_solver::trajectory::Sample;
+use serde::{Deserialize, Serialize};
+
+use super::pose::{MotionJson, OrientationJson, PoseJson};
+use super::sky::{SkyJson, sky_json};
+use super::solution::{SolutionJson, Status, ViolationJson};
+use super::system::a3;
+use super::trajectory::Detail;
+use crate::error::{ApiError, ErrorDetail};
+
+/// One cable of a compact trajectory sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct SampleCableJson {
+    /// Cable number, from 1.
+    pub cable: usize,
+    /// Unstretched length, m.
+    pub unstretched_length_m: f64,
+    /// Winch speed `dL0/dt`, m/s (absent when no neighbouring sample was solved).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub length_rate_m_s: Option<f64>,
+    /// Horizontal tension (= horizontal force on the anchor), N.
+    pub horizontal_tension_n: f64,
+    /// Vertical force on the body, up positive, N.
+    pub vertical_force_body_n: f64,
+    /// Vertical force on the anchor, down positive, N.
+    #[serde(alias = "anchor_vertical_force_n")]
+    pub vertical_force_anchor_n: f64,
+    /// Azimuth of the horizontal force (paper's α), deg.
+    pub anchor_azimuth_deg: f64,
+    /// Largest tension along the cable (at one of its ends), N.
+    pub tension_max_n: f64,
+}
+
+/// The compact solution of a trajectory sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct CompactSolutionJson {
+    /// Pose: position and `quaternion_wxyz`.
+    pub pose: PoseJson,
+    /// Motion of the sample.
+    pub motion: MotionJson,
+    /// Every cable.
+    pub cables: Vec<SampleCableJson>,
+    /// Force balance residual, N.
+    pub residual_n: f64,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// True when no configured tension limit is broken.
+    pub feasible: bool,
+    /// Tension limits broken.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub violations: Vec<ViolationJson>,
+}
+
+/// What a sample carries besides its time and status.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(untagged)]
+pub enum SampleBody {
+    /// `detail: compact`.
+    Compact(CompactSolutionJson),
+    /// `detail: full`.
+    Full(SolutionJson),
+    /// No solution at this sample.
+    Failed {
+        /// The pose asked for.
+        pose_requested: PoseJson,
+        /// Why there is no solution.
+        error: ErrorDetail,
+    },
+}
+
+/// One sample of a trajectory answer. A sample that cannot be solved carries its own `status`
+/// and `error` instead of failing the request.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct SampleJson {
+    /// Time, s.
+    pub t_s: f64,
+    /// What this sample is.
+    pub status: Status,
+    /// For a `track`: where the source is and how the cabin follows it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sky: Option<SkyJson>,
+    /// The solution or the error.
+    #[serde(flatten)]
+    pub body: SampleBody,
+}
+
+impl SampleJson {
+    /// The wire form of a solved sample.
+    pub fn from_sample(s: &Sample, detail: Detail, curve_points: usize) -> Self {
+        let rates = s.length_rates_m_s.as_deref();
+        let sky = s.sky.map(|(az, el)| sky_json(az, el, &s.pose));
+        match &s.result {
+            Ok(sol) => SampleJson {
+                t_s: s.t_s,
+                sky,
+                status: if sol.feasible() {
+                    Status::Ok
+                } else {
+                    Status::Limits
+                },
+                body: match detail {
+                    Detail::Full => {
+                        SampleBody::Full(SolutionJson::from_solution(sol, curve_points, rates))
+                    }
+                    Detail::Compact => SampleBody::Compact(compact(sol, rates)),
+                },
+            },
+            Err(e) => SampleJson {
+                t_s: s.t_s,
+                sky,
+                status: Status::of(&s.result),
+                body: SampleBody::Failed {
+                    pose_requested: PoseJson::from_pose(&s.pose),
+                    error: ApiError::Solver(e.clone()).body().error,
+                },
+            },
+        }
+    }
+}
+
+fn compact(sol: &Solution, rates: Option<&[f64]>) -> CompactSolutionJson {
+    let q = sol.pose.orientation;
+    CompactSolutionJson {
+        pose: PoseJson {
+            position_m: a3(&sol.pose.position_m),
+            orientation: Some(OrientationJson {
+                quaternion_wxyz: Some([q.w, q.i, q.j, q.k]),
+                ..Default::default()
+            }),
+        },
+        motion: MotionJson::from_motion(&sol.motion),
+        cables: sol
+            .cables
+            .iter()
+            .map(|c| SampleCableJson {
+                cable: c.index + 1,
+                unstretched_length_m: c.cable.unstretched_length_m,
+                length_rate_m_s: rates.map(|r| r[c.index]),
+                horizontal_tension_n: c.cable.horizontal_tension_n,
+                vertical_force_body_n: c.cable.vertical_force_body_n,
+                vertical_force_anchor_n: c.cable.vertical_force_anchor_n(),
+                anchor_azimuth_deg: c.azimuth_deg(),
+                tension_max_n: c.cable.tension_max_n(),
+            })
+            .collect(),
+        residual_n: sol.residual_n,
+        iterations: sol.iterations,
+        feasible: sol.feasible(),
+        violations: sol.violations.iter().map(ViolationJson::from).collect(),
+    }
+}
+
+/// Running totals of a trajectory: what `POST /trajectory` reports after its samples.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct TrajectorySummary {
+    /// Number of samples.
+    pub sample_count: usize,
+    /// Samples that could not be solved (`infeasible` or `error`).
+    pub failed_samples: usize,
+    /// Samples breaking a tension limit.
+    pub limit_samples: usize,
+    /// Per cable, the largest `|dL0/dt|` over the trajectory, m/s.
+    pub max_length_rate_m_s: Vec<f64>,
+    /// Per cable, the smallest and largest end tension over the solved samples, N.
+    pub tension_range_n: Vec<[f64; 2]>,
+    /// Assumed (unpublished) numbers in the system used.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub assumptions: Vec<String>,
+}
+
+impl TrajectorySummary {
+    /// Empty totals for `cables` cables.
+    pub fn new(cables: usize, assumptions: Vec<String>) -> Self {
+        Self {
+            sample_count: 0,
+            failed_samples: 0,
+            limit_samples: 0,
+            max_length_rate_m_s: vec![0.0; cables],
+            tension_range_n: vec![[f64::INFINITY, 0.0]; cables],
+            assumptions,
+        }
+    }
+
+    /// Counts one sample.
+    pub fn add(&mut self, s: &Sample) {
+        self.sample_count += 1;
+        let Ok(sol) = &s.result else {
+            self.failed_samples += 1;
+            return;
+        };
+        if !sol.feasible() {
+            self.limit_samples += 1;
+        }
+        for c in &sol.cables {
+            let i = c.index;
+            if let Some(r) = s.length_rates_m_s.as_ref().map(|r| r[i]) {
+                self.max_length_rate_m_s[i] = self.max_length_rate_m_s[i].max(r.abs());
+            }
+            let r = &mut self.tension_range_n[i];
+            let (tb, ta) = (c.cable.tension_body_n(), c.cable.tension_anchor_n());
+            r[0] = r[0].min(tb.min(ta));
+            r[1] = r[1].max(tb.max(ta));
+        }
+    }
+
+    /// The totals, with empty tension ranges as `[0, 0]`.
+    pub fn finish(mut self) -> Self {
+        for r in &mut self.tension_range_n {
+            if !r[0].is_finite() {
+                *r = [0.0, 0.0];
+            }
+        }
+        self
+    }
+}

@@ -1,0 +1,271 @@
+//! Systems on the wire: the body, its cables, the reflector and the site.
+
+use feedtrack_solver::cable::CableParams;
+use feedtrack_solver::{Body, CableSpec, Reflector, Site, SolverError, System};
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::pose::PoseJson;
+use crate::STANDARD_GRAVITY_M_S2;
+use crate::parse::prefixed;
+
+/// A system description on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SystemJson {
+    /// Short name.
+    #[serde(default)]
+    pub name: String,
+    /// Description.
+    #[serde(default)]
+    pub description: String,
+    /// Gravity, m/s² (default 9.80665).
+    #[serde(default = "standard_gravity")]
+    pub gravity_m_s2: f64,
+    /// The body.
+    pub body: BodyJson,
+    /// The cables.
+    pub cables: Vec<CableSpecJson>,
+    /// A spherical reflector (telescope presets).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reflector: Option<ReflectorJson>,
+    /// The site (sky tracking).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub site: Option<SiteJson>,
+    /// A pose in the working range (default start of the forward problem).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub home_pose: Option<PoseJson>,
+    /// Numbers that are assumed rather than published.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub assumptions: Vec<String>,
+}
+
+pub(crate) fn standard_gravity() -> f64 {
+    STANDARD_GRAVITY_M_S2
+}
+
+/// The body on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct BodyJson {
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Inertia about the centre of mass in the body frame, kg·m²: a 3×3 matrix (rows) or its
+    /// diagonal `[Ixx, Iyy, Izz]`; absent or null for a point mass.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inertia_kg_m2: Option<InertiaJson>,
+}
+
+/// Inertia: full matrix or diagonal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(untagged)]
+pub enum InertiaJson {
+    /// Rows of the 3×3 tensor.
+    Matrix([[f64; 3]; 3]),
+    /// Principal moments `[Ixx, Iyy, Izz]`.
+    Diagonal([f64; 3]),
+}
+
+/// One cable on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct CableSpecJson {
+    /// Anchor in the world, m.
+    pub anchor_m: [f64; 3],
+    /// Attachment in the body frame, m (default the centre of mass).
+    #[serde(default)]
+    pub attachment_m: [f64; 3],
+    /// Weight per unstretched metre, N/m (give this or `linear_density_kg_per_m`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weight_n_per_m: Option<f64>,
+    /// Mass per unstretched metre, kg/m (times gravity gives the weight).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linear_density_kg_per_m: Option<f64>,
+    /// Axial stiffness, N; absent or null = inextensible.
+    #[serde(default)]
+    pub ea_n: Option<f64>,
+    /// `[min, max]` allowed tension, N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tension_limits_n: Option<[f64; 2]>,
+}
+
+/// The reflector on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ReflectorJson {
+    /// Radius of curvature, m.
+    pub radius_m: f64,
+    /// Aperture, m.
+    pub aperture_m: f64,
+    /// Focal ratio f/R.
+    pub focal_ratio: f64,
+    /// Centre of curvature, m (default the origin).
+    #[serde(default)]
+    pub center_m: [f64; 3],
+    /// Zenith limit, deg (default 40).
+    #[serde(default = "default_zenith")]
+    pub max_zenith_deg: f64,
+    /// Cable-robot tilt limit, deg (default 14).
+    #[serde(default = "default_tilt")]
+    pub max_tilt_deg: f64,
+}
+
+fn default_zenith() -> f64 {
+    40.0
+}
+fn default_tilt() -> f64 {
+    14.0
+}
+
+/// The site on the wire.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SiteJson {
+    /// Latitude, deg.
+    pub latitude_deg: f64,
+    /// Longitude east, deg.
+    pub longitude_deg: f64,
+    /// Height, m.
+    #[serde(default)]
+    pub height_m: f64,
+}
+
+/// The weight per metre from exactly one of `weight_n_per_m` and `linear_density_kg_per_m`.
+pub(crate) fn weight(
+    w: Option<f64>,
+    rho: Option<f64>,
+    g: f64,
+    field: &str,
+) -> Result<f64, SolverError> {
+    match (w, rho) {
+        (Some(w), None) => Ok(w),
+        (None, Some(rho)) => Ok(rho * g),
+        (Some(_), Some(_)) => Err(SolverError::invalid(
+            field,
+            "give weight_n_per_m or linear_density_kg_per_m, not both",
+        )),
+        (None, None) => Err(SolverError::invalid(
+            field,
+            "missing: give weight_n_per_m or linear_density_kg_per_m",
+        )),
+    }
+}
+
+pub(crate) fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+pub(crate) fn a3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl SystemJson {
+    /// The validated system; errors name the field under `system.`.
+    pub fn to_system(&self) -> Result<System, SolverError> {
+        let g = self.gravity_m_s2;
+        let mut cables = Vec::with_capacity(self.cables.len());
+        for (k, c) in self.cables.iter().enumerate() {
+            let f = |n: &str| format!("system.cables[{k}].{n}");
+            let w = weight(
+                c.weight_n_per_m,
+                c.linear_density_kg_per_m,
+                g,
+                &f("weight_n_per_m"),
+            )?;
+            cables.push(CableSpec {
+                anchor_m: v3(c.anchor_m),
+                attachment_m: v3(c.attachment_m),
+                params: CableParams {
+                    weight_n_per_m: w,
+                    ea_n: c.ea_n,
+                },
+                tension_limits_n: c.tension_limits_n.map(|[a, b]| (a, b)),
+            });
+        }
+        let inertia = self.body.inertia_kg_m2.as_ref().map(|i| match i {
+            InertiaJson::Matrix(m) => Matrix3::from_fn(|r, c| m[r][c]),
+            InertiaJson::Diagonal(d) => Matrix3::from_diagonal(&v3(*d)),
+        });
+        let sys = System {
+            name: self.name.clone(),
+            description: self.description.clone(),
+            gravity_m_s2: g,
+            body: Body {
+                mass_kg: self.body.mass_kg,
+                inertia_kg_m2: inertia,
+            },
+            cables,
+            reflector: self.reflector.as_ref().map(|r| Reflector {
+                radius_m: r.radius_m,
+                aperture_m: r.aperture_m,
+                focal_ratio: r.focal_ratio,
+                center_m: v3(r.center_m),
+                max_zenith_deg: r.max_zenith_deg,
+                max_tilt_deg: r.max_tilt_deg,
+            }),
+            site: self.site.as_ref().map(|s| Site {
+                latitude_deg: s.latitude_deg,
+                longitude_deg: s.longitude_deg,
+                height_m: s.height_m,
+            }),
+            home_pose: match &self.home_pose {
+                Some(p) => Some(p.to_pose().map_err(|e| prefixed(e, "system.home_pose."))?),
+                None => None,
+            },
+            assumptions: self.assumptions.clone(),
+        };
+        sys.validate().map_err(|e| prefixed(e, "system."))?;
+        Ok(sys)
+    }
+
+    /// The wire form of a system.
+    pub fn from_system(s: &System) -> Self {
+        SystemJson {
+            name: s.name.clone(),
+            description: s.description.clone(),
+            gravity_m_s2: s.gravity_m_s2,
+            body: BodyJson {
+                mass_kg: s.body.mass_kg,
+                inertia_kg_m2: s.body.inertia_kg_m2.map(|m| {
+                    InertiaJson::Matrix([
+                        [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+                        [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+                        [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+                    ])
+                }),
+            },
+            cables: s
+                .cables
+                .iter()
+                .map(|c| CableSpecJson {
+                    anchor_m: a3(&c.anchor_m),
+                    attachment_m: a3(&c.attachment_m),
+                    weight_n_per_m: Some(c.params.weight_n_per_m),
+                    linear_density_kg_per_m: None,
+                    ea_n: c.params.ea_n,
+                    tension_limits_n: c.tension_limits_n.map(|(a, b)| [a, b]),
+                })
+                .collect(),
+            reflector: s.reflector.as_ref().map(|r| ReflectorJson {
+                radius_m: r.radius_m,
+                aperture_m: r.aperture_m,
+                focal_ratio: r.focal_ratio,
+                center_m: a3(&r.center_m),
+                max_zenith_deg: r.max_zenith_deg,
+                max_tilt_deg: r.max_tilt_deg,
+            }),
+            site: s.site.as_ref().map(|x| SiteJson {
+                latitude_deg: x.latitude_deg,
+                longitude_deg: x.longitude_deg,
+                height_m: x.height_m,
+            }),
+            home_pose: s.home_pose.as_ref().map(PoseJson::from_pose),
+            assumptions: s.assumptions.clone(),
+        }
+    }
+}

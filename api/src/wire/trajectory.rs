@@ -1,0 +1,398 @@
+//! Trajectories on the wire (`POST /trajectory`, the live scenario): by `type`.
+
+use feedtrack_solver::sky;
+use feedtrack_solver::trajectory::{TimedPose, Trajectory};
+use feedtrack_solver::{SolverError, System};
+use nalgebra::UnitQuaternion;
+use serde::{Deserialize, Serialize};
+
+use super::pose::{OrientationJson, PoseJson, finite};
+use super::system::{SystemJson, a3, v3};
+use crate::parse::prefixed;
+
+/// A waypoint or a sample: a pose at a time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct TimedPoseJson {
+    /// Time, s.
+    pub t_s: f64,
+    /// Position of the centre of mass, m.
+    pub position_m: [f64; 3],
+    /// Orientation (default identity).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<OrientationJson>,
+}
+
+fn default_center() -> [f64; 3] {
+    [0.0; 3]
+}
+
+/// A trajectory on the wire, by `type`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TrajectoryJson {
+    /// The paper's circle: horizontal, around a vertical axis through `center_m`.
+    Circle {
+        /// Centre, m (default the origin).
+        #[serde(default = "default_center")]
+        center_m: [f64; 3],
+        /// Radius, m.
+        radius_m: f64,
+        /// Angular velocity about +z, rad/s.
+        angular_velocity_rad_s: f64,
+        /// Angle at t = 0 from +x, deg (default 0).
+        #[serde(default)]
+        start_angle_deg: f64,
+        /// Duration, s.
+        duration_s: f64,
+        /// Sampling step, s.
+        step_s: f64,
+        /// Fixed orientation (default identity).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        orientation: Option<OrientationJson>,
+    },
+    /// Waypoints joined by a smooth quintic time law (rest at every waypoint).
+    Waypoints {
+        /// At least two, with increasing `t_s`.
+        waypoints: Vec<TimedPoseJson>,
+        /// Sampling step, s.
+        step_s: f64,
+    },
+    /// Poses as sampled (motion by central differences).
+    Samples {
+        /// Increasing `t_s`.
+        samples: Vec<TimedPoseJson>,
+    },
+    /// The feed tracking a source across the sky (needs a system with a reflector and a site).
+    Track {
+        /// The source (ICRS, J2000).
+        source: SourceJson,
+        /// Start of the track, UTC (`2026-12-12T22:00:00Z`).
+        start_utc: String,
+        /// Duration, s.
+        duration_s: f64,
+        /// Sampling step, s.
+        step_s: f64,
+        /// UT1 − UTC, s (default 0).
+        #[serde(default)]
+        ut1_minus_utc_s: f64,
+        /// Polar motion `[x, y]`, arcsec (default 0).
+        #[serde(default)]
+        polar_motion_arcsec: [f64; 2],
+    },
+    /// The feed on the system's focal sphere, zenith angle swept at constant rate at one
+    /// azimuth (needs a system with a reflector).
+    FocalArc {
+        /// Azimuth of the source from north through east, deg.
+        azimuth_deg: f64,
+        /// Zenith angle at the start, deg.
+        zenith_start_deg: f64,
+        /// Zenith angle at the end, deg.
+        zenith_end_deg: f64,
+        /// Duration, s.
+        duration_s: f64,
+        /// Sampling step, s.
+        step_s: f64,
+    },
+}
+
+/// A source in the ICRS (J2000).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct SourceJson {
+    /// Right ascension, deg.
+    pub ra_deg: f64,
+    /// Declination, deg.
+    pub dec_deg: f64,
+    /// A name, for display.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+}
+
+fn timed(list: &[TimedPoseJson], field: &str) -> Result<Vec<TimedPose>, SolverError> {
+    list.iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let pose = PoseJson {
+                position_m: p.position_m,
+                orientation: p.orientation.clone(),
+            }
+            .to_pose()
+            .map_err(|e| prefixed(e, &format!("trajectory.{field}[{k}].")))?;
+            Ok(TimedPose { t_s: p.t_s, pose })
+        })
+        .collect()
+}
+
+impl TrajectoryJson {
+    /// The trajectory for `system`.
+    pub fn to_trajectory(&self, system: &System) -> Result<Trajectory, SolverError> {
+        let t = match self {
+            TrajectoryJson::Circle {
+                center_m,
+                radius_m,
+                angular_velocity_rad_s,
+                start_angle_deg,
+                duration_s,
+                step_s,
+                orientation,
+            } => Trajectory::Circle {
+                center_m: v3(*center_m),
+                radius_m: *radius_m,
+                angular_velocity_rad_s: *angular_velocity_rad_s,
+                start_angle_rad: start_angle_deg.to_radians(),
+                duration_s: *duration_s,
+                step_s: *step_s,
+                orientation: match orientation {
+                    Some(o) => o.to_quaternion().map_err(|e| prefixed(e, "trajectory."))?,
+                    None => UnitQuaternion::identity(),
+                },
+            },
+            TrajectoryJson::Waypoints { waypoints, step_s } => Trajectory::Waypoints {
+                points: timed(waypoints, "waypoints")?,
+                step_s: *step_s,
+            },
+            TrajectoryJson::Samples { samples } => Trajectory::Samples {
+                samples: timed(samples, "samples")?,
+            },
+            TrajectoryJson::Track {
+                source,
+                start_utc,
+                duration_s,
+                step_s,
+                ut1_minus_utc_s,
+                polar_motion_arcsec,
+            } => track(
+                system,
+                source,
+                start_utc,
+                *duration_s,
+                *step_s,
+                *ut1_minus_utc_s,
+                *polar_motion_arcsec,
+                "trajectory.",
+            )?,
+            TrajectoryJson::FocalArc {
+                azimuth_deg,
+                zenith_start_deg,
+                zenith_end_deg,
+                duration_s,
+                step_s,
+            } => {
+                let Some(reflector) = system.reflector.clone() else {
+                    return Err(SolverError::invalid(
+                        "trajectory.type",
+                        "focal_arc needs a system with a reflector",
+                    ));
+                };
+                let max = reflector.max_zenith_deg;
+                for (name, z) in [
+                    ("zenith_start_deg", zenith_start_deg),
+                    ("zenith_end_deg", zenith_end_deg),
+                ] {
+                    if !(0.0..=max).contains(z) {
+                        return Err(SolverError::invalid(
+                            format!("trajectory.{name}"),
+                            format!("must be within [0, {max}]° (the reflector's zenith limit)"),
+                        ));
+                    }
+                }
+                Trajectory::FocalArc {
+                    reflector,
+                    azimuth_rad: azimuth_deg.to_radians(),
+                    zenith_start_rad: zenith_start_deg.to_radians(),
+                    zenith_end_rad: zenith_end_deg.to_radians(),
+                    duration_s: *duration_s,
+                    step_s: *step_s,
+                }
+            }
+        };
+        t.validate()?;
+        Ok(t)
+    }
+
+    /// The wire form of a trajectory.
+    pub fn from_trajectory(t: &Trajectory) -> Self {
+        let tp = |l: &[TimedPose]| {
+            l.iter()
+                .map(|p| {
+                    let j = PoseJson::from_pose(&p.pose);
+                    TimedPoseJson {
+                        t_s: p.t_s,
+                        position_m: j.position_m,
+                        orientation: j.orientation,
+                    }
+                })
+                .collect()
+        };
+        match t {
+            Trajectory::Circle {
+                center_m,
+                radius_m,
+                angular_velocity_rad_s,
+                start_angle_rad,
+                duration_s,
+                step_s,
+                orientation,
+            } => TrajectoryJson::Circle {
+                center_m: a3(center_m),
+                radius_m: *radius_m,
+                angular_velocity_rad_s: *angular_velocity_rad_s,
+                start_angle_deg: start_angle_rad.to_degrees(),
+                duration_s: *duration_s,
+                step_s: *step_s,
+                orientation: Some(OrientationJson {
+                    quaternion_wxyz: Some([
+                        orientation.w,
+                        orientation.i,
+                        orientation.j,
+                        orientation.k,
+                    ]),
+                    ..Default::default()
+                }),
+            },
+            Trajectory::Waypoints { points, step_s } => TrajectoryJson::Waypoints {
+                waypoints: tp(points),
+                step_s: *step_s,
+            },
+            Trajectory::Samples { samples } => TrajectoryJson::Samples {
+                samples: tp(samples),
+            },
+            Trajectory::Track {
+                source,
+                start,
+                eop,
+                duration_s,
+                step_s,
+                ..
+            } => TrajectoryJson::Track {
+                source: SourceJson {
+                    ra_deg: source.ra_deg,
+                    dec_deg: source.dec_deg,
+                    name: None,
+                },
+                start_utc: start.to_iso(),
+                duration_s: *duration_s,
+                step_s: *step_s,
+                ut1_minus_utc_s: eop.ut1_minus_utc_s,
+                polar_motion_arcsec: [eop.polar_x_arcsec, eop.polar_y_arcsec],
+            },
+            Trajectory::FocalArc {
+                azimuth_rad,
+                zenith_start_rad,
+                zenith_end_rad,
+                duration_s,
+                step_s,
+                ..
+            } => TrajectoryJson::FocalArc {
+                azimuth_deg: azimuth_rad.to_degrees(),
+                zenith_start_deg: zenith_start_rad.to_degrees(),
+                zenith_end_deg: zenith_end_rad.to_degrees(),
+                duration_s: *duration_s,
+                step_s: *step_s,
+            },
+        }
+    }
+}
+
+/// `POST /trajectory`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct TrajectoryRequest {
+    /// Preset name (or give `system`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preset: Option<String>,
+    /// Full system (or give `preset`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<SystemJson>,
+    /// The trajectory with its sampling.
+    pub trajectory: TrajectoryJson,
+    /// `compact` (default): per sample the time series a controller follows (lengths, winch
+    /// speeds, forces at both ends, anchor commands); `full`: each sample's full solution, as
+    /// `POST /inverse` answers it.
+    #[serde(default)]
+    pub detail: Detail,
+    /// Curve points per cable and sample (0 = none; `full` detail only).
+    #[serde(default)]
+    pub curve_points: usize,
+}
+
+/// How much each trajectory sample carries.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum Detail {
+    /// The time series per cable.
+    #[default]
+    Compact,
+    /// The full solution per sample.
+    Full,
+}
+
+/// A track of `source` from `start_utc` for `system` (which needs a reflector and a site);
+/// errors name fields under `prefix` (`trajectory.`, `observations[2].`).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn track(
+    system: &System,
+    source: &SourceJson,
+    start_utc: &str,
+    duration_s: f64,
+    step_s: f64,
+    ut1_minus_utc_s: f64,
+    polar_motion_arcsec: [f64; 2],
+    prefix: &str,
+) -> Result<Trajectory, SolverError> {
+    let f = |name: &str| format!("{prefix}{name}");
+    let (Some(reflector), Some(site)) = (system.reflector.clone(), system.site.clone()) else {
+        return Err(SolverError::invalid(
+            if prefix == "trajectory." {
+                f("type")
+            } else {
+                "preset".into()
+            },
+            "a track needs a system with a reflector and a site",
+        ));
+    };
+    finite(&f("source.ra_deg"), source.ra_deg)?;
+    finite(&f("source.dec_deg"), source.dec_deg)?;
+    if source.dec_deg.abs() > 90.0 {
+        return Err(SolverError::invalid(
+            f("source.dec_deg"),
+            "must be within [-90, 90]",
+        ));
+    }
+    finite(&f("ut1_minus_utc_s"), ut1_minus_utc_s)?;
+    for x in polar_motion_arcsec {
+        finite(&f("polar_motion_arcsec"), x)?;
+    }
+    let t = Trajectory::Track {
+        reflector,
+        site,
+        source: sky::Source {
+            ra_deg: source.ra_deg,
+            dec_deg: source.dec_deg,
+        },
+        start: sky::Utc::parse(start_utc, &f("start_utc"))?,
+        eop: sky::EarthOrientation {
+            ut1_minus_utc_s,
+            polar_x_arcsec: polar_motion_arcsec[0],
+            polar_y_arcsec: polar_motion_arcsec[1],
+        },
+        duration_s,
+        step_s,
+    };
+    t.validate().map_err(|e| match e {
+        SolverError::InvalidInput { field, reason } if !field.starts_with(prefix) => {
+            SolverError::InvalidInput {
+                field: format!("{prefix}{}", field.trim_start_matches("trajectory.")),
+                reason,
+            }
+        }
+        other => other,
+    })?;
+    Ok(t)
+}

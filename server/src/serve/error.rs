@@ -1,0 +1,68 @@
+//! The one place where errors become HTTP responses: [`HttpError`] maps each
+//! [`ErrorCode`] to its status and answers the shared JSON error body.
+
+use axum::Json;
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use feedtrack_api::{ApiError, ErrorCode};
+
+/// An error answered as `{"error": {"code", "message", "field"?}}` with the status of its code.
+#[derive(Debug)]
+pub struct HttpError(pub ApiError);
+
+impl HttpError {
+    /// An error of class `code`.
+    pub fn new(code: ErrorCode, message: impl Into<String>) -> Self {
+        HttpError(ApiError::new(code, message))
+    }
+}
+
+impl From<ApiError> for HttpError {
+    fn from(e: ApiError) -> Self {
+        HttpError(e)
+    }
+}
+
+/// The HTTP status of an error class.
+pub fn status(code: ErrorCode) -> StatusCode {
+    match code {
+        ErrorCode::MalformedJson | ErrorCode::BadBody => StatusCode::BAD_REQUEST,
+        ErrorCode::NotFound => StatusCode::NOT_FOUND,
+        ErrorCode::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+        ErrorCode::PayloadTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
+        ErrorCode::UriTooLong => StatusCode::URI_TOO_LONG,
+        ErrorCode::HeadersTooLarge => StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
+        ErrorCode::UpgradeRequired => StatusCode::UPGRADE_REQUIRED,
+        ErrorCode::Unauthorized => StatusCode::UNAUTHORIZED,
+        ErrorCode::Internal | ErrorCode::WriteFailed => StatusCode::INTERNAL_SERVER_ERROR,
+        ErrorCode::InvalidRequest
+        | ErrorCode::InvalidInput
+        | ErrorCode::CableGeometry
+        | ErrorCode::Infeasible
+        | ErrorCode::NoEquilibrium
+        | ErrorCode::NotObservable
+        | ErrorCode::TooManySamples => StatusCode::UNPROCESSABLE_ENTITY,
+    }
+}
+
+impl IntoResponse for HttpError {
+    fn into_response(self) -> Response {
+        (status(self.0.code()), Json(self.0.body())).into_response()
+    }
+}
+
+/// Runs `f` on the blocking pool (solves that can take milliseconds stay off the async
+/// workers); a panic inside becomes an `internal` error, never a dropped connection.
+pub async fn blocking<T, F>(f: F) -> Result<T, HttpError>
+where
+    F: FnOnce() -> Result<T, ApiError> + Send + 'static,
+    T: Send + 'static,
+{
+    match tokio::task::spawn_blocking(f).await {
+        Ok(r) => r.map_err(HttpError),
+        Err(_) => Err(HttpError::new(
+            ErrorCode::Internal,
+            "the solve was interrupted",
+        )),
+    }
+}

@@ -1,0 +1,281 @@
+//! The live engine: one scenario on one clock, solved at [`ENGINE_HZ`], each frame serialised
+//! once and published to every client through a `watch` channel.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use axum::extract::ws::Utf8Bytes;
+use feedtrack_api::ops::LiveRun;
+use feedtrack_api::wire::{ClockJson, ControlJson, ServerMessage, TrajectoryJson};
+use feedtrack_api::{ApiError, ErrorCode, ErrorDetail};
+use feedtrack_solver::live::{LiveClock, wrap};
+use tokio::sync::watch;
+use tokio_util::sync::CancellationToken;
+
+use crate::serve::metrics::Metrics;
+
+/// Rate at which the engine computes frames (the most a client may ask for).
+pub const ENGINE_HZ: f64 = 60.0;
+/// Least frame rate a client may ask for.
+pub const MIN_RATE_HZ: f64 = 0.1;
+
+/// A scenario being run.
+pub struct ScenarioRun {
+    /// Its id (in frames).
+    pub id: u64,
+    /// Preset name.
+    pub preset: String,
+    /// `{"type":"scenario",…}`, serialised once.
+    pub message: Utf8Bytes,
+    trajectory: TrajectoryJson,
+    start_s: f64,
+    duration_s: f64,
+}
+
+impl ScenarioRun {
+    fn fold(&self, t: f64) -> f64 {
+        wrap(t, self.start_s, self.duration_s)
+    }
+}
+
+/// A published frame.
+pub struct Published {
+    /// The scenario it belongs to.
+    pub scenario: Arc<ScenarioRun>,
+    /// `{"type":"frame",…}`, serialised once for every client.
+    pub text: Utf8Bytes,
+}
+
+struct State {
+    scenario: Arc<ScenarioRun>,
+    clock: LiveClock,
+    next_id: u64,
+}
+
+/// The live run.
+pub struct Engine {
+    state: Mutex<State>,
+    frames: watch::Sender<Arc<Published>>,
+    /// Metrics of the server.
+    pub metrics: Arc<Metrics>,
+    token: Option<String>,
+    token_required: bool,
+    origin: Instant,
+}
+
+fn scenario_run(
+    id: u64,
+    preset: &str,
+    trajectory: Option<&TrajectoryJson>,
+) -> Result<ScenarioRun, ApiError> {
+    let run = LiveRun::new(id, preset, trajectory)?;
+    let json = run.scenario.clone();
+    let message = serde_json::to_string(&ServerMessage::Scenario(Box::new(json.clone())))
+        .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
+    Ok(ScenarioRun {
+        id,
+        preset: json.preset,
+        message: message.into(),
+        trajectory: json.trajectory,
+        start_s: run.start_s(),
+        duration_s: json.duration_s,
+    })
+}
+
+fn lock(m: &Mutex<State>) -> std::sync::MutexGuard<'_, State> {
+    // A panic while holding this lock cannot leave the state inconsistent (plain fields).
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+fn wall_ms() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs_f64() * 1e3)
+        .unwrap_or(0.0)
+}
+
+fn refuse(field: &str, message: String) -> ErrorDetail {
+    ErrorDetail::new(ErrorCode::InvalidInput, message, Some(field))
+}
+
+impl Engine {
+    /// An engine running `preset` (and `trajectory`, default the preset's) at `speed`.
+    pub fn new(
+        preset: &str,
+        trajectory: Option<&TrajectoryJson>,
+        speed: f64,
+        metrics: Arc<Metrics>,
+        token: Option<String>,
+        token_required: bool,
+    ) -> Result<Arc<Self>, ApiError> {
+        let run = Arc::new(scenario_run(1, preset, trajectory)?);
+        let clock = LiveClock::new(run.start_s, 0.0, speed);
+        let first = Arc::new(Published {
+            scenario: run.clone(),
+            text: Utf8Bytes::from_static("{}"),
+        });
+        let (frames, _) = watch::channel(first);
+        Ok(Arc::new(Self {
+            state: Mutex::new(State {
+                scenario: run,
+                clock,
+                next_id: 2,
+            }),
+            frames,
+            metrics,
+            token,
+            token_required,
+            origin: Instant::now(),
+        }))
+    }
+
+    /// Seconds on the engine's monotonic clock.
+    fn wall_s(&self) -> f64 {
+        self.origin.elapsed().as_secs_f64()
+    }
+
+    /// Computes frames at [`ENGINE_HZ`] until `shutdown`.
+    pub async fn run(self: Arc<Self>, shutdown: CancellationToken) {
+        let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / ENGINE_HZ));
+        tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+        let mut run: Option<LiveRun> = None;
+        loop {
+            tokio::select! {
+                _ = shutdown.cancelled() => return,
+                _ = tick.tick() => {}
+            }
+            let (scenario, t, speed, paused) = {
+                let st = lock(&self.state);
+                let t = st.scenario.fold(st.clock.now(self.wall_s()));
+                (st.scenario.clone(), t, st.clock.speed, st.clock.paused)
+            };
+            if run.as_ref().map(|r| r.scenario.scenario_id) != Some(scenario.id) {
+                match LiveRun::new(scenario.id, &scenario.preset, Some(&scenario.trajectory)) {
+                    Ok(r) => run = Some(r),
+                    Err(_) => continue,
+                }
+            }
+            let Some(r) = run.as_mut() else {
+                continue;
+            };
+            let started = Instant::now();
+            let frame = r.frame(t, wall_ms(), speed, paused);
+            self.metrics
+                .observe_solve("live", started.elapsed().as_secs_f64());
+            let Ok(text) = serde_json::to_string(&ServerMessage::Frame(frame)) else {
+                continue;
+            };
+            self.frames.send_replace(Arc::new(Published {
+                scenario,
+                text: text.into(),
+            }));
+        }
+    }
+
+    fn clock_json(&self, st: &State, rate_hz: f64) -> ClockJson {
+        ClockJson {
+            t_s: st.scenario.fold(st.clock.now(self.wall_s())),
+            speed: st.clock.speed,
+            paused: st.clock.paused,
+            scenario_id: st.scenario.id,
+            rate_hz,
+        }
+    }
+
+    /// True when `token` allows changes.
+    pub fn token_ok(&self, token: Option<&str>) -> bool {
+        !self.token_required || matches!((&self.token, token), (Some(a), Some(b)) if a == b)
+    }
+
+    /// Applies a control message (the connection's own authorisation in `authorized`).
+    pub fn apply(
+        &self,
+        msg: &ControlJson,
+        authorized: bool,
+        rate_hz: &AtomicU64,
+    ) -> Result<ClockJson, ErrorDetail> {
+        if !matches!(msg, ControlJson::Subscribe { .. })
+            && !authorized
+            && !self.token_ok(msg.token())
+        {
+            return Err(ErrorDetail::new(
+                ErrorCode::Unauthorized,
+                if self.token.is_some() {
+                    "changing the live run needs the server's token (Authorization: Bearer …, \
+                     ?token=… on the socket URL, or \"token\" in the message)"
+                } else {
+                    "changing the live run is disabled on this server: it listens beyond \
+                     loopback and no FEEDTRACK_TOKEN is configured"
+                },
+                Some("token"),
+            ));
+        }
+        let wall = self.wall_s();
+        let mut st = lock(&self.state);
+        let run = st.scenario.clone();
+        match msg {
+            ControlJson::Pause { .. } => st.clock.set_paused(true, wall, |t| run.fold(t)),
+            ControlJson::Resume { .. } => st.clock.set_paused(false, wall, |t| run.fold(t)),
+            ControlJson::Speed { factor, .. } => {
+                if !(factor.is_finite() && *factor >= 1e-3 && *factor <= 1e5) {
+                    return Err(refuse(
+                        "factor",
+                        format!("factor must be in [0.001, 100000], got {factor}"),
+                    ));
+                }
+                st.clock.set_speed(*factor, wall, |t| run.fold(t));
+            }
+            ControlJson::Seek { t_s, .. } => {
+                let (a, b) = (run.start_s, run.start_s + run.duration_s);
+                if !(t_s.is_finite() && *t_s >= a && *t_s <= b) {
+                    return Err(refuse(
+                        "t_s",
+                        format!("t_s must be within the trajectory, [{a}, {b}] s; got {t_s}"),
+                    ));
+                }
+                st.clock.seek(*t_s, wall);
+            }
+            ControlJson::Subscribe { rate_hz: r } => {
+                if !(r.is_finite() && *r >= MIN_RATE_HZ && *r <= ENGINE_HZ) {
+                    return Err(refuse(
+                        "rate_hz",
+                        format!("rate_hz must be in [{MIN_RATE_HZ}, {ENGINE_HZ}], got {r}"),
+                    ));
+                }
+                rate_hz.store(r.to_bits(), Ordering::Relaxed);
+            }
+            ControlJson::Scenario {
+                preset, trajectory, ..
+            } => {
+                let id = st.next_id;
+                let new = scenario_run(id, preset, trajectory.as_ref()).map_err(|e| {
+                    let mut d = e.body().error;
+                    if let Some(f) = d.field.take() {
+                        d.field = Some(if f.starts_with("trajectory") || f == "preset" {
+                            f
+                        } else {
+                            format!("trajectory.{f}")
+                        });
+                    }
+                    d
+                })?;
+                st.next_id += 1;
+                st.clock.seek(new.start_s, wall);
+                st.scenario = Arc::new(new);
+            }
+        }
+        Ok(self.clock_json(&st, f64::from_bits(rate_hz.load(Ordering::Relaxed))))
+    }
+
+    /// The latest frame's channel.
+    pub fn subscribe(&self) -> watch::Receiver<Arc<Published>> {
+        self.frames.subscribe()
+    }
+
+    /// The current scenario's preset and id.
+    pub fn scenario_info(&self) -> (String, u64) {
+        let st = lock(&self.state);
+        (st.scenario.preset.clone(), st.scenario.id)
+    }
+}

@@ -1,0 +1,71 @@
+//! The live run and its WebSocket stream (`GET /api/v1/live`).
+//!
+//! One [`Engine`] ([`engine`]) runs the scenario on a clock with a speed factor and solves it at
+//! 60 Hz; each frame is serialised once and published through a `tokio::sync::watch` channel
+//! ("latest value wins"). Every client ([`client`]) has a reader task for its control messages
+//! and a writer loop that sends the latest frame at the client's rate, so a slow client skips
+//! frames and never holds up the others or grows memory; a client that stops reading is
+//! dropped. Message shapes: `feedtrack_api::wire::{ServerMessage, ControlJson}`, documented in
+//! `docs/live.md`.
+
+pub mod client;
+pub mod engine;
+
+use std::collections::HashMap;
+
+use axum::extract::ws::rejection::WebSocketUpgradeRejection;
+use axum::extract::{Query, State, WebSocketUpgrade};
+use axum::http::{HeaderMap, header};
+use axum::response::{IntoResponse, Response};
+use feedtrack_api::{ErrorBody, ErrorCode};
+
+pub use engine::Engine;
+
+use super::AppState;
+use super::error::HttpError;
+
+/// Most bytes of one control message.
+pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
+
+#[utoipa::path(get, path = "/live", tag = "live",
+    params(("token" = Option<String>, Query, description = "The server's token, for changing the live run")),
+    responses((status = 101, description = "Switching to the WebSocket protocol: frames of the live \
+                run (ServerMessage) out, control messages (ControlJson) in; see docs/live.md"),
+              (status = 426, description = "Not a WebSocket upgrade request", body = ErrorBody)))]
+pub async fn socket(
+    State(app): State<AppState>,
+    headers: HeaderMap,
+    Query(query): Query<HashMap<String, String>>,
+    ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
+) -> Response {
+    let ws = match ws {
+        Ok(ws) => ws,
+        Err(r) => {
+            return HttpError::new(
+                ErrorCode::UpgradeRequired,
+                format!(
+                    "{} (this is the live stream: connect with a WebSocket)",
+                    r.body_text()
+                ),
+            )
+            .into_response();
+        }
+    };
+    let bearer = headers
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "));
+    let token = bearer.or(query.get("token").map(String::as_str));
+    let authorized = app.live.token_ok(token);
+    let (engine, shutdown, tracker) = (app.live.clone(), app.shutdown.clone(), app.tracker.clone());
+    ws.read_buffer_size(4096)
+        .write_buffer_size(0)
+        .max_message_size(MAX_MESSAGE_BYTES)
+        .on_upgrade(move |socket| {
+            let t2 = tracker.clone();
+            async move {
+                t2.track_future(client::serve(socket, engine, authorized, shutdown, tracker))
+                    .await
+            }
+        })
+}

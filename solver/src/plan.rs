@@ -1,0 +1,436 @@
+//! Observation plans: each observation's track, a slew to the next source between them, and a
+//! feasibility report per item.
+//!
+//! A slew goes in a straight line from where the previous track ended to where the next one
+//! starts, rest to rest, with a trapezoidal speed profile ([`trapezoid`]) within
+//! [`SlewLimits`]; the orientation is interpolated by slerp with the same law. Each item is
+//! solved sample by sample ([`TrajectoryRun`]) and summarised: time with the source beyond the
+//! zenith limit, per cable the tension range and the largest winch speed, and the first time
+//! each limit is broken ([`Warning`]).
+
+use crate::error::{Result, SolverError, positive};
+use crate::sky::Utc;
+use crate::solution::LimitKind;
+use crate::system::{Pose, System};
+use crate::trajectory::{Sample, TimedPose, Trajectory, TrajectoryRun};
+
+/// Limits of the cabin's motion on a slew.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlewLimits {
+    /// Largest speed, m/s.
+    pub max_speed_m_s: f64,
+    /// Largest acceleration, m/s².
+    pub max_acceleration_m_s2: f64,
+}
+
+impl SlewLimits {
+    /// Duration of a rest-to-rest slew over `distance_m`, s.
+    pub fn duration_s(&self, distance_m: f64) -> f64 {
+        let (v, a) = (self.max_speed_m_s, self.max_acceleration_m_s2);
+        if distance_m <= v * v / a {
+            2.0 * (distance_m / a).sqrt()
+        } else {
+            distance_m / v + v / a
+        }
+    }
+
+    /// The sampling step of a slew: fine enough to resolve the acceleration phases.
+    pub fn step_s(&self, plan_step_s: f64) -> f64 {
+        plan_step_s
+            .min(0.25 * self.max_speed_m_s / self.max_acceleration_m_s2)
+            .max(1e-3)
+    }
+}
+
+/// Most samples one slew is cut into.
+pub const MAX_SLEW_SAMPLES: usize = 20_000;
+
+/// Number of sample intervals of a slew of `duration_s` (between 2 and [`MAX_SLEW_SAMPLES`]).
+pub fn slew_intervals(duration_s: f64, step_s: f64) -> usize {
+    let n = (duration_s / step_s).ceil();
+    if n.is_finite() {
+        (n as usize).clamp(2, MAX_SLEW_SAMPLES)
+    } else {
+        MAX_SLEW_SAMPLES
+    }
+}
+
+/// One observation: a name and its track (a [`Trajectory::Track`]).
+#[derive(Debug, Clone)]
+pub struct Observation {
+    /// Name for display.
+    pub name: String,
+    /// The track (its start is the observation's start).
+    pub track: Trajectory,
+    /// Duration, s.
+    pub duration_s: f64,
+}
+
+/// Options of a plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanOptions {
+    /// Sampling step of the tracks, s (slews: see [`SlewLimits::step_s`]).
+    pub step_s: f64,
+    /// Slew limits.
+    pub slew: SlewLimits,
+    /// Largest allowed winch speed `|dL0/dt|`, m/s.
+    pub max_winch_speed_m_s: f64,
+    /// Keep every solved sample in the items.
+    pub keep_samples: bool,
+}
+
+/// What an item is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ItemKind {
+    /// Tracking a source.
+    Observation,
+    /// Moving between two observations.
+    Slew,
+}
+
+/// What a warning is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WarningKind {
+    /// The source is beyond the zenith limit.
+    NotObservable,
+    /// A cable's tension is below its minimum.
+    TensionMin,
+    /// A cable's tension is above its maximum.
+    TensionMax,
+    /// A winch would have to run faster than allowed.
+    WinchSpeed,
+    /// No equilibrium with every cable in tension.
+    Infeasible,
+    /// The slew does not fit in the gap between the observations.
+    NoTime,
+}
+
+/// A limit broken in an item, at its first time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Warning {
+    /// What.
+    pub kind: WarningKind,
+    /// First time, s from the item's start.
+    pub t_s: f64,
+    /// The same as UTC.
+    pub utc: Utc,
+    /// The cable to blame (0-based), if one.
+    pub cable: Option<usize>,
+    /// In words.
+    pub message: String,
+}
+
+/// Per-cable summary of an item.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CableSummary {
+    /// Smallest tension along the cable (its ends), N (0 when nothing was solved).
+    pub tension_min_n: f64,
+    /// Largest tension, N.
+    pub tension_max_n: f64,
+    /// Its configured limits, N.
+    pub tension_limits_n: Option<(f64, f64)>,
+    /// Largest `|dL0/dt|`, m/s.
+    pub max_length_rate_m_s: f64,
+}
+
+/// One observation or slew.
+#[derive(Debug, Clone)]
+pub struct PlanItem {
+    /// Observation or slew.
+    pub kind: ItemKind,
+    /// Observation index; for a slew, the observation it leads to.
+    pub index: usize,
+    /// Name (a slew: "slew to …").
+    pub name: String,
+    /// Start.
+    pub start: Utc,
+    /// Duration, s.
+    pub duration_s: f64,
+    /// Samples solved.
+    pub sample_count: usize,
+    /// Time with the source beyond the zenith limit, s.
+    pub time_above_zenith_limit_s: f64,
+    /// Per cable.
+    pub cables: Vec<CableSummary>,
+    /// Largest winch speed of any cable, m/s.
+    pub max_winch_speed_m_s: f64,
+    /// Limits broken, each at its first time.
+    pub warnings: Vec<Warning>,
+    /// The samples (with [`PlanOptions::keep_samples`]).
+    pub samples: Vec<Sample>,
+}
+
+impl PlanItem {
+    /// No warning.
+    pub fn ok(&self) -> bool {
+        self.warnings.is_empty()
+    }
+}
+
+/// Distance covered at `t` by a rest-to-rest trapezoidal profile over `d` (speed ≤ `v`,
+/// acceleration ≤ `a`).
+pub fn trapezoid(t: f64, d: f64, v: f64, a: f64) -> f64 {
+    if d <= v * v / a {
+        let th = (d / a).sqrt();
+        if t <= th {
+            0.5 * a * t * t
+        } else {
+            d - 0.5 * a * (2.0 * th - t).max(0.0).powi(2)
+        }
+    } else {
+        let ta = v / a;
+        let tc = d / v - ta;
+        if t <= ta {
+            0.5 * a * t * t
+        } else if t <= ta + tc {
+            0.5 * a * ta * ta + v * (t - ta)
+        } else {
+            let tt = (2.0 * ta + tc - t).max(0.0);
+            d - 0.5 * a * tt * tt
+        }
+    }
+}
+
+/// Checks the options (field names as in the wire request).
+pub fn check_options(o: &PlanOptions) -> Result<()> {
+    positive("step_s", o.step_s)?;
+    positive("slew.max_speed_m_s", o.slew.max_speed_m_s)?;
+    positive("slew.max_acceleration_m_s2", o.slew.max_acceleration_m_s2)?;
+    positive("max_winch_speed_m_s", o.max_winch_speed_m_s)?;
+    Ok(())
+}
+
+/// The slew from `from` to `to` as timed poses (rest to rest), and its duration.
+pub fn slew_poses(
+    from: &Pose,
+    to: &Pose,
+    slew: &SlewLimits,
+    plan_step_s: f64,
+) -> (Vec<TimedPose>, f64) {
+    let d = (to.position_m - from.position_m).norm();
+    let dur = slew.duration_s(d);
+    let n = slew_intervals(dur, slew.step_s(plan_step_s));
+    let (v, a) = (slew.max_speed_m_s, slew.max_acceleration_m_s2);
+    let poses = (0..=n)
+        .map(|j| {
+            let time = dur * j as f64 / n as f64;
+            let frac = if d > 0.0 {
+                trapezoid(time, d, v, a) / d
+            } else {
+                1.0
+            };
+            TimedPose {
+                t_s: time,
+                pose: Pose {
+                    position_m: from.position_m + (to.position_m - from.position_m) * frac,
+                    orientation: from.orientation.slerp(&to.orientation, frac),
+                },
+            }
+        })
+        .collect();
+    (poses, dur)
+}
+
+/// Solves and summarises the plan. Observations must be tracks; errors name
+/// `observations[k]` fields.
+pub fn plan(
+    system: &System,
+    observations: &[Observation],
+    opts: &PlanOptions,
+) -> Result<Vec<PlanItem>> {
+    check_options(opts)?;
+    if observations.is_empty() {
+        return Err(SolverError::invalid(
+            "observations",
+            "give at least one observation",
+        ));
+    }
+    let mut items = Vec::new();
+    let mut last_end: Option<(Utc, Pose)> = None;
+    for (k, o) in observations.iter().enumerate() {
+        let Trajectory::Track { start, .. } = &o.track else {
+            return Err(SolverError::invalid(
+                format!("observations[{k}]"),
+                "an observation is a track of a source",
+            ));
+        };
+        let (_, first_pose, _) = o.track.sample(0);
+        if let Some((end_utc, end_pose)) = last_end.take() {
+            let gap = start.seconds_since(&end_utc);
+            let (poses, dur) = slew_poses(&end_pose, &first_pose, &opts.slew, opts.step_s);
+            let n = poses.len().saturating_sub(1).max(1);
+            let samples: Vec<Sample> =
+                match TrajectoryRun::new(system.clone(), Trajectory::Samples { samples: poses }) {
+                    Ok(run) => run.collect(),
+                    Err(_) => vec![],
+                };
+            let mut item = summarise(
+                ItemKind::Slew,
+                k,
+                format!("slew to {}", o.name),
+                end_utc,
+                dur,
+                system,
+                samples,
+                opts,
+                dur / n as f64,
+            );
+            if dur > gap {
+                let d = (first_pose.position_m - end_pose.position_m).norm();
+                item.warnings.push(Warning {
+                    kind: WarningKind::NoTime,
+                    t_s: gap.max(0.0),
+                    utc: end_utc.plus_seconds(gap.max(0.0)),
+                    cable: None,
+                    message: format!(
+                        "the slew of {d:.1} m needs {dur:.0} s within the limits; the gap is {gap:.0} s"
+                    ),
+                });
+            }
+            items.push(item);
+        }
+        let samples: Vec<Sample> = TrajectoryRun::new(system.clone(), o.track.clone())?.collect();
+        let end = samples
+            .iter()
+            .rev()
+            .find(|s| s.result.is_ok())
+            .map(|s| s.pose.clone())
+            .unwrap_or_else(|| first_pose.clone());
+        last_end = Some((start.plus_seconds(o.duration_s), end));
+        items.push(summarise(
+            ItemKind::Observation,
+            k,
+            o.name.clone(),
+            *start,
+            o.duration_s,
+            system,
+            samples,
+            opts,
+            opts.step_s,
+        ));
+    }
+    Ok(items)
+}
+
+/// Summarises the solved samples of one item.
+#[allow(clippy::too_many_arguments)]
+fn summarise(
+    kind: ItemKind,
+    index: usize,
+    name: String,
+    start: Utc,
+    duration_s: f64,
+    system: &System,
+    samples: Vec<Sample>,
+    opts: &PlanOptions,
+    step_s: f64,
+) -> PlanItem {
+    let max_winch = opts.max_winch_speed_m_s;
+    let mut cables: Vec<CableSummary> = system
+        .cables
+        .iter()
+        .map(|c| CableSummary {
+            tension_min_n: f64::INFINITY,
+            tension_max_n: 0.0,
+            tension_limits_n: c.tension_limits_n,
+            max_length_rate_m_s: 0.0,
+        })
+        .collect();
+    let mut warnings: Vec<Warning> = Vec::new();
+    let mut warn = |kind: WarningKind, t: f64, cable: Option<usize>, message: String| {
+        if !warnings.iter().any(|w| w.kind == kind && w.cable == cable) {
+            warnings.push(Warning {
+                kind,
+                t_s: t,
+                utc: start.plus_seconds(t),
+                cable,
+                message,
+            });
+        }
+    };
+    let mut above = 0.0;
+    let t0 = samples.first().map_or(0.0, |s| s.t_s);
+    for s in &samples {
+        let t = s.t_s - t0;
+        match &s.result {
+            Ok(sol) => {
+                for c in &sol.cables {
+                    let pc = &mut cables[c.index];
+                    let tmin = c.cable.tension_body_n().min(c.cable.tension_anchor_n());
+                    pc.tension_min_n = pc.tension_min_n.min(tmin);
+                    pc.tension_max_n = pc.tension_max_n.max(c.cable.tension_max_n());
+                    if let Some(r) = s.length_rates_m_s.as_ref().map(|r| r[c.index]) {
+                        pc.max_length_rate_m_s = pc.max_length_rate_m_s.max(r.abs());
+                        if r.abs() > max_winch {
+                            warn(
+                                WarningKind::WinchSpeed,
+                                t,
+                                Some(c.index),
+                                format!(
+                                    "cable {} winch speed {:.4} m/s exceeds {max_winch} m/s",
+                                    c.index + 1,
+                                    r.abs()
+                                ),
+                            );
+                        }
+                    }
+                }
+                for v in &sol.violations {
+                    let kind = match v.limit {
+                        LimitKind::Min => WarningKind::TensionMin,
+                        LimitKind::Max => WarningKind::TensionMax,
+                    };
+                    warn(
+                        kind,
+                        t,
+                        Some(v.cable),
+                        format!(
+                            "cable {} tension {:.0} N beyond its {} limit {:.0} N",
+                            v.cable + 1,
+                            v.tension_n,
+                            v.limit.as_str(),
+                            v.limit_n
+                        ),
+                    );
+                }
+            }
+            Err(SolverError::NotObservable {
+                zenith_deg,
+                limit_deg,
+            }) => {
+                above += step_s;
+                warn(
+                    WarningKind::NotObservable,
+                    t,
+                    None,
+                    format!(
+                        "the source is {zenith_deg:.2}° from the zenith, beyond the {limit_deg}° limit"
+                    ),
+                );
+            }
+            Err(e) => warn(WarningKind::Infeasible, t, None, e.to_string()),
+        }
+    }
+    for c in &mut cables {
+        if !c.tension_min_n.is_finite() {
+            c.tension_min_n = 0.0;
+        }
+    }
+    let max_winch_seen = cables
+        .iter()
+        .map(|c| c.max_length_rate_m_s)
+        .fold(0.0, f64::max);
+    PlanItem {
+        kind,
+        index,
+        name,
+        start,
+        duration_s,
+        sample_count: samples.len(),
+        time_above_zenith_limit_s: above,
+        cables,
+        max_winch_speed_m_s: max_winch_seen,
+        warnings,
+        samples: if opts.keep_samples { samples } else { vec![] },
+    }
+}

@@ -1,0 +1,116 @@
+// feedtrack viewer page, the entry point: loads the wasm module (pkg/feedtrack_web.js, built by
+// `cargo xtask dist`: the physics and the drawing), picks the mode (live or offline) and the
+// backend, wires the modules together and runs the frame loop.
+//
+//   transport.js  the data source: live WebSocket or the solver in this page, one interface
+//   viewer.js     the wgpu canvas, camera input, legend
+//   readouts.js   status line, pose panel, cable table
+//   controls.js   the header's controls
+//   plots.js      uPlot time plots
+//   plan.js       observation plan and its timeline
+//   export.js     PNG screenshot and CSV download
+//   state.js      window.feedtrack, what the page shows (read by the browser tests)
+import init, { presets_json, run_bench } from '../pkg/feedtrack_web.js';
+import { params, state } from './state.js';
+import { probeLive, createTransport } from './transport.js';
+import { View } from './viewer.js';
+import * as readouts from './readouts.js';
+import * as controls from './controls.js';
+import { resetPlots, pushPlot, drawPlots } from './plots.js';
+import { setupPlan } from './plan.js';
+import { setupExport, record, clearHistory, afterRender } from './export.js';
+
+const { setError } = readouts;
+
+// The solver bench in this page (same cases as `feedtrack bench`), for tests and the Bench button.
+state.runBench = (name, seconds) => JSON.parse(run_bench(name, seconds));
+
+window.addEventListener('error', (e) => setError(e.message || e.error));
+window.addEventListener('unhandledrejection', (e) => setError(e.reason && (e.reason.message || e.reason)));
+
+let view = null;               // View: the canvas and the wasm Viewer
+let transport = null;          // live or offline, see transport.js
+let lastDom = 0;
+
+function onScenario(text) {
+  view.viewer.set_scenario(text);
+  const m = JSON.parse(text);
+  state.scenario = m;
+  view.showLegend(m);
+  controls.showScenario(m);
+  readouts.showAssumptions(m);
+  resetPlots(m.system.cables.length);
+  clearHistory();
+  readouts.buildTable(m.system.cables.length);
+}
+
+const mean = (m, x) => (m ? 0.95 * m + 0.05 * x : x);
+
+function loop() {
+  try {
+    const viewer = view.viewer;
+    const next = transport.nextFrame();
+    let frameMs = 0;
+    if (next && next.text && viewer.set_frame(next.text)) {
+      frameMs = next.solveMs + viewer.set_frame_ms();
+      const f = JSON.parse(next.text);
+      const fresh = !state.frame || f.t_s !== state.frame.t_s || f.seq !== state.frame.seq;
+      state.frame = f;
+      state.t_s = f.t_s;
+      state.paused = f.paused;
+      state.speed = f.speed;
+      if (fresh) {
+        pushPlot(f);
+        record(f);
+      }
+    }
+    const drawMs = viewer.render();
+    afterRender(view.canvas);
+    if (state.frames === 0 && state.frame) state.first_frame_ms = performance.now();  // since navigation start
+    if (state.frame) state.frames++;
+    if (frameMs > 0) state.frame_cpu_ms = mean(state.frame_cpu_ms, frameMs);
+    state.draw_cpu_ms = mean(state.draw_cpu_ms, drawMs);
+    readouts.showFrameCount();
+    const gpu = viewer.gpu_error();
+    if (gpu) setError(gpu);
+    const now = performance.now();
+    if (state.frame && now - lastDom > 200) {
+      lastDom = now;
+      readouts.showFrame(state.frame);
+      controls.showFrame(state.frame, transport.startS());
+      drawPlots();
+      readouts.showStatus();
+    }
+  } catch (e) {
+    setError(e && (e.message || e));
+  }
+  requestAnimationFrame(loop);
+}
+
+async function main() {
+  try {
+    await init();
+    const forced = params.get('mode');
+    state.mode = forced === 'live' || forced === 'offline' ? forced : ((await probeLive()) ? 'live' : 'offline');
+    const pref = { webgl: 'webgl', webgl2: 'webgl', webgpu: 'webgpu' }[params.get('backend')] || 'auto';
+    view = await View.create(pref);
+    state.backend = view.viewer.backend();
+    readouts.showSetup();
+    view.showLegendBar();
+    view.setupInput();
+    transport = createTransport(state.mode, {
+      onScenario,
+      onStatus: readouts.setConn,
+      onServerError: (message) => readouts.note('server: ' + message),
+    }, { token: params.get('token'), preset: params.get('preset') || 'fast-like' });
+    controls.setupControls(JSON.parse(presets_json()), transport);
+    setupPlan(transport);
+    setupExport();
+    transport.start();
+    requestAnimationFrame(loop);
+  } catch (e) {
+    setError(e && (e.message || e));
+  }
+}
+
+main();
