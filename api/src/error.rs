@@ -23,6 +23,9 @@ pub enum ErrorCode {
     NoEquilibrium,
     /// The source is beyond the zenith limit.
     NotObservable,
+    /// The answer would hold a number beyond floating point (the inputs are outside the
+    /// range the solver can represent).
+    NotFinite,
     /// No such preset, path or file.
     NotFound,
     /// More samples than the limit.
@@ -58,6 +61,7 @@ impl ErrorCode {
             ErrorCode::Infeasible => "infeasible",
             ErrorCode::NoEquilibrium => "no_equilibrium",
             ErrorCode::NotObservable => "not_observable",
+            ErrorCode::NotFinite => "not_finite",
             ErrorCode::NotFound => "not_found",
             ErrorCode::TooManySamples => "too_many_samples",
             ErrorCode::PayloadTooLarge => "payload_too_large",
@@ -125,6 +129,21 @@ pub enum ApiError {
         /// The field to blame, if one.
         field: Option<String>,
     },
+}
+
+/// `answer`, unless it holds a non-finite number: then a `not_finite` error naming the
+/// answer's field.
+pub fn finite<T: Serialize>(answer: T) -> Result<T, ApiError> {
+    match crate::finite::first_non_finite(&answer) {
+        None => Ok(answer),
+        Some(path) => Err(ApiError::new(
+            ErrorCode::NotFinite,
+            format!(
+                "the answer's {path} would not be a finite number: the inputs are beyond what \
+                 the solver can represent (check their magnitudes)"
+            ),
+        )),
+    }
 }
 
 impl ApiError {

@@ -19,6 +19,7 @@
 
 pub mod encode;
 pub mod error;
+pub mod finite;
 pub mod ops;
 pub mod parse;
 pub mod wire;

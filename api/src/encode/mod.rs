@@ -152,7 +152,16 @@ pub fn csv_rows(s: &SampleJson, out: &mut Vec<u8>) {
                 .collect(),
         ),
         SampleBody::Failed { pose_requested, .. } => {
-            let p = pose_requested.position_m;
+            let p = pose_requested
+                .as_ref()
+                .map_or([f64::NAN; 3], |p| p.position_m)
+                .map(|x| {
+                    if x.is_finite() {
+                        x.to_string()
+                    } else {
+                        String::new()
+                    }
+                });
             let _ = writeln!(
                 out,
                 "{},{},,{},{},{},,,,,,,",

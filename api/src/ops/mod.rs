@@ -12,7 +12,7 @@ pub use trajectory::{TrajectoryStream, trajectory, trajectory_stream};
 use feedtrack_solver::cable::{CableParams, solve_from_horizontal_tension, solve_from_length};
 use feedtrack_solver::{ForwardSolver, InverseSolver, SolverError, System, presets};
 
-use crate::error::ApiError;
+use crate::error::{ApiError, finite};
 use crate::parse::prefixed;
 use crate::wire::system::weight;
 use crate::wire::{
@@ -65,9 +65,7 @@ pub(crate) fn check_curve_points(n: usize, cables: usize) -> Result<(), ApiError
 /// `POST /cable`.
 pub fn cable(req: &CableRequest) -> Result<CableAnswer, ApiError> {
     check_curve_points(req.curve_points, 1)?;
-    if req.linear_density_kg_per_m.is_some()
-        && !(req.gravity_m_s2.is_finite() && req.gravity_m_s2 > 0.0)
-    {
+    if !(req.gravity_m_s2.is_finite() && req.gravity_m_s2 > 0.0) {
         return Err(SolverError::invalid(
             "gravity_m_s2",
             format!("must be > 0, got {}", req.gravity_m_s2),
@@ -99,7 +97,7 @@ pub fn cable(req: &CableRequest) -> Result<CableAnswer, ApiError> {
             .into());
         }
     };
-    Ok(CableAnswer::from_solution(&sol, req.curve_points))
+    finite(CableAnswer::from_solution(&sol, req.curve_points))
 }
 
 /// `POST /inverse`.
@@ -111,7 +109,7 @@ pub fn inverse(req: &InverseRequest) -> Result<SolveAnswer, ApiError> {
     let assumptions = sys.assumptions.clone();
     let mut solver = InverseSolver::new(sys).map_err(|e| prefixed(e, "system."))?;
     let sol = solver.solve(&pose, &motion)?;
-    Ok(SolveAnswer {
+    finite(SolveAnswer {
         solution: SolutionJson::from_solution(&sol, req.curve_points, None),
         assumptions,
     })
@@ -130,7 +128,7 @@ pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
     let sol = solver
         .solve(&req.unstretched_lengths_m, init.as_ref())
         .map_err(|e| prefixed(e, ""))?;
-    Ok(SolveAnswer {
+    finite(SolveAnswer {
         solution: SolutionJson::from_solution(&sol, req.curve_points, None),
         assumptions,
     })
@@ -197,7 +195,7 @@ pub fn workspace(
             error: q.error.as_ref().map(|e| e.to_string()),
         })
         .collect();
-    Ok(WorkspaceJson {
+    finite(WorkspaceJson {
         preset: p.system.name.clone(),
         azimuth_step_deg: w.azimuth_step_deg,
         zenith_step_deg: w.zenith_step_deg,

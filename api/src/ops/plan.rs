@@ -143,7 +143,7 @@ pub fn plan(req: &PlanRequest) -> Result<PlanAnswer, ApiError> {
             samples: it
                 .samples
                 .iter()
-                .map(|s| SampleJson::from_sample(s, Detail::Compact, 0))
+                .map(|s| SampleJson::from_sample_finite(s, Detail::Compact, 0))
                 .collect(),
         })
         .collect();
@@ -152,7 +152,7 @@ pub fn plan(req: &PlanRequest) -> Result<PlanAnswer, ApiError> {
         "slew limits {} m/s and {} m/s², winch speed limit {} m/s (defaults assumed unless given)",
         req.slew.max_speed_m_s, req.slew.max_acceleration_m_s2, req.max_winch_speed_m_s
     ));
-    Ok(PlanAnswer {
+    crate::error::finite(PlanAnswer {
         items_with_warnings: items.iter().filter(|i| !i.ok).count(),
         items,
         slew: req.slew,

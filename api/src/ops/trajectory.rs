@@ -37,7 +37,11 @@ impl Iterator for TrajectoryStream {
     fn next(&mut self) -> Option<SampleJson> {
         let s = self.run.next()?;
         self.summary.add(&s);
-        Some(SampleJson::from_sample(&s, self.detail, self.curve_points))
+        Some(SampleJson::from_sample_finite(
+            &s,
+            self.detail,
+            self.curve_points,
+        ))
     }
 }
 

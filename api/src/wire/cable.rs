@@ -35,29 +35,38 @@ impl From<LowestLocation> for Location {
 #[serde(deny_unknown_fields)]
 pub struct CableRequest {
     /// Horizontal distance from the body attachment to the anchor, m.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub span_m: f64,
     /// Height of the anchor above the attachment (negative: below), m.
     pub rise_m: f64,
     /// Weight per unstretched metre, N/m (or `linear_density_kg_per_m`).
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub weight_n_per_m: Option<f64>,
     /// Mass per unstretched metre, kg/m.
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub linear_density_kg_per_m: Option<f64>,
     /// Gravity for `linear_density_kg_per_m`, m/s² (default 9.80665).
     #[serde(default = "standard_gravity")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub gravity_m_s2: f64,
     /// Axial stiffness, N; absent = inextensible.
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub ea_n: Option<f64>,
     /// Unstretched length, m (give this or `horizontal_tension_n`).
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub unstretched_length_m: Option<f64>,
     /// Horizontal tension, N.
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub horizontal_tension_n: Option<f64>,
     /// Points of the curve to return (0 = none; at most 1000).
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(maximum = 1000))]
+    #[serde(deserialize_with = "super::count")]
     pub curve_points: usize,
 }
 

@@ -28,3 +28,18 @@ pub use solution::{
 };
 pub use system::{BodyJson, CableSpecJson, InertiaJson, ReflectorJson, SiteJson, SystemJson};
 pub use trajectory::{Detail, SourceJson, TimedPoseJson, TrajectoryJson, TrajectoryRequest};
+
+/// A count: a JSON integer, or a number with an integral value (`476.0` is an integer in JSON
+/// Schema's sense), at least 0 and at most 2³².
+pub(crate) fn count<'de, D: serde::Deserializer<'de>>(d: D) -> Result<usize, D::Error> {
+    use serde::Deserialize;
+    use serde::de::Error;
+    let x = f64::deserialize(d)?;
+    if x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x <= 4_294_967_296.0 {
+        Ok(x as usize)
+    } else {
+        Err(D::Error::custom(format!(
+            "expected a whole number ≥ 0, got {x}"
+        )))
+    }
+}

@@ -82,6 +82,7 @@ pub struct ObservationJson {
     /// Start, UTC.
     pub start_utc: String,
     /// Duration, s.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub duration_s: f64,
 }
 
@@ -93,9 +94,11 @@ pub struct ObservationJson {
 pub struct SlewJson {
     /// Largest cabin speed, m/s (default 0.4, assumed).
     #[serde(default = "default_slew_speed")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub max_speed_m_s: f64,
     /// Largest cabin acceleration, m/s² (default 0.01, assumed).
     #[serde(default = "default_slew_acc")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub max_acceleration_m_s2: f64,
 }
 
@@ -123,15 +126,18 @@ pub struct PlanRequest {
     /// Preset with a site and a reflector (`fast-like`).
     pub preset: String,
     /// The observations, in time order.
+    #[cfg_attr(feature = "openapi", schema(min_items = 1))]
     pub observations: Vec<ObservationJson>,
     /// Sampling step of tracks and slews, s (default 10).
     #[serde(default = "default_plan_step")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub step_s: f64,
     /// Slew limits.
     #[serde(default)]
     pub slew: SlewJson,
     /// Largest allowed winch speed `|dL0/dt|`, m/s (default 0.5, assumed).
     #[serde(default = "default_winch")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub max_winch_speed_m_s: f64,
     /// Include every sample of every track and slew (compact form).
     #[serde(default)]

@@ -24,6 +24,7 @@ pub(crate) fn finite(field: &str, value: f64) -> Result<f64, SolverError> {
 #[serde(deny_unknown_fields)]
 pub struct PoseJson {
     /// Centre of mass in the world, m.
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub position_m: [f64; 3],
     /// Orientation (default identity; irrelevant for a point mass).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -37,9 +38,11 @@ pub struct PoseJson {
 pub struct OrientationJson {
     /// Unit quaternion `[w, x, y, z]` (the paper's Euler parameters θ0…θ3).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(min_items = 4, max_items = 4))]
     pub quaternion_wxyz: Option<[f64; 4]>,
     /// Rotation axis (any length > 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub axis: Option<[f64; 3]>,
     /// Rotation angle about `axis`, deg.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -157,15 +160,19 @@ impl OrientationJson {
 pub struct MotionJson {
     /// Velocity of the centre of mass, m/s.
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub velocity_m_s: [f64; 3],
     /// Acceleration of the centre of mass, m/s².
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub acceleration_m_s2: [f64; 3],
     /// Angular velocity (world frame), rad/s.
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub angular_velocity_rad_s: [f64; 3],
     /// Angular acceleration (world frame), rad/s².
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub angular_acceleration_rad_s2: [f64; 3],
 }
 

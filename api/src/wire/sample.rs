@@ -67,8 +67,9 @@ pub enum SampleBody {
     Full(SolutionJson),
     /// No solution at this sample.
     Failed {
-        /// The pose asked for.
-        pose_requested: PoseJson,
+        /// The pose asked for (absent when it is not a finite pose).
+        #[serde(skip_serializing_if = "Option::is_none")]
+        pose_requested: Option<PoseJson>,
         /// Why there is no solution.
         error: ErrorDetail,
     },
@@ -117,8 +118,26 @@ impl SampleJson {
                 sky,
                 status: Status::of(&s.result),
                 body: SampleBody::Failed {
-                    pose_requested: PoseJson::from_pose(&s.pose),
+                    pose_requested: finite_pose(&s.pose),
                     error: ApiError::Solver(e.clone()).body().error,
+                },
+            },
+        }
+    }
+
+    /// [`SampleJson::from_sample`], or — when that would carry a non-finite number — a
+    /// failed sample with a `not_finite` error naming the field.
+    pub fn from_sample_finite(s: &Sample, detail: Detail, curve_points: usize) -> Self {
+        let out = Self::from_sample(s, detail, curve_points);
+        match crate::error::finite(out) {
+            Ok(out) => out,
+            Err(e) => SampleJson {
+                t_s: if s.t_s.is_finite() { s.t_s } else { 0.0 },
+                status: Status::Error,
+                sky: None,
+                body: SampleBody::Failed {
+                    pose_requested: finite_pose(&s.pose),
+                    error: e.body().error,
                 },
             },
         }
@@ -220,4 +239,8 @@ impl TrajectorySummary {
         }
         self
     }
+}
+
+fn finite_pose(p: &feedtrack_solver::Pose) -> Option<PoseJson> {
+    crate::error::finite(PoseJson::from_pose(p)).ok()
 }

@@ -230,6 +230,7 @@ pub struct InverseRequest {
     /// Curve points per cable to return (0 = none; at most 1000).
     #[serde(default)]
     #[cfg_attr(feature = "openapi", schema(maximum = 1000))]
+    #[serde(deserialize_with = "super::count")]
     pub curve_points: usize,
 }
 
@@ -245,6 +246,7 @@ pub struct ForwardRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub system: Option<SystemJson>,
     /// Unstretched length of every cable, m (e.g. from the winch encoders).
+    #[cfg_attr(feature = "openapi", schema(min_items = 1))]
     pub unstretched_lengths_m: Vec<f64>,
     /// Start of the search (default: the system's home pose). The answer is the equilibrium
     /// connected to it; others may exist.
@@ -253,6 +255,7 @@ pub struct ForwardRequest {
     /// Curve points per cable to return (0 = none; at most 1000).
     #[serde(default)]
     #[cfg_attr(feature = "openapi", schema(maximum = 1000))]
+    #[serde(deserialize_with = "super::count")]
     pub curve_points: usize,
 }
 

@@ -22,10 +22,12 @@ pub struct SystemJson {
     pub description: String,
     /// Gravity, m/s² (default 9.80665).
     #[serde(default = "standard_gravity")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub gravity_m_s2: f64,
     /// The body.
     pub body: BodyJson,
     /// The cables.
+    #[cfg_attr(feature = "openapi", schema(min_items = 1))]
     pub cables: Vec<CableSpecJson>,
     /// A spherical reflector (telescope presets).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -51,6 +53,7 @@ pub(crate) fn standard_gravity() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct BodyJson {
     /// Mass, kg.
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub mass_kg: f64,
     /// Inertia about the centre of mass in the body frame, kg·m²: a 3×3 matrix (rows) or its
     /// diagonal `[Ixx, Iyy, Izz]`; absent or null for a point mass.
@@ -75,21 +78,27 @@ pub enum InertiaJson {
 #[serde(deny_unknown_fields)]
 pub struct CableSpecJson {
     /// Anchor in the world, m.
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub anchor_m: [f64; 3],
     /// Attachment in the body frame, m (default the centre of mass).
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub attachment_m: [f64; 3],
     /// Weight per unstretched metre, N/m (give this or `linear_density_kg_per_m`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub weight_n_per_m: Option<f64>,
     /// Mass per unstretched metre, kg/m (times gravity gives the weight).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub linear_density_kg_per_m: Option<f64>,
     /// Axial stiffness, N; absent or null = inextensible.
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub ea_n: Option<f64>,
     /// `[min, max]` allowed tension, N.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub tension_limits_n: Option<[f64; 2]>,
 }
 
@@ -99,19 +108,28 @@ pub struct CableSpecJson {
 #[serde(deny_unknown_fields)]
 pub struct ReflectorJson {
     /// Radius of curvature, m.
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub radius_m: f64,
     /// Aperture, m.
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub aperture_m: f64,
     /// Focal ratio f/R.
+    #[cfg_attr(
+        feature = "openapi",
+        schema(exclusive_minimum = 0.0, exclusive_maximum = 1.0)
+    )]
     pub focal_ratio: f64,
     /// Centre of curvature, m (default the origin).
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub center_m: [f64; 3],
     /// Zenith limit, deg (default 40).
     #[serde(default = "default_zenith")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 90.0))]
     pub max_zenith_deg: f64,
     /// Cable-robot tilt limit, deg (default 14).
     #[serde(default = "default_tilt")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 90.0))]
     pub max_tilt_deg: f64,
 }
 
@@ -128,8 +146,10 @@ fn default_tilt() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct SiteJson {
     /// Latitude, deg.
+    #[cfg_attr(feature = "openapi", schema(minimum = -90.0, maximum = 90.0))]
     pub latitude_deg: f64,
     /// Longitude east, deg.
+    #[cfg_attr(feature = "openapi", schema(minimum = -180.0, maximum = 360.0))]
     pub longitude_deg: f64,
     /// Height, m.
     #[serde(default)]
@@ -220,6 +240,29 @@ impl SystemJson {
             assumptions: self.assumptions.clone(),
         };
         sys.validate().map_err(|e| prefixed(e, "system."))?;
+        // Ranges the OpenAPI document states beyond what the solver needs.
+        if let Some(r) = &self.reflector {
+            if r.max_zenith_deg > 90.0 {
+                return Err(SolverError::invalid(
+                    "system.reflector.max_zenith_deg",
+                    "must be within (0, 90]",
+                ));
+            }
+            if !(0.0..=90.0).contains(&r.max_tilt_deg) {
+                return Err(SolverError::invalid(
+                    "system.reflector.max_tilt_deg",
+                    "must be within [0, 90]",
+                ));
+            }
+        }
+        if let Some(s) = &self.site
+            && !(-180.0..=360.0).contains(&s.longitude_deg)
+        {
+            return Err(SolverError::invalid(
+                "system.site.longitude_deg",
+                "must be within [-180, 360]",
+            ));
+        }
         Ok(sys)
     }
 

@@ -18,6 +18,7 @@ pub struct TimedPoseJson {
     /// Time, s.
     pub t_s: f64,
     /// Position of the centre of mass, m.
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub position_m: [f64; 3],
     /// Orientation (default identity).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -37,8 +38,10 @@ pub enum TrajectoryJson {
     Circle {
         /// Centre, m (default the origin).
         #[serde(default = "default_center")]
+        #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
         center_m: [f64; 3],
         /// Radius, m.
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
         radius_m: f64,
         /// Angular velocity about +z, rad/s.
         angular_velocity_rad_s: f64,
@@ -46,8 +49,10 @@ pub enum TrajectoryJson {
         #[serde(default)]
         start_angle_deg: f64,
         /// Duration, s.
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
         duration_s: f64,
         /// Sampling step, s.
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         step_s: f64,
         /// Fixed orientation (default identity).
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -56,13 +61,16 @@ pub enum TrajectoryJson {
     /// Waypoints joined by a smooth quintic time law (rest at every waypoint).
     Waypoints {
         /// At least two, with increasing `t_s`.
+        #[cfg_attr(feature = "openapi", schema(min_items = 2))]
         waypoints: Vec<TimedPoseJson>,
         /// Sampling step, s.
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         step_s: f64,
     },
     /// Poses as sampled (motion by central differences).
     Samples {
         /// Increasing `t_s`.
+        #[cfg_attr(feature = "openapi", schema(min_items = 1))]
         samples: Vec<TimedPoseJson>,
     },
     /// The feed tracking a source across the sky (needs a system with a reflector and a site).
@@ -72,14 +80,17 @@ pub enum TrajectoryJson {
         /// Start of the track, UTC (`2026-12-12T22:00:00Z`).
         start_utc: String,
         /// Duration, s.
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
         duration_s: f64,
         /// Sampling step, s.
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         step_s: f64,
         /// UT1 − UTC, s (default 0).
         #[serde(default)]
         ut1_minus_utc_s: f64,
         /// Polar motion `[x, y]`, arcsec (default 0).
         #[serde(default)]
+        #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
         polar_motion_arcsec: [f64; 2],
     },
     /// The feed on the system's focal sphere, zenith angle swept at constant rate at one
@@ -88,12 +99,16 @@ pub enum TrajectoryJson {
         /// Azimuth of the source from north through east, deg.
         azimuth_deg: f64,
         /// Zenith angle at the start, deg.
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 90.0))]
         zenith_start_deg: f64,
         /// Zenith angle at the end, deg.
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 90.0))]
         zenith_end_deg: f64,
         /// Duration, s.
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
         duration_s: f64,
         /// Sampling step, s.
+        #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         step_s: f64,
     },
 }
@@ -104,8 +119,10 @@ pub enum TrajectoryJson {
 #[serde(deny_unknown_fields)]
 pub struct SourceJson {
     /// Right ascension, deg.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 360.0))]
     pub ra_deg: f64,
     /// Declination, deg.
+    #[cfg_attr(feature = "openapi", schema(minimum = -90.0, maximum = 90.0))]
     pub dec_deg: f64,
     /// A name, for display.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -318,6 +335,8 @@ pub struct TrajectoryRequest {
     pub detail: Detail,
     /// Curve points per cable and sample (0 = none; `full` detail only).
     #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(maximum = 1000))]
+    #[serde(deserialize_with = "super::count")]
     pub curve_points: usize,
 }
 
@@ -358,6 +377,12 @@ pub(crate) fn track(
         ));
     };
     finite(&f("source.ra_deg"), source.ra_deg)?;
+    if !(0.0..=360.0).contains(&source.ra_deg) {
+        return Err(SolverError::invalid(
+            f("source.ra_deg"),
+            "must be within [0, 360]",
+        ));
+    }
     finite(&f("source.dec_deg"), source.dec_deg)?;
     if source.dec_deg.abs() > 90.0 {
         return Err(SolverError::invalid(

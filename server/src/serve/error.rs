@@ -41,6 +41,7 @@ pub fn status(code: ErrorCode) -> StatusCode {
         | ErrorCode::Infeasible
         | ErrorCode::NoEquilibrium
         | ErrorCode::NotObservable
+        | ErrorCode::NotFinite
         | ErrorCode::TooManySamples => StatusCode::UNPROCESSABLE_ENTITY,
     }
 }

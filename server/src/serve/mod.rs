@@ -204,44 +204,59 @@ pub struct Running {
     pub task: tokio::task::JoinHandle<Result<(), String>>,
 }
 
-/// Binds and starts the server (without signal handling: see [`run`]).
-pub async fn start(mut config: Config) -> Result<Running, String> {
-    let metrics = Arc::new(Metrics::new());
-    if config.live_trajectory.is_none() {
-        // The real thing: track the catalogue source best placed now, while it is observable.
-        let now = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs_f64() * 1e3)
-            .unwrap_or(0.0);
-        let utc = feedtrack_solver::sky::Utc::from_unix_ms(now);
-        match feedtrack_api::ops::best_track(&config.live_preset, utc, 4.0 * 3600.0, 1.0) {
-            Some((name, t)) => {
-                tracing::info!(source = %name, "live run: tracking the best-placed catalogue source");
-                config.live_trajectory = Some(t);
-            }
-            None => {
-                tracing::info!("live run: the preset's own trajectory (no source up, or no site)")
+impl AppState {
+    /// The state for `config`: metrics, the live engine (not yet running), the OpenAPI
+    /// document. Without a configured live trajectory, the live run tracks the catalogue
+    /// source best placed now.
+    pub fn new(mut config: Config) -> Result<AppState, String> {
+        let metrics = Arc::new(Metrics::new());
+        if config.live_trajectory.is_none() {
+            let now = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_secs_f64() * 1e3)
+                .unwrap_or(0.0);
+            let utc = feedtrack_solver::sky::Utc::from_unix_ms(now);
+            match feedtrack_api::ops::best_track(&config.live_preset, utc, 4.0 * 3600.0, 1.0) {
+                Some((name, t)) => {
+                    tracing::info!(source = %name, "live run: tracking the best-placed catalogue source");
+                    config.live_trajectory = Some(t);
+                }
+                None => {
+                    tracing::info!(
+                        "live run: the preset's own trajectory (no source up, or no site)"
+                    )
+                }
             }
         }
+        let live = Engine::new(
+            &config.live_preset,
+            config.live_trajectory.as_ref(),
+            config.live_speed,
+            metrics.clone(),
+            config.token.clone(),
+            config.token_required(),
+        )
+        .map_err(|e| format!("live scenario: {}", e.body().error.message))?;
+        Ok(AppState {
+            config: Arc::new(config),
+            metrics,
+            live,
+            shutdown: CancellationToken::new(),
+            tracker: TaskTracker::new(),
+            started: Instant::now(),
+            openapi: bytes::Bytes::from(openapi::document()),
+        })
     }
+}
+
+/// Binds and starts the server (without signal handling: see [`run`]).
+pub async fn start(config: Config) -> Result<Running, String> {
     if config.token_required() && config.token.is_none() {
         tracing::warn!(
             "listening on {} without FEEDTRACK_TOKEN: the live run cannot be changed",
             config.bind
         );
     }
-    let live = Engine::new(
-        &config.live_preset,
-        config.live_trajectory.as_ref(),
-        config.live_speed,
-        metrics.clone(),
-        config.token.clone(),
-        config.token_required(),
-    )
-    .map_err(|e| format!("live scenario: {}", e.body().error.message))?;
-    let shutdown = CancellationToken::new();
-    let tracker = TaskTracker::new();
-    let engine_task = tokio::spawn(live.clone().run(shutdown.clone()));
     let listener = tokio::net::TcpListener::bind(config.bind)
         .await
         .map_err(|e| format!("cannot listen on {}: {e}", config.bind))?;
@@ -250,15 +265,9 @@ pub async fn start(mut config: Config) -> Result<Running, String> {
         .map_err(|e| format!("cannot read the bound address: {e}"))?;
     let mut config = config;
     config.bind = addr;
-    let app = AppState {
-        config: Arc::new(config),
-        metrics,
-        live,
-        shutdown: shutdown.clone(),
-        tracker: tracker.clone(),
-        started: Instant::now(),
-        openapi: bytes::Bytes::from(openapi::document()),
-    };
+    let app = AppState::new(config)?;
+    let (shutdown, tracker) = (app.shutdown.clone(), app.tracker.clone());
+    let engine_task = tokio::spawn(app.live.clone().run(shutdown.clone()));
     let router = router(app);
     let token = shutdown.clone();
     let task = tokio::spawn(async move {

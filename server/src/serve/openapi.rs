@@ -4,6 +4,7 @@
 //! `feedtrack openapi > docs/openapi.json`).
 
 use feedtrack_api::wire::{ClockJson, ControlJson, FrameJson, ScenarioJson, ServerMessage};
+use serde_json::{Value, json};
 use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
@@ -45,7 +46,7 @@ pub fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::forward))
         .routes(routes!(handlers::trajectory))
         .routes(routes!(handlers::plan))
-        .routes(routes!(live::socket))
+        .route("/live", axum::routing::get(live::socket))
         .route("/openapi.json", axum::routing::get(handlers::openapi));
     OpenApiRouter::with_openapi(ApiDoc::openapi()).nest("/api/v1", v1)
 }
@@ -53,6 +54,80 @@ pub fn api_routes() -> OpenApiRouter<AppState> {
 /// The document as pretty JSON.
 pub fn document() -> String {
     let (_, doc) = api_routes().split_for_parts();
-    doc.to_pretty_json()
-        .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    let mut v = match serde_json::to_value(&doc) {
+        Ok(v) => v,
+        Err(e) => return format!("{{\"error\": \"{e}\"}}"),
+    };
+    tighten(&mut v);
+    serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+/// `{"oneOf": [ {a given, b absent or null}, {b given, a absent or null} ]}`.
+fn exactly_one(a: &str, a_schema: Value, b: &str, b_schema: Value) -> Value {
+    json!([
+        {"required": [a], "properties": {a: a_schema, b: {"type": "null"}}},
+        {"required": [b], "properties": {b: b_schema, a: {"type": "null"}}}
+    ])
+}
+
+/// Constraints the derive macros cannot state, added to the generated document: "exactly one
+/// of" pairs, constraints on array items, closed trajectory and control variants. Each is
+/// enforced by the server too (the conformance run checks both directions).
+fn tighten(doc: &mut Value) {
+    let Some(schemas) = doc
+        .pointer_mut("/components/schemas")
+        .and_then(Value::as_object_mut)
+    else {
+        return;
+    };
+    let positive = json!({"type": "number", "exclusiveMinimum": 0.0});
+    for name in ["InverseRequest", "ForwardRequest", "TrajectoryRequest"] {
+        if let Some(s) = schemas.get_mut(name) {
+            s["oneOf"] = exactly_one(
+                "preset",
+                json!({"type": "string"}),
+                "system",
+                json!({"$ref": "#/components/schemas/SystemJson"}),
+            );
+        }
+    }
+    if let Some(s) = schemas.get_mut("CableSpecJson") {
+        s["oneOf"] = exactly_one(
+            "weight_n_per_m",
+            positive.clone(),
+            "linear_density_kg_per_m",
+            positive.clone(),
+        );
+    }
+    if let Some(s) = schemas.get_mut("CableRequest") {
+        s["allOf"] = json!([
+            {"oneOf": exactly_one("weight_n_per_m", positive.clone(), "linear_density_kg_per_m", positive.clone())},
+            {"oneOf": exactly_one("unstretched_length_m", positive.clone(), "horizontal_tension_n", positive.clone())}
+        ]);
+    }
+    if let Some(items) = schemas
+        .get_mut("ForwardRequest")
+        .and_then(|s| s.pointer_mut("/properties/unstretched_lengths_m/items"))
+    {
+        items["exclusiveMinimum"] = json!(0.0);
+    }
+    if let Some(s) = schemas.get_mut("InertiaJson") {
+        s["oneOf"] = json!([
+            {"type": "array", "minItems": 3, "maxItems": 3, "description": "Rows of the 3×3 tensor (symmetric, positive definite).",
+             "items": {"type": "array", "minItems": 3, "maxItems": 3, "items": {"type": "number"}}},
+            {"type": "array", "minItems": 3, "maxItems": 3, "description": "Principal moments `[Ixx, Iyy, Izz]`.",
+             "items": {"type": "number", "exclusiveMinimum": 0.0}}
+        ]);
+    }
+    for name in ["TrajectoryJson", "ControlJson"] {
+        if let Some(variants) = schemas
+            .get_mut(name)
+            .and_then(|s| s.get_mut("oneOf"))
+            .and_then(Value::as_array_mut)
+        {
+            for v in variants {
+                v["additionalProperties"] = json!(false);
+            }
+        }
+    }
 }

@@ -1,0 +1,195 @@
+//! The HTTP contract in-process (the router driven with `oneshot`, no socket): every answer
+//! under `/api` is JSON, errors included, with the status of its code and the field to blame.
+
+use axum::Router;
+use axum::body::Body;
+use axum::http::{Request, StatusCode, header};
+use feedtrack::serve::{AppState, config, router};
+use serde_json::{Value, json};
+use tower::ServiceExt;
+
+fn app() -> Router {
+    let cfg = config::load(
+        None,
+        None,
+        Some(std::env::temp_dir().join("feedtrack-no-static")),
+    )
+    .unwrap();
+    router(AppState::new(cfg).unwrap())
+}
+
+async fn call(req: Request<Body>) -> (StatusCode, Option<String>, Value) {
+    let r = app().oneshot(req).await.unwrap();
+    let status = r.status();
+    let ct = r
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .map(str::to_string);
+    let bytes = axum::body::to_bytes(r.into_body(), 1 << 24).await.unwrap();
+    let v = serde_json::from_slice(&bytes)
+        .unwrap_or_else(|_| panic!("{status}: not JSON: {}", String::from_utf8_lossy(&bytes)));
+    (status, ct, v)
+}
+
+fn get(uri: &str) -> Request<Body> {
+    Request::get(uri).body(Body::empty()).unwrap()
+}
+
+fn post(uri: &str, body: impl Into<Body>) -> Request<Body> {
+    Request::post(uri)
+        .header(header::CONTENT_TYPE, "application/json")
+        .body(body.into())
+        .unwrap()
+}
+
+fn assert_error(got: (StatusCode, Option<String>, Value), status: u16, code: &str) -> Value {
+    let (s, ct, v) = got;
+    assert_eq!(s.as_u16(), status, "{v}");
+    assert_eq!(ct.as_deref(), Some("application/json"), "{v}");
+    assert_eq!(v["error"]["code"], code, "{v}");
+    assert!(
+        v["error"]["message"]
+            .as_str()
+            .is_some_and(|m| !m.is_empty())
+    );
+    v
+}
+
+#[tokio::test]
+async fn unknown_api_paths_and_methods_are_json() {
+    assert_error(call(get("/api/v1/nope")).await, 404, "not_found");
+    assert_error(call(get("/api/v2/presets")).await, 404, "not_found");
+    assert_error(call(get("/api")).await, 404, "not_found");
+    assert_error(call(get("/api/v1/cable")).await, 405, "method_not_allowed");
+    assert_error(
+        call(post("/api/v1/presets", "{}")).await,
+        405,
+        "method_not_allowed",
+    );
+    // A missing static file (no viewer built here) is JSON too.
+    assert_error(call(get("/nope.js")).await, 404, "not_found");
+}
+
+#[tokio::test]
+async fn transport_limits_are_json() {
+    let big = format!("{{\"pad\":\"{}\"}}", "x".repeat(1 << 21));
+    assert_error(
+        call(post("/api/v1/inverse", big)).await,
+        413,
+        "payload_too_large",
+    );
+    let long = format!("/api/v1/presets/{}", "a".repeat(10_000));
+    assert_error(call(get(&long)).await, 414, "uri_too_long");
+    let mut req = get("/api/v1/health");
+    for i in 0..40 {
+        req.headers_mut().insert(
+            format!("x-pad-{i}").parse::<header::HeaderName>().unwrap(),
+            "y".repeat(1000).parse().unwrap(),
+        );
+    }
+    assert_error(call(req).await, 431, "headers_too_large");
+    // The live stream without a WebSocket upgrade.
+    assert_error(call(get("/api/v1/live")).await, 426, "upgrade_required");
+}
+
+#[tokio::test]
+async fn request_errors_name_the_field() {
+    assert_error(
+        call(post("/api/v1/inverse", "{not json")).await,
+        400,
+        "malformed_json",
+    );
+    assert_error(
+        call(post(
+            "/api/v1/cable",
+            r#"{"span_m":300,"rise_m":100,"weight_n_per_m":88,"horizontal_tension_n":1e5} x"#,
+        ))
+        .await,
+        400,
+        "malformed_json",
+    );
+    let v = assert_error(
+        call(post(
+            "/api/v1/inverse",
+            json!({"preset": "fast-like", "pose": {"position_m": [0, "x", 0]}}).to_string(),
+        ))
+        .await,
+        422,
+        "invalid_request",
+    );
+    assert_eq!(v["error"]["field"], "pose.position_m[1]");
+    assert_error(
+        call(post(
+            "/api/v1/inverse",
+            json!({"preset": "nope", "pose": {"position_m": [0, 0, 0]}}).to_string(),
+        ))
+        .await,
+        404,
+        "not_found",
+    );
+    // A plan's bad date is named where it is in the request.
+    let v = assert_error(
+        call(post(
+            "/api/v1/plan",
+            json!({"preset": "fast-like", "observations": [
+                {"source": {"ra_deg": 1, "dec_deg": 1}, "start_utc": "soon", "duration_s": 60}]})
+            .to_string(),
+        ))
+        .await,
+        422,
+        "invalid_input",
+    );
+    assert_eq!(v["error"]["field"], "observations[0].start_utc");
+    // The workspace steps are query parameters.
+    let v = assert_error(
+        call(get(
+            "/api/v1/presets/fast-like/workspace?azimuth_step_deg=0.1",
+        ))
+        .await,
+        422,
+        "invalid_input",
+    );
+    assert_eq!(v["error"]["field"], "azimuth_step_deg");
+    assert_error(
+        call(get(
+            "/api/v1/presets/fast-like/workspace?azimuth_step_deg=x",
+        ))
+        .await,
+        422,
+        "invalid_request",
+    );
+}
+
+#[tokio::test]
+async fn answers_use_one_name_per_quantity() {
+    let (_, _, preset) = call(get("/api/v1/presets/fast-like")).await;
+    let (s, _, v) = call(post(
+        "/api/v1/inverse",
+        json!({"preset": "fast-like", "pose": {"position_m": [0, 0, -161.67]}}).to_string(),
+    ))
+    .await;
+    assert_eq!(s, 200, "{v}");
+    for (k, c) in v["cables"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(c["cable"], k + 1);
+        let w = preset["system"]["cables"][k]["weight_n_per_m"]
+            .as_f64()
+            .unwrap();
+        let (vb, va, l0) = (
+            c["vertical_force_body_n"].as_f64().unwrap(),
+            c["vertical_force_anchor_n"].as_f64().unwrap(),
+            c["unstretched_length_m"].as_f64().unwrap(),
+        );
+        // V_anchor − V_body = w·L0.
+        assert!((va - vb - w * l0).abs() < 1e-6 * va.abs(), "{c}");
+        assert!(
+            c.get("anchor").is_none(),
+            "the old nested anchor object is gone: {c}"
+        );
+        assert_eq!(
+            c["anchor_m"], preset["system"]["cables"][k]["anchor_m"],
+            "the anchor is where the system puts it"
+        );
+        assert!(c["anchor_azimuth_deg"].is_number());
+    }
+}
