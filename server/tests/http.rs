@@ -3,9 +3,6 @@
 
 mod common;
 
-use std::io::Write;
-use std::process::{Command, Stdio};
-
 use common::Server;
 use serde_json::{Value, json};
 
@@ -26,20 +23,8 @@ fn cli(kind: &str, req: &Value) -> Value {
     } else {
         vec!["solve", kind]
     };
-    let mut child = Command::new(env!("CARGO_BIN_EXE_feedtrack"))
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(req.to_string().as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    serde_json::from_slice(&out.stdout).unwrap()
+    let (_, out, err) = common::run(&args, &req.to_string());
+    serde_json::from_str(&out).unwrap_or_else(|e| panic!("{e}: {err}"))
 }
 
 #[tokio::test]
@@ -277,42 +262,26 @@ async fn every_error_class() {
         .await
         .unwrap();
     let sys = sys["system"].take();
+    // Each system breaks one rule; the error names the field where it is in the request.
     let mut neg = sys.clone();
     neg["body"]["mass_kg"] = json!(-5);
-    let (st, e) = post(
-        &s,
-        "/api/v1/inverse",
-        &json!({"system": neg, "pose": {"position_m": [30, 0, 0]}}),
-    )
-    .await;
-    assert_eq!(
-        (st, e["error"]["field"].as_str()),
-        (422, Some("system.body.mass_kg"))
-    );
     let mut none = sys.clone();
     none["cables"] = json!([]);
-    let (st, e) = post(
-        &s,
-        "/api/v1/inverse",
-        &json!({"system": none, "pose": {"position_m": [30, 0, 0]}}),
-    )
-    .await;
-    assert_eq!(
-        (st, e["error"]["field"].as_str()),
-        (422, Some("system.cables"))
-    );
     let mut ea = sys.clone();
     ea["cables"][1]["ea_n"] = json!(0);
-    let (st, e) = post(
-        &s,
-        "/api/v1/inverse",
-        &json!({"system": ea, "pose": {"position_m": [30, 0, 0]}}),
-    )
-    .await;
-    assert_eq!(
-        (st, e["error"]["field"].as_str()),
-        (422, Some("system.cables[1].ea_n"))
-    );
+    for (bad, field) in [
+        (neg, "system.body.mass_kg"),
+        (none, "system.cables"),
+        (ea, "system.cables[1].ea_n"),
+    ] {
+        let (st, e) = post(
+            &s,
+            "/api/v1/inverse",
+            &json!({"system": bad, "pose": {"position_m": [30, 0, 0]}}),
+        )
+        .await;
+        assert_eq!((st, e["error"]["field"].as_str()), (422, Some(field)));
+    }
     let (st, e) = post(
         &s,
         "/api/v1/forward",

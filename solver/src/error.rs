@@ -128,7 +128,7 @@ impl SolverError {
 pub type Result<T, E = SolverError> = std::result::Result<T, E>;
 
 /// Checks that `value` is finite; `field` names it in the error.
-pub(crate) fn finite(field: &str, value: f64) -> Result<f64> {
+pub fn finite(field: &str, value: f64) -> Result<f64> {
     if value.is_finite() {
         Ok(value)
     } else {

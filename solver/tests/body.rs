@@ -5,34 +5,13 @@ use feedtrack_solver::presets::{FAST_LIKE_GEOMETRY, fast_like, fast_like_with, p
 use feedtrack_solver::rotation::{paper_rotation, tilt_rad};
 use feedtrack_solver::trajectory::{TimedPose, Trajectory, TrajectoryRun};
 use feedtrack_solver::{
-    ForwardSolver, InverseSolver, Motion, Pose, Solution, SolverError, System, solve_forward,
-    solve_inverse,
+    ForwardSolver, InverseSolver, Motion, Pose, Solution, SolverError, solve_forward, solve_inverse,
 };
 use nalgebra::{UnitQuaternion, Vector3};
 
-/// Recomputes the balance of a solution from its cables, independently of the solver:
-/// returns (force residual, moment residual) relative to the weight.
-pub fn balance(sys: &System, s: &Solution) -> (f64, f64) {
-    let m = sys.body.mass_kg;
-    let g = Vector3::new(0.0, 0.0, -sys.gravity_m_s2);
-    let mut f = m * (g - s.motion.acceleration_m_s2);
-    let mut mo = Vector3::zeros();
-    if let Some(i) = &sys.body.inertia_kg_m2 {
-        let r = s.pose.orientation.to_rotation_matrix();
-        let iw = r.matrix() * i * r.matrix().transpose();
-        let w = s.motion.angular_velocity_rad_s;
-        mo -= iw * s.motion.angular_acceleration_rad_s2 + w.cross(&(iw * w));
-    }
-    for c in &s.cables {
-        let d = c.anchor_m - c.attachment_world_m;
-        let u = Vector3::new(d.x, d.y, 0.0).normalize();
-        let fc = u * c.cable.horizontal_tension_n + Vector3::z() * c.cable.vertical_force_body_n;
-        f += fc;
-        mo += (c.attachment_world_m - s.pose.position_m).cross(&fc);
-    }
-    let w = m * sys.gravity_m_s2;
-    (f.norm() / w, mo.norm() / w)
-}
+mod common;
+
+use common::balance;
 
 /// Each cable re-solved on its own from its length must give the same forces.
 fn check_closures(s: &Solution) {

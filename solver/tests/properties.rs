@@ -9,20 +9,9 @@ use feedtrack_solver::{
 use nalgebra::{UnitQuaternion, Vector3};
 use proptest::prelude::*;
 
-fn balance(sys: &System, s: &Solution) -> (f64, f64) {
-    let m = sys.body.mass_kg;
-    let mut f = m * (Vector3::new(0.0, 0.0, -sys.gravity_m_s2) - s.motion.acceleration_m_s2);
-    let mut mo = Vector3::zeros();
-    for c in &s.cables {
-        let d = c.anchor_m - c.attachment_world_m;
-        let u = Vector3::new(d.x, d.y, 0.0).normalize();
-        let fc = u * c.cable.horizontal_tension_n + Vector3::z() * c.cable.vertical_force_body_n;
-        f += fc;
-        mo += (c.attachment_world_m - s.pose.position_m).cross(&fc);
-    }
-    let w = m * sys.gravity_m_s2;
-    (f.norm() / w, mo.norm() / w)
-}
+mod common;
+
+use common::balance;
 
 /// A point mass below three anchors spread around a circle.
 fn point_mass_system() -> impl Strategy<Value = (System, Pose)> {

@@ -6,7 +6,8 @@
 //!   target with rustup when it is missing. Nothing is downloaded but crates.
 //! * `cargo xtask run [ARGS]` runs `dist`, then `feedtrack serve [ARGS]` (release).
 //! * `cargo xtask test [ARGS]` runs `dist`, then `cargo test --workspace [ARGS]` (the browser
-//!   tests need the built site).
+//!   tests need the built site), then `tools/openapi_check.sh` (openapi-spec-validator and
+//!   Schemathesis against the built server).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -132,6 +133,34 @@ fn strip_names(wasm: &[u8]) -> Result<Vec<u8>, String> {
     Ok(out)
 }
 
+/// The OpenAPI document validated and the running server checked against it by Schemathesis
+/// (`tools/openapi_check.sh`); skipped with a note when the Python tools are missing, except
+/// in CI (`CI=true`), where that is an error.
+fn contract_check(root: &Path) -> Result<(), String> {
+    let have = Command::new("st")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        let msg = "the contract check needs `pip install openapi-spec-validator schemathesis`";
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            return Err(msg.into());
+        }
+        eprintln!("xtask: skipped: {msg}");
+        return Ok(());
+    }
+    let bin = target_dir(root).join("debug/feedtrack");
+    eprintln!(
+        "xtask: OpenAPI validation and Schemathesis against {}",
+        bin.display()
+    );
+    run(Command::new("bash")
+        .current_dir(root)
+        .arg("tools/openapi_check.sh")
+        .arg(&bin)
+        .args(["50", "1"]))
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let root = root();
@@ -143,15 +172,17 @@ fn main() -> ExitCode {
                 .args(["run", "--release", "--bin", "feedtrack", "--", "serve"])
                 .args(&args[1..]))
         }),
-        Some("test") => dist().and_then(|_| {
-            run(cargo()
-                .current_dir(&root)
-                .args(["test", "--workspace"])
-                .args(&args[1..]))
-        }),
+        Some("test") => dist()
+            .and_then(|_| {
+                run(cargo()
+                    .current_dir(&root)
+                    .args(["test", "--workspace"])
+                    .args(&args[1..]))
+            })
+            .and_then(|_| contract_check(&root)),
         _ => {
             eprintln!(
-                "usage: cargo xtask <command>\n\n  dist   build the viewer into static/ (wasm + bindgen)\n  run    dist, then `feedtrack serve` (release) with the remaining arguments\n  test   dist, then `cargo test --workspace` with the remaining arguments"
+                "usage: cargo xtask <command>\n\n  dist   build the viewer into static/ (wasm + bindgen)\n  run    dist, then `feedtrack serve` (release) with the remaining arguments\n  test   dist, then `cargo test --workspace` with the remaining arguments, then the\n         OpenAPI/Schemathesis contract check (tools/openapi_check.sh)"
             );
             return ExitCode::from(2);
         }

@@ -6,17 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use super::system::{a3, v3};
 
-/// Checks that `value` is finite; `field` names it in the error.
-pub(crate) fn finite(field: &str, value: f64) -> Result<f64, SolverError> {
-    if value.is_finite() {
-        Ok(value)
-    } else {
-        Err(SolverError::invalid(
-            field,
-            format!("must be a finite number, got {value}"),
-        ))
-    }
-}
+pub(crate) use feedtrack_solver::error::finite;
 
 /// A pose on the wire.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
