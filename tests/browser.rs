@@ -203,13 +203,17 @@ async fn wait_for(c: &Client, script: &str, what: &str) {
     }
 }
 
-async fn pause_and_play(c: &Client, label: &str) {
-    c.find(Locator::Id("play"))
+async fn click(c: &Client, id: &str) {
+    c.find(Locator::Id(id))
         .await
         .unwrap()
         .click()
         .await
         .unwrap();
+}
+
+async fn pause_and_play(c: &Client, label: &str) {
+    click(c, "play").await;
     wait_for(
         c,
         "return window.feedtrack.paused === true",
@@ -224,12 +228,7 @@ async fn pause_and_play(c: &Client, label: &str) {
         js(c, "return document.getElementById('play').textContent").await,
         "Play"
     );
-    c.find(Locator::Id("play"))
-        .await
-        .unwrap()
-        .click()
-        .await
-        .unwrap();
+    click(c, "play").await;
     wait_for(
         c,
         "return window.feedtrack.paused === false",

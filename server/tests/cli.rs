@@ -171,3 +171,51 @@ fn presets_list_and_show() {
     let (code, _, err) = run(&["solve", "inverse"], &req.to_string());
     assert_eq!(code, 0, "{err}");
 }
+
+#[test]
+fn output_failures_are_reported_and_a_closed_pipe_is_quiet() {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    let req = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../examples/requests/trajectory-focal-arc.json"
+    ))
+    .unwrap();
+    // A reader that goes away after a few bytes (`| head -c 100`): exit 0, nothing on stderr.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_feedtrack"))
+        .args(["solve", "trajectory", "--format", "ndjson"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::io::Write::write_all(&mut child.stdin.take().unwrap(), req.as_bytes()).unwrap();
+    let mut first = [0u8; 100];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    // A full disk: exit 1 with a JSON error.
+    if let Ok(full) = std::fs::File::create("/dev/full") {
+        let out = Command::new(env!("CARGO_BIN_EXE_feedtrack"))
+            .args(["catalogue"])
+            .stdout(full)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1));
+        let e: Value = serde_json::from_slice(&out.stderr).unwrap();
+        assert_eq!(e["error"]["code"], "write_failed");
+    }
+
+    // A missing input file is not_found (exit 2), not malformed JSON.
+    let (code, _, err) = run(&["solve", "cable", "--input", "/nonexistent/req.json"], "");
+    assert_eq!(code, 2);
+    let e: Value = serde_json::from_str(err.trim()).unwrap();
+    assert_eq!(e["error"]["code"], "not_found");
+}

@@ -462,27 +462,24 @@ async fn plan_in_json_csv_and_ndjson() {
         .collect();
     assert_eq!(kinds, ["observation", "slew", "observation"]);
     assert_eq!(v, cli("plan", &req));
-    let csv = client()
-        .post(s.url("/api/v1/plan"))
-        .header("Accept", "text/csv")
-        .json(&req)
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let as_text = |accept: &'static str| {
+        let (url, req) = (s.url("/api/v1/plan"), req.clone());
+        async move {
+            client()
+                .post(url)
+                .header("Accept", accept)
+                .json(&req)
+                .send()
+                .await
+                .unwrap()
+                .text()
+                .await
+                .unwrap()
+        }
+    };
+    let csv = as_text("text/csv").await;
     assert_eq!(csv.lines().count(), 1 + 3 * 6);
-    let nd = client()
-        .post(s.url("/api/v1/plan"))
-        .header("Accept", "application/x-ndjson")
-        .json(&req)
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let nd = as_text("application/x-ndjson").await;
     assert_eq!(nd.lines().count(), 3);
     let (st, e) = post(
         &s,

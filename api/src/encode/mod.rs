@@ -111,45 +111,35 @@ pub fn write_trajectory(
 /// Header of the CSV form of a trajectory: one row per sample and cable.
 pub const CSV_HEADER: &str = "t_s,status,cable,x_m,y_m,z_m,unstretched_length_m,length_rate_m_s,horizontal_tension_n,vertical_force_body_n,vertical_force_anchor_n,anchor_azimuth_deg,tension_max_n";
 
+/// The columns of one cable in a CSV row.
+type CableRow = (usize, f64, Option<f64>, f64, f64, f64, f64, f64);
+
+macro_rules! cable_row {
+    ($k:expr) => {
+        (
+            $k.cable,
+            $k.unstretched_length_m,
+            $k.length_rate_m_s,
+            $k.horizontal_tension_n,
+            $k.vertical_force_body_n,
+            $k.vertical_force_anchor_n,
+            $k.anchor_azimuth_deg,
+            $k.tension_max_n,
+        )
+    };
+}
+
 /// Appends the CSV rows of one sample; a failed sample gives one row with empty cable fields.
 pub fn csv_rows(s: &SampleJson, out: &mut Vec<u8>) {
     use std::io::Write;
-    let (pos, cables): (_, Vec<_>) = match &s.body {
+    let (pos, cables): ([f64; 3], Vec<CableRow>) = match &s.body {
         SampleBody::Compact(c) => (
             c.pose.position_m,
-            c.cables
-                .iter()
-                .map(|k| {
-                    (
-                        k.cable,
-                        k.unstretched_length_m,
-                        k.length_rate_m_s,
-                        k.horizontal_tension_n,
-                        k.vertical_force_body_n,
-                        k.vertical_force_anchor_n,
-                        k.anchor_azimuth_deg,
-                        k.tension_max_n,
-                    )
-                })
-                .collect(),
+            c.cables.iter().map(|k| cable_row!(k)).collect(),
         ),
         SampleBody::Full(f) => (
             f.pose.position_m,
-            f.cables
-                .iter()
-                .map(|k| {
-                    (
-                        k.cable,
-                        k.unstretched_length_m,
-                        k.length_rate_m_s,
-                        k.horizontal_tension_n,
-                        k.vertical_force_body_n,
-                        k.vertical_force_anchor_n,
-                        k.anchor_azimuth_deg,
-                        k.tension_max_n,
-                    )
-                })
-                .collect(),
+            f.cables.iter().map(|k| cable_row!(k)).collect(),
         ),
         SampleBody::Failed { pose_requested, .. } => {
             let p = pose_requested

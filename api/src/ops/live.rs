@@ -8,7 +8,7 @@ use feedtrack_solver::{System, presets};
 
 use crate::error::ApiError;
 use crate::wire::sky::sky_json;
-use crate::wire::system::a3;
+use crate::wire::vec::a3;
 use crate::wire::{
     FrameCableJson, FrameJson, ScenarioJson, SourceJson, Status, SystemJson, TrajectoryJson,
 };

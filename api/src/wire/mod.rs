@@ -11,6 +11,7 @@ pub mod sky;
 pub mod solution;
 pub mod system;
 pub mod trajectory;
+pub(crate) mod vec;
 
 pub use cable::{CableAnswer, CableRequest, Location, LowestPointJson};
 pub use live::{ClockJson, ControlJson, FrameCableJson, FrameJson, ScenarioJson, ServerMessage};

@@ -4,7 +4,7 @@ use feedtrack_solver::{Motion, Pose, SolverError};
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::system::{a3, v3};
+use super::vec::{a3, v3};
 
 pub(crate) use feedtrack_solver::error::finite;
 

@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 use super::pose::{MotionJson, OrientationJson, PoseJson};
 use super::sky::{SkyJson, sky_json};
 use super::solution::{SolutionJson, Status, ViolationJson};
-use super::system::a3;
 use super::trajectory::Detail;
+use super::vec::a3;
 use crate::error::{ApiError, ErrorDetail};
 
 /// One cable of a compact trajectory sample.

@@ -6,7 +6,8 @@ use serde::{Deserialize, Serialize};
 
 use super::cable::Location;
 use super::pose::{MotionJson, PoseJson};
-use super::system::{SystemJson, a3};
+use super::system::SystemJson;
+use super::vec::a3;
 
 /// What a solved pose or sample is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -2,10 +2,11 @@
 
 use feedtrack_solver::cable::CableParams;
 use feedtrack_solver::{Body, CableSpec, Reflector, Site, SolverError, System};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
 use super::pose::PoseJson;
+use super::vec::{a3, v3};
 use crate::STANDARD_GRAVITY_M_S2;
 use crate::parse::prefixed;
 
@@ -175,13 +176,6 @@ pub(crate) fn weight(
             "missing: give weight_n_per_m or linear_density_kg_per_m",
         )),
     }
-}
-
-pub(crate) fn v3(a: [f64; 3]) -> Vector3<f64> {
-    Vector3::new(a[0], a[1], a[2])
-}
-pub(crate) fn a3(v: &Vector3<f64>) -> [f64; 3] {
-    [v.x, v.y, v.z]
 }
 
 impl SystemJson {

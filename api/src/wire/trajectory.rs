@@ -7,7 +7,8 @@ use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
 
 use super::pose::{OrientationJson, PoseJson, finite};
-use super::system::{SystemJson, a3, v3};
+use super::system::SystemJson;
+use super::vec::{a3, v3};
 use crate::parse::prefixed;
 
 /// A waypoint or a sample: a pose at a time.
