@@ -26,6 +26,7 @@ PHYSICS = {
     "not_observable",
     "not_finite",
     "too_many_samples",
+    "time_limit",
 }
 
 # field regex -> why the schema cannot state it

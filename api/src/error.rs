@@ -30,6 +30,8 @@ pub enum ErrorCode {
     NotFound,
     /// More samples than the limit.
     TooManySamples,
+    /// The work took longer than the server allows one request.
+    TimeLimit,
     /// The request body is over the limit.
     PayloadTooLarge,
     /// The request URI is over the limit.
@@ -44,6 +46,12 @@ pub enum ErrorCode {
     UpgradeRequired,
     /// The operation needs the server's token.
     Unauthorized,
+    /// The request's origin (a web page of another site) is not allowed.
+    ForbiddenOrigin,
+    /// Too many messages or requests in a short time.
+    RateLimited,
+    /// The server's slots for this kind of work are full: try again shortly.
+    Busy,
     /// A failure of ours.
     Internal,
     /// The answer could not be written (e.g. stdout closed or full).
@@ -64,6 +72,7 @@ impl ErrorCode {
             ErrorCode::NotFinite => "not_finite",
             ErrorCode::NotFound => "not_found",
             ErrorCode::TooManySamples => "too_many_samples",
+            ErrorCode::TimeLimit => "time_limit",
             ErrorCode::PayloadTooLarge => "payload_too_large",
             ErrorCode::UriTooLong => "uri_too_long",
             ErrorCode::HeadersTooLarge => "headers_too_large",
@@ -71,6 +80,9 @@ impl ErrorCode {
             ErrorCode::BadBody => "bad_body",
             ErrorCode::UpgradeRequired => "upgrade_required",
             ErrorCode::Unauthorized => "unauthorized",
+            ErrorCode::ForbiddenOrigin => "forbidden_origin",
+            ErrorCode::RateLimited => "rate_limited",
+            ErrorCode::Busy => "busy",
             ErrorCode::Internal => "internal",
             ErrorCode::WriteFailed => "write_failed",
         }
@@ -85,6 +97,7 @@ impl ErrorCode {
             SolverError::NoConvergence { .. } => ErrorCode::NoEquilibrium,
             SolverError::NotObservable { .. } => ErrorCode::NotObservable,
             SolverError::Unknown { .. } => ErrorCode::NotFound,
+            SolverError::Stopped { .. } => ErrorCode::TimeLimit,
         }
     }
 }

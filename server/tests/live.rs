@@ -4,43 +4,10 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::Server;
+use common::{Server, Ws, connect, next_json, next_of};
 use futures_util::{SinkExt, StreamExt};
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
-
-type Ws =
-    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
-
-async fn connect(url: &str) -> Ws {
-    tokio_tungstenite::connect_async(url)
-        .await
-        .expect("connect")
-        .0
-}
-
-/// Next JSON text message (pings are answered by tungstenite while reading).
-async fn next_json(ws: &mut Ws) -> Value {
-    loop {
-        let m = tokio::time::timeout(Duration::from_secs(5), ws.next())
-            .await
-            .expect("a message within 5 s")
-            .expect("open")
-            .expect("ok");
-        if let Message::Text(t) = m {
-            return serde_json::from_str(&t).unwrap();
-        }
-    }
-}
-
-async fn next_of(ws: &mut Ws, kind: &str) -> Value {
-    loop {
-        let v = next_json(ws).await;
-        if v["type"] == kind {
-            return v;
-        }
-    }
-}
 
 async fn send(ws: &mut Ws, v: Value) -> Value {
     ws.send(Message::Text(v.to_string().into())).await.unwrap();
@@ -112,7 +79,11 @@ async fn frames_at_the_asked_rate_and_the_controls() {
         fr.iter()
             .all(|f| f["t_s"] == fr[0]["t_s"] && f["paused"] == true)
     );
-    // Resume, at 1000×: scenario time runs 1000 times faster than the wall clock.
+    // Resume, at 1000×: scenario time runs 1000 times faster than the wall clock. (On the
+    // preset's own 80-minute arc: the default track can be short when its source sets soon.)
+    let ack = send(&mut ws, json!({"op": "scenario", "preset": "fast-like"})).await;
+    assert_eq!(ack["type"], "ack", "{ack}");
+    send(&mut ws, json!({"op": "pause"})).await;
     send(&mut ws, json!({"op": "seek", "t_s": 100})).await;
     assert_eq!(
         send(&mut ws, json!({"op": "speed", "factor": 1000})).await["clock"]["speed"],
@@ -125,11 +96,27 @@ async fn frames_at_the_asked_rate_and_the_controls() {
         .into_iter()
         .skip_while(|f| f["paused"] == true || f["speed"] != 1000.0)
         .collect();
-    let (a, b) = (&fr[0], &fr[fr.len() - 1]);
+    // The run loops: measure over the longest stretch without a wrap.
+    let t = |f: &Value| f["t_s"].as_f64().unwrap();
+    let mut best = (0, 0);
+    let mut start = 0;
+    for i in 1..fr.len() {
+        if t(&fr[i]) < t(&fr[i - 1]) {
+            start = i;
+        }
+        if i - start > best.1 - best.0 {
+            best = (start, i);
+        }
+    }
+    assert!(
+        best.1 - best.0 >= 10,
+        "too few frames without a wrap: {best:?}"
+    );
+    let (a, b) = (&fr[best.0], &fr[best.1]);
     let rate = (b["t_s"].as_f64().unwrap() - a["t_s"].as_f64().unwrap())
         / ((b["wall_ms"].as_f64().unwrap() - a["wall_ms"].as_f64().unwrap()) / 1000.0);
     assert!((rate - 1000.0).abs() < 100.0, "clock runs at {rate}×");
-    assert!(a["t_s"].as_f64().unwrap() >= 100.0);
+    assert!(fr[0]["t_s"].as_f64().unwrap() >= 100.0);
     // Bad messages get clear errors.
     let e = send(&mut ws, json!({"op": "speed", "factor": -2})).await;
     assert_eq!(

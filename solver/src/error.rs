@@ -52,6 +52,12 @@ pub enum SolverError {
         /// The limit, deg.
         limit_deg: f64,
     },
+    /// The work was stopped by its caller (a time limit) before it finished.
+    #[error("stopped before the end: {reason}")]
+    Stopped {
+        /// Why.
+        reason: String,
+    },
     /// A name that does not exist (a preset, a bench case, …).
     #[error("unknown {kind} '{name}'; known: {known}")]
     Unknown {
@@ -110,6 +116,7 @@ impl SolverError {
             SolverError::Infeasible { .. } => "infeasible",
             SolverError::NoConvergence { .. } => "no_equilibrium",
             SolverError::NotObservable { .. } => "not_observable",
+            SolverError::Stopped { .. } => "time_limit",
             SolverError::Unknown { .. } => "not_found",
         }
     }

@@ -238,6 +238,31 @@ pub fn plan(
     observations: &[Observation],
     opts: &PlanOptions,
 ) -> Result<Vec<PlanItem>> {
+    plan_until(system, observations, opts, &mut || true)
+}
+
+/// Solves `run` while `keep_going()` says so (asked every 256 samples).
+fn solve_run(run: TrajectoryRun, keep_going: &mut dyn FnMut() -> bool) -> Result<Vec<Sample>> {
+    let mut out = Vec::with_capacity(run.len().min(1 << 16));
+    for s in run {
+        if out.len() % 256 == 255 && !keep_going() {
+            return Err(SolverError::Stopped {
+                reason: "the plan took longer than allowed".into(),
+            });
+        }
+        out.push(s);
+    }
+    Ok(out)
+}
+
+/// [`plan`], stopped with [`SolverError::Stopped`] as soon as `keep_going()` says no (a
+/// time limit of the caller's).
+pub fn plan_until(
+    system: &System,
+    observations: &[Observation],
+    opts: &PlanOptions,
+    keep_going: &mut dyn FnMut() -> bool,
+) -> Result<Vec<PlanItem>> {
     check_options(opts)?;
     if observations.is_empty() {
         return Err(SolverError::invalid(
@@ -261,7 +286,7 @@ pub fn plan(
             let n = poses.len().saturating_sub(1).max(1);
             let samples: Vec<Sample> =
                 match TrajectoryRun::new(system.clone(), Trajectory::Samples { samples: poses }) {
-                    Ok(run) => run.collect(),
+                    Ok(run) => solve_run(run, keep_going)?,
                     Err(_) => vec![],
                 };
             let mut item = summarise(
@@ -289,7 +314,10 @@ pub fn plan(
             }
             items.push(item);
         }
-        let samples: Vec<Sample> = TrajectoryRun::new(system.clone(), o.track.clone())?.collect();
+        let samples = solve_run(
+            TrajectoryRun::new(system.clone(), o.track.clone())?,
+            keep_going,
+        )?;
         let end = samples
             .iter()
             .rev()

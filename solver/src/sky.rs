@@ -20,6 +20,14 @@ pub struct Source {
     pub dec_deg: f64,
 }
 
+/// First date the sky computations accept.
+pub const FIRST_DATE: &str = "1900-01-01";
+/// Last date the sky computations accept.
+pub const LAST_DATE: &str = "2099-12-31";
+/// Julian dates of [`FIRST_DATE`] 00:00 and [`LAST_DATE`] 24:00 UTC.
+const FIRST_JD: f64 = 2_415_020.5;
+const LAST_JD: f64 = 2_488_069.5;
+
 /// Earth orientation beyond the models: UT1−UTC and polar motion.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct EarthOrientation {
@@ -71,10 +79,25 @@ impl Utc {
             sec,
         )
         .map_err(|_| bad())?;
-        Ok(Utc { jd1, jd2 })
+        let utc = Utc { jd1, jd2 };
+        if !utc.in_sofa_range() {
+            return Err(SolverError::invalid(
+                field,
+                format!(
+                    "'{text}' is outside {FIRST_DATE} … {LAST_DATE}, the range of the Earth-orientation models"
+                ),
+            ));
+        }
+        Ok(utc)
     }
 
-    /// This instant plus `seconds` (a UTC day is taken as 86 400 s: off by at most the one
+    /// True within [`FIRST_DATE`] … [`LAST_DATE`], where the SOFA models used here are
+    /// defined (outside, `sofars` refuses, or panics in places).
+    pub fn in_sofa_range(&self) -> bool {
+        let jd = self.jd1 + self.jd2;
+        jd.is_finite() && (FIRST_JD..=LAST_JD).contains(&jd)
+    }
+
     /// Seconds from `earlier` to `self` (a UTC day counted as 86 400 s).
     pub fn seconds_since(&self, earlier: &Utc) -> f64 {
         ((self.jd1 - earlier.jd1) + (self.jd2 - earlier.jd2)) * 86_400.0
@@ -88,6 +111,7 @@ impl Utc {
         }
     }
 
+    /// This instant plus `seconds` (a UTC day is taken as 86 400 s: off by at most the one
     /// second of a leap second inserted in between).
     pub fn plus_seconds(&self, seconds: f64) -> Self {
         Utc {
@@ -111,30 +135,45 @@ impl Utc {
 /// Topocentric azimuth (from north through east) and elevation of `source` at `utc`, rad.
 /// No refraction.
 pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> Result<(f64, f64)> {
+    if !utc.in_sofa_range() {
+        return Err(SolverError::invalid(
+            "start_utc",
+            format!(
+                "{} is outside {FIRST_DATE} … {LAST_DATE}, the range of the Earth-orientation models",
+                utc.to_iso()
+            ),
+        ));
+    }
     let das2r = std::f64::consts::PI / (180.0 * 3600.0);
-    let (aob, zob, ..) = sofars::astro::atco13(
-        source.ra_deg.to_radians(),
-        source.dec_deg.to_radians(),
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        utc.jd1,
-        utc.jd2,
-        eop.ut1_minus_utc_s,
-        site.longitude_deg.to_radians(),
-        site.latitude_deg.to_radians(),
-        site.height_m,
-        eop.polar_x_arcsec * das2r,
-        eop.polar_y_arcsec * das2r,
-        0.0,
-        0.0,
-        0.0,
-        1.0,
-    )
-    .map_err(|j| {
-        SolverError::invalid("start_utc", format!("SOFA refused the date (status {j})"))
-    })?;
+    // `sofars` panics on some inputs it should refuse: whatever slips past the checks above
+    // becomes an error, never a panic of the caller (on targets that unwind).
+    let call = std::panic::catch_unwind(|| {
+        sofars::astro::atco13(
+            source.ra_deg.to_radians(),
+            source.dec_deg.to_radians(),
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            utc.jd1,
+            utc.jd2,
+            eop.ut1_minus_utc_s,
+            site.longitude_deg.to_radians(),
+            site.latitude_deg.to_radians(),
+            site.height_m,
+            eop.polar_x_arcsec * das2r,
+            eop.polar_y_arcsec * das2r,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        )
+    });
+    let (aob, zob, ..) = call
+        .map_err(|_| SolverError::invalid("start_utc", "SOFA failed on this date"))?
+        .map_err(|j| {
+            SolverError::invalid("start_utc", format!("SOFA refused the date (status {j})"))
+        })?;
     Ok((
         aob.rem_euclid(std::f64::consts::TAU),
         std::f64::consts::FRAC_PI_2 - zob,

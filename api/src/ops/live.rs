@@ -88,6 +88,43 @@ impl LiveRun {
     }
 }
 
+impl LiveRun {
+    /// A frame that says the solve at `t` failed with `message` (for a failure outside the
+    /// solver's own errors, e.g. a panic caught by the caller).
+    pub fn error_frame(
+        &mut self,
+        t: f64,
+        wall_ms: f64,
+        speed: f64,
+        paused: bool,
+        message: String,
+    ) -> FrameJson {
+        self.seq += 1;
+        let t = self.run.wrap(t);
+        let (pose, _) = self.run.trajectory().at(t);
+        let q = pose.orientation;
+        FrameJson {
+            seq: self.seq,
+            scenario_id: self.scenario.scenario_id,
+            t_s: t,
+            wall_ms,
+            speed,
+            paused,
+            status: Status::Error,
+            error: Some(message),
+            position_m: if pose.position_m.iter().all(|x| x.is_finite()) {
+                a3(&pose.position_m)
+            } else {
+                [0.0; 3]
+            },
+            quaternion_wxyz: [q.w, q.i, q.j, q.k],
+            cables: vec![],
+            utc: None,
+            sky: None,
+        }
+    }
+}
+
 fn frame_json(
     f: &LiveFrame,
     seq: u64,

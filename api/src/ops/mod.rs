@@ -6,7 +6,7 @@ mod plan;
 mod trajectory;
 
 pub use live::{LiveRun, best_track, scenario};
-pub use plan::{plan, plan_sample_count};
+pub use plan::{MAX_KEPT_SAMPLES, plan, plan_sample_count, plan_until};
 pub use trajectory::{TrajectoryStream, trajectory, trajectory_stream};
 
 use feedtrack_solver::cable::{CableParams, solve_from_horizontal_tension, solve_from_length};

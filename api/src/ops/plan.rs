@@ -84,9 +84,21 @@ fn count(obs: &[Observation], sys: &System, opts: &PlanOptions) -> usize {
     tracks.saturating_add(slews)
 }
 
+/// Most samples a plan may keep in its answer (`include_samples`): the answer is built in
+/// memory (about 1 kB a sample).
+pub const MAX_KEPT_SAMPLES: usize = 50_000;
+
 /// `POST /plan`: each observation's track, then a slew to the next (straight line, trapezoidal
 /// speed profile within the slew limits, orientation interpolated), with a feasibility report.
 pub fn plan(req: &PlanRequest) -> Result<PlanAnswer, ApiError> {
+    plan_until(req, &mut || true)
+}
+
+/// [`plan`], stopped (`time_limit`) when `keep_going()` says no.
+pub fn plan_until(
+    req: &PlanRequest,
+    keep_going: &mut dyn FnMut() -> bool,
+) -> Result<PlanAnswer, ApiError> {
     let sys = presets::preset(&req.preset)?.system;
     let obs = observations(req, &sys)?;
     let n = count(&obs, &sys, &options(req));
@@ -97,6 +109,13 @@ pub fn plan(req: &PlanRequest) -> Result<PlanAnswer, ApiError> {
             field: "step_s".into(),
         });
     }
+    if req.include_samples && n > MAX_KEPT_SAMPLES {
+        return Err(ApiError::TooManySamples {
+            requested: n,
+            limit: MAX_KEPT_SAMPLES,
+            field: "include_samples".into(),
+        });
+    }
     if let Some((k, _)) = obs
         .iter()
         .enumerate()
@@ -104,7 +123,7 @@ pub fn plan(req: &PlanRequest) -> Result<PlanAnswer, ApiError> {
     {
         return Err(SolverError::invalid(format!("observations[{k}]"), "not a track").into());
     }
-    let items = plan::plan(&sys, &obs, &options(req))?;
+    let items = plan::plan_until(&sys, &obs, &options(req), keep_going)?;
     let items: Vec<PlanItem> = items
         .into_iter()
         .map(|it| PlanItem {

@@ -2,9 +2,12 @@
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use feedtrack_api::wire::TrajectoryJson;
 use serde::Deserialize;
+
+use super::transport::Limits;
 
 /// The `--config FILE` format (every key optional).
 ///
@@ -12,8 +15,15 @@ use serde::Deserialize;
 /// bind = "127.0.0.1:8080"
 /// static_dir = "static"
 /// token = "secret"                 # or FEEDTRACK_TOKEN; needed to change the live run off loopback
-/// cors_origins = ["https://ops.example.org"]
+/// cors_origins = ["https://ops.example.org"]   # CORS and the live socket's Origin allow-list
 /// body_limit_bytes = 1048576
+/// max_connections = 4096
+/// header_read_timeout_s = 10
+/// idle_timeout_s = 60
+/// shutdown_deadline_s = 10
+/// max_streams = 16                 # trajectory answers being written at once
+/// max_solves = 32                  # blocking solves (forward, plan, workspace) at once
+/// control_messages_per_s = 20      # per live connection
 ///
 /// [live]
 /// preset = "fast-like"
@@ -34,6 +44,20 @@ pub struct FileConfig {
     pub cors_origins: Vec<String>,
     /// Largest request body, bytes.
     pub body_limit_bytes: Option<usize>,
+    /// Most open connections.
+    pub max_connections: Option<usize>,
+    /// Time allowed for a request's headers, s.
+    pub header_read_timeout_s: Option<f64>,
+    /// A connection idle this long is closed, s.
+    pub idle_timeout_s: Option<f64>,
+    /// Shutdown drains connections for at most this long, s.
+    pub shutdown_deadline_s: Option<f64>,
+    /// Trajectory answers being written at once.
+    pub max_streams: Option<usize>,
+    /// Blocking solves at once.
+    pub max_solves: Option<usize>,
+    /// Control messages per second and live connection.
+    pub control_messages_per_s: Option<f64>,
     /// The live run.
     #[serde(default)]
     pub live: LiveConfig,
@@ -70,13 +94,38 @@ pub struct Config {
     pub live_trajectory: Option<TrajectoryJson>,
     /// Live clock speed at start.
     pub live_speed: f64,
+    /// Connection limits and timeouts.
+    pub transport: Limits,
+    /// Trajectory answers being written at once.
+    pub max_streams: usize,
+    /// Blocking solves at once.
+    pub max_solves: usize,
+    /// Control messages per second and live connection.
+    pub control_messages_per_s: f64,
 }
 
 impl Config {
-    /// True when changing the live run needs the token (listening beyond loopback).
+    /// True when changing state needs the token: always when one is configured, and beyond
+    /// loopback even when none is (then nothing can be changed).
     pub fn token_required(&self) -> bool {
-        !self.bind.ip().is_loopback()
+        self.token.is_some() || !self.bind.ip().is_loopback()
     }
+}
+
+fn seconds(key: &str, v: Option<f64>, default: f64, max: f64) -> Result<Duration, String> {
+    let s = v.unwrap_or(default);
+    if !(s.is_finite() && s > 0.0 && s <= max) {
+        return Err(format!("{key} must be in (0, {max}] s, got {s}"));
+    }
+    Ok(Duration::from_secs_f64(s))
+}
+
+fn count(key: &str, v: Option<usize>, default: usize, max: usize) -> Result<usize, String> {
+    let n = v.unwrap_or(default);
+    if !(1..=max).contains(&n) {
+        return Err(format!("{key} must be in [1, {max}], got {n}"));
+    }
+    Ok(n)
 }
 
 /// Reads `path` (if given) and applies the flags over it.
@@ -112,8 +161,38 @@ pub fn load(
         }
     }
     let speed = file.live.speed.unwrap_or(60.0);
-    if !(speed.is_finite() && speed > 0.0 && speed <= 1e5) {
-        return Err(format!("live.speed must be in (0, 100000], got {speed}"));
+    if !(speed.is_finite() && (1e-3..=1e5).contains(&speed)) {
+        return Err(format!(
+            "live.speed must be in [0.001, 100000], got {speed}"
+        ));
+    }
+    let transport = Limits {
+        max_connections: count("max_connections", file.max_connections, 4096, 1_000_000)?,
+        header_read_timeout: seconds(
+            "header_read_timeout_s",
+            file.header_read_timeout_s,
+            10.0,
+            3600.0,
+        )?,
+        idle_timeout: seconds("idle_timeout_s", file.idle_timeout_s, 60.0, 86_400.0)?,
+        shutdown_deadline: seconds(
+            "shutdown_deadline_s",
+            file.shutdown_deadline_s,
+            10.0,
+            3600.0,
+        )?,
+    };
+    let rate = file.control_messages_per_s.unwrap_or(20.0);
+    if !(rate.is_finite() && (0.1..=10_000.0).contains(&rate)) {
+        return Err(format!(
+            "control_messages_per_s must be in [0.1, 10000], got {rate}"
+        ));
+    }
+    let body_limit = file.body_limit_bytes.unwrap_or(1024 * 1024);
+    if !(1024..=64 * 1024 * 1024).contains(&body_limit) {
+        return Err(format!(
+            "body_limit_bytes must be in [1024, 67108864], got {body_limit}"
+        ));
     }
     Ok(Config {
         bind: bind
@@ -124,9 +203,13 @@ pub fn load(
             .unwrap_or_else(|| PathBuf::from("static")),
         token,
         cors_origins: file.cors_origins,
-        body_limit_bytes: file.body_limit_bytes.unwrap_or(1024 * 1024),
+        body_limit_bytes: body_limit,
         live_preset: file.live.preset.unwrap_or_else(|| "fast-like".into()),
         live_trajectory: file.live.trajectory,
         live_speed: speed,
+        transport,
+        max_streams: count("max_streams", file.max_streams, 16, 4096)?,
+        max_solves: count("max_solves", file.max_solves, 32, 4096)?,
+        control_messages_per_s: rate,
     })
 }

@@ -34,6 +34,9 @@ pub fn status(code: ErrorCode) -> StatusCode {
         ErrorCode::HeadersTooLarge => StatusCode::REQUEST_HEADER_FIELDS_TOO_LARGE,
         ErrorCode::UpgradeRequired => StatusCode::UPGRADE_REQUIRED,
         ErrorCode::Unauthorized => StatusCode::UNAUTHORIZED,
+        ErrorCode::ForbiddenOrigin => StatusCode::FORBIDDEN,
+        ErrorCode::RateLimited => StatusCode::TOO_MANY_REQUESTS,
+        ErrorCode::Busy => StatusCode::SERVICE_UNAVAILABLE,
         ErrorCode::Internal | ErrorCode::WriteFailed => StatusCode::INTERNAL_SERVER_ERROR,
         ErrorCode::InvalidRequest
         | ErrorCode::InvalidInput
@@ -42,13 +45,35 @@ pub fn status(code: ErrorCode) -> StatusCode {
         | ErrorCode::NoEquilibrium
         | ErrorCode::NotObservable
         | ErrorCode::NotFinite
-        | ErrorCode::TooManySamples => StatusCode::UNPROCESSABLE_ENTITY,
+        | ErrorCode::TooManySamples
+        | ErrorCode::TimeLimit => StatusCode::UNPROCESSABLE_ENTITY,
     }
 }
 
 impl IntoResponse for HttpError {
     fn into_response(self) -> Response {
         (status(self.0.code()), Json(self.0.body())).into_response()
+    }
+}
+
+/// How long a request waits for a free slot before it is answered `503 busy`.
+pub const SLOT_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+
+/// A slot of `slots`, waiting at most [`SLOT_WAIT`]; `busy` (503) when none frees up.
+pub async fn slot<R>(
+    slots: &std::sync::Arc<tokio::sync::Semaphore>,
+    what: &str,
+    on_busy: impl FnOnce() -> R,
+) -> Result<tokio::sync::OwnedSemaphorePermit, HttpError> {
+    match tokio::time::timeout(SLOT_WAIT, slots.clone().acquire_owned()).await {
+        Ok(Ok(p)) => Ok(p),
+        _ => {
+            let _ = on_busy();
+            Err(HttpError::new(
+                ErrorCode::Busy,
+                format!("every {what} slot is taken; try again shortly"),
+            ))
+        }
     }
 }
 

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, ToSchema};
 
 use super::AppState;
-use super::error::{HttpError, blocking};
+use super::error::{HttpError, blocking, slot};
 use super::extract::ApiJson;
 
 /// `GET /health`.
@@ -86,6 +86,7 @@ pub async fn workspace(
     query: Result<Query<WorkspaceQuery>, axum::extract::rejection::QueryRejection>,
 ) -> Result<Json<WorkspaceJson>, HttpError> {
     let Query(q) = query.map_err(|e| HttpError::new(ErrorCode::InvalidRequest, e.body_text()))?;
+    let _slot = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
     let t = Instant::now();
     let w = blocking(move || {
         ops::workspace(
@@ -158,6 +159,7 @@ pub async fn forward(
     ApiJson(req): ApiJson<ForwardRequest>,
 ) -> Result<Json<SolveAnswer>, HttpError> {
     // Cold forward solves can take milliseconds: keep them off the async workers.
+    let _slot = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
     let t = Instant::now();
     let answer = blocking(move || ops::forward(&req)).await;
     app.metrics
@@ -208,13 +210,23 @@ pub async fn trajectory(
     ApiJson(req): ApiJson<TrajectoryRequest>,
 ) -> Result<Response, HttpError> {
     let stream = ops::trajectory_stream(&req)?;
+    let permit = slot(&app.streams, "trajectory stream", || app.metrics.busy.inc()).await?;
     let (format, mime) = negotiate(&headers);
     let (tx, rx) = tokio::sync::mpsc::channel::<Result<Bytes, std::io::Error>>(4);
     let metrics = app.metrics.clone();
+    let handle = tokio::runtime::Handle::current();
     tokio::task::spawn_blocking(move || {
         let t = Instant::now();
-        encode_pipelined(stream, format, &tx);
+        let send = |b: Bytes| -> bool {
+            // A reader that takes more than STREAM_SEND_TIMEOUT for one piece is dropped.
+            matches!(
+                handle.block_on(tokio::time::timeout(STREAM_SEND_TIMEOUT, tx.send(Ok(b)))),
+                Ok(Ok(()))
+            )
+        };
+        encode_pipelined(stream, format, &send);
         metrics.observe_solve("trajectory", t.elapsed().as_secs_f64());
+        drop(permit);
     });
     let body = futures_util::stream::unfold(rx, |mut rx| async move {
         rx.recv().await.map(|item| (item, rx))
@@ -227,10 +239,13 @@ pub async fn trajectory(
 
 /// Solves on this thread and encodes on a second one (encoding costs more than solving), handing
 /// pieces of about 256 KiB to the response body. A client that goes away ends both.
+/// A trajectory answer's piece waits at most this long for the client to take it.
+pub const STREAM_SEND_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
+
 fn encode_pipelined(
     mut stream: TrajectoryStream,
     format: TrajectoryFormat,
-    tx: &tokio::sync::mpsc::Sender<Result<Bytes, std::io::Error>>,
+    send: &(dyn Fn(Bytes) -> bool + Sync),
 ) {
     const CHUNK: usize = 256 * 1024;
     const BATCH: usize = 128;
@@ -246,7 +261,7 @@ fn encode_pipelined(
                 }
                 if buf.len() >= CHUNK {
                     let piece = std::mem::replace(&mut buf, Vec::with_capacity(CHUNK + 16 * 1024));
-                    if tx.blocking_send(Ok(Bytes::from(piece))).is_err() {
+                    if !send(Bytes::from(piece)) {
                         return None;
                     }
                 }
@@ -270,7 +285,7 @@ fn encode_pipelined(
         drop(samples_tx);
         if let Ok(Some((mut enc, mut buf))) = encoder.join() {
             enc.finish(&mut buf, &stream.summary());
-            let _ = tx.blocking_send(Ok(Bytes::from(buf)));
+            let _ = send(Bytes::from(buf));
         }
     });
 }
@@ -290,8 +305,11 @@ pub async fn plan(
     headers: HeaderMap,
     ApiJson(req): ApiJson<PlanRequest>,
 ) -> Result<Response, HttpError> {
+    let _slot = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
     let t = Instant::now();
-    let p = blocking(move || ops::plan(&req)).await;
+    let deadline = std::time::Instant::now() + super::MAX_SOLVE;
+    let p =
+        blocking(move || ops::plan_until(&req, &mut || std::time::Instant::now() < deadline)).await;
     app.metrics.observe_solve("plan", t.elapsed().as_secs_f64());
     let p = p?;
     let internal = |e: &dyn std::fmt::Display| HttpError::new(ErrorCode::Internal, e.to_string());

@@ -40,6 +40,12 @@ pub struct Metrics {
     pub live_subscribers: Gauge<i64, AtomicI64>,
     /// Live clients dropped for not reading.
     pub live_dropped: Counter,
+    /// Connections closed at accept (over `max_connections`).
+    pub refused_connections: Counter,
+    /// Requests refused because the server was busy (`max_streams`, `max_solves`).
+    pub busy: Counter,
+    /// Live frames whose solve failed or panicked.
+    pub live_frame_errors: Counter,
 }
 
 impl Metrics {
@@ -80,6 +86,24 @@ impl Metrics {
             "Live clients dropped because they stopped reading",
             live_dropped.clone(),
         );
+        let refused_connections = Counter::default();
+        registry.register(
+            "refused_connections",
+            "Connections closed at accept because max_connections were open",
+            refused_connections.clone(),
+        );
+        let busy = Counter::default();
+        registry.register(
+            "busy",
+            "Requests refused with 503 because the solve or stream slots were full",
+            busy.clone(),
+        );
+        let live_frame_errors = Counter::default();
+        registry.register(
+            "live_frame_errors",
+            "Live frames whose solve failed or panicked (the next frame is solved anyway)",
+            live_frame_errors.clone(),
+        );
         Self {
             registry,
             requests,
@@ -87,6 +111,9 @@ impl Metrics {
             solve_seconds,
             live_subscribers,
             live_dropped,
+            refused_connections,
+            busy,
+            live_frame_errors,
         }
     }
 

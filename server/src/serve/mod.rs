@@ -15,6 +15,8 @@ pub mod handlers;
 pub mod live;
 pub mod metrics;
 pub mod openapi;
+pub mod statics;
+pub mod transport;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -61,7 +63,19 @@ pub struct AppState {
     pub started: Instant,
     /// The OpenAPI document, built once.
     pub openapi: bytes::Bytes,
+    /// Permits for trajectory answers being written.
+    pub streams: Arc<tokio::sync::Semaphore>,
+    /// Permits for blocking solves.
+    pub solves: Arc<tokio::sync::Semaphore>,
+    /// Requests answered (for the periodic summary line).
+    pub answered: Arc<std::sync::atomic::AtomicU64>,
 }
+
+/// CPU time one plan may take before it is stopped.
+pub const MAX_SOLVE: Duration = Duration::from_secs(30);
+
+/// Requests between two summary lines in the log at `info`.
+const SUMMARY_EVERY: u64 = 10_000;
 
 async fn track(State(app): State<AppState>, req: Request, next: Next) -> Response {
     let route = req
@@ -82,14 +96,43 @@ async fn track(State(app): State<AppState>, req: Request, next: Next) -> Respons
         .inc();
     app.metrics
         .latency
-        .get_or_create(&SolveLabels { kind: route })
+        .get_or_create(&SolveLabels {
+            kind: route.clone(),
+        })
         .observe(t.elapsed().as_secs_f64());
+    if resp.status().is_server_error() {
+        tracing::warn!(route = %route, status = %resp.status(), "request failed");
+    }
+    let n = app
+        .answered
+        .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+        + 1;
+    if n % SUMMARY_EVERY == 0 {
+        tracing::info!(
+            requests = n,
+            "requests answered so far (RUST_LOG=debug logs each)"
+        );
+    }
     resp
 }
 
-/// URIs and headers over the limits get the JSON error before any handler runs (hyper's own
-/// limits are far higher and answer without a body).
-async fn limits(req: Request, next: Next) -> Response {
+/// URIs, headers and declared bodies over the limits get the JSON error before any handler
+/// runs (a body announced over the limit is refused before it is read: no `100 Continue`).
+async fn limits(State(app): State<AppState>, req: Request, next: Next) -> Response {
+    let limit = app.config.body_limit_bytes;
+    if let Some(n) = req
+        .headers()
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok())
+        && n > limit as u64
+    {
+        return HttpError::new(
+            ErrorCode::PayloadTooLarge,
+            format!("the body has {n} bytes; the limit is {limit} (body_limit_bytes)"),
+        )
+        .into_response();
+    }
     let uri_len = req.uri().to_string().len();
     if uri_len > MAX_URI_BYTES {
         return HttpError::new(
@@ -122,6 +165,9 @@ pub fn router(app: AppState) -> Router {
         .method_not_allowed_fallback(handlers::method_not_allowed);
     let static_files = ServeDir::new(&app.config.static_dir)
         .fallback(any(handlers::not_built).with_state(app.clone()));
+    let static_files = Router::new()
+        .fallback_service(static_files)
+        .layer(middleware::from_fn_with_state(app.clone(), statics::guard));
     let cors = (!app.config.cors_origins.is_empty()).then(|| {
         let origins: Vec<HeaderValue> = app
             .config
@@ -139,7 +185,9 @@ pub fn router(app: AppState) -> Router {
         .route_layer(middleware::from_fn_with_state(app.clone(), track))
         .fallback_service(static_files)
         .layer(DefaultBodyLimit::max(app.config.body_limit_bytes))
-        .layer(middleware::from_fn(limits))
+        .layer(middleware::from_fn_with_state(app.clone(), limits))
+        .layer(statics::security_headers())
+        .layer(tower_http::compression::CompressionLayer::new())
         .layer(
             ServiceBuilder::new()
                 .layer(SetRequestIdLayer::new(request_id.clone(), MakeRequestUuid))
@@ -151,11 +199,12 @@ pub fn router(app: AppState) -> Router {
                                 .get("x-request-id")
                                 .and_then(|v| v.to_str().ok())
                                 .unwrap_or("-");
-                            tracing::info_span!("http", method = %req.method(), uri = %req.uri(), request_id = %id)
+                            // The path only: a query may hold the token.
+                            tracing::info_span!("http", method = %req.method(), path = %req.uri().path(), request_id = %id)
                         })
                         .on_response(
                             DefaultOnResponse::new()
-                                .level(tracing::Level::INFO)
+                                .level(tracing::Level::DEBUG)
                                 .latency_unit(tower_http::LatencyUnit::Micros),
                         ),
                 )
@@ -237,6 +286,7 @@ impl AppState {
             config.token_required(),
         )
         .map_err(|e| format!("live scenario: {}", e.body().error.message))?;
+        let (config_streams, config_solves) = (config.max_streams, config.max_solves);
         Ok(AppState {
             config: Arc::new(config),
             metrics,
@@ -245,6 +295,9 @@ impl AppState {
             tracker: TaskTracker::new(),
             started: Instant::now(),
             openapi: bytes::Bytes::from(openapi::document()),
+            streams: Arc::new(tokio::sync::Semaphore::new(config_streams)),
+            solves: Arc::new(tokio::sync::Semaphore::new(config_solves)),
+            answered: Arc::new(std::sync::atomic::AtomicU64::new(0)),
         })
     }
 }
@@ -267,16 +320,18 @@ pub async fn start(config: Config) -> Result<Running, String> {
     config.bind = addr;
     let app = AppState::new(config)?;
     let (shutdown, tracker) = (app.shutdown.clone(), app.tracker.clone());
+    let (limits, app_metrics) = (app.config.transport, app.metrics.clone());
     let engine_task = tokio::spawn(app.live.clone().run(shutdown.clone()));
     let router = router(app);
     let token = shutdown.clone();
+    let metrics = app_metrics;
     let task = tokio::spawn(async move {
-        axum::serve(listener, router)
-            .with_graceful_shutdown(token.cancelled_owned())
-            .await
-            .map_err(|e| format!("server error: {e}"))?;
+        transport::serve(listener, router, limits, token, move || {
+            metrics.refused_connections.inc();
+        })
+        .await;
         tracker.close();
-        let _ = tokio::time::timeout(Duration::from_secs(5), tracker.wait()).await;
+        let _ = tokio::time::timeout(Duration::from_secs(2), tracker.wait()).await;
         let _ = engine_task.await;
         Ok(())
     });

@@ -63,24 +63,90 @@ impl Writer {
     }
 }
 
+/// A token bucket: `per_s` messages a second, bursts of up to `burst`.
+struct Bucket {
+    tokens: f64,
+    per_s: f64,
+    burst: f64,
+    last: Instant,
+}
+
+impl Bucket {
+    fn new(per_s: f64) -> Self {
+        let burst = per_s.max(5.0);
+        Self {
+            tokens: burst,
+            per_s,
+            burst,
+            last: Instant::now(),
+        }
+    }
+    fn take(&mut self) -> bool {
+        let now = Instant::now();
+        self.tokens = (self.tokens + now.duration_since(self.last).as_secs_f64() * self.per_s)
+            .min(self.burst);
+        self.last = now;
+        if self.tokens >= 1.0 {
+            self.tokens -= 1.0;
+            true
+        } else {
+            false
+        }
+    }
+}
+
+/// Why the reader stopped.
+#[derive(Clone, Copy, PartialEq)]
+enum Ended {
+    /// The client left, or the server is closing.
+    Gone,
+    /// A message over the size limit: the writer sends Close 1009.
+    TooBig,
+}
+
 /// Reads control messages and pongs until the client leaves or `done` is cancelled.
+#[allow(clippy::too_many_arguments)]
 async fn read(
     mut stream: SplitStream<WebSocket>,
     engine: Arc<Engine>,
     authorized: bool,
+    per_s: f64,
     rate: Arc<AtomicU64>,
     last_pong: Arc<Mutex<Instant>>,
     replies: mpsc::Sender<Utf8Bytes>,
     done: CancellationToken,
+    ended: Arc<Mutex<Ended>>,
 ) {
+    let mut bucket = Bucket::new(per_s);
     loop {
         let msg = tokio::select! {
             _ = done.cancelled() => break,
             m = stream.next() => match m {
                 Some(Ok(m)) => m,
-                _ => break,
+                Some(Err(e)) => {
+                    let text = e.to_string().to_lowercase();
+                    if text.contains("too long") || text.contains("space limit") || text.contains("capacity") {
+                        *ended.lock().unwrap_or_else(|p| p.into_inner()) = Ended::TooBig;
+                    }
+                    break;
+                }
+                None => break,
             },
         };
+        if matches!(msg, Message::Text(_) | Message::Binary(_)) && !bucket.take() {
+            let reply = ServerMessage::Error {
+                op: None,
+                error: feedtrack_api::ErrorDetail::new(
+                    feedtrack_api::ErrorCode::RateLimited,
+                    format!("at most {per_s} control messages a second; this one was dropped"),
+                    None,
+                ),
+            };
+            // A client flooding us gets at most one reply per dropped message it sends, and
+            // none when its reply queue is full.
+            let _ = replies.try_send(to_text(&reply));
+            continue;
+        }
         let reply = match msg {
             Message::Text(t) => Some(match feedtrack_api::parse::<ControlJson>(t.as_bytes()) {
                 Ok(c) => match engine.apply(&c, authorized, &rate) {
@@ -127,10 +193,12 @@ pub async fn serve(
     socket: WebSocket,
     engine: Arc<Engine>,
     authorized: bool,
+    control_per_s: f64,
     shutdown: CancellationToken,
     tracker: TaskTracker,
 ) {
     engine.metrics.live_subscribers.inc();
+    let ended = Arc::new(Mutex::new(Ended::Gone));
     let (sink, stream) = socket.split();
     let (reply_tx, mut reply_rx) = mpsc::channel::<Utf8Bytes>(16);
     let rate = Arc::new(AtomicU64::new(DEFAULT_RATE_HZ.to_bits()));
@@ -140,10 +208,12 @@ pub async fn serve(
         stream,
         engine.clone(),
         authorized,
+        control_per_s,
         rate.clone(),
         last_pong.clone(),
         reply_tx,
         done.clone(),
+        ended.clone(),
     ));
 
     let mut w = Writer {
@@ -161,7 +231,12 @@ pub async fn serve(
                 w.close(1001, "server shutting down", Duration::from_secs(1)).await;
                 break;
             }
-            _ = done.cancelled() => break,
+            _ = done.cancelled() => {
+                if *ended.lock().unwrap_or_else(|p| p.into_inner()) == Ended::TooBig {
+                    w.close(1009, "message too big (64 KiB at most)", Duration::from_millis(500)).await;
+                }
+                break;
+            }
             Some(reply) = reply_rx.recv() => w.send(Message::Text(reply)).await,
             _ = ping.tick() => {
                 let late = last_pong.lock().unwrap_or_else(|p| p.into_inner()).elapsed();

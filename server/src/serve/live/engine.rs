@@ -51,7 +51,11 @@ struct State {
     scenario: Arc<ScenarioRun>,
     clock: LiveClock,
     next_id: u64,
+    last_change: Option<Instant>,
 }
+
+/// Least time between two scenario changes (each one sends the scenario to every watcher).
+pub const SCENARIO_EVERY: Duration = Duration::from_millis(500);
 
 /// The live run.
 pub struct Engine {
@@ -121,6 +125,7 @@ impl Engine {
                 scenario: run,
                 clock,
                 next_id: 2,
+                last_change: None,
             }),
             frames,
             metrics,
@@ -160,7 +165,38 @@ impl Engine {
                 continue;
             };
             let started = Instant::now();
-            let frame = r.frame(t, wall_ms(), speed, paused);
+            let wall = wall_ms();
+            // Nothing a client sent may stop the engine: a panic in a dependency becomes an
+            // error frame, the run is rebuilt, and the next frame is solved anyway.
+            let frame = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                r.frame(t, wall, speed, paused)
+            }));
+            let frame = match frame {
+                Ok(f) => {
+                    if f.error.is_some() {
+                        self.metrics.live_frame_errors.inc();
+                    }
+                    f
+                }
+                Err(_) => {
+                    self.metrics.live_frame_errors.inc();
+                    tracing::warn!(t_s = t, "live frame panicked; the run is rebuilt");
+                    let f = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        r.error_frame(
+                            t,
+                            wall,
+                            speed,
+                            paused,
+                            "the solve failed at this instant".into(),
+                        )
+                    }));
+                    run = None;
+                    match f {
+                        Ok(f) => f,
+                        Err(_) => continue,
+                    }
+                }
+            };
             self.metrics
                 .observe_solve("live", started.elapsed().as_secs_f64());
             let Ok(text) = serde_json::to_string(&ServerMessage::Frame(frame)) else {
@@ -183,9 +219,16 @@ impl Engine {
         }
     }
 
-    /// True when `token` allows changes.
+    /// True when `token` allows changes (compared in constant time).
     pub fn token_ok(&self, token: Option<&str>) -> bool {
-        !self.token_required || matches!((&self.token, token), (Some(a), Some(b)) if a == b)
+        use subtle::ConstantTimeEq;
+        if !self.token_required {
+            return true;
+        }
+        match (&self.token, token) {
+            (Some(a), Some(b)) => bool::from(a.as_bytes().ct_eq(b.as_bytes())),
+            _ => false,
+        }
     }
 
     /// Applies a control message (the connection's own authorisation in `authorized`).
@@ -248,6 +291,16 @@ impl Engine {
             ControlJson::Scenario {
                 preset, trajectory, ..
             } => {
+                if st.last_change.is_some_and(|l| l.elapsed() < SCENARIO_EVERY) {
+                    return Err(ErrorDetail::new(
+                        ErrorCode::RateLimited,
+                        format!(
+                            "the scenario changed less than {} ms ago; try again shortly",
+                            SCENARIO_EVERY.as_millis()
+                        ),
+                        None,
+                    ));
+                }
                 let id = st.next_id;
                 let new = scenario_run(id, preset, trajectory.as_ref()).map_err(|e| {
                     let mut d = e.body().error;
@@ -261,6 +314,7 @@ impl Engine {
                     d
                 })?;
                 st.next_id += 1;
+                st.last_change = Some(Instant::now());
                 st.clock.seek(new.start_s, wall);
                 st.scenario = Arc::new(new);
             }

@@ -31,6 +31,7 @@ pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
     params(("token" = Option<String>, Query, description = "The server's token, for changing the live run")),
     responses((status = 101, description = "Switching to the WebSocket protocol: frames of the live \
                 run (ServerMessage) out, control messages (ControlJson) in; see docs/live.md"),
+              (status = 403, description = "A web page of another origin", body = ErrorBody),
               (status = 426, description = "Not a WebSocket upgrade request", body = ErrorBody)))]
 pub async fn socket(
     State(app): State<AppState>,
@@ -51,6 +52,27 @@ pub async fn socket(
             .into_response();
         }
     };
+    if let Some(origin) = headers.get(header::ORIGIN) {
+        let host = headers
+            .get(header::HOST)
+            .and_then(|v| v.to_str().ok())
+            .unwrap_or("");
+        let origin = origin.to_str().unwrap_or("");
+        let same = origin
+            .strip_prefix("http://")
+            .or_else(|| origin.strip_prefix("https://"))
+            .is_some_and(|o| o == host);
+        if !same && !app.config.cors_origins.iter().any(|o| o == origin) {
+            return HttpError::new(
+                ErrorCode::ForbiddenOrigin,
+                format!(
+                    "a page from {origin:?} may not open the live stream of {host:?} (same origin \
+                     only, or list it in cors_origins)"
+                ),
+            )
+            .into_response();
+        }
+    }
     let bearer = headers
         .get(header::AUTHORIZATION)
         .and_then(|v| v.to_str().ok())
@@ -58,14 +80,17 @@ pub async fn socket(
     let token = bearer.or(query.get("token").map(String::as_str));
     let authorized = app.live.token_ok(token);
     let (engine, shutdown, tracker) = (app.live.clone(), app.shutdown.clone(), app.tracker.clone());
+    let rate = app.config.control_messages_per_s;
     ws.read_buffer_size(4096)
         .write_buffer_size(0)
         .max_message_size(MAX_MESSAGE_BYTES)
         .on_upgrade(move |socket| {
             let t2 = tracker.clone();
             async move {
-                t2.track_future(client::serve(socket, engine, authorized, shutdown, tracker))
-                    .await
+                t2.track_future(client::serve(
+                    socket, engine, authorized, rate, shutdown, tracker,
+                ))
+                .await
             }
         })
 }
