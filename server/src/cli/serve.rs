@@ -17,8 +17,10 @@ pub struct Args {
     /// Directory of the viewer's static files [default: static].
     #[arg(long)]
     static_dir: Option<PathBuf>,
-    /// TOML config file (bind, static_dir, token, cors_origins, body_limit_bytes, and a [live]
-    /// table with preset, trajectory, speed); flags override it.
+    /// TOML config file; flags override it. Keys: bind, static_dir, token, cors_origins,
+    /// body_limit_bytes, max_connections, header_read_timeout_s, idle_timeout_s,
+    /// shutdown_deadline_s, max_streams, max_solves, control_messages_per_s, and a [live] table
+    /// with preset, trajectory, speed (README: "Security and limits").
     #[arg(long)]
     config: Option<PathBuf>,
 }

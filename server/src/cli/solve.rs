@@ -49,53 +49,106 @@ fn solve_one(kind: Kind, value: Value, prefix: &str) -> Result<Value, ApiError> 
 /// Runs `feedtrack solve`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let text = args.io.read()?;
+    let is_array = text
+        .iter()
+        .find(|b| !b.is_ascii_whitespace())
+        .is_some_and(|b| *b == b'[');
+    if is_array {
+        if args.io.format != Format::Json {
+            return Err(format_error().into());
+        }
+        return solve_array(args.kind, &text, args.pretty);
+    }
     let value: Value = serde_json::from_slice(&text)
         .map_err(|e| CliError::input(ApiError::MalformedJson(e.to_string())))?;
-    if matches!(args.kind, Kind::Trajectory) && !value.is_array() && !args.pretty {
+    if matches!(args.kind, Kind::Trajectory) && !args.pretty {
         return stream_trajectory(value, args.io.format);
     }
     if args.io.format != Format::Json {
-        return Err(CliError::input(ApiError::Shape {
-            field: None,
-            message:
-                "--format ndjson|csv is for one trajectory request (not an array, not --pretty)"
-                    .into(),
-        })
-        .into());
+        return Err(format_error().into());
     }
-    match value {
-        Value::Array(items) => {
-            let n = items.len();
-            let mut failed = 0;
-            let answers: Vec<Value> = items
-                .into_iter()
-                .enumerate()
-                .map(|(i, v)| match solve_one(args.kind, v, &format!("[{i}].")) {
+    let a = solve_one(args.kind, value, "").map_err(CliError::answer)?;
+    out::line(&out::json(&a, args.pretty)?)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn format_error() -> CliError {
+    CliError::input(ApiError::Shape {
+        field: None,
+        message: "--format ndjson|csv is for one trajectory request (not an array, not --pretty)"
+            .into(),
+    })
+}
+
+/// An array of requests, solved and written one element at a time: memory holds one request
+/// and one answer, whatever the array's length.
+fn solve_array(kind: Kind, text: &[u8], pretty: bool) -> anyhow::Result<ExitCode> {
+    use serde::de::{Deserializer as _, SeqAccess, Visitor};
+
+    struct Each<'a> {
+        kind: Kind,
+        pretty: bool,
+        failed: &'a mut usize,
+        written: &'a mut usize,
+        write_error: &'a mut Option<WriteError>,
+    }
+    impl<'de> Visitor<'de> for Each<'_> {
+        type Value = ();
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("an array of requests")
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+            let mut i = 0;
+            while let Some(v) = seq.next_element::<Value>()? {
+                let answer = match solve_one(self.kind, v, &format!("[{i}].")) {
                     Ok(a) => a,
                     Err(e) => {
-                        failed += 1;
+                        *self.failed += 1;
                         serde_json::to_value(e.body()).unwrap_or(Value::Null)
                     }
-                })
-                .collect();
-            out::line(&out::json(&answers, args.pretty)?)?;
-            if failed > 0 {
-                return Err(CliError::answer(ApiError::new(
-                    ErrorCode::InvalidRequest,
-                    format!(
-                        "{failed} of {n} requests failed; their errors are in the answer array"
-                    ),
-                ))
-                .into());
+                };
+                let sep = if i == 0 { "[" } else { "," };
+                let body = out::json(&answer, self.pretty).unwrap_or_default();
+                if let Err(e) = out::write(format!("{sep}{body}").as_bytes()) {
+                    *self.write_error = Some(e);
+                    return Ok(());
+                }
+                *self.written += 1;
+                i += 1;
             }
-            Ok(ExitCode::SUCCESS)
-        }
-        v => {
-            let a = solve_one(args.kind, v, "").map_err(CliError::answer)?;
-            out::line(&out::json(&a, args.pretty)?)?;
-            Ok(ExitCode::SUCCESS)
+            Ok(())
         }
     }
+
+    let (mut failed, mut written, mut write_error) = (0, 0, None);
+    let mut de = serde_json::Deserializer::from_slice(text);
+    let parsed = de
+        .deserialize_seq(Each {
+            kind,
+            pretty,
+            failed: &mut failed,
+            written: &mut written,
+            write_error: &mut write_error,
+        })
+        .and_then(|()| de.end());
+    if let Some(e) = write_error {
+        return Err(e.into());
+    }
+    out::line(if written == 0 { "[]" } else { "]" })?;
+    if let Err(e) = parsed {
+        return Err(CliError::input(ApiError::MalformedJson(format!(
+            "after {written} requests: {e}"
+        )))
+        .into());
+    }
+    if failed > 0 {
+        return Err(CliError::answer(ApiError::new(
+            ErrorCode::InvalidRequest,
+            format!("{failed} of {written} requests failed; their errors are in the answer array"),
+        ))
+        .into());
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn stream_trajectory(value: Value, format: Format) -> anyhow::Result<ExitCode> {
