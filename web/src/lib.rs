@@ -4,7 +4,7 @@
 //! from the solver), [`camera`] is the orbit camera, [`colormap`] the tension colours; on
 //! `wasm32` the renderer (wgpu: WebGPU where the browser has it, else WebGL2) and the
 //! JavaScript bindings (`Viewer`, `OfflineRun`, `run_bench`, …) are added. The page around it
-//! is `static/` (index.html, app.js).
+//! is `static/` (index.html and the ES modules in `static/js/`).
 #![warn(missing_docs)]
 
 pub mod camera;
