@@ -160,6 +160,21 @@ async fn amplification_requests_are_refused_before_any_work() {
     .await;
     assert_eq!(
         (st, e["error"]["field"].as_str()),
+        (422, Some("system.cables")),
+        "{e}"
+    );
+    assert!(t < Duration::from_millis(300), "{t:?}");
+    // Within the cable limit, the curve points are bounded per request.
+    let one = json!({"anchor_m": [100, 0, 50], "weight_n_per_m": 1});
+    let sys = json!({"body": {"mass_kg": 10}, "cables": vec![one; 1000]});
+    let (st, e, t) = post(
+        &s,
+        "/api/v1/forward",
+        &json!({"system": sys, "unstretched_lengths_m": vec![300; 1000], "curve_points": 1000}),
+    )
+    .await;
+    assert_eq!(
+        (st, e["error"]["field"].as_str()),
         (422, Some("curve_points")),
         "{e}"
     );

@@ -276,7 +276,7 @@ impl Trajectory {
             }
             Trajectory::Waypoints { points, .. } => waypoint_motion(points, t),
             Trajectory::Samples { samples } => {
-                let k = samples.iter().rposition(|s| s.t_s <= t).unwrap_or(0);
+                let k = samples.partition_point(|s| s.t_s <= t).saturating_sub(1);
                 sampled_motion(samples, k)
             }
             Trajectory::Track {
@@ -383,7 +383,11 @@ fn waypoint_motion(points: &[TimedPose], t: f64) -> (Pose, Motion) {
     if t >= last.t_s {
         return (last.pose.clone(), Motion::default());
     }
-    let j = points.iter().rposition(|p| p.t_s <= t).unwrap_or(0);
+    // Times increase (validated): the segment by binary search, not a scan per sample.
+    let j = points
+        .partition_point(|p| p.t_s <= t)
+        .saturating_sub(1)
+        .min(points.len() - 2);
     let (a, b) = (&points[j], &points[j + 1]);
     let dur = b.t_s - a.t_s;
     let (s, ds, dds) = smooth((t - a.t_s) / dur);

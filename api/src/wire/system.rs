@@ -8,6 +8,10 @@ use serde::{Deserialize, Serialize};
 use super::pose::PoseJson;
 use super::vec::{a3, v3};
 use crate::STANDARD_GRAVITY_M_S2;
+
+/// Most cables of one system (real cable robots have a few dozen at most; each cable costs
+/// every Newton iteration of the forward problem).
+pub const MAX_CABLES: usize = 1000;
 use crate::parse::prefixed;
 
 /// A system description on the wire.
@@ -28,7 +32,7 @@ pub struct SystemJson {
     /// The body.
     pub body: BodyJson,
     /// The cables.
-    #[cfg_attr(feature = "openapi", schema(min_items = 1))]
+    #[cfg_attr(feature = "openapi", schema(min_items = 1, max_items = 1000))]
     pub cables: Vec<CableSpecJson>,
     /// A spherical reflector (telescope presets).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -182,6 +186,12 @@ impl SystemJson {
     /// The validated system; errors name the field under `system.`.
     pub fn to_system(&self) -> Result<System, SolverError> {
         let g = self.gravity_m_s2;
+        if self.cables.len() > MAX_CABLES {
+            return Err(SolverError::invalid(
+                "system.cables",
+                format!("at most {MAX_CABLES} cables, got {}", self.cables.len()),
+            ));
+        }
         let mut cables = Vec::with_capacity(self.cables.len());
         for (k, c) in self.cables.iter().enumerate() {
             let f = |n: &str| format!("system.cables[{k}].{n}");
