@@ -219,10 +219,11 @@ pub async fn trajectory(
         let t = Instant::now();
         let send = |b: Bytes| -> bool {
             // A reader that takes more than STREAM_SEND_TIMEOUT for one piece is dropped.
-            matches!(
-                handle.block_on(tokio::time::timeout(STREAM_SEND_TIMEOUT, tx.send(Ok(b)))),
-                Ok(Ok(()))
-            )
+            // (The timer is made inside the future: the encoder thread has no runtime context.)
+            let sent = handle.block_on(async {
+                tokio::time::timeout(STREAM_SEND_TIMEOUT, tx.send(Ok(b))).await
+            });
+            matches!(sent, Ok(Ok(())))
         };
         encode_pipelined(stream, format, &send);
         metrics.observe_solve("trajectory", t.elapsed().as_secs_f64());

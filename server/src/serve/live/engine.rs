@@ -291,16 +291,6 @@ impl Engine {
             ControlJson::Scenario {
                 preset, trajectory, ..
             } => {
-                if st.last_change.is_some_and(|l| l.elapsed() < SCENARIO_EVERY) {
-                    return Err(ErrorDetail::new(
-                        ErrorCode::RateLimited,
-                        format!(
-                            "the scenario changed less than {} ms ago; try again shortly",
-                            SCENARIO_EVERY.as_millis()
-                        ),
-                        None,
-                    ));
-                }
                 let id = st.next_id;
                 let new = scenario_run(id, preset, trajectory.as_ref()).map_err(|e| {
                     let mut d = e.body().error;
@@ -313,6 +303,16 @@ impl Engine {
                     }
                     d
                 })?;
+                if st.last_change.is_some_and(|l| l.elapsed() < SCENARIO_EVERY) {
+                    return Err(ErrorDetail::new(
+                        ErrorCode::RateLimited,
+                        format!(
+                            "the scenario changed less than {} ms ago; try again shortly",
+                            SCENARIO_EVERY.as_millis()
+                        ),
+                        None,
+                    ));
+                }
                 st.next_id += 1;
                 st.last_change = Some(Instant::now());
                 st.clock.seek(new.start_s, wall);
