@@ -450,3 +450,99 @@ fn a_wildcard_cors_origin_is_a_clear_start_up_error() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("cors_origins"));
     let _ = std::fs::remove_file(cfg);
 }
+
+#[tokio::test]
+async fn second_round_of_findings() {
+    let s = Server::start(&[], &[]);
+    // A huge year is refused, not a panic (sofars would panic on it).
+    for date in ["2147483647-01-01T00:00:00Z", "99999-01-01T00:00:00Z"] {
+        let (st, e, _) = post(
+            &s,
+            "/api/v1/trajectory",
+            &json!({"preset": "fast-like", "trajectory": track_from(date)}),
+        )
+        .await;
+        assert_eq!(
+            (st, e["error"]["field"].as_str()),
+            (422, Some("trajectory.start_utc")),
+            "{e}"
+        );
+    }
+    // Past the models' last date, samples are errors, not the zenith pose marked ok.
+    let r = client()
+        .post(s.url("/api/v1/trajectory"))
+        .json(
+            &json!({"preset": "fast-like", "trajectory": {"type": "track",
+            "source": {"ra_deg": 83.633, "dec_deg": 22.0145}, "start_utc": "2099-12-31T23:00:00Z",
+            "duration_s": 7200, "step_s": 1800}}),
+        )
+        .send()
+        .await
+        .unwrap();
+    let v: Value = r.json().await.unwrap();
+    for smp in v["samples"].as_array().unwrap() {
+        if smp["t_s"].as_f64().unwrap() > 3600.0 {
+            assert_ne!(smp["status"], "ok", "{smp}");
+        }
+    }
+    // A huge rotation axis is scaled, not overflowed into a non-unit quaternion.
+    let (st, v, _) = post(
+        &s,
+        "/api/v1/inverse",
+        &json!({"preset": "fast-like", "pose": {"position_m": [0, 0, -161],
+                "orientation": {"axis": [1e300, 0, 0], "angle_deg": 14}}}),
+    )
+    .await;
+    if st == 200 {
+        let q = &v["pose"]["orientation"]["quaternion_wxyz"];
+        let n: f64 = (0..4).map(|i| q[i].as_f64().unwrap().powi(2)).sum();
+        assert!((n - 1.0).abs() < 1e-9, "{q}");
+        assert!((v["pose"]["orientation"]["tilt_deg"].as_f64().unwrap() - 14.0).abs() < 1e-6);
+    }
+    // A path parameter that is not UTF-8, a file name too long: JSON 404s.
+    for p in [
+        "/api/v1/presets/%ff",
+        "/api/v1/presets/%ff/workspace",
+        &format!("/{}", "a".repeat(300)),
+    ] {
+        let r = client().get(s.url(p)).send().await.unwrap();
+        assert_eq!(r.status(), 404, "{p}");
+        let v: Value = r.json().await.unwrap();
+        assert_eq!(v["error"]["code"], "not_found", "{p}");
+    }
+    // Odd method names do not become new metrics labels.
+    for i in 0..20 {
+        let mut c = TcpStream::connect(&s.addr).unwrap();
+        write!(
+            c,
+            "M{i:05}XYZ /api/v1/health HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n"
+        )
+        .unwrap();
+        let mut sink = Vec::new();
+        let _ = c.read_to_end(&mut sink);
+    }
+    let m = client()
+        .get(s.url("/metrics"))
+        .send()
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap();
+    assert!(!m.contains("M00001XYZ"), "method names became labels");
+    // A live scenario whose frames would not be finite: error frames, never nulls.
+    let mut ws = connect(&s.ws_url("")).await;
+    let ack = send(
+        &mut ws,
+        json!({"op": "scenario", "preset": "paper-3-cable", "trajectory": {
+        "type": "circle", "center_m": [1e308, 1e308, -1e308], "radius_m": 1e308,
+        "angular_velocity_rad_s": 1, "duration_s": 100, "step_s": 1}}),
+    )
+    .await;
+    if ack["type"] == "ack" {
+        for _ in 0..5 {
+            let f = next_of(&mut ws, "frame").await;
+            assert!(!f.to_string().contains("null"), "{f}");
+        }
+    }
+}

@@ -65,6 +65,16 @@ impl Utc {
             return Err(bad());
         }
         let int = |s: &str| s.parse::<i32>().map_err(|_| bad());
+        // The range first: sofars panics on some absurd years instead of refusing them.
+        let year = int(d[0])?;
+        if !(1900..=2099).contains(&year) {
+            return Err(SolverError::invalid(
+                field,
+                format!(
+                    "'{text}' is outside {FIRST_DATE} … {LAST_DATE}, the range of the Earth-orientation models"
+                ),
+            ));
+        }
         let sec: f64 = h[2].parse().map_err(|_| bad())?;
         if !sec.is_finite() {
             return Err(bad());

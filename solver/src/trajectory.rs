@@ -558,6 +558,24 @@ pub fn solve_at(
     Option<(f64, f64)>,
 ) {
     let sky = track_sky(trajectory, t);
+    if let (
+        None,
+        Trajectory::Track {
+            site,
+            start,
+            source,
+            eop,
+            ..
+        },
+    ) = (&sky, trajectory)
+    {
+        // No sky position (a date the models refuse): an error, never the zenith pose.
+        let e = observe(site, start.plus_seconds(t), *source, *eop)
+            .err()
+            .unwrap_or_else(|| SolverError::invalid("start_utc", "no sky position at this time"));
+        solver.reset();
+        return (Err(e), None);
+    }
     let result = match sky {
         Some((_, el, limit)) if std::f64::consts::FRAC_PI_2 - el > limit => {
             Err(SolverError::NotObservable {

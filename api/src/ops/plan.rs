@@ -86,7 +86,7 @@ fn count(obs: &[Observation], sys: &System, opts: &PlanOptions) -> usize {
 
 /// Most samples a plan may keep in its answer (`include_samples`): the answer is built in
 /// memory (about 1 kB a sample).
-pub const MAX_KEPT_SAMPLES: usize = 50_000;
+pub const MAX_KEPT_SAMPLES: usize = 10_000;
 
 /// `POST /plan`: each observation's track, then a slew to the next (straight line, trapezoidal
 /// speed profile within the slew limits, orientation interpolated), with a feasibility report.

@@ -121,7 +121,11 @@ impl OrientationJson {
                     finite("orientation.axis", *x)?;
                 }
                 finite("orientation.angle_deg", *deg)?;
-                let axis = Unit::try_new(v3(*a), 1e-12).ok_or_else(|| {
+                // Scaled first: the norm of a huge axis would overflow.
+                let v = v3(*a);
+                let scale = v.amax();
+                let v = if scale > 0.0 { v / scale } else { v };
+                let axis = Unit::try_new(v, 1e-12).ok_or_else(|| {
                     SolverError::invalid("orientation.axis", "must not be the zero vector")
                 })?;
                 Ok(UnitQuaternion::from_axis_angle(&axis, deg.to_radians()))

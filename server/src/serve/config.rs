@@ -22,7 +22,7 @@ use super::transport::Limits;
 /// idle_timeout_s = 60
 /// shutdown_deadline_s = 10
 /// max_streams = 16                 # trajectory answers being written at once
-/// max_solves = 32                  # blocking solves (forward, plan, workspace) at once
+/// max_solves = 8                   # blocking solves (forward, plan, workspace) at once
 /// control_messages_per_s = 20      # per live connection
 ///
 /// [live]
@@ -209,7 +209,7 @@ pub fn load(
         live_speed: speed,
         transport,
         max_streams: count("max_streams", file.max_streams, 16, 4096)?,
-        max_solves: count("max_solves", file.max_solves, 32, 4096)?,
+        max_solves: count("max_solves", file.max_solves, 8, 4096)?,
         control_messages_per_s: rate,
     })
 }

@@ -57,8 +57,16 @@ pub async fn presets() -> Json<Vec<PresetJson>> {
     params(("name" = String, Path, description = "paper-3-cable or fast-like")),
     responses((status = 200, description = "The preset", body = PresetJson),
               (status = 404, description = "No such preset", body = ErrorBody)))]
-pub async fn preset(Path(name): Path<String>) -> Result<Json<PresetJson>, HttpError> {
+pub async fn preset(
+    name: Result<Path<String>, axum::extract::rejection::PathRejection>,
+) -> Result<Json<PresetJson>, HttpError> {
+    let Path(name) = name.map_err(path_error)?;
     Ok(Json(ops::preset(&name)?))
+}
+
+/// A path parameter that cannot be read (not UTF-8): the shared JSON error.
+fn path_error(e: axum::extract::rejection::PathRejection) -> HttpError {
+    HttpError::new(ErrorCode::NotFound, e.body_text())
 }
 
 /// Query of `GET /presets/{name}/workspace`.
@@ -82,13 +90,16 @@ pub struct WorkspaceQuery {
               (status = 422, description = "Bad steps, or a preset without a reflector", body = ErrorBody)))]
 pub async fn workspace(
     State(app): State<AppState>,
-    Path(name): Path<String>,
+    name: Result<Path<String>, axum::extract::rejection::PathRejection>,
     query: Result<Query<WorkspaceQuery>, axum::extract::rejection::QueryRejection>,
 ) -> Result<Json<WorkspaceJson>, HttpError> {
+    let Path(name) = name.map_err(path_error)?;
     let Query(q) = query.map_err(|e| HttpError::new(ErrorCode::InvalidRequest, e.body_text()))?;
-    let _slot = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
+    let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
     let t = Instant::now();
     let w = blocking(move || {
+        // The slot lives as long as the work (a client that leaves does not free it early).
+        let _permit = permit;
         ops::workspace(
             &name,
             q.azimuth_step_deg.unwrap_or(10.0),
@@ -159,9 +170,13 @@ pub async fn forward(
     ApiJson(req): ApiJson<ForwardRequest>,
 ) -> Result<Json<SolveAnswer>, HttpError> {
     // Cold forward solves can take milliseconds: keep them off the async workers.
-    let _slot = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
+    let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
     let t = Instant::now();
-    let answer = blocking(move || ops::forward(&req)).await;
+    let answer = blocking(move || {
+        let _permit = permit;
+        ops::forward(&req)
+    })
+    .await;
     app.metrics
         .observe_solve("forward", t.elapsed().as_secs_f64());
     Ok(Json(answer?))
@@ -210,6 +225,12 @@ pub async fn trajectory(
     ApiJson(req): ApiJson<TrajectoryRequest>,
 ) -> Result<Response, HttpError> {
     let stream = ops::trajectory_stream(&req)?;
+    // Samples per hand-over between the solving and the encoding thread: fewer when each
+    // sample carries curves (a full sample with 1000 points on 6 cables is ~360 kB of JSON).
+    let batch = match req.detail {
+        feedtrack_api::wire::Detail::Full if req.curve_points > 0 => 1,
+        _ => 128,
+    };
     let permit = slot(&app.streams, "trajectory stream", || app.metrics.busy.inc()).await?;
     let (format, mime) = negotiate(&headers);
     let (tx, rx) = tokio::sync::mpsc::channel::<Result<Bytes, std::io::Error>>(4);
@@ -225,7 +246,7 @@ pub async fn trajectory(
             });
             matches!(sent, Ok(Ok(())))
         };
-        encode_pipelined(stream, format, &send);
+        encode_pipelined(stream, format, batch, &send);
         metrics.observe_solve("trajectory", t.elapsed().as_secs_f64());
         drop(permit);
     });
@@ -246,11 +267,12 @@ pub const STREAM_SEND_TIMEOUT: std::time::Duration = std::time::Duration::from_s
 fn encode_pipelined(
     mut stream: TrajectoryStream,
     format: TrajectoryFormat,
+    batch_len: usize,
     send: &(dyn Fn(Bytes) -> bool + Sync),
 ) {
     const CHUNK: usize = 256 * 1024;
-    const BATCH: usize = 128;
-    let (samples_tx, samples_rx) = std::sync::mpsc::sync_channel::<Vec<SampleJson>>(8);
+    let queue = if batch_len == 1 { 2 } else { 8 };
+    let (samples_tx, samples_rx) = std::sync::mpsc::sync_channel::<Vec<SampleJson>>(queue);
     std::thread::scope(|scope| {
         let encoder = scope.spawn(move || {
             let mut enc = TrajectoryEncoder::new(format);
@@ -269,12 +291,12 @@ fn encode_pipelined(
             }
             Some((enc, buf))
         });
-        let mut batch = Vec::with_capacity(BATCH);
+        let mut batch = Vec::with_capacity(batch_len);
         for s in stream.by_ref() {
             batch.push(s);
-            if batch.len() == BATCH
+            if batch.len() == batch_len
                 && samples_tx
-                    .send(std::mem::replace(&mut batch, Vec::with_capacity(BATCH)))
+                    .send(std::mem::replace(&mut batch, Vec::with_capacity(batch_len)))
                     .is_err()
             {
                 break;
@@ -306,11 +328,14 @@ pub async fn plan(
     headers: HeaderMap,
     ApiJson(req): ApiJson<PlanRequest>,
 ) -> Result<Response, HttpError> {
-    let _slot = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
+    let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
     let t = Instant::now();
     let deadline = std::time::Instant::now() + super::MAX_SOLVE;
-    let p =
-        blocking(move || ops::plan_until(&req, &mut || std::time::Instant::now() < deadline)).await;
+    let p = blocking(move || {
+        let _permit = permit;
+        ops::plan_until(&req, &mut || std::time::Instant::now() < deadline)
+    })
+    .await;
     app.metrics.observe_solve("plan", t.elapsed().as_secs_f64());
     let p = p?;
     let internal = |e: &dyn std::fmt::Display| HttpError::new(ErrorCode::Internal, e.to_string());

@@ -83,7 +83,17 @@ async fn track(State(app): State<AppState>, req: Request, next: Next) -> Respons
         .get::<MatchedPath>()
         .map(|m| m.as_str().to_owned())
         .unwrap_or_else(|| "other".into());
-    let method = req.method().to_string();
+    // Known methods only: any other name would be a new metrics label for ever.
+    let method = match *req.method() {
+        Method::GET
+        | Method::POST
+        | Method::HEAD
+        | Method::OPTIONS
+        | Method::PUT
+        | Method::DELETE
+        | Method::PATCH => req.method().to_string(),
+        _ => "other".to_string(),
+    };
     let t = Instant::now();
     let resp = next.run(req).await;
     app.metrics
@@ -156,6 +166,26 @@ async fn limits(State(app): State<AppState>, req: Request, next: Next) -> Respon
     next.run(req).await
 }
 
+/// Time allowed for a request's whole body.
+pub const BODY_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// Answers of a known size between 256 B and 8 MiB (streams have no known size).
+#[derive(Clone, Copy)]
+struct Compressible;
+
+impl tower_http::compression::Predicate for Compressible {
+    fn should_compress<B: axum::body::HttpBody>(&self, response: &axum::http::Response<B>) -> bool {
+        let len = response.body().size_hint().exact().or_else(|| {
+            response
+                .headers()
+                .get(header::CONTENT_LENGTH)
+                .and_then(|v| v.to_str().ok())
+                .and_then(|v| v.parse::<u64>().ok())
+        });
+        response.status().is_success() && len.is_some_and(|n| (256..=8 * 1024 * 1024).contains(&n))
+    }
+}
+
 /// The application: routes and layers.
 pub fn router(app: AppState) -> Router {
     let (api, _) = openapi::api_routes().split_for_parts();
@@ -187,7 +217,15 @@ pub fn router(app: AppState) -> Router {
         .layer(DefaultBodyLimit::max(app.config.body_limit_bytes))
         .layer(middleware::from_fn_with_state(app.clone(), limits))
         .layer(statics::security_headers())
-        .layer(tower_http::compression::CompressionLayer::new())
+        .layer(
+            // Compressed on the async workers: only answers of a known, moderate size (the
+            // viewer's files, JSON up to 8 MiB), at the fastest level, so a huge plan cannot
+            // stall the live stream.
+            tower_http::compression::CompressionLayer::new()
+                .quality(tower_http::CompressionLevel::Fastest)
+                .compress_when(Compressible),
+        )
+        .layer(tower_http::timeout::RequestBodyTimeoutLayer::new(BODY_TIMEOUT))
         .layer(
             ServiceBuilder::new()
                 .layer(SetRequestIdLayer::new(request_id.clone(), MakeRequestUuid))

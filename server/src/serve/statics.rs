@@ -55,7 +55,7 @@ pub async fn guard(State(app): State<AppState>, req: Request, next: Next) -> Res
     let decoded = percent_decode(&path);
     if decoded
         .split('/')
-        .any(|seg| seg.starts_with('.') || seg.contains('\\'))
+        .any(|seg| seg.starts_with('.') || seg.contains('\\') || seg.len() > 255)
     {
         return not_found(&path);
     }

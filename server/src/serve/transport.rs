@@ -111,7 +111,10 @@ pub async fn serve(
         .http1()
         .timer(TokioTimer::new())
         .header_read_timeout(limits.header_read_timeout)
-        .max_buf_size(64 * 1024);
+        // Room above the router's own URI (8 KiB) and header (32 KiB) limits, so that those
+        // answer with the JSON error rather than hyper's bodiless one.
+        .max_buf_size(96 * 1024)
+        .max_headers(1024);
     builder.http2().timer(TokioTimer::new());
     let service = TowerToHyperService::new(router);
     loop {

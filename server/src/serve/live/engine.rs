@@ -17,6 +17,8 @@ use crate::serve::metrics::Metrics;
 
 /// Rate at which the engine computes frames (the most a client may ask for).
 pub const ENGINE_HZ: f64 = 60.0;
+/// Largest scenario message (it goes to every watcher at each change).
+pub const MAX_SCENARIO_BYTES: usize = 96 * 1024;
 /// Least frame rate a client may ask for.
 pub const MIN_RATE_HZ: f64 = 0.1;
 
@@ -77,6 +79,18 @@ fn scenario_run(
     let json = run.scenario.clone();
     let message = serde_json::to_string(&ServerMessage::Scenario(Box::new(json.clone())))
         .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
+    if message.len() > MAX_SCENARIO_BYTES {
+        return Err(ApiError::Other {
+            code: ErrorCode::InvalidInput,
+            message: format!(
+                "the scenario would be a {} kB message to every watcher; at most {} kB (use fewer \
+                 samples or waypoints)",
+                message.len() / 1024,
+                MAX_SCENARIO_BYTES / 1024
+            ),
+            field: Some("trajectory".into()),
+        });
+    }
     Ok(ScenarioRun {
         id,
         preset: json.preset,
@@ -172,6 +186,16 @@ impl Engine {
                 r.frame(t, wall, speed, paused)
             }));
             let frame = match frame {
+                Ok(f) if feedtrack_api::finite::first_non_finite(&f).is_some() => {
+                    self.metrics.live_frame_errors.inc();
+                    r.error_frame(
+                        t,
+                        wall,
+                        speed,
+                        paused,
+                        "this instant's pose or forces are not finite numbers".into(),
+                    )
+                }
                 Ok(f) => {
                     if f.error.is_some() {
                         self.metrics.live_frame_errors.inc();
