@@ -546,3 +546,42 @@ async fn second_round_of_findings() {
         }
     }
 }
+
+#[tokio::test]
+async fn budgets_are_configurable() {
+    let cfg = config("max_samples = 100\nmax_kept_samples = 10\n\n\n");
+    let s = Server::start(&["--config", cfg.to_str().unwrap()], &[]);
+    let (st, e, _) = post(
+        &s,
+        "/api/v1/trajectory",
+        &json!({"preset": "paper-3-cable", "trajectory": {"type": "circle", "radius_m": 30,
+                "angular_velocity_rad_s": 0.2618, "duration_s": 200, "step_s": 1}}),
+    )
+    .await;
+    assert_eq!(
+        (st, e["error"]["code"].as_str()),
+        (422, Some("too_many_samples")),
+        "{e}"
+    );
+    assert!(
+        e["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("limit is 100"),
+        "{e}"
+    );
+    let (st, e, _) = post(
+        &s,
+        "/api/v1/plan",
+        &json!({"preset": "fast-like", "step_s": 60, "include_samples": true, "observations": [
+            {"source": {"ra_deg": 83.633, "dec_deg": 22.0145}, "start_utc": "2026-12-12T17:00:00Z",
+             "duration_s": 1800}]}),
+    )
+    .await;
+    assert_eq!(
+        (st, e["error"]["field"].as_str()),
+        (422, Some("include_samples")),
+        "{e}"
+    );
+    let _ = std::fs::remove_file(cfg);
+}

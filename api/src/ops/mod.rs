@@ -7,7 +7,25 @@ mod trajectory;
 
 pub use live::{LiveRun, best_track, scenario};
 pub use plan::{MAX_KEPT_SAMPLES, plan, plan_sample_count, plan_until};
-pub use trajectory::{TrajectoryStream, trajectory, trajectory_stream};
+
+/// The budgets of one request that a front end may set (the defaults are the constants).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Budget {
+    /// Most samples one request may solve (a trajectory; a plan's tracks and slews).
+    pub max_samples: usize,
+    /// Most samples a plan may keep in its answer.
+    pub max_kept_samples: usize,
+}
+
+impl Default for Budget {
+    fn default() -> Self {
+        Budget {
+            max_samples: MAX_TRAJECTORY_SAMPLES,
+            max_kept_samples: MAX_KEPT_SAMPLES,
+        }
+    }
+}
+pub use trajectory::{TrajectoryStream, trajectory, trajectory_stream, trajectory_stream_within};
 
 use feedtrack_solver::cable::{CableParams, solve_from_horizontal_tension, solve_from_length};
 use feedtrack_solver::{ForwardSolver, InverseSolver, SolverError, System, presets};

@@ -4,7 +4,6 @@ use feedtrack_solver::plan::{self, Observation, PlanOptions, SlewLimits};
 use feedtrack_solver::trajectory::Trajectory;
 use feedtrack_solver::{SolverError, System, presets};
 
-use crate::MAX_TRAJECTORY_SAMPLES;
 use crate::error::ApiError;
 use crate::wire::trajectory::track;
 use crate::wire::{
@@ -91,28 +90,29 @@ pub const MAX_KEPT_SAMPLES: usize = 10_000;
 /// `POST /plan`: each observation's track, then a slew to the next (straight line, trapezoidal
 /// speed profile within the slew limits, orientation interpolated), with a feasibility report.
 pub fn plan(req: &PlanRequest) -> Result<PlanAnswer, ApiError> {
-    plan_until(req, &mut || true)
+    plan_until(req, &super::Budget::default(), &mut || true)
 }
 
 /// [`plan`], stopped (`time_limit`) when `keep_going()` says no.
 pub fn plan_until(
     req: &PlanRequest,
+    budget: &super::Budget,
     keep_going: &mut dyn FnMut() -> bool,
 ) -> Result<PlanAnswer, ApiError> {
     let sys = presets::preset(&req.preset)?.system;
     let obs = observations(req, &sys)?;
     let n = count(&obs, &sys, &options(req));
-    if n > MAX_TRAJECTORY_SAMPLES {
+    if n > budget.max_samples {
         return Err(ApiError::TooManySamples {
             requested: n,
-            limit: MAX_TRAJECTORY_SAMPLES,
+            limit: budget.max_samples,
             field: "step_s".into(),
         });
     }
-    if req.include_samples && n > MAX_KEPT_SAMPLES {
+    if req.include_samples && n > budget.max_kept_samples {
         return Err(ApiError::TooManySamples {
             requested: n,
-            limit: MAX_KEPT_SAMPLES,
+            limit: budget.max_kept_samples,
             field: "include_samples".into(),
         });
     }

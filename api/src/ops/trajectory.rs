@@ -3,7 +3,6 @@
 use feedtrack_solver::trajectory::TrajectoryRun;
 
 use super::{check_curve_points, resolve};
-use crate::MAX_TRAJECTORY_SAMPLES;
 use crate::encode::{TrajectoryFormat, write_trajectory};
 use crate::error::ApiError;
 use crate::parse::prefixed;
@@ -48,14 +47,22 @@ impl Iterator for TrajectoryStream {
 /// Starts `POST /trajectory`: validates everything and checks the sample limit, then solves as
 /// the stream is read.
 pub fn trajectory_stream(req: &TrajectoryRequest) -> Result<TrajectoryStream, ApiError> {
+    trajectory_stream_within(req, &super::Budget::default())
+}
+
+/// [`trajectory_stream`] within `budget`.
+pub fn trajectory_stream_within(
+    req: &TrajectoryRequest,
+    budget: &super::Budget,
+) -> Result<TrajectoryStream, ApiError> {
     let sys = resolve(&req.preset, &req.system)?;
     check_curve_points(req.curve_points, sys.cables.len())?;
     let traj = req.trajectory.to_trajectory(&sys)?;
     let n = traj.len();
-    if n > MAX_TRAJECTORY_SAMPLES {
+    if n > budget.max_samples {
         return Err(ApiError::TooManySamples {
             requested: n,
-            limit: MAX_TRAJECTORY_SAMPLES,
+            limit: budget.max_samples,
             field: "trajectory.step_s".into(),
         });
     }

@@ -19,7 +19,8 @@ pub struct Args {
     static_dir: Option<PathBuf>,
     /// TOML config file; flags override it. Keys: bind, static_dir, token, cors_origins,
     /// body_limit_bytes, max_connections, header_read_timeout_s, idle_timeout_s,
-    /// shutdown_deadline_s, max_streams, max_solves, control_messages_per_s, and a [live] table
+    /// shutdown_deadline_s, max_streams, max_solves, control_messages_per_s, max_samples,
+    /// max_kept_samples, max_solve_s, and a [live] table
     /// with preset, trajectory, speed (README: "Security and limits").
     #[arg(long)]
     config: Option<PathBuf>,

@@ -24,6 +24,9 @@ use super::transport::Limits;
 /// max_streams = 16                 # trajectory answers being written at once
 /// max_solves = 8                   # blocking solves (forward, plan, workspace) at once
 /// control_messages_per_s = 20      # per live connection
+/// max_samples = 1000000            # samples one request may solve
+/// max_kept_samples = 10000         # samples a plan may keep in its answer
+/// max_solve_s = 30                 # time one plan may take
 ///
 /// [live]
 /// preset = "fast-like"
@@ -58,6 +61,12 @@ pub struct FileConfig {
     pub max_solves: Option<usize>,
     /// Control messages per second and live connection.
     pub control_messages_per_s: Option<f64>,
+    /// Most samples one request may solve.
+    pub max_samples: Option<usize>,
+    /// Most samples a plan may keep in its answer.
+    pub max_kept_samples: Option<usize>,
+    /// Time one plan may take, s.
+    pub max_solve_s: Option<f64>,
     /// The live run.
     #[serde(default)]
     pub live: LiveConfig,
@@ -102,6 +111,10 @@ pub struct Config {
     pub max_solves: usize,
     /// Control messages per second and live connection.
     pub control_messages_per_s: f64,
+    /// Sample budgets of one request.
+    pub budget: feedtrack_api::ops::Budget,
+    /// Time one plan may take.
+    pub max_solve: Duration,
 }
 
 impl Config {
@@ -211,5 +224,15 @@ pub fn load(
         max_streams: count("max_streams", file.max_streams, 16, 4096)?,
         max_solves: count("max_solves", file.max_solves, 8, 4096)?,
         control_messages_per_s: rate,
+        budget: feedtrack_api::ops::Budget {
+            max_samples: count("max_samples", file.max_samples, 1_000_000, 100_000_000)?,
+            max_kept_samples: count(
+                "max_kept_samples",
+                file.max_kept_samples,
+                10_000,
+                10_000_000,
+            )?,
+        },
+        max_solve: seconds("max_solve_s", file.max_solve_s, 30.0, 86_400.0)?,
     })
 }

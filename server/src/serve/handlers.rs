@@ -224,7 +224,7 @@ pub async fn trajectory(
     headers: HeaderMap,
     ApiJson(req): ApiJson<TrajectoryRequest>,
 ) -> Result<Response, HttpError> {
-    let stream = ops::trajectory_stream(&req)?;
+    let stream = ops::trajectory_stream_within(&req, &app.config.budget)?;
     // Samples per hand-over between the solving and the encoding thread: fewer when each
     // sample carries curves (a full sample with 1000 points on 6 cables is ~360 kB of JSON).
     let batch = match req.detail {
@@ -330,10 +330,11 @@ pub async fn plan(
 ) -> Result<Response, HttpError> {
     let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
     let t = Instant::now();
-    let deadline = std::time::Instant::now() + super::MAX_SOLVE;
+    let deadline = std::time::Instant::now() + app.config.max_solve;
+    let budget = app.config.budget;
     let p = blocking(move || {
         let _permit = permit;
-        ops::plan_until(&req, &mut || std::time::Instant::now() < deadline)
+        ops::plan_until(&req, &budget, &mut || std::time::Instant::now() < deadline)
     })
     .await;
     app.metrics.observe_solve("plan", t.elapsed().as_secs_f64());

@@ -71,9 +71,6 @@ pub struct AppState {
     pub answered: Arc<std::sync::atomic::AtomicU64>,
 }
 
-/// CPU time one plan may take before it is stopped.
-pub const MAX_SOLVE: Duration = Duration::from_secs(30);
-
 /// Requests between two summary lines in the log at `info`.
 const SUMMARY_EVERY: u64 = 10_000;
 
