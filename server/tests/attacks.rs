@@ -7,7 +7,7 @@ use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
-use common::{Server, Ws, connect, next_json, next_of};
+use common::{Server, connect, metrics, next_json, next_of, send};
 use futures_util::SinkExt;
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
@@ -43,16 +43,6 @@ fn peak_rss_mb(pid: u32) -> f64 {
         .and_then(|l| l.split_whitespace().nth(1))
         .and_then(|kb| kb.parse::<f64>().ok())
         .map_or(0.0, |kb| kb / 1024.0)
-}
-
-async fn send(ws: &mut Ws, v: Value) -> Value {
-    ws.send(Message::Text(v.to_string().into())).await.unwrap();
-    loop {
-        let r = next_json(ws).await;
-        if r["type"] == "ack" || r["type"] == "error" {
-            return r;
-        }
-    }
 }
 
 fn track_from(start_utc: &str) -> Value {
@@ -521,14 +511,7 @@ async fn second_round_of_findings() {
         let mut sink = Vec::new();
         let _ = c.read_to_end(&mut sink);
     }
-    let m = client()
-        .get(s.url("/metrics"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let m = metrics(&s).await;
     assert!(!m.contains("M00001XYZ"), "method names became labels");
     // A live scenario whose frames would not be finite: error frames, never nulls.
     let mut ws = connect(&s.ws_url("")).await;

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::Server;
+use common::{Server, metrics};
 use serde_json::{Value, json};
 
 fn client() -> reqwest::Client {
@@ -115,14 +115,7 @@ async fn every_get_endpoint() {
     let root = client().get(s.url("/")).send().await.unwrap();
     assert_eq!(root.status(), 200);
     assert!(root.text().await.unwrap().contains("cargo xtask dist"));
-    let m = client()
-        .get(s.url("/metrics"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let m = metrics(&s).await;
     assert!(m.contains("feedtrack_http_requests_total{route=\"/api/v1/health\",method=\"GET\",status=\"200\"} 1"), "{m}");
     assert!(m.contains("feedtrack_live_subscribers"));
     assert!(m.contains("feedtrack_solve_duration_seconds"));
@@ -354,14 +347,7 @@ async fn every_error_class() {
     );
     assert!(e["error"]["message"].as_str().unwrap().contains("1000000"));
     // No 5xx anywhere above.
-    let m = client()
-        .get(s.url("/metrics"))
-        .send()
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let m = metrics(&s).await;
     assert!(!m.contains("status=\"5"), "{m}");
 }
 

@@ -4,20 +4,10 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::{Server, Ws, connect, next_json, next_of};
-use futures_util::{SinkExt, StreamExt};
+use common::{Server, Ws, connect, metrics, next_json, next_of, send};
+use futures_util::StreamExt;
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
-
-async fn send(ws: &mut Ws, v: Value) -> Value {
-    ws.send(Message::Text(v.to_string().into())).await.unwrap();
-    loop {
-        let r = next_json(ws).await;
-        if r["type"] == "ack" || r["type"] == "error" {
-            return r;
-        }
-    }
-}
 
 /// Frames received during `secs`.
 async fn frames_for(ws: &mut Ws, secs: f64) -> Vec<Value> {
@@ -166,12 +156,7 @@ async fn a_client_that_never_reads_is_dropped_and_does_not_slow_the_others() {
         let n = frames_for(&mut ws, 1.0).await.len();
         assert!(n >= 25, "second {second}: {n} frames");
     }
-    let m = reqwest::get(s.url("/metrics"))
-        .await
-        .unwrap()
-        .text()
-        .await
-        .unwrap();
+    let m = metrics(&s).await;
     assert!(m.contains("feedtrack_live_dropped_clients_total 1"), "{m}");
     assert!(m.contains("feedtrack_live_subscribers 1"), "{m}");
 }

@@ -127,3 +127,25 @@ pub async fn next_of(ws: &mut Ws, kind: &str) -> Value {
         }
     }
 }
+
+/// Sends a control message and returns the server's `ack` or `error` for it.
+pub async fn send(ws: &mut Ws, v: Value) -> Value {
+    use futures_util::SinkExt;
+    ws.send(Message::Text(v.to_string().into())).await.unwrap();
+    loop {
+        let r = next_json(ws).await;
+        if r["type"] == "ack" || r["type"] == "error" {
+            return r;
+        }
+    }
+}
+
+/// The server's `/metrics` text.
+pub async fn metrics(s: &Server) -> String {
+    reqwest::get(s.url("/metrics"))
+        .await
+        .unwrap()
+        .text()
+        .await
+        .unwrap()
+}
