@@ -242,6 +242,16 @@ impl CableSolution {
     pub fn tension_max_n(&self) -> f64 {
         self.tension_body_n().max(self.tension_anchor_n())
     }
+    /// Smallest tension along the cable: `H` where the lowest point lies between the ends
+    /// (`V < 0 < V + w L0`), else the smaller end tension.
+    pub fn tension_min_n(&self) -> f64 {
+        let v = self.vertical_force_body_n;
+        if v < 0.0 && self.vertical_force_anchor_n() > 0.0 {
+            self.horizontal_tension_n
+        } else {
+            self.tension_body_n().min(self.tension_anchor_n())
+        }
+    }
     /// The lowest point of the cable.
     pub fn lowest_point(&self) -> LowestPoint {
         let w = self.params.weight_n_per_m;

@@ -43,8 +43,10 @@ pub mod presets;
 pub mod rotation;
 pub mod sky;
 pub mod solution;
+pub mod stiffness;
 pub mod system;
 pub mod trajectory;
+pub mod verdict;
 pub mod workspace;
 
 pub use cable::{CableParams, CableSolution};

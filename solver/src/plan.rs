@@ -10,7 +10,7 @@
 
 use crate::error::{Result, SolverError, positive};
 use crate::sky::Utc;
-use crate::solution::LimitKind;
+use crate::solution::ViolationKind;
 use crate::system::{Pose, System};
 use crate::trajectory::{Sample, TimedPose, Trajectory, TrajectoryRun};
 
@@ -103,6 +103,10 @@ pub enum WarningKind {
     Infeasible,
     /// The slew does not fit in the gap between the observations.
     NoTime,
+    /// A cable or the cabin too close to the reflector or the ground.
+    Clearance,
+    /// The equilibrium is not stable.
+    Unstable,
 }
 
 /// A limit broken in an item, at its first time.
@@ -404,22 +408,46 @@ fn summarise(
                     }
                 }
                 for v in &sol.violations {
-                    let kind = match v.limit {
-                        LimitKind::Min => WarningKind::TensionMin,
-                        LimitKind::Max => WarningKind::TensionMax,
-                    };
-                    warn(
-                        kind,
-                        t,
-                        Some(v.cable),
-                        format!(
-                            "cable {} tension {:.0} N beyond its {} limit {:.0} N",
-                            v.cable + 1,
-                            v.tension_n,
-                            v.limit.as_str(),
-                            v.limit_n
+                    let (kind, message) = match v.kind {
+                        ViolationKind::MinTension | ViolationKind::MaxTension => (
+                            if v.kind == ViolationKind::MinTension {
+                                WarningKind::TensionMin
+                            } else {
+                                WarningKind::TensionMax
+                            },
+                            format!(
+                                "cable {} tension {:.0} N beyond its {} limit {:.0} N",
+                                v.cable.map_or(0, |k| k + 1),
+                                v.value,
+                                if v.kind == ViolationKind::MinTension {
+                                    "min"
+                                } else {
+                                    "max"
+                                },
+                                v.limit
+                            ),
                         ),
-                    );
+                        ViolationKind::Clearance => (
+                            WarningKind::Clearance,
+                            format!(
+                                "{} only {:.2} m above the reflector or ground (margin {} m)",
+                                match v.cable {
+                                    Some(k) => format!("cable {}", k + 1),
+                                    None => "the cabin".to_string(),
+                                },
+                                v.value,
+                                v.limit
+                            ),
+                        ),
+                        ViolationKind::Unstable => (
+                            WarningKind::Unstable,
+                            format!(
+                                "the equilibrium is unstable (stiffness eigenvalue {:.3e} N/m)",
+                                v.value
+                            ),
+                        ),
+                    };
+                    warn(kind, t, v.cable, message);
                 }
             }
             Err(SolverError::NotObservable {

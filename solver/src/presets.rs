@@ -68,6 +68,7 @@ pub fn paper_3_cable() -> Preset {
                 attachment_m: Vector3::zeros(),
                 params,
                 tension_limits_n: None,
+                backstay_length_m: None,
             })
             .collect(),
         reflector: None,
@@ -142,6 +143,9 @@ pub fn fast_like_with(geo: FastLikeGeometry) -> Preset {
         center_m: Vector3::zeros(),
         max_zenith_deg: 40.0,
         max_tilt_deg: 14.0,
+        clearance_m: 5.0,
+        // The rim of the 500 m aperture on the 300 m sphere: z = −√(300² − 250²).
+        ground_z_m: Some(-(300.0f64.powi(2) - 250.0f64.powi(2)).sqrt()),
     };
     let cables = (0..6)
         .map(|k| {
@@ -157,6 +161,7 @@ pub fn fast_like_with(geo: FastLikeGeometry) -> Preset {
                 ),
                 params,
                 tension_limits_n: Some((20_000.0, 800_000.0)),
+                backstay_length_m: None,
             }
         })
         .collect();

@@ -45,43 +45,63 @@ impl CableResult {
     }
 }
 
-/// Which tension limit a cable breaks.
+/// What an acceptable equilibrium must not do (physics.md, "Verdicts").
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum LimitKind {
-    /// Tension below the configured minimum (too slack for stiffness).
-    Min,
-    /// Tension above the configured maximum (breaking-load safety factor).
-    Max,
+pub enum ViolationKind {
+    /// The smallest tension along the cable (`H` at an interior lowest point) below the minimum.
+    MinTension,
+    /// The largest tension (at an end) above the maximum.
+    MaxTension,
+    /// A cable or the cabin closer to the reflector or the ground than the clearance margin.
+    Clearance,
+    /// The equilibrium is not stable: the tangent stiffness is not positive definite.
+    Unstable,
 }
 
-impl LimitKind {
+impl ViolationKind {
     /// Name used on the wire.
     pub fn as_str(&self) -> &'static str {
         match self {
-            LimitKind::Min => "min",
-            LimitKind::Max => "max",
+            ViolationKind::MinTension => "min_tension",
+            ViolationKind::MaxTension => "max_tension",
+            ViolationKind::Clearance => "clearance",
+            ViolationKind::Unstable => "unstable",
         }
     }
 }
 
-/// A configured tension limit broken by a cable.
+/// A broken verdict.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Violation {
-    /// 0-based cable index.
-    pub cable: usize,
-    /// Which limit.
-    pub limit: LimitKind,
-    /// The tension compared with the limit (smallest end tension for `Min`, largest for `Max`), N.
-    pub tension_n: f64,
-    /// The limit, N.
-    pub limit_n: f64,
+    /// What is broken.
+    pub kind: ViolationKind,
+    /// 0-based cable index; `None` for the cabin (clearance) or the whole body (unstable).
+    pub cable: Option<usize>,
+    /// The quantity compared: tension (N), gap (m, negative inside the surface) or the stiffness's
+    /// smallest eigenvalue (N/m).
+    pub value: f64,
+    /// The limit it is compared with, in the same unit.
+    pub limit: f64,
+    /// Clearance: the closest point in the world, m.
+    pub point_m: Option<Vector3<f64>>,
 }
 
 impl Violation {
-    /// By how much the limit is broken, N (positive).
-    pub fn by_n(&self) -> f64 {
-        (self.tension_n - self.limit_n).abs()
+    /// By how much the limit is broken (positive).
+    pub fn by(&self) -> f64 {
+        (self.value - self.limit).abs()
     }
+}
+
+/// The smallest gap between one part and the reflector or ground.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clearance {
+    /// 0-based cable index; `None` for the cabin.
+    pub cable: Option<usize>,
+    /// Gap above the surface, m (negative: inside it).
+    pub gap_m: f64,
+    /// The closest point, m.
+    pub point_m: Vector3<f64>,
 }
 
 /// A solved system at one pose.
@@ -101,12 +121,16 @@ pub struct Solution {
     pub closure_residual_m: f64,
     /// Newton iterations.
     pub iterations: usize,
-    /// Configured tension limits broken.
+    /// Every verdict broken: tension limits, clearance, stability.
     pub violations: Vec<Violation>,
+    /// Stability of the equilibrium (from the tangent stiffness with the lengths held).
+    pub stability: crate::stiffness::Stability,
+    /// Gaps to the reflector and ground, per cable then the cabin (empty without a reflector).
+    pub clearances: Vec<Clearance>,
 }
 
 impl Solution {
-    /// True when no configured tension limit is broken.
+    /// True when no verdict is broken (tension limits, clearance, stability).
     pub fn feasible(&self) -> bool {
         self.violations.is_empty()
     }
@@ -132,7 +156,6 @@ pub(crate) fn assemble(
     let mut moment = m_ext;
     let mut closure_res: f64 = 0.0;
     let mut cables = Vec::with_capacity(states.len());
-    let mut violations = Vec::new();
     for (k, &(h, v, l0)) in states.iter().enumerate() {
         let g = crate::system::cable_geometry(system, pose, k);
         let spec = &system.cables[k];
@@ -150,26 +173,6 @@ pub(crate) fn assemble(
         };
         let (rx, rz) = cable.closure_residual_m();
         closure_res = closure_res.max(rx.abs()).max(rz.abs());
-        if let Some((lo, hi)) = spec.tension_limits_n {
-            let tmin = cable.tension_body_n().min(cable.tension_anchor_n());
-            let tmax = cable.tension_max_n();
-            if tmin < lo {
-                violations.push(Violation {
-                    cable: k,
-                    limit: LimitKind::Min,
-                    tension_n: tmin,
-                    limit_n: lo,
-                });
-            }
-            if tmax > hi {
-                violations.push(Violation {
-                    cable: k,
-                    limit: LimitKind::Max,
-                    tension_n: tmax,
-                    limit_n: hi,
-                });
-            }
-        }
         cables.push(CableResult {
             index: k,
             anchor_m: spec.anchor_m,
@@ -178,7 +181,7 @@ pub(crate) fn assemble(
             cable,
         });
     }
-    Solution {
+    let mut sol = Solution {
         pose: pose.clone(),
         motion: *motion,
         cables,
@@ -190,6 +193,14 @@ pub(crate) fn assemble(
         },
         closure_residual_m: closure_res,
         iterations,
-        violations,
-    }
+        violations: Vec::new(),
+        stability: crate::stiffness::Stability {
+            stable: true,
+            min_eigenvalue_n_per_m: 0.0,
+            length_scale_m: 1.0,
+        },
+        clearances: Vec::new(),
+    };
+    crate::verdict::judge(system, &mut sol);
+    sol
 }

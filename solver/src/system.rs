@@ -3,7 +3,7 @@
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use crate::cable::CableParams;
-use crate::error::{Result, SolverError, finite, positive};
+use crate::error::{Result, SolverError, finite, non_negative, positive};
 
 /// The suspended body.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,6 +38,10 @@ pub struct CableSpec {
     /// Allowed tension range `(min, max)` in N, if configured. A solution outside it is still
     /// returned, with a violation reported.
     pub tension_limits_n: Option<(f64, f64)>,
+    /// Unstretched length of the cable behind the anchor (tower-top pulley to winch), m: its
+    /// stretch is in series with the span's and softens the stiffness (ignored for an
+    /// inextensible cable). `None`: the cable ends at the anchor.
+    pub backstay_length_m: Option<f64>,
 }
 
 /// A spherical reflector with its focal sphere (for telescope presets).
@@ -55,6 +59,10 @@ pub struct Reflector {
     pub max_zenith_deg: f64,
     /// Largest tilt of the cabin that the cable robot takes (the rest is the cabin's rotator), deg.
     pub max_tilt_deg: f64,
+    /// Margin every cable and the cabin must keep above the reflector surface and the ground, m.
+    pub clearance_m: f64,
+    /// Height of the ground plane around the aperture (world z), m; `None`: no ground checked.
+    pub ground_z_m: Option<f64>,
 }
 
 impl Reflector {
@@ -164,6 +172,9 @@ impl System {
             if let Some(ea) = c.params.ea_n {
                 positive(&f("ea_n"), ea)?;
             }
+            if let Some(lb) = c.backstay_length_m {
+                non_negative(&f("backstay_length_m"), lb)?;
+            }
             if let Some((lo, hi)) = c.tension_limits_n {
                 finite(&f("tension_limits_n"), lo)?;
                 finite(&f("tension_limits_n"), hi)?;
@@ -184,6 +195,16 @@ impl System {
             }
             positive("reflector.max_zenith_deg", r.max_zenith_deg)?;
             finite("reflector.max_tilt_deg", r.max_tilt_deg)?;
+            non_negative("reflector.clearance_m", r.clearance_m)?;
+            if let Some(z) = r.ground_z_m {
+                finite("reflector.ground_z_m", z)?;
+            }
+            if r.aperture_m > 2.0 * r.radius_m {
+                return Err(SolverError::invalid(
+                    "reflector.aperture_m",
+                    format!("must be at most twice radius_m ({})", 2.0 * r.radius_m),
+                ));
+            }
         }
         if let Some(s) = &self.site {
             finite("site.latitude_deg", s.latitude_deg)?;

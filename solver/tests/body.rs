@@ -3,6 +3,7 @@
 use feedtrack_solver::cable::solve_from_length;
 use feedtrack_solver::presets::{FAST_LIKE_GEOMETRY, fast_like, fast_like_with, paper_3_cable};
 use feedtrack_solver::rotation::{paper_rotation, tilt_rad};
+use feedtrack_solver::solution::ViolationKind;
 use feedtrack_solver::trajectory::{TimedPose, Trajectory, TrajectoryRun};
 use feedtrack_solver::{
     ForwardSolver, InverseSolver, Motion, Pose, Solution, SolverError, solve_forward, solve_inverse,
@@ -174,14 +175,19 @@ fn tension_limits_are_reported_as_violations() {
         .focal_pose(0.0, f64::to_radians(30.0));
     let s = solve_inverse(&sys, &pose, &Motion::default()).unwrap();
     assert!(!s.feasible());
+    assert!(!s.violations.is_empty());
     for v in &s.violations {
-        let c = &s.cables[v.cable].cable;
-        match v.limit {
-            feedtrack_solver::solution::LimitKind::Max => {
+        let c = &s.cables[v.cable.unwrap()].cable;
+        match v.kind {
+            ViolationKind::MaxTension => {
                 assert!(c.tension_max_n() > 160_000.0);
-                assert!((v.by_n() - (c.tension_max_n() - 160_000.0)).abs() < 1e-6);
+                assert!((v.by() - (c.tension_max_n() - 160_000.0)).abs() < 1e-6);
             }
-            feedtrack_solver::solution::LimitKind::Min => assert!(v.tension_n < 150_000.0),
+            ViolationKind::MinTension => {
+                assert!(v.value < 150_000.0);
+                assert_eq!(v.value, c.tension_min_n());
+            }
+            other => panic!("{other:?}"),
         }
     }
 }

@@ -38,6 +38,7 @@ fn point_mass_system() -> impl Strategy<Value = (System, Pose)> {
                             ea_n: ea,
                         },
                         tension_limits_n: None,
+                        backstay_length_m: None,
                     }
                 })
                 .collect();

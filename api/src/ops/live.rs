@@ -148,7 +148,7 @@ fn frame_json(
                 tension_body_n: c.cable.tension_body_n(),
                 tension_anchor_n: c.cable.tension_anchor_n(),
                 attachment_m: a3(&c.attachment_world_m),
-                within_limits: !sol.violations.iter().any(|v| v.cable == c.index),
+                within_limits: !sol.violations.iter().any(|v| v.cable == Some(c.index)),
             })
             .collect(),
         Err(_) => vec![],

@@ -43,6 +43,10 @@ pub enum WarningKindJson {
     Infeasible,
     /// The slew does not fit in the gap between the observations.
     NoTime,
+    /// A cable or the cabin too close to the reflector or the ground.
+    Clearance,
+    /// The equilibrium is not stable.
+    Unstable,
 }
 
 impl From<WarningKind> for WarningKindJson {
@@ -54,6 +58,8 @@ impl From<WarningKind> for WarningKindJson {
             WarningKind::WinchSpeed => WarningKindJson::WinchSpeed,
             WarningKind::Infeasible => WarningKindJson::Infeasible,
             WarningKind::NoTime => WarningKindJson::NoTime,
+            WarningKind::Clearance => WarningKindJson::Clearance,
+            WarningKind::Unstable => WarningKindJson::Unstable,
         }
     }
 }
@@ -68,6 +74,8 @@ impl WarningKindJson {
             WarningKindJson::WinchSpeed => "winch_speed",
             WarningKindJson::Infeasible => "infeasible",
             WarningKindJson::NoTime => "no_time",
+            WarningKindJson::Clearance => "clearance",
+            WarningKindJson::Unstable => "unstable",
         }
     }
 }

@@ -1,6 +1,7 @@
 //! Solutions on the wire: `POST /inverse`, `POST /forward` and the `full` trajectory samples.
 
-use feedtrack_solver::solution::LimitKind;
+use feedtrack_solver::solution::ViolationKind;
+use feedtrack_solver::stiffness::Stability;
 use feedtrack_solver::{CableResult, Solution, Violation};
 use serde::{Deserialize, Serialize};
 
@@ -16,7 +17,7 @@ use super::vec::a3;
 pub enum Status {
     /// Solved, every limit kept.
     Ok,
-    /// Solved, a configured limit broken.
+    /// Solved, a verdict broken (a tension limit, clearance or stability).
     Limits,
     /// No equilibrium with every cable in tension.
     Infeasible,
@@ -51,7 +52,33 @@ impl Status {
     }
 }
 
-/// Which limit a violation breaks.
+/// What a violation breaks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum ViolationKindJson {
+    /// The smallest tension along the cable is below the minimum.
+    MinTension,
+    /// The largest tension is above the maximum.
+    MaxTension,
+    /// A cable or the cabin is closer than the clearance margin to the reflector or ground.
+    Clearance,
+    /// The equilibrium is unstable.
+    Unstable,
+}
+
+impl From<ViolationKind> for ViolationKindJson {
+    fn from(k: ViolationKind) -> Self {
+        match k {
+            ViolationKind::MinTension => Self::MinTension,
+            ViolationKind::MaxTension => Self::MaxTension,
+            ViolationKind::Clearance => Self::Clearance,
+            ViolationKind::Unstable => Self::Unstable,
+        }
+    }
+}
+
+/// Which tension limit a violation breaks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
@@ -88,6 +115,12 @@ pub struct CableJson {
     pub tension_anchor_n: f64,
     /// Largest tension, N.
     pub tension_max_n: f64,
+    /// Smallest tension along the cable, N: `H` when the lowest point is between the ends.
+    pub tension_min_n: f64,
+    /// Smallest gap between the cable's curve and the reflector or ground, m (systems with a
+    /// reflector).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clearance_m: Option<f64>,
     /// Attachment point in the world, m.
     pub attachment_m: [f64; 3],
     /// Horizontal span, m.
@@ -108,7 +141,12 @@ pub struct CableJson {
 
 impl CableJson {
     /// The wire form of one solved cable.
-    pub fn from_result(c: &CableResult, curve_points: usize, rate: Option<f64>) -> Self {
+    pub fn from_result(
+        c: &CableResult,
+        curve_points: usize,
+        rate: Option<f64>,
+        clearance_m: Option<f64>,
+    ) -> Self {
         let (low, loc) = c.lowest_point_world();
         CableJson {
             cable: c.index + 1,
@@ -121,6 +159,8 @@ impl CableJson {
             tension_body_n: c.cable.tension_body_n(),
             tension_anchor_n: c.cable.tension_anchor_n(),
             tension_max_n: c.cable.tension_max_n(),
+            tension_min_n: c.cable.tension_min_n(),
+            clearance_m,
             attachment_m: a3(&c.attachment_world_m),
             span_m: c.cable.span_m,
             rise_m: c.cable.rise_m,
@@ -136,33 +176,124 @@ impl CableJson {
     }
 }
 
-/// A configured tension limit broken.
+/// A verdict broken.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ViolationJson {
-    /// Cable number, from 1.
-    pub cable: usize,
-    /// Which limit.
-    pub limit: Limit,
-    /// The tension compared, N.
-    pub tension_n: f64,
-    /// The limit, N.
-    pub limit_n: f64,
-    /// By how much it is broken, N.
-    pub by_n: f64,
+    /// What is broken.
+    pub kind: ViolationKindJson,
+    /// Cable number, from 1; absent for the cabin (clearance) or the whole body (unstable).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cable: Option<usize>,
+    /// In words.
+    pub message: String,
+    /// Tension limits: which one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit: Option<Limit>,
+    /// Tension limits: the tension compared (the smallest along the cable for `min_tension`,
+    /// the largest for `max_tension`), N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tension_n: Option<f64>,
+    /// Tension limits: the limit, N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit_n: Option<f64>,
+    /// Tension limits: by how much it is broken, N.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub by_n: Option<f64>,
+    /// Clearance: the gap above the surface, m (negative: inside it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gap_m: Option<f64>,
+    /// Clearance: the margin asked for, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clearance_m: Option<f64>,
+    /// Clearance: the closest point in the world, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point_m: Option<[f64; 3]>,
+    /// Unstable: the stiffness's smallest eigenvalue, N/m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_eigenvalue_n_per_m: Option<f64>,
 }
 
 impl From<&Violation> for ViolationJson {
     fn from(v: &Violation) -> Self {
-        ViolationJson {
-            cable: v.cable + 1,
-            limit: match v.limit {
-                LimitKind::Min => Limit::Min,
-                LimitKind::Max => Limit::Max,
-            },
-            tension_n: v.tension_n,
-            limit_n: v.limit_n,
-            by_n: v.by_n(),
+        let mut j = ViolationJson {
+            kind: v.kind.into(),
+            cable: v.cable.map(|k| k + 1),
+            message: String::new(),
+            limit: None,
+            tension_n: None,
+            limit_n: None,
+            by_n: None,
+            gap_m: None,
+            clearance_m: None,
+            point_m: v.point_m.as_ref().map(a3),
+            min_eigenvalue_n_per_m: None,
+        };
+        let who = match v.cable {
+            Some(k) => format!("cable {}", k + 1),
+            None => "the cabin".into(),
+        };
+        match v.kind {
+            ViolationKind::MinTension | ViolationKind::MaxTension => {
+                let min = v.kind == ViolationKind::MinTension;
+                j.limit = Some(if min { Limit::Min } else { Limit::Max });
+                j.tension_n = Some(v.value);
+                j.limit_n = Some(v.limit);
+                j.by_n = Some(v.by());
+                j.message = format!(
+                    "{who}: {} tension {:.0} N is {} the {:.0} N limit",
+                    if min { "smallest" } else { "largest" },
+                    v.value,
+                    if min { "below" } else { "above" },
+                    v.limit
+                );
+            }
+            ViolationKind::Clearance => {
+                j.gap_m = Some(v.value);
+                j.clearance_m = Some(v.limit);
+                j.message = if v.value < 0.0 {
+                    format!(
+                        "{who} is {:.2} m inside the reflector or ground (margin {} m)",
+                        -v.value, v.limit
+                    )
+                } else {
+                    format!(
+                        "{who} is only {:.2} m above the reflector or ground (margin {} m)",
+                        v.value, v.limit
+                    )
+                };
+            }
+            ViolationKind::Unstable => {
+                j.min_eigenvalue_n_per_m = Some(v.value);
+                j.message = format!(
+                    "the equilibrium is unstable: the stiffness has a negative eigenvalue \
+                     ({:.3e} N/m); a small push moves the body away",
+                    v.value
+                );
+            }
+        }
+        j
+    }
+}
+
+/// Stability of an equilibrium on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct StabilityJson {
+    /// True when the tangent stiffness (lengths held) is positive definite.
+    pub stable: bool,
+    /// Its smallest eigenvalue, rotations expressed as displacements at `length_scale_m`, N/m.
+    pub min_eigenvalue: f64,
+    /// The length that scales rotations: the largest attachment radius (≥ 1 m), m.
+    pub length_scale_m: f64,
+}
+
+impl From<&Stability> for StabilityJson {
+    fn from(s: &Stability) -> Self {
+        StabilityJson {
+            stable: s.stable,
+            min_eigenvalue: s.min_eigenvalue_n_per_m,
+            length_scale_m: s.length_scale_m,
         }
     }
 }
@@ -185,10 +316,17 @@ pub struct SolutionJson {
     pub closure_residual_m: f64,
     /// Newton iterations.
     pub iterations: usize,
-    /// True when no configured tension limit is broken.
+    /// True when no verdict is broken: tension limits (along the whole cable), clearance,
+    /// stability.
     pub feasible: bool,
-    /// Tension limits broken.
+    /// Verdicts broken.
     pub violations: Vec<ViolationJson>,
+    /// Stability from the tangent stiffness.
+    pub stability: StabilityJson,
+    /// Gap between the cabin (a sphere of its largest attachment radius) and the reflector or
+    /// ground, m (systems with a reflector).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body_clearance_m: Option<f64>,
 }
 
 impl SolutionJson {
@@ -200,7 +338,14 @@ impl SolutionJson {
             cables: s
                 .cables
                 .iter()
-                .map(|c| CableJson::from_result(c, curve_points, rates.map(|r| r[c.index])))
+                .map(|c| {
+                    CableJson::from_result(
+                        c,
+                        curve_points,
+                        rates.map(|r| r[c.index]),
+                        cable_clearance(s, c.index),
+                    )
+                })
                 .collect(),
             residual_n: s.residual_n,
             moment_residual_n_m: s.moment_residual_n_m,
@@ -208,8 +353,22 @@ impl SolutionJson {
             iterations: s.iterations,
             feasible: s.feasible(),
             violations: s.violations.iter().map(ViolationJson::from).collect(),
+            stability: (&s.stability).into(),
+            body_clearance_m: s
+                .clearances
+                .iter()
+                .find(|c| c.cable.is_none())
+                .map(|c| c.gap_m),
         }
     }
+}
+
+/// The clearance of cable `k`, if computed.
+pub fn cable_clearance(s: &Solution, k: usize) -> Option<f64> {
+    s.clearances
+        .iter()
+        .find(|c| c.cable == Some(k))
+        .map(|c| c.gap_m)
 }
 
 /// `POST /inverse`.

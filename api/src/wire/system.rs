@@ -105,6 +105,11 @@ pub struct CableSpecJson {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
     pub tension_limits_n: Option<[f64; 2]>,
+    /// Unstretched length behind the anchor (pulley to winch), m: in series with the span's
+    /// stretch in the stiffness and modes (default none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+    pub backstay_length_m: Option<f64>,
 }
 
 /// The reflector on the wire.
@@ -136,6 +141,13 @@ pub struct ReflectorJson {
     #[serde(default = "default_tilt")]
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 90.0))]
     pub max_tilt_deg: f64,
+    /// Margin cables and cabin must keep above the reflector and the ground, m (default 0).
+    #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+    pub clearance_m: f64,
+    /// Height of the ground around the aperture (world z), m (default: not checked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_z_m: Option<f64>,
 }
 
 fn default_zenith() -> f64 {
@@ -209,6 +221,7 @@ impl SystemJson {
                     ea_n: c.ea_n,
                 },
                 tension_limits_n: c.tension_limits_n.map(|[a, b]| (a, b)),
+                backstay_length_m: c.backstay_length_m,
             });
         }
         let inertia = self.body.inertia_kg_m2.as_ref().map(|i| match i {
@@ -231,6 +244,8 @@ impl SystemJson {
                 center_m: v3(r.center_m),
                 max_zenith_deg: r.max_zenith_deg,
                 max_tilt_deg: r.max_tilt_deg,
+                clearance_m: r.clearance_m,
+                ground_z_m: r.ground_z_m,
             }),
             site: self.site.as_ref().map(|s| Site {
                 latitude_deg: s.latitude_deg,
@@ -296,6 +311,7 @@ impl SystemJson {
                     linear_density_kg_per_m: None,
                     ea_n: c.params.ea_n,
                     tension_limits_n: c.tension_limits_n.map(|(a, b)| [a, b]),
+                    backstay_length_m: c.backstay_length_m,
                 })
                 .collect(),
             reflector: s.reflector.as_ref().map(|r| ReflectorJson {
@@ -305,6 +321,8 @@ impl SystemJson {
                 center_m: a3(&r.center_m),
                 max_zenith_deg: r.max_zenith_deg,
                 max_tilt_deg: r.max_tilt_deg,
+                clearance_m: r.clearance_m,
+                ground_z_m: r.ground_z_m,
             }),
             site: s.site.as_ref().map(|x| SiteJson {
                 latitude_deg: x.latitude_deg,

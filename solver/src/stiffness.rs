@@ -1,0 +1,254 @@
+//! Tangent stiffness of the body on its cables, its stability, natural modes and static
+//! deflection (physics.md, "Stiffness and natural frequencies").
+//!
+//! Unstretched lengths held fixed (winches locked), the body moved by `δ = (δp, δθ)` — a
+//! translation and a small rotation vector in world axes about the body's reference point (its
+//! centre of mass). Cable end `i` moves by `δP_i = δp + δθ × r_i`, `r_i = R b_i`. In the cable's
+//! vertical plane `(u_i, e_z)` the closure gives `δ(x0, h) = F δ(H, V)` with the flexibility
+//! `F = ∂(x, z)/∂(H, V)` at fixed `L0` (the Newton loops' derivatives). A backstay of length
+//! `L_b` behind the anchor feeds `δL0 = (L_b/EA) δT_anchor` into the span, which adds a rank-one
+//! term to `F`. The force on the body changes by `δf = −k_i δP_i` with
+//!
+//! ```text
+//! k_i = [u e_z] F⁻¹ [u e_z]ᵀ + (H / x0) (I − u uᵀ − e_z e_zᵀ)
+//! ```
+//!
+//! (the second term: the cable's plane turning as the end moves sideways), and the body's
+//! stiffness is `K = Σ T_iᵀ k_i T_i − Σ [f_i]× [r_i]×` (rotation block), `T_i = [I  −[r_i]×]`,
+//! symmetrised (it is symmetric at a static equilibrium; the inertial moment of a moving body
+//! makes it slightly not). Rows and columns in the order x, y, z, rx, ry, rz; N/m, N/rad,
+//! N·m/m, N·m/rad. A point mass keeps the 3×3 translation block.
+//!
+//! Modes solve `K φ = ω² M φ`. `M` is the body's mass and world inertia plus, as a stated
+//! approximation, a third of each cable's mass lumped at its attachment (the kinetic energy of
+//! a string whose displacement grows linearly from the fixed anchor to the moving end).
+
+use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, SMatrix, SymmetricEigen, Vector3};
+
+use crate::cable::closure;
+use crate::solution::Solution;
+use crate::system::System;
+
+/// Fraction of a cable's mass that moves with the body in the modal mass (Rayleigh's estimate
+/// for a string fixed at one end and moved at the other).
+pub const CABLE_MASS_FRACTION: f64 = 1.0 / 3.0;
+
+/// The 3×3 stiffness of one cable's end, N/m: `δf_on_body = −k δP`.
+pub fn cable_end_stiffness(system: &System, index: usize, solution: &Solution) -> Matrix3<f64> {
+    let c = &solution.cables[index];
+    let spec = &system.cables[index];
+    let cs = &c.cable;
+    let (h, v, l0) = (
+        cs.horizontal_tension_n,
+        cs.vertical_force_body_n,
+        cs.unstretched_length_m,
+    );
+    let cl = closure(&cs.params, h, v, l0);
+    let mut flex = Matrix2::new(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]);
+    if let (Some(ea), Some(lb)) = (cs.params.ea_n, spec.backstay_length_m) {
+        let w = cs.params.weight_n_per_m;
+        let v1 = v + w * l0;
+        let ta = h.hypot(v1);
+        let cb = lb / ea;
+        let g = nalgebra::Vector2::new(h / ta, v1 / ta);
+        let denom = 1.0 - cb * w * v1 / ta;
+        flex += g * g.transpose() * ((1.0 + ta / ea) * cb / denom);
+    }
+    let kp = flex
+        .try_inverse()
+        .unwrap_or_else(|| Matrix2::from_diagonal_element(0.0));
+    let u = c.direction;
+    let ez = Vector3::z();
+    let basis = SMatrix::<f64, 3, 2>::from_columns(&[u, ez]);
+    let normal = Matrix3::identity() - u * u.transpose() - ez * ez.transpose();
+    basis * kp * basis.transpose() + normal * (h / cs.span_m)
+}
+
+/// Stiffness of the body at a solved pose: 6×6 for a rigid body, 3×3 for a point mass
+/// (see the module's documentation for the order and units).
+pub fn body_stiffness(system: &System, solution: &Solution) -> DMatrix<f64> {
+    let dof = system.body.dof();
+    let mut k = DMatrix::zeros(dof, dof);
+    for (i, c) in solution.cables.iter().enumerate() {
+        let ki = cable_end_stiffness(system, i, solution);
+        let mut kv = k.fixed_view_mut::<3, 3>(0, 0);
+        kv += ki;
+        if dof == 6 {
+            let r = c.attachment_world_m - solution.pose.position_m;
+            let rx = r.cross_matrix();
+            let f = c.direction * c.cable.horizontal_tension_n
+                + Vector3::z() * c.cable.vertical_force_body_n;
+            let kr = -(ki * rx);
+            let mut b = k.fixed_view_mut::<3, 3>(0, 3);
+            b += kr;
+            let mut b = k.fixed_view_mut::<3, 3>(3, 0);
+            b += rx * ki;
+            let mut b = k.fixed_view_mut::<3, 3>(3, 3);
+            b += -(rx * ki * rx) - f.cross_matrix() * rx;
+        }
+    }
+    (&k + k.transpose()) * 0.5
+}
+
+/// The body's mass matrix in the same order, with [`CABLE_MASS_FRACTION`] of every cable's mass
+/// lumped at its attachment.
+pub fn mass_matrix(system: &System, solution: &Solution) -> DMatrix<f64> {
+    let dof = system.body.dof();
+    let mut m = DMatrix::zeros(dof, dof);
+    let mass = system.body.mass_kg;
+    for i in 0..3 {
+        m[(i, i)] = mass;
+    }
+    if let Some(ib) = &system.body.inertia_kg_m2 {
+        let r = solution.pose.orientation.to_rotation_matrix();
+        let iw = r.matrix() * ib * r.matrix().transpose();
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&iw);
+    }
+    for c in &solution.cables {
+        let mc = CABLE_MASS_FRACTION * c.cable.params.weight_n_per_m * c.cable.unstretched_length_m
+            / system.gravity_m_s2;
+        let mut t = m.fixed_view_mut::<3, 3>(0, 0);
+        t += Matrix3::identity() * mc;
+        if dof == 6 {
+            let rx = (c.attachment_world_m - solution.pose.position_m).cross_matrix();
+            // Tᵀ (mc I) T with T = [I  −[r]×].
+            let mut b = m.fixed_view_mut::<3, 3>(0, 3);
+            b += -rx * mc;
+            let mut b = m.fixed_view_mut::<3, 3>(3, 0);
+            b += rx * mc;
+            let mut b = m.fixed_view_mut::<3, 3>(3, 3);
+            b += -(rx * rx) * mc;
+        }
+    }
+    m
+}
+
+/// Whether an equilibrium is stable: the smallest eigenvalue of the stiffness with rotations
+/// expressed as displacements at `length_scale_m` (so every entry is in N/m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stability {
+    /// True when the stiffness is positive definite.
+    pub stable: bool,
+    /// Smallest eigenvalue of `S K S`, `S = diag(1, 1, 1, 1/ℓ, 1/ℓ, 1/ℓ)`, N/m.
+    pub min_eigenvalue_n_per_m: f64,
+    /// `ℓ`: the largest attachment radius (at least 1 m), m.
+    pub length_scale_m: f64,
+}
+
+/// Length used to express rotations as displacements: the largest attachment radius, ≥ 1 m.
+pub fn length_scale_m(system: &System) -> f64 {
+    system
+        .cables
+        .iter()
+        .map(|c| c.attachment_m.norm())
+        .fold(1.0, f64::max)
+}
+
+/// Stability of a solved equilibrium from its tangent stiffness.
+pub fn stability(system: &System, solution: &Solution) -> Stability {
+    let k = body_stiffness(system, solution);
+    stability_of(system, &k)
+}
+
+/// Stability from an already computed stiffness.
+pub fn stability_of(system: &System, k: &DMatrix<f64>) -> Stability {
+    let l = length_scale_m(system);
+    let mut ks = k.clone();
+    let n = ks.nrows();
+    for i in 0..n {
+        for j in 0..n {
+            let si = if i >= 3 { 1.0 / l } else { 1.0 };
+            let sj = if j >= 3 { 1.0 / l } else { 1.0 };
+            ks[(i, j)] *= si * sj;
+        }
+    }
+    let eig = ks.symmetric_eigenvalues();
+    let min = eig.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = eig.iter().copied().fold(0.0f64, |a, b| a.max(b.abs()));
+    Stability {
+        stable: min.is_finite() && min > 1e-12 * max,
+        min_eigenvalue_n_per_m: if min.is_finite() { min } else { 0.0 },
+        length_scale_m: l,
+    }
+}
+
+/// Degree of freedom names in the stiffness's order.
+pub const DOF_NAMES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+
+/// One natural mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mode {
+    /// Natural frequency, Hz (0 for a mode with a non-positive eigenvalue: unstable).
+    pub frequency_hz: f64,
+    /// `ω²`, 1/s² (negative for an unstable direction).
+    pub eigenvalue_s2: f64,
+    /// Mode shape (m and rad), unit length, its largest component positive.
+    pub shape: Vec<f64>,
+    /// Index of the degree of freedom with the largest share of the mode's kinetic energy.
+    pub dominant: usize,
+}
+
+/// Natural modes in ascending order of `ω²` (`K φ = ω² M φ`, by Cholesky reduction to a
+/// symmetric eigenproblem). `None` if the mass matrix is not positive definite.
+pub fn modes(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Option<Vec<Mode>> {
+    let chol = m.clone().cholesky()?;
+    let l = chol.l();
+    let linv = l.clone().try_inverse()?;
+    let a = &linv * k * linv.transpose();
+    let a = (&a + a.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(a);
+    let n = k.nrows();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    let lt_inv = linv.transpose();
+    let out = order
+        .into_iter()
+        .map(|i| {
+            let lam = eig.eigenvalues[i];
+            let y: DVector<f64> = eig.eigenvectors.column(i).into_owned();
+            let mut phi = &lt_inv * y;
+            let norm = phi.norm();
+            if norm > 0.0 {
+                phi /= norm;
+            }
+            let big = phi.iamax();
+            if phi[big] < 0.0 {
+                phi = -phi;
+            }
+            let mphi = m * &phi;
+            let dominant = (0..n)
+                .max_by(|&a, &b| (phi[a] * mphi[a]).total_cmp(&(phi[b] * mphi[b])))
+                .unwrap_or(0);
+            Mode {
+                frequency_hz: if lam > 0.0 {
+                    lam.sqrt() / (2.0 * std::f64::consts::PI)
+                } else {
+                    0.0
+                },
+                eigenvalue_s2: lam,
+                shape: phi.iter().copied().collect(),
+                dominant,
+            }
+        })
+        .collect();
+    Some(out)
+}
+
+/// Lowest natural frequency at a solved pose, Hz (0 when unstable or undetermined).
+pub fn lowest_frequency_hz(system: &System, solution: &Solution) -> f64 {
+    let k = body_stiffness(system, solution);
+    let m = mass_matrix(system, solution);
+    modes(&k, &m)
+        .and_then(|v| v.first().map(|m| m.frequency_hz))
+        .unwrap_or(0.0)
+}
+
+/// Static deflection `δ = K⁻¹ w` under an extra wrench `w` (force, then moment for a rigid
+/// body); `None` when `K` is singular.
+pub fn deflection(k: &DMatrix<f64>, wrench: &[f64]) -> Option<Vec<f64>> {
+    let b = DVector::from_column_slice(wrench);
+    let x = k.clone().lu().solve(&b)?;
+    x.iter()
+        .all(|v| v.is_finite())
+        .then(|| x.iter().copied().collect())
+}

@@ -1,0 +1,256 @@
+//! The tangent stiffness, stability and modes: against NREL MoorPy's analytic body stiffness
+//! (`tests/data/stiffness_moorpy.json`, made by `tools/stiffness_moorpy.py`), against central
+//! differences of the restoring wrench computed cable by cable, and physical identities.
+
+use feedtrack_solver::cable::{CableParams, solve_from_length};
+use feedtrack_solver::presets::fast_like;
+use feedtrack_solver::solution::ViolationKind;
+use feedtrack_solver::stiffness::{body_stiffness, deflection, mass_matrix, modes, stability};
+use feedtrack_solver::{Body, CableSpec, ForwardSolver, Pose, Solution, System, solve_inverse};
+use nalgebra::{DMatrix, Matrix3, Rotation3, UnitQuaternion, Vector3};
+use serde_json::Value;
+
+fn arr3(v: &Value) -> Vector3<f64> {
+    Vector3::new(
+        v[0].as_f64().unwrap(),
+        v[1].as_f64().unwrap(),
+        v[2].as_f64().unwrap(),
+    )
+}
+
+fn moorpy_cases() -> Vec<Value> {
+    let v: Value =
+        serde_json::from_str(include_str!("data/stiffness_moorpy.json")).expect("reference data");
+    v["cases"].as_array().unwrap().clone()
+}
+
+fn system_of(c: &Value) -> System {
+    let params = CableParams {
+        weight_n_per_m: c["weight_n_per_m"].as_f64().unwrap(),
+        ea_n: c["ea_n"].as_f64(),
+    };
+    let mass = c["mass_kg"].as_f64().unwrap();
+    System {
+        name: "moorpy".into(),
+        description: String::new(),
+        gravity_m_s2: c["gravity_m_s2"].as_f64().unwrap(),
+        body: Body {
+            mass_kg: mass,
+            inertia_kg_m2: Some(Matrix3::from_diagonal(&Vector3::new(
+                mass * 12.0,
+                mass * 12.0,
+                mass * 21.0,
+            ))),
+        },
+        cables: c["anchors_m"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(c["attachments_m"].as_array().unwrap())
+            .map(|(a, b)| CableSpec {
+                anchor_m: arr3(a),
+                attachment_m: arr3(b),
+                params,
+                tension_limits_n: None,
+                backstay_length_m: None,
+            })
+            .collect(),
+        reflector: None,
+        site: None,
+        home_pose: None,
+        assumptions: vec![],
+    }
+}
+
+fn rel_diff(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    (a - b).abs().max() / b.abs().max()
+}
+
+#[test]
+fn forward_pose_and_stiffness_agree_with_moorpy() {
+    for c in moorpy_cases() {
+        let name = c["name"].as_str().unwrap();
+        let sys = system_of(&c);
+        let rows = c["rotation_matrix"].as_array().unwrap();
+        let rot = Matrix3::from_fn(|i, j| rows[i][j].as_f64().unwrap());
+        let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
+        let pose = Pose {
+            position_m: arr3(&c["position_m"]),
+            orientation: q,
+        };
+        let lengths: Vec<f64> = c["unstretched_lengths_m"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let sol = ForwardSolver::new(sys.clone())
+            .unwrap()
+            .solve(
+                &lengths,
+                Some(&Pose::at(pose.position_m + Vector3::new(0.5, -0.3, 1.0))),
+            )
+            .unwrap();
+        let dp = (sol.pose.position_m - pose.position_m).norm();
+        let dq = sol.pose.orientation.angle_to(&pose.orientation);
+        assert!(
+            dp < 1e-6 && dq < 1e-8,
+            "{name}: pose off MoorPy's by {dp} m, {dq} rad"
+        );
+        let k = body_stiffness(&sys, &sol);
+        let rows = c["stiffness"].as_array().unwrap();
+        let kmp = DMatrix::from_fn(6, 6, |i, j| rows[i][j].as_f64().unwrap());
+        // MoorPy's is not symmetrised; at its equilibrium the asymmetry is its residual.
+        let kmp = (&kmp + kmp.transpose()) * 0.5;
+        let d = rel_diff(&k, &kmp);
+        assert!(
+            d < 1e-6,
+            "{name}: stiffness off MoorPy's by {d:e} (relative)\n{k}\n{kmp}"
+        );
+        // Each block on its own scale too (rotations are ~100× stiffer in these units).
+        for (r, cc) in [(0, 0), (0, 3), (3, 3)] {
+            let a = k.view((r, cc), (3, 3)).into_owned();
+            let b = kmp.view((r, cc), (3, 3)).into_owned();
+            let d = (&a - &b).abs().max() / b.abs().max();
+            assert!(d < 1e-6, "{name}: block ({r},{cc}) off by {d:e}");
+        }
+        assert!(stability(&sys, &sol).stable, "{name}");
+    }
+}
+
+/// The restoring wrench at fixed lengths, each cable solved on its own from its length.
+fn wrench(sys: &System, pose: &Pose, lengths: &[f64], guess: &Solution) -> [f64; 6] {
+    let mut f = Vector3::new(0.0, 0.0, -sys.body.mass_kg * sys.gravity_m_s2);
+    let mut m = Vector3::zeros();
+    for (k, c) in sys.cables.iter().enumerate() {
+        let r = pose.orientation * c.attachment_m;
+        let p = pose.position_m + r;
+        let d = c.anchor_m - p;
+        let span = d.xy().norm();
+        let u = Vector3::new(d.x / span, d.y / span, 0.0);
+        let g = &guess.cables[k].cable;
+        let s = solve_from_length(
+            span,
+            d.z,
+            &c.params,
+            lengths[k],
+            Some((g.horizontal_tension_n, g.vertical_force_body_n)),
+        )
+        .unwrap();
+        let fc = u * s.horizontal_tension_n + Vector3::z() * s.vertical_force_body_n;
+        f += fc;
+        m += r.cross(&fc);
+    }
+    [f.x, f.y, f.z, m.x, m.y, m.z]
+}
+
+#[test]
+fn stiffness_matches_central_differences_of_the_restoring_wrench() {
+    let sys = fast_like().system;
+    for (az, zen) in [(0.0f64, 0.0f64), (30.0, 25.0), (200.0, 40.0)] {
+        let pose = sys
+            .reflector
+            .as_ref()
+            .unwrap()
+            .focal_pose(az.to_radians(), zen.to_radians());
+        let sol = solve_inverse(&sys, &pose, &Default::default()).unwrap();
+        let lengths = sol.unstretched_lengths_m();
+        let k = body_stiffness(&sys, &sol);
+        let mut kfd = DMatrix::zeros(6, 6);
+        for j in 0..6 {
+            let h = if j < 3 { 1e-4 } else { 1e-6 };
+            let moved = |s: f64| {
+                let mut p = pose.clone();
+                if j < 3 {
+                    p.position_m[j] += s * h;
+                } else {
+                    let mut v = Vector3::zeros();
+                    v[j - 3] = s * h;
+                    p.orientation = UnitQuaternion::from_scaled_axis(v) * p.orientation;
+                }
+                wrench(&sys, &p, &lengths, &sol)
+            };
+            let (a, b) = (moved(1.0), moved(-1.0));
+            for i in 0..6 {
+                kfd[(i, j)] = -(a[i] - b[i]) / (2.0 * h);
+            }
+        }
+        let d = rel_diff(&k, &kfd);
+        assert!(
+            d < 1e-6,
+            "az {az} zen {zen}: off central differences by {d:e}"
+        );
+    }
+}
+
+#[test]
+fn equal_lengths_from_a_yawed_start_can_be_a_saddle_and_it_is_flagged() {
+    let sys = fast_like().system;
+    let home = sys.home_pose.clone().unwrap();
+    let lengths = solve_inverse(&sys, &home, &Default::default())
+        .unwrap()
+        .unstretched_lengths_m();
+    let mut fwd = ForwardSolver::new(sys.clone()).unwrap();
+    let mut unstable = 0;
+    for yaw in [60.0f64, 90.0, 120.0, 150.0, 180.0] {
+        let start = Pose {
+            position_m: home.position_m,
+            orientation: UnitQuaternion::from_scaled_axis(Vector3::z() * yaw.to_radians()),
+        };
+        let Ok(s) = fwd.solve(&lengths, Some(&start)) else {
+            continue;
+        };
+        let yaw_found = s.pose.orientation.angle();
+        let is_home = yaw_found < 1e-6;
+        assert_eq!(
+            s.stability.stable, is_home,
+            "yaw {yaw}: found {yaw_found} rad"
+        );
+        if !s.stability.stable {
+            unstable += 1;
+            assert!(s.stability.min_eigenvalue_n_per_m < 0.0);
+            assert!(!s.feasible());
+            assert!(
+                s.violations
+                    .iter()
+                    .any(|v| v.kind == ViolationKind::Unstable)
+            );
+        }
+    }
+    assert!(unstable > 0, "no saddle found from the yawed starts");
+}
+
+#[test]
+fn modes_solve_the_generalised_eigenproblem_and_deflection_inverts_the_stiffness() {
+    let sys = fast_like().system;
+    let pose = sys.home_pose.clone().unwrap();
+    let sol = solve_inverse(&sys, &pose, &Default::default()).unwrap();
+    let k = body_stiffness(&sys, &sol);
+    let m = mass_matrix(&sys, &sol);
+    let ms = modes(&k, &m).unwrap();
+    assert_eq!(ms.len(), 6);
+    for w in ms.windows(2) {
+        assert!(w[0].eigenvalue_s2 <= w[1].eigenvalue_s2);
+    }
+    for mode in &ms {
+        let phi = nalgebra::DVector::from_column_slice(&mode.shape);
+        let r = &k * &phi - (&m * &phi) * mode.eigenvalue_s2;
+        assert!(r.norm() < 1e-8 * (&k * &phi).norm().max(1.0));
+        let w = 2.0 * std::f64::consts::PI * mode.frequency_hz;
+        assert!((w * w - mode.eigenvalue_s2).abs() < 1e-9 * mode.eigenvalue_s2);
+    }
+    // A sideways push: the deflection times the stiffness gives the push back.
+    let load = [1000.0, -500.0, 0.0, 0.0, 0.0, 2000.0];
+    let d = deflection(&k, &load).unwrap();
+    let back = &k * nalgebra::DVector::from_column_slice(&d);
+    for i in 0..6 {
+        assert!((back[i] - load[i]).abs() < 1e-6 * 2000.0);
+    }
+    // The cable mass lumped in: each cable adds a third of its mass to every translation.
+    let cable_mass: f64 = sol
+        .cables
+        .iter()
+        .map(|c| c.cable.params.weight_n_per_m * c.cable.unstretched_length_m / sys.gravity_m_s2)
+        .sum();
+    assert!((m[(0, 0)] - sys.body.mass_kg - cable_mass / 3.0).abs() < 1e-6);
+}
