@@ -193,7 +193,7 @@ impl ApiError {
     /// The shared error body.
     pub fn body(&self) -> ErrorBody {
         let cables = match self {
-            ApiError::Solver(SolverError::Infeasible { cables }) => Some(
+            ApiError::Solver(SolverError::Infeasible { cables, .. }) => Some(
                 cables
                     .iter()
                     .map(|(i, t)| InfeasibleCable {

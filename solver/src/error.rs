@@ -22,13 +22,15 @@ pub enum SolverError {
         /// Why.
         reason: String,
     },
-    /// The pose cannot be held with every cable in tension: some cable would have to push
-    /// (or go slack). `cables` names them (0-based indices) with the estimated missing tension.
-    #[error("pose is infeasible: {}", describe_infeasible(cables))]
+    /// No equilibrium with every cable in tension was found by the documented search
+    /// (`evidence` says which starts were tried and how each ended). `cables` names the cables
+    /// (0-based) that went slack or would have to push, with their tension estimate in N.
+    #[error("pose is infeasible: {}; {evidence}", describe_infeasible(cables))]
     Infeasible {
-        /// The cables that would have to push, with their estimated straight-chord tension in N
-        /// (negative: a push).
+        /// The cables to blame, with their tension estimate in N (negative: a push).
         cables: Vec<(usize, f64)>,
+        /// The searches made and how each failed.
+        evidence: String,
     },
     /// Newton's method did not reach an equilibrium.
     #[error(

@@ -14,8 +14,9 @@
 //! gives `dV_i, dL0_i` as affine functions of `dH_i`. Steps keep every `H_i` and `L0_i` positive
 //! and are halved until a scaled residual decreases.
 //!
-//! Cold start: the straight-chord estimate (each cable a straight line carrying half its weight
-//! at each end), which also detects a pose needing a push. Warm start: the previous solution.
+//! Cold search: the straight-chord estimate (each cable a straight line carrying half its weight
+//! at each end), then a slack-branch start, then continuation from the home pose; a pose is
+//! refused only when all fail (see [`InverseSolver::solve`]). Warm start: the previous solution.
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -185,6 +186,22 @@ impl InverseSolver {
     pub fn solve_state(&mut self, pose: &Pose, motion: &Motion) -> Result<usize> {
         pose.validate("pose")?;
         motion.validate("motion")?;
+        self.set_geometry(pose)?;
+        let load = external_load(&self.system, pose, motion);
+        if self.history_len > 0 {
+            self.predict(pose);
+            if let Ok(it) = self.newton(load) {
+                self.remember(pose);
+                return Ok(it);
+            }
+            self.reset();
+        }
+        let it = self.search(pose, motion, load)?;
+        self.remember(pose);
+        Ok(it)
+    }
+
+    fn set_geometry(&mut self, pose: &Pose) -> Result<()> {
         self.geo.clear();
         for k in 0..self.system.cables.len() {
             let g = cable_geometry(&self.system, pose, k);
@@ -198,45 +215,157 @@ impl InverseSolver {
             }
             self.geo.push(g);
         }
-        let load = external_load(&self.system, pose, motion);
-        if self.history_len > 0 {
-            self.predict(pose);
-            if let Ok(it) = self.newton(load) {
-                self.remember(pose);
-                return Ok(it);
-            }
-            self.reset();
-        }
-        self.cold_start(load)?;
-        match self.newton(load) {
-            Ok(it) => {
-                self.remember(pose);
-                Ok(it)
-            }
-            Err(e) => Err(self.explain_failure(e)),
-        }
+        Ok(())
     }
 
-    /// When Newton fails, name the cables whose `H` collapsed (the pose needs them to push).
-    fn explain_failure(&self, e: SolverError) -> SolverError {
+    /// The cold search, in order (physics.md, "Verdicts"): Newton from the straight-chord
+    /// estimate; from a slack-branch start (every cable whose chord tension is not positive
+    /// started sagging, at `H = w·chord/10`); continuation along a straight path from the
+    /// system's home pose in 8, then 32 steps. Refused as infeasible only when all of them
+    /// fail, with what each did.
+    fn search(
+        &mut self,
+        pose: &Pose,
+        motion: &Motion,
+        load: (Vector3<f64>, Vector3<f64>),
+    ) -> Result<usize> {
+        let mut evidence: Vec<String> = Vec::new();
+        let mut blame: Vec<(usize, f64)> = Vec::new();
+        match self.chord_estimate(load) {
+            Some(h) => {
+                let push: Vec<(usize, f64)> = self
+                    .geo
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| h[*k] <= 0.0)
+                    .map(|(k, g)| (k, h[k] * g.span.hypot(g.rise) / g.span))
+                    .collect();
+                if push.is_empty() {
+                    if self.start_from(&h).is_ok() {
+                        match self.newton(load) {
+                            Ok(it) => return Ok(it),
+                            Err(e) => evidence
+                                .push(format!("Newton from the straight-chord estimate: {e}")),
+                        }
+                    }
+                } else {
+                    evidence.push(format!(
+                        "the straight-chord (massless) estimate needs {} to push",
+                        push.iter()
+                            .map(|(k, _)| format!("cable {}", k + 1))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ));
+                    blame = push;
+                }
+                let mut h2 = h;
+                let mut slack = 0;
+                for (k, g) in self.geo.iter().enumerate() {
+                    let floor =
+                        0.1 * self.system.cables[k].params.weight_n_per_m * g.span.hypot(g.rise);
+                    if h2[k] <= floor {
+                        h2[k] = floor;
+                        slack += 1;
+                    }
+                }
+                if slack > 0 {
+                    match self.start_from(&h2).and_then(|_| self.newton(load)) {
+                        Ok(it) => return Ok(it),
+                        Err(e) => evidence.push(format!(
+                            "Newton from a slack-branch start ({slack} cables sagging): {e}"
+                        )),
+                    }
+                }
+            }
+            None => evidence.push(
+                "the straight-chord matrix is singular at this pose (no start from it)".into(),
+            ),
+        }
+        // Continuation from the home pose.
+        let home = self.system.default_pose();
+        let target_geo = self.geo.clone();
+        let mut home_solver = self.clone();
+        home_solver.reset();
+        let home_state = if home_solver.set_geometry(&home).is_ok()
+            && home != *pose
+            && let Some(h) = home_solver.chord_estimate(external_load(&self.system, &home, motion))
+            && h.iter().take(self.geo.len()).all(|x| *x > 0.0)
+            && home_solver.start_from(&h).is_ok()
+            && home_solver
+                .newton(external_load(&self.system, &home, motion))
+                .is_ok()
+        {
+            Some(home_solver.state.clone())
+        } else {
+            None
+        };
+        match home_state {
+            None => evidence.push("no continuation: the home pose itself did not solve".into()),
+            Some(start) => {
+                for steps in [8usize, 32] {
+                    self.state.copy_from_slice(&start);
+                    let mut reached = 0;
+                    let mut last = None;
+                    for j in 1..=steps {
+                        let t = j as f64 / steps as f64;
+                        let p = Pose {
+                            position_m: home.position_m.lerp(&pose.position_m, t),
+                            // `try_slerp`: `slerp` panics for opposite orientations.
+                            orientation: home
+                                .orientation
+                                .try_slerp(&pose.orientation, t, 1e-9)
+                                .unwrap_or(pose.orientation),
+                        };
+                        let step = self
+                            .set_geometry(&p)
+                            .and_then(|_| self.newton(external_load(&self.system, &p, motion)));
+                        match step {
+                            Ok(it) => {
+                                reached = j;
+                                if j == steps {
+                                    self.geo = target_geo.clone();
+                                    return Ok(it);
+                                }
+                            }
+                            Err(e) => {
+                                last = Some(e);
+                                break;
+                            }
+                        }
+                    }
+                    evidence.push(format!(
+                        "continuation from the home pose in {steps} steps stopped at {:.0} % of \
+                         the way ({})",
+                        100.0 * reached as f64 / steps as f64,
+                        last.map(|e| e.to_string()).unwrap_or_default()
+                    ));
+                    if blame.is_empty() {
+                        blame = self.weak_cables();
+                    }
+                }
+            }
+        }
+        self.geo = target_geo;
+        Err(SolverError::Infeasible {
+            cables: blame,
+            evidence: format!("searched: {}", evidence.join("; ")),
+        })
+    }
+
+    /// Cables whose `H` collapsed in the last iterate (the pose needs them to push).
+    fn weak_cables(&self) -> Vec<(usize, f64)> {
         let hmean = self.state.iter().map(|s| s.0).sum::<f64>() / self.state.len() as f64;
-        let weak: Vec<(usize, f64)> = self
-            .state
+        self.state
             .iter()
             .enumerate()
-            .filter(|(_, s)| s.0 < 1e-4 * hmean)
+            .filter(|(_, s)| s.0 < 1e-3 * hmean)
             .map(|(k, s)| (k, s.0))
-            .collect();
-        if weak.is_empty() {
-            e
-        } else {
-            SolverError::Infeasible { cables: weak }
-        }
+            .collect()
     }
 
-    /// Straight-chord estimate: cable k is straight, carries `H_k` horizontally and hangs half its
-    /// weight on the body. Linear in `H`; negative entries mean the pose needs a push.
-    fn cold_start(&mut self, (f_ext, m_ext): (Vector3<f64>, Vector3<f64>)) -> Result<()> {
+    /// Straight-chord estimate: cable k is straight, carries `H_k` horizontally and hangs half
+    /// its weight on the body. Linear in `H`; `None` when the chord matrix is singular.
+    fn chord_estimate(&self, (f_ext, m_ext): (Vector3<f64>, Vector3<f64>)) -> Option<V6> {
         let dof = self.system.body.dof();
         let mut a = M6::identity();
         let mut rhs = V6::zeros();
@@ -255,22 +384,11 @@ impl InverseSolver {
             a.set_column(k, &col);
             rhs += column(dof, &half_weight, &g.lever);
         }
-        let h = crate::linalg::solve6(&a, &rhs).ok_or_else(|| SolverError::NoConvergence {
-            reason: "the equilibrium matrix is singular at this pose (the cables cannot resist \
-                     some motion of the body)"
-                .into(),
-            residual: f64::NAN,
-            iterations: 0,
-        })?;
-        let mut push = Vec::new();
-        for (k, g) in self.geo.iter().enumerate() {
-            if h[k] <= 0.0 {
-                push.push((k, h[k] * g.span.hypot(g.rise) / g.span));
-            }
-        }
-        if !push.is_empty() {
-            return Err(SolverError::Infeasible { cables: push });
-        }
+        crate::linalg::solve6(&a, &rhs)
+    }
+
+    /// Every cable's state from its horizontal tension `h[k] > 0` at the current geometry.
+    fn start_from(&mut self, h: &V6) -> Result<()> {
         for (k, g) in self.geo.iter().enumerate() {
             let p = &self.system.cables[k].params;
             let (v, mut l0) = inextensible_from_h(g.span, g.rise, p.weight_n_per_m, h[k])

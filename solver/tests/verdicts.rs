@@ -1,0 +1,194 @@
+//! Verdicts that operators act on: a pose with an all-tension equilibrium is never refused
+//! (the held-out rule: no pose whose lengths lead `forward` back to it), impossible answers
+//! are flagged, refusals carry their evidence.
+
+use feedtrack_solver::cable::CableParams;
+use feedtrack_solver::presets::fast_like;
+use feedtrack_solver::solution::ViolationKind;
+use feedtrack_solver::{
+    Body, CableSpec, ForwardSolver, InverseSolver, Motion, Pose, SolverError, System,
+    solve_forward, solve_inverse,
+};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+/// Six heavy cables (14.6 N/m over ~320 m: each weighs about 70 % of the 690 kg body).
+fn heavy() -> System {
+    let mut sys = fast_like().system;
+    sys.name = "heavy".into();
+    sys.body = Body {
+        mass_kg: 690.0,
+        inertia_kg_m2: Some(Matrix3::from_diagonal(&Vector3::new(8e3, 8e3, 1.4e4))),
+    };
+    for c in &mut sys.cables {
+        c.params = CableParams {
+            weight_n_per_m: 14.6,
+            ea_n: Some(5e7),
+        };
+        c.tension_limits_n = None;
+    }
+    sys.reflector = None;
+    sys
+}
+
+/// A small deterministic generator (no dependency on a random crate's stream).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Equilibria found by the forward problem from perturbed lengths, kept when every cable is in
+/// tension and the equilibrium is stable: each is a pose the inverse must accept.
+fn held_out(
+    sys: &System,
+    base: &[f64],
+    spread_m: f64,
+    n: usize,
+    seed: u64,
+) -> Vec<(Pose, Vec<f64>)> {
+    let mut rng = Lcg(seed);
+    let mut out = vec![];
+    let mut fwd = ForwardSolver::new(sys.clone()).unwrap();
+    let mut tries = 0;
+    while out.len() < n && tries < 20 * n {
+        tries += 1;
+        let l: Vec<f64> = base
+            .iter()
+            .map(|b| b + spread_m * (2.0 * rng.next() - 1.0))
+            .collect();
+        fwd.reset();
+        if let Ok(s) = fwd.solve(&l, None)
+            && s.stability.stable
+            && s.cables.iter().all(|c| c.cable.horizontal_tension_n > 0.0)
+        {
+            out.push((s.pose.clone(), l));
+        }
+    }
+    assert_eq!(out.len(), n, "not enough equilibria found");
+    out
+}
+
+fn check_held_out(sys: &System, cases: &[(Pose, Vec<f64>)]) -> usize {
+    let mut slack_pairs = 0;
+    for (k, (pose, lengths)) in cases.iter().enumerate() {
+        // Cold, every time: a fresh solver.
+        let s = match solve_inverse(sys, pose, &Motion::default()) {
+            Ok(s) => s,
+            Err(e) => panic!("case {k}: refused a pose with an all-tension equilibrium: {e}"),
+        };
+        for (a, b) in s.unstretched_lengths_m().iter().zip(lengths) {
+            assert!((a - b).abs() < 1e-6, "case {k}: length {a} vs {b}");
+        }
+        let hmax = s
+            .cables
+            .iter()
+            .map(|c| c.cable.horizontal_tension_n)
+            .fold(0.0, f64::max);
+        if s.cables
+            .iter()
+            .any(|c| c.cable.horizontal_tension_n < 0.3 * hmax)
+        {
+            slack_pairs += 1;
+        }
+    }
+    slack_pairs
+}
+
+#[test]
+fn heavy_cable_equilibria_are_never_refused() {
+    let sys = heavy();
+    let home = sys.home_pose.clone().unwrap();
+    let base = solve_inverse(&sys, &home, &Motion::default())
+        .unwrap()
+        .unstretched_lengths_m();
+    let cases = held_out(&sys, &base, 30.0, 60, 7);
+    let slack = check_held_out(&sys, &cases);
+    assert!(
+        slack > 5,
+        "the search found only {slack} poses with a slack pair"
+    );
+}
+
+#[test]
+fn fast_like_equilibria_over_the_cap_are_never_refused() {
+    let sys = fast_like().system;
+    let refl = sys.reflector.clone().unwrap();
+    let mut cases = vec![];
+    for (az, zen) in [(0.0f64, 0.0f64), (90.0, 20.0), (200.0, 38.0), (300.0, 30.0)] {
+        let p = refl.focal_pose(az.to_radians(), zen.to_radians());
+        let base = solve_inverse(&sys, &p, &Motion::default())
+            .unwrap()
+            .unstretched_lengths_m();
+        cases.extend(held_out(&sys, &base, 15.0, 10, 11 + az as u64));
+    }
+    check_held_out(&sys, &cases);
+}
+
+#[test]
+fn a_cable_sagging_into_the_dish_is_not_feasible() {
+    // The case: cable 2 far longer than the others.
+    let sys = fast_like().system;
+    let s = solve_forward(&sys, &[333.82, 730.55, 328.79, 325.77, 326.4, 332.59], None).unwrap();
+    assert!(!s.feasible());
+    let c2 = &s.cables[1].cable;
+    assert!(c2.tension_min_n() < 20_000.0);
+    assert!((c2.tension_min_n() - c2.horizontal_tension_n).abs() < 1e-9);
+    let clear = s
+        .violations
+        .iter()
+        .find(|v| v.kind == ViolationKind::Clearance && v.cable == Some(1))
+        .expect("clearance violation on cable 2");
+    assert!(clear.value < -100.0, "gap {}", clear.value);
+    let p = clear.point_m.unwrap();
+    // The point is behind the sphere: further than R from the centre.
+    assert!((p.norm() - 300.0 + clear.value).abs() < 1e-6);
+    assert!(
+        s.violations
+            .iter()
+            .any(|v| v.kind == ViolationKind::MinTension && v.cable == Some(1))
+    );
+}
+
+#[test]
+fn a_pose_at_the_dish_bottom_is_not_feasible() {
+    let sys = fast_like().system;
+    let s = solve_inverse(
+        &sys,
+        &Pose::at(Vector3::new(0.0, 0.0, -300.0)),
+        &Motion::default(),
+    )
+    .unwrap();
+    assert!(!s.feasible());
+    let body = s
+        .violations
+        .iter()
+        .find(|v| v.kind == ViolationKind::Clearance && v.cable.is_none())
+        .expect("the cabin's clearance");
+    assert!((body.value + 6.5).abs() < 1e-9, "{}", body.value);
+}
+
+#[test]
+fn refusals_say_what_was_searched() {
+    // Straight up beside an anchor: cable 1 would have to push whatever the search.
+    let sys = fast_like().system;
+    let a = sys.cables[0].anchor_m;
+    let pose = Pose {
+        position_m: Vector3::new(a.x * 0.95, a.y * 0.95, a.z - 5.0),
+        orientation: UnitQuaternion::identity(),
+    };
+    match InverseSolver::new(sys)
+        .unwrap()
+        .solve(&pose, &Motion::default())
+    {
+        Err(SolverError::Infeasible { evidence, .. }) => {
+            assert!(evidence.contains("straight-chord"), "{evidence}");
+            assert!(evidence.contains("continuation"), "{evidence}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
