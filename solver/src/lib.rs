@@ -51,7 +51,7 @@ pub mod workspace;
 
 pub use cable::{CableParams, CableSolution};
 pub use error::{Result, SolverError};
-pub use forward::{ForwardSolver, solve_forward};
+pub use forward::{ForwardSolver, solve_forward, solve_forward_all};
 pub use inverse::{InverseSolver, solve_inverse};
 pub use solution::{CableResult, Solution, Violation};
 pub use system::{Body, CableSpec, Motion, Pose, Reflector, Site, System};

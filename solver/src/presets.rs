@@ -104,6 +104,10 @@ pub struct FastLikeGeometry {
     pub attachment_offset_deg: f64,
 }
 
+/// Assumed length of each fast-like cable behind its tower-top pulley, down the tower to its
+/// winch, m (towers are "over 100 m" high; 150 m down the tower and 50 m to the winch).
+pub const BACKSTAY_M: f64 = 200.0;
+
 /// The assumed geometry of the FAST-like preset. Chosen by a design study
 /// (`cargo run --release -p feedtrack-solver --example fast_design -- -20 0 40`) for the largest
 /// smallest tension over the working range: ±40° offsets and the ring through the centre of mass
@@ -161,7 +165,7 @@ pub fn fast_like_with(geo: FastLikeGeometry) -> Preset {
                 ),
                 params,
                 tension_limits_n: Some((20_000.0, 800_000.0)),
-                backstay_length_m: None,
+                backstay_length_m: Some(BACKSTAY_M),
             }
         })
         .collect();
@@ -206,6 +210,10 @@ pub fn fast_like_with(geo: FastLikeGeometry) -> Preset {
             ),
             format!("cable linear density {rho} kg/m (steel rope)"),
             "cable axial stiffness EA = 1.8e8 N".into(),
+            format!(
+                "each cable runs {BACKSTAY_M} m on from its tower-top pulley to its winch (its \
+                 stretch in series with the span's softens the stiffness); no pulley friction"
+            ),
             "cable tension limits 20 kN (minimum for stiffness) to 800 kN (breaking load / \
              safety factor)"
                 .into(),

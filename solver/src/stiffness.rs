@@ -20,18 +20,17 @@
 //! N·m/m, N·m/rad. A point mass keeps the 3×3 translation block.
 //!
 //! Modes solve `K φ = ω² M φ`. `M` is the body's mass and world inertia plus, as a stated
-//! approximation, a third of each cable's mass lumped at its attachment (the kinetic energy of
-//! a string whose displacement grows linearly from the fixed anchor to the moving end).
+//! approximation, each cable's quasi-static mass ([`cable_mass`]): the kinetic energy of the
+//! cable if it kept its static shape as the end moves (sag changes included: a sagging span's
+//! middle moves several times as far as its end, so the cables weigh in far beyond their mass
+//! share). It ignores the cables' own transverse dynamics, so it is an estimate of the lowest
+//! coupled mode, not of the cable modes above it.
 
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, SMatrix, SymmetricEigen, Vector3};
 
 use crate::cable::closure;
 use crate::solution::Solution;
 use crate::system::System;
-
-/// Fraction of a cable's mass that moves with the body in the modal mass (Rayleigh's estimate
-/// for a string fixed at one end and moved at the other).
-pub const CABLE_MASS_FRACTION: f64 = 1.0 / 3.0;
 
 /// The 3×3 stiffness of one cable's end, N/m: `δf_on_body = −k δP`.
 pub fn cable_end_stiffness(system: &System, index: usize, solution: &Solution) -> Matrix3<f64> {
@@ -90,8 +89,54 @@ pub fn body_stiffness(system: &System, solution: &Solution) -> DMatrix<f64> {
     (&k + k.transpose()) * 0.5
 }
 
-/// The body's mass matrix in the same order, with [`CABLE_MASS_FRACTION`] of every cable's mass
-/// lumped at its attachment.
+/// Gauss–Legendre nodes and weights on [−1, 1] (8 points) for the cables' mass integrals.
+const GAUSS8: [(f64, f64); 8] = [
+    (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+    (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+];
+
+/// The 3×3 mass a cable adds at its attachment when it follows its static shape as the end
+/// moves (Rayleigh's quasi-static estimate): `∫ ρ G(s)ᵀ G(s) ds`, where `G(s) = ∂X(s)/∂P` maps
+/// a move of the end to the move of the cable's point at arc length `s` (the sag changing with
+/// it), `G(0) = I`, `G(L0) = 0`.
+pub fn cable_mass(system: &System, index: usize, solution: &Solution) -> Matrix3<f64> {
+    let c = &solution.cables[index];
+    let cs = &c.cable;
+    let (h, v, l0) = (
+        cs.horizontal_tension_n,
+        cs.vertical_force_body_n,
+        cs.unstretched_length_m,
+    );
+    let rho = cs.params.weight_n_per_m / system.gravity_m_s2;
+    let end = closure(&cs.params, h, v, l0);
+    let Some(finv) = Matrix2::new(end.dx[0], end.dx[1], end.dz[0], end.dz[1]).try_inverse() else {
+        return Matrix3::identity() * (rho * l0 / 3.0);
+    };
+    let u = c.direction;
+    let ez = Vector3::z();
+    let basis = SMatrix::<f64, 3, 2>::from_columns(&[u, ez]);
+    let normal = Matrix3::identity() - u * u.transpose() - ez * ez.transpose();
+    let mut m = Matrix3::zeros();
+    for (xi, wt) in GAUSS8 {
+        let sarc = 0.5 * l0 * (xi + 1.0);
+        let cl = closure(&cs.params, h, v, sarc);
+        let j = Matrix2::new(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]);
+        let g = Matrix3::identity()
+            - normal * (cl.x / cs.span_m)
+            - basis * (j * finv) * basis.transpose();
+        m += g.transpose() * g * (wt * 0.5 * l0);
+    }
+    m * rho
+}
+
+/// The body's mass matrix in the same order, with every cable's quasi-static mass
+/// ([`cable_mass`]) at its attachment.
 pub fn mass_matrix(system: &System, solution: &Solution) -> DMatrix<f64> {
     let dof = system.body.dof();
     let mut m = DMatrix::zeros(dof, dof);
@@ -104,20 +149,19 @@ pub fn mass_matrix(system: &System, solution: &Solution) -> DMatrix<f64> {
         let iw = r.matrix() * ib * r.matrix().transpose();
         m.fixed_view_mut::<3, 3>(3, 3).copy_from(&iw);
     }
-    for c in &solution.cables {
-        let mc = CABLE_MASS_FRACTION * c.cable.params.weight_n_per_m * c.cable.unstretched_length_m
-            / system.gravity_m_s2;
+    for (i, c) in solution.cables.iter().enumerate() {
+        let mc = cable_mass(system, i, solution);
         let mut t = m.fixed_view_mut::<3, 3>(0, 0);
-        t += Matrix3::identity() * mc;
+        t += mc;
         if dof == 6 {
             let rx = (c.attachment_world_m - solution.pose.position_m).cross_matrix();
-            // Tᵀ (mc I) T with T = [I  −[r]×].
+            // Tᵀ mc T with T = [I  −[r]×].
             let mut b = m.fixed_view_mut::<3, 3>(0, 3);
-            b += -rx * mc;
+            b += -(mc * rx);
             let mut b = m.fixed_view_mut::<3, 3>(3, 0);
             b += rx * mc;
             let mut b = m.fixed_view_mut::<3, 3>(3, 3);
-            b += -(rx * rx) * mc;
+            b += -(rx * mc * rx);
         }
     }
     m

@@ -1,6 +1,6 @@
 //! The workspace map: the inverse problem solved on a grid over a reflector's focal cap
 //! (source azimuth × zenith angle, the cabin tilted toward the source as when tracking), with
-//! each point's feasibility and tension margin.
+//! each point's verdicts, tension margin, clearance and lowest natural frequency.
 
 use crate::error::{Result, SolverError};
 use crate::inverse::InverseSolver;
@@ -16,11 +16,16 @@ pub struct WorkspacePoint {
     pub azimuth_deg: f64,
     /// Source zenith angle, deg.
     pub zenith_deg: f64,
-    /// All cables in tension and within their limits.
+    /// An equilibrium with no verdict broken (tension limits, clearance, stability).
     pub feasible: bool,
-    /// Smallest distance of any cable's end tensions to its limits (to zero tension without
-    /// limits), N, and that cable (0-based); `None` without a solution.
+    /// Smallest distance of any cable's tension (its smallest along the cable, and its largest)
+    /// to its limits (to zero tension without limits), N, and that cable (0-based); `None`
+    /// without a solution.
     pub margin: Option<(f64, usize)>,
+    /// Smallest gap of any cable or the cabin to the reflector or ground, m.
+    pub clearance_m: Option<f64>,
+    /// Lowest natural frequency, Hz (0 if unstable).
+    pub min_frequency_hz: Option<f64>,
     /// Why there is no solution, if none.
     pub error: Option<SolverError>,
 }
@@ -89,7 +94,7 @@ pub fn workspace(
                         let (lo, hi) = system.cables[c.index]
                             .tension_limits_n
                             .unwrap_or((0.0, f64::INFINITY));
-                        let tmin = c.cable.tension_body_n().min(c.cable.tension_anchor_n());
+                        let tmin = c.cable.tension_min_n();
                         let m = (tmin - lo).min(hi - c.cable.tension_max_n());
                         if best.is_none_or(|b| m < b.0) {
                             best = Some((m, c.index));
@@ -100,6 +105,8 @@ pub fn workspace(
                         zenith_deg: zen,
                         feasible: sol.feasible(),
                         margin: best,
+                        clearance_m: sol.clearances.iter().map(|c| c.gap_m).reduce(f64::min),
+                        min_frequency_hz: Some(crate::stiffness::lowest_frequency_hz(system, &sol)),
                         error: None,
                     }
                 }
@@ -110,6 +117,8 @@ pub fn workspace(
                         zenith_deg: zen,
                         feasible: false,
                         margin: None,
+                        clearance_m: None,
+                        min_frequency_hz: None,
                         error: Some(e),
                     }
                 }

@@ -118,8 +118,10 @@ fn forward_pose_and_stiffness_agree_with_moorpy() {
     }
 }
 
-/// The restoring wrench at fixed lengths, each cable solved on its own from its length.
-fn wrench(sys: &System, pose: &Pose, lengths: &[f64], guess: &Solution) -> [f64; 6] {
+/// The restoring wrench with the winches locked, each cable solved on its own from its length.
+/// A cable with a backstay of length `L_b` takes in `(L_b/EA)·ΔT_anchor` more length from it
+/// (fixed-point iteration on the span's length).
+fn wrench(sys: &System, pose: &Pose, reference: &Solution) -> [f64; 6] {
     let mut f = Vector3::new(0.0, 0.0, -sys.body.mass_kg * sys.gravity_m_s2);
     let mut m = Vector3::zeros();
     for (k, c) in sys.cables.iter().enumerate() {
@@ -128,15 +130,26 @@ fn wrench(sys: &System, pose: &Pose, lengths: &[f64], guess: &Solution) -> [f64;
         let d = c.anchor_m - p;
         let span = d.xy().norm();
         let u = Vector3::new(d.x / span, d.y / span, 0.0);
-        let g = &guess.cables[k].cable;
-        let s = solve_from_length(
-            span,
-            d.z,
-            &c.params,
-            lengths[k],
-            Some((g.horizontal_tension_n, g.vertical_force_body_n)),
-        )
-        .unwrap();
+        let g = &reference.cables[k].cable;
+        let cb = match (c.backstay_length_m, c.params.ea_n) {
+            (Some(lb), Some(ea)) => lb / ea,
+            _ => 0.0,
+        };
+        let mut l0 = g.unstretched_length_m;
+        let mut s = None;
+        for _ in 0..60 {
+            let sol = solve_from_length(
+                span,
+                d.z,
+                &c.params,
+                l0,
+                Some((g.horizontal_tension_n, g.vertical_force_body_n)),
+            )
+            .unwrap();
+            l0 = g.unstretched_length_m + cb * (sol.tension_anchor_n() - g.tension_anchor_n());
+            s = Some(sol);
+        }
+        let s = s.unwrap();
         let fc = u * s.horizontal_tension_n + Vector3::z() * s.vertical_force_body_n;
         f += fc;
         m += r.cross(&fc);
@@ -146,40 +159,51 @@ fn wrench(sys: &System, pose: &Pose, lengths: &[f64], guess: &Solution) -> [f64;
 
 #[test]
 fn stiffness_matches_central_differences_of_the_restoring_wrench() {
-    let sys = fast_like().system;
-    for (az, zen) in [(0.0f64, 0.0f64), (30.0, 25.0), (200.0, 40.0)] {
-        let pose = sys
-            .reflector
-            .as_ref()
-            .unwrap()
-            .focal_pose(az.to_radians(), zen.to_radians());
-        let sol = solve_inverse(&sys, &pose, &Default::default()).unwrap();
-        let lengths = sol.unstretched_lengths_m();
-        let k = body_stiffness(&sys, &sol);
-        let mut kfd = DMatrix::zeros(6, 6);
-        for j in 0..6 {
-            let h = if j < 3 { 1e-4 } else { 1e-6 };
-            let moved = |s: f64| {
-                let mut p = pose.clone();
-                if j < 3 {
-                    p.position_m[j] += s * h;
-                } else {
-                    let mut v = Vector3::zeros();
-                    v[j - 3] = s * h;
-                    p.orientation = UnitQuaternion::from_scaled_axis(v) * p.orientation;
+    let with_backstays = fast_like().system;
+    assert!(
+        with_backstays
+            .cables
+            .iter()
+            .all(|c| c.backstay_length_m.is_some())
+    );
+    let mut without = with_backstays.clone();
+    for c in &mut without.cables {
+        c.backstay_length_m = None;
+    }
+    for sys in [without, with_backstays] {
+        for (az, zen) in [(0.0f64, 0.0f64), (30.0, 25.0), (200.0, 40.0)] {
+            let pose = sys
+                .reflector
+                .as_ref()
+                .unwrap()
+                .focal_pose(az.to_radians(), zen.to_radians());
+            let sol = solve_inverse(&sys, &pose, &Default::default()).unwrap();
+            let k = body_stiffness(&sys, &sol);
+            let mut kfd = DMatrix::zeros(6, 6);
+            for j in 0..6 {
+                let h = if j < 3 { 1e-4 } else { 1e-6 };
+                let moved = |s: f64| {
+                    let mut p = pose.clone();
+                    if j < 3 {
+                        p.position_m[j] += s * h;
+                    } else {
+                        let mut v = Vector3::zeros();
+                        v[j - 3] = s * h;
+                        p.orientation = UnitQuaternion::from_scaled_axis(v) * p.orientation;
+                    }
+                    wrench(&sys, &p, &sol)
+                };
+                let (a, b) = (moved(1.0), moved(-1.0));
+                for i in 0..6 {
+                    kfd[(i, j)] = -(a[i] - b[i]) / (2.0 * h);
                 }
-                wrench(&sys, &p, &lengths, &sol)
-            };
-            let (a, b) = (moved(1.0), moved(-1.0));
-            for i in 0..6 {
-                kfd[(i, j)] = -(a[i] - b[i]) / (2.0 * h);
             }
+            let d = rel_diff(&k, &kfd);
+            assert!(
+                d < 1e-6,
+                "az {az} zen {zen}: off central differences by {d:e}"
+            );
         }
-        let d = rel_diff(&k, &kfd);
-        assert!(
-            d < 1e-6,
-            "az {az} zen {zen}: off central differences by {d:e}"
-        );
     }
 }
 
@@ -246,11 +270,117 @@ fn modes_solve_the_generalised_eigenproblem_and_deflection_inverts_the_stiffness
     for i in 0..6 {
         assert!((back[i] - load[i]).abs() < 1e-6 * 2000.0);
     }
-    // The cable mass lumped in: each cable adds a third of its mass to every translation.
-    let cable_mass: f64 = sol
-        .cables
-        .iter()
-        .map(|c| c.cable.params.weight_n_per_m * c.cable.unstretched_length_m / sys.gravity_m_s2)
-        .sum();
-    assert!((m[(0, 0)] - sys.body.mass_kg - cable_mass / 3.0).abs() < 1e-6);
+    // The mass matrix is symmetric positive definite, and heavier than the body alone.
+    assert!((&m - m.transpose()).abs().max() < 1e-9 * m.abs().max());
+    assert!(m.clone().cholesky().is_some());
+    assert!(m[(0, 0)] > sys.body.mass_kg);
+}
+
+#[test]
+fn a_cable_s_quasi_static_mass_is_the_derivative_of_its_shape() {
+    use feedtrack_solver::cable::point_at;
+    use feedtrack_solver::stiffness::cable_mass;
+    let sys = fast_like().system;
+    let pose = sys
+        .reflector
+        .as_ref()
+        .unwrap()
+        .focal_pose(0.7, 30f64.to_radians());
+    let sol = solve_inverse(&sys, &pose, &Default::default()).unwrap();
+    for k in [0usize, 3] {
+        let c = &sol.cables[k];
+        let spec = &sys.cables[k];
+        let l0 = c.cable.unstretched_length_m;
+        // X(s) for the end moved to p: each cable point from a fresh solve of the cable.
+        let shape = |p: Vector3<f64>, s: f64| {
+            let d = spec.anchor_m - p;
+            let span = d.xy().norm();
+            let u = Vector3::new(d.x / span, d.y / span, 0.0);
+            let cs = solve_from_length(span, d.z, &spec.params, l0, None).unwrap();
+            let (x, z) = point_at(
+                &spec.params,
+                cs.horizontal_tension_n,
+                cs.vertical_force_body_n,
+                s,
+            );
+            p + u * x + Vector3::z() * z
+        };
+        // ∫ ρ Gᵀ G ds by the trapezoid rule on 400 intervals, G by central differences.
+        let n = 400;
+        let rho = spec.params.weight_n_per_m / sys.gravity_m_s2;
+        let mut m = Matrix3::zeros();
+        for i in 0..=n {
+            let s = l0 * i as f64 / n as f64;
+            let mut g = Matrix3::zeros();
+            for j in 0..3 {
+                let mut e = Vector3::zeros();
+                e[j] = 1e-4;
+                let col = (shape(c.attachment_world_m + e, s) - shape(c.attachment_world_m - e, s))
+                    / 2e-4;
+                g.set_column(j, &col);
+            }
+            let wt = if i == 0 || i == n { 0.5 } else { 1.0 } * l0 / n as f64;
+            m += g.transpose() * g * (rho * wt);
+        }
+        let analytic = cable_mass(&sys, k, &sol);
+        let d = (analytic - m).abs().max() / m.abs().max();
+        assert!(d < 1e-4, "cable {k}: {d:e}\n{analytic}\n{m}");
+    }
+    // A taut, light cable moves like a straight string: a third of its mass, in every direction.
+    let mut light = sys.clone();
+    for c in &mut light.cables {
+        c.params.weight_n_per_m = 1e-3;
+    }
+    let sol = solve_inverse(&light, &pose, &Default::default()).unwrap();
+    let c = &sol.cables[2].cable;
+    let third = c.params.weight_n_per_m * c.unstretched_length_m / sys.gravity_m_s2 / 3.0;
+    let m = cable_mass(&light, 2, &sol);
+    assert!(
+        (m - Matrix3::identity() * third).abs().max() < 1e-3 * third,
+        "{m}"
+    );
+}
+
+#[test]
+fn equal_lengths_have_several_equilibria_and_the_stable_one_comes_first() {
+    let sys = fast_like().system;
+    let home = sys.home_pose.clone().unwrap();
+    let lengths = solve_inverse(&sys, &home, &Default::default())
+        .unwrap()
+        .unstretched_lengths_m();
+    let all = feedtrack_solver::solve_forward_all(&sys, &lengths).unwrap();
+    assert!(all.len() >= 2, "found {}", all.len());
+    assert!(all[0].stability.stable);
+    assert!((all[0].pose.position_m - home.position_m).norm() < 1e-6);
+    assert!(all[1..].iter().all(|s| !s.stability.stable));
+    for s in &all {
+        // Every one is an equilibrium with these lengths.
+        assert!(s.residual_n < 1e-6 * sys.body.mass_kg * sys.gravity_m_s2);
+        for (a, b) in s.unstretched_lengths_m().iter().zip(&lengths) {
+            assert_eq!(a, b);
+        }
+    }
+    for (i, a) in all.iter().enumerate() {
+        for b in &all[i + 1..] {
+            let d = (a.pose.position_m - b.pose.position_m).norm()
+                + a.pose.orientation.angle_to(&b.pose.orientation);
+            assert!(d > 1e-6);
+        }
+    }
+}
+
+#[test]
+fn the_fast_like_cabin_vibrates_like_fast() {
+    // Measured on FAST: lowest mode 0.12–0.2 Hz (Universe 10(12):450, 2024).
+    let sys = fast_like().system;
+    let refl = sys.reflector.clone().unwrap();
+    for az in [0.0f64, 45.0, 90.0, 180.0, 270.0] {
+        for zen in [0.0f64, 20.0, 40.0] {
+            let pose = refl.focal_pose(az.to_radians(), zen.to_radians());
+            let sol = solve_inverse(&sys, &pose, &Default::default()).unwrap();
+            let f = feedtrack_solver::stiffness::lowest_frequency_hz(&sys, &sol);
+            assert!((0.12..=0.2).contains(&f), "az {az} zen {zen}: {f} Hz");
+            assert!(sol.feasible(), "az {az} zen {zen}: {:?}", sol.violations);
+        }
+    }
 }

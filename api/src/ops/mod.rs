@@ -30,12 +30,13 @@ pub use trajectory::{TrajectoryStream, trajectory, trajectory_stream, trajectory
 use feedtrack_solver::cable::{CableParams, solve_from_horizontal_tension, solve_from_length};
 use feedtrack_solver::{ForwardSolver, InverseSolver, SolverError, System, presets};
 
-use crate::error::{ApiError, finite};
+use crate::error::{ApiError, ErrorCode, finite};
 use crate::parse::prefixed;
 use crate::wire::system::weight;
 use crate::wire::{
-    CableAnswer, CableRequest, CatalogueEntry, ForwardRequest, InverseRequest, PresetJson,
-    SolutionJson, SolveAnswer, SystemJson, TrajectoryJson, WorkspaceJson, WorkspacePoint,
+    CableAnswer, CableRequest, CatalogueEntry, DeflectionJson, Equilibria, ForwardRequest,
+    InverseRequest, ModeJson, ModesAnswer, ModesRequest, PresetJson, SolutionJson, SolveAnswer,
+    SystemJson, TrajectoryJson, WorkspaceJson, WorkspacePoint,
 };
 use crate::{MAX_CURVE_POINTS, MAX_TRAJECTORY_SAMPLES};
 
@@ -129,9 +130,13 @@ pub fn inverse(req: &InverseRequest) -> Result<SolveAnswer, ApiError> {
     let sol = solver.solve(&pose, &motion)?;
     finite(SolveAnswer {
         solution: SolutionJson::from_solution(&sol, req.curve_points, None),
+        equilibria: None,
         assumptions,
     })
 }
+
+/// Most cables for `equilibria: "all"` (24 forward solves).
+pub const MAX_CABLES_ALL_EQUILIBRIA: usize = 64;
 
 /// `POST /forward`.
 pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
@@ -142,13 +147,134 @@ pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
         None => None,
     };
     let assumptions = sys.assumptions.clone();
+    if req.equilibria == Equilibria::All {
+        if sys.cables.len() > MAX_CABLES_ALL_EQUILIBRIA {
+            return Err(SolverError::invalid(
+                "equilibria",
+                format!(
+                    "\"all\" is for systems of at most {MAX_CABLES_ALL_EQUILIBRIA} cables (this \
+                     one has {})",
+                    sys.cables.len()
+                ),
+            )
+            .into());
+        }
+        if init.is_some() {
+            return Err(SolverError::invalid(
+                "initial_pose",
+                "not used with equilibria: \"all\" (the search starts around the home pose)",
+            )
+            .into());
+        }
+        let all = feedtrack_solver::solve_forward_all(&sys, &req.unstretched_lengths_m)
+            .map_err(|e| prefixed(e, ""))?;
+        let list: Vec<SolutionJson> = all
+            .iter()
+            .map(|s| SolutionJson::from_solution(s, req.curve_points, None))
+            .collect();
+        return finite(SolveAnswer {
+            solution: list[0].clone(),
+            equilibria: Some(list),
+            assumptions,
+        });
+    }
     let mut solver = ForwardSolver::new(sys).map_err(|e| prefixed(e, "system."))?;
     let sol = solver
         .solve(&req.unstretched_lengths_m, init.as_ref())
         .map_err(|e| prefixed(e, ""))?;
     finite(SolveAnswer {
         solution: SolutionJson::from_solution(&sol, req.curve_points, None),
+        equilibria: None,
         assumptions,
+    })
+}
+
+/// `POST /modes`: stiffness, modes and deflection at a pose.
+pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
+    use feedtrack_solver::stiffness;
+    let sys = resolve(&req.preset, &req.system)?;
+    let pose = req.pose.to_pose().map_err(|e| prefixed(e, "pose."))?;
+    let motion = req.motion.unwrap_or_default().to_motion();
+    let mut solver = InverseSolver::new(sys.clone()).map_err(|e| prefixed(e, "system."))?;
+    let sol = solver.solve(&pose, &motion)?;
+    let k = stiffness::body_stiffness(&sys, &sol);
+    let m = stiffness::mass_matrix(&sys, &sol);
+    let dof = k.nrows();
+    let rows = |a: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
+        (0..a.nrows())
+            .map(|i| a.row(i).iter().copied().collect())
+            .collect()
+    };
+    let modes = stiffness::modes(&k, &m)
+        .ok_or_else(|| ApiError::new(ErrorCode::NoEquilibrium, "the mass matrix is singular"))?
+        .into_iter()
+        .map(|md| ModeJson {
+            frequency_hz: md.frequency_hz,
+            period_s: (md.frequency_hz > 0.0).then(|| 1.0 / md.frequency_hz),
+            eigenvalue_s2: md.eigenvalue_s2,
+            shape: md.shape,
+            dominant: stiffness::DOF_NAMES[md.dominant].into(),
+        })
+        .collect();
+    let deflection = match &req.load {
+        None => None,
+        Some(l) => {
+            for (name, v) in [("load.force_n", l.force_n), ("load.moment_nm", l.moment_nm)] {
+                for x in v {
+                    if !x.is_finite() {
+                        return Err(SolverError::invalid(name, "must hold finite numbers").into());
+                    }
+                }
+            }
+            let mut w = l.force_n.to_vec();
+            if dof == 6 {
+                w.extend_from_slice(&l.moment_nm);
+            }
+            let d = stiffness::deflection(&k, &w).ok_or_else(|| {
+                ApiError::new(
+                    ErrorCode::NoEquilibrium,
+                    "the stiffness is singular at this pose: no static deflection",
+                )
+            })?;
+            Some(DeflectionJson {
+                translation_mm: [d[0] * 1e3, d[1] * 1e3, d[2] * 1e3],
+                rotation_deg: (dof == 6)
+                    .then(|| [d[3].to_degrees(), d[4].to_degrees(), d[5].to_degrees()]),
+            })
+        }
+    };
+    let s = SolutionJson::from_solution(&sol, 0, None);
+    let mut approximations = vec![
+        "small motions about the equilibrium with the unstretched lengths held (winches \
+         locked); no damping"
+            .to_string(),
+        "each cable's own mass enters the modes as if the cable kept its static shape while \
+         its end moves (Rayleigh's quasi-static estimate, the sag changing with the end); the \
+         cables' own transverse modes are not modelled"
+            .to_string(),
+    ];
+    if sys.cables.iter().any(|c| c.backstay_length_m.is_some()) {
+        approximations.push(
+            "each backstay (pulley to winch) stretches in series with its span, first order in \
+             the tension change; no pulley friction"
+                .into(),
+        );
+    }
+    finite(ModesAnswer {
+        pose: s.pose.clone(),
+        dofs: stiffness::DOF_NAMES[..dof]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        stiffness: rows(&k),
+        mass_matrix: rows(&m),
+        modes,
+        stability: s.stability,
+        feasible: s.feasible,
+        violations: s.violations,
+        deflection,
+        approximations,
+        assumptions: sys.assumptions.clone(),
     })
 }
 
@@ -210,6 +336,8 @@ pub fn workspace(
             feasible: q.feasible,
             margin_n: q.margin.map(|m| m.0),
             critical_cable: q.margin.map(|m| m.1 + 1),
+            clearance_m: q.clearance_m,
+            min_frequency_hz: q.min_frequency_hz,
             error: q.error.as_ref().map(|e| e.to_string()),
         })
         .collect();

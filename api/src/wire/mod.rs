@@ -3,6 +3,7 @@
 
 pub mod cable;
 pub mod live;
+pub mod modes;
 pub mod plan;
 pub mod pose;
 pub mod preset;
@@ -15,6 +16,7 @@ pub(crate) mod vec;
 
 pub use cable::{CableAnswer, CableRequest, Location, LowestPointJson};
 pub use live::{ClockJson, ControlJson, FrameCableJson, FrameJson, ScenarioJson, ServerMessage};
+pub use modes::{DeflectionJson, LoadJson, ModeJson, ModesAnswer, ModesRequest};
 pub use plan::{
     ItemKindJson, ObservationJson, PlanAnswer, PlanCable, PlanItem, PlanRequest, PlanWarning,
     SlewJson, WarningKindJson,
@@ -24,8 +26,8 @@ pub use preset::PresetJson;
 pub use sample::{CompactSolutionJson, SampleBody, SampleCableJson, SampleJson, TrajectorySummary};
 pub use sky::{CatalogueEntry, SkyJson, WorkspaceJson, WorkspacePoint};
 pub use solution::{
-    CableJson, ForwardRequest, InverseRequest, Limit, SolutionJson, SolveAnswer, Status,
-    ViolationJson,
+    CableJson, Equilibria, ForwardRequest, InverseRequest, Limit, SolutionJson, SolveAnswer,
+    StabilityJson, Status, ViolationJson, ViolationKindJson,
 };
 pub use system::{BodyJson, CableSpecJson, InertiaJson, ReflectorJson, SiteJson, SystemJson};
 pub use trajectory::{Detail, SourceJson, TimedPoseJson, TrajectoryJson, TrajectoryRequest};

@@ -53,15 +53,22 @@ pub struct WorkspacePoint {
     pub azimuth_deg: f64,
     /// Source zenith angle, deg.
     pub zenith_deg: f64,
-    /// All cables in tension and within their configured limits.
+    /// An equilibrium with every cable in tension and no verdict broken (tension limits along
+    /// the whole cable, clearance, stability).
     pub feasible: bool,
-    /// Smallest distance of any cable's end tensions to its limits (or to zero tension without
-    /// limits), N; negative when a limit is broken.
+    /// Smallest distance of any cable's tension (smallest along it, and largest) to its limits
+    /// (or to zero tension without limits), N; negative when a limit is broken.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margin_n: Option<f64>,
     /// Cable (from 1) with the smallest margin.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub critical_cable: Option<usize>,
+    /// Smallest gap of any cable or the cabin to the reflector or ground, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clearance_m: Option<f64>,
+    /// Lowest natural frequency at this pose, Hz (0 if unstable).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_frequency_hz: Option<f64>,
     /// Why there is no solution, if none.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,

@@ -408,6 +408,11 @@ pub struct ForwardRequest {
     /// Unstretched length of every cable, m (e.g. from the winch encoders).
     #[cfg_attr(feature = "openapi", schema(min_items = 1))]
     pub unstretched_lengths_m: Vec<f64>,
+    /// `nearest` (default): the equilibrium connected to the start. `all`: every distinct
+    /// equilibrium reached from 24 starts around the home pose (9 for a point mass), stable ones
+    /// first, in `equilibria`; the answer's top level is the first of them.
+    #[serde(default)]
+    pub equilibria: Equilibria,
     /// Start of the search (default: the system's home pose). The answer is the equilibrium
     /// connected to it; others may exist.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -419,6 +424,18 @@ pub struct ForwardRequest {
     pub curve_points: usize,
 }
 
+/// Which equilibria `POST /forward` returns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum Equilibria {
+    /// The one connected to the start pose.
+    #[default]
+    Nearest,
+    /// Every distinct one from a multi-start search.
+    All,
+}
+
 /// The answer of `POST /inverse` and `POST /forward`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -426,6 +443,10 @@ pub struct SolveAnswer {
     /// The solution.
     #[serde(flatten)]
     pub solution: SolutionJson,
+    /// `POST /forward` with `equilibria: "all"`: every distinct equilibrium found, stable
+    /// ones first (the top level repeats the first).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub equilibria: Option<Vec<SolutionJson>>,
     /// Assumed (unpublished) numbers in the system used.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub assumptions: Vec<String>,

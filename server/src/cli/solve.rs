@@ -1,4 +1,4 @@
-//! `feedtrack solve cable|inverse|forward|trajectory`.
+//! `feedtrack solve cable|inverse|forward|trajectory|modes`.
 
 use std::process::ExitCode;
 
@@ -31,6 +31,8 @@ enum Kind {
     Forward,
     /// Cable lengths, forces and winch speeds along a trajectory.
     Trajectory,
+    /// Stiffness, natural modes and deflection of the body at a pose.
+    Modes,
 }
 
 /// Solves one request value; returns the answer as JSON.
@@ -43,6 +45,7 @@ fn solve_one(kind: Kind, value: Value, prefix: &str) -> Result<Value, ApiError> 
         Kind::Inverse => enc(ops::inverse(&from_value(value, prefix)?)?),
         Kind::Forward => enc(ops::forward(&from_value(value, prefix)?)?),
         Kind::Trajectory => enc(ops::trajectory(&from_value(value, prefix)?)?),
+        Kind::Modes => enc(ops::modes(&from_value(value, prefix)?)?),
     }
 }
 

@@ -11,9 +11,9 @@ use axum::response::{IntoResponse, Response};
 use feedtrack_api::encode::{TrajectoryEncoder, TrajectoryFormat, plan as plan_encode};
 use feedtrack_api::ops::{self, TrajectoryStream};
 use feedtrack_api::wire::{
-    CableAnswer, CableRequest, CatalogueEntry, ForwardRequest, InverseRequest, PlanAnswer,
-    PlanRequest, PresetJson, SampleJson, SolveAnswer, TrajectoryRequest, TrajectorySummary,
-    WorkspaceJson,
+    CableAnswer, CableRequest, CatalogueEntry, ForwardRequest, InverseRequest, ModesAnswer,
+    ModesRequest, PlanAnswer, PlanRequest, PresetJson, SampleJson, SolveAnswer, TrajectoryRequest,
+    TrajectorySummary, WorkspaceJson,
 };
 use feedtrack_api::{ApiError, ErrorBody, ErrorCode};
 use serde::{Deserialize, Serialize};
@@ -145,8 +145,9 @@ pub async fn cable(
 }
 
 #[utoipa::path(post, path = "/inverse", tag = "solve", request_body = InverseRequest,
-    responses((status = 200, description = "Every cable's length and forces; `feasible: false` \
-                with `violations` when a configured tension limit is broken", body = SolveAnswer),
+    responses((status = 200, description = "Every cable's length and forces, with `stability`; \
+                `feasible: false` with `violations` when the equilibrium breaks a verdict \
+                (tension limits along the whole cable, clearance, stability)", body = SolveAnswer),
               (status = 400, description = "Malformed JSON", body = ErrorBody),
               (status = 404, description = "Unknown preset", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
@@ -160,7 +161,9 @@ pub async fn inverse(
 }
 
 #[utoipa::path(post, path = "/forward", tag = "solve", request_body = ForwardRequest,
-    responses((status = 200, description = "The pose and cable forces", body = SolveAnswer),
+    responses((status = 200, description = "The pose and cable forces, with `stability` and \
+                verdicts; with `equilibria: \"all\"` every distinct equilibrium found",
+                body = SolveAnswer),
               (status = 400, description = "Malformed JSON", body = ErrorBody),
               (status = 404, description = "Unknown preset", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
@@ -180,6 +183,22 @@ pub async fn forward(
     app.metrics
         .observe_solve("forward", t.elapsed().as_secs_f64());
     Ok(Json(answer?))
+}
+
+#[utoipa::path(post, path = "/modes", tag = "solve", request_body = ModesRequest,
+    responses((status = 200, description = "The tangent stiffness (lengths held), the mass \
+                matrix, the natural modes lowest first, stability, and the deflection under \
+                `load`", body = ModesAnswer),
+              (status = 400, description = "Malformed JSON", body = ErrorBody),
+              (status = 404, description = "Unknown preset", body = ErrorBody),
+              (status = 413, description = "Body too large", body = ErrorBody),
+              (status = 422, description = "Invalid input, or a pose with no all-tension \
+                equilibrium (code `infeasible`)", body = ErrorBody)))]
+pub async fn modes(
+    State(app): State<AppState>,
+    ApiJson(req): ApiJson<ModesRequest>,
+) -> Result<Json<ModesAnswer>, HttpError> {
+    timed(&app, "modes", &req, ops::modes)
 }
 
 /// The JSON answer of `POST /trajectory` (written as the samples are solved).

@@ -23,7 +23,7 @@ pub struct RequestLabels {
 /// Labels of the solve-time histogram.
 #[derive(Clone, Debug, Hash, PartialEq, Eq, EncodeLabelSet)]
 pub struct SolveLabels {
-    /// `cable`, `inverse`, `forward`, `trajectory` or `live`.
+    /// `cable`, `inverse`, `forward`, `modes`, `trajectory`, `workspace`, `plan` or `live`.
     pub kind: String,
 }
 

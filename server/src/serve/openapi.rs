@@ -44,6 +44,7 @@ pub fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::cable))
         .routes(routes!(handlers::inverse))
         .routes(routes!(handlers::forward))
+        .routes(routes!(handlers::modes))
         .routes(routes!(handlers::trajectory))
         .routes(routes!(handlers::plan))
         .route("/live", axum::routing::get(live::socket))
