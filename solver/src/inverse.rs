@@ -277,9 +277,19 @@ impl InverseSolver {
                     }
                 }
             }
-            None => evidence.push(
-                "the straight-chord matrix is singular at this pose (no start from it)".into(),
-            ),
+            None => {
+                // The massless equilibrium matrix is singular: some motion of the body is not
+                // resisted by straight cables at all. Its condition number is the evidence.
+                let cond = self.chord_condition(load);
+                return Err(SolverError::NoConvergence {
+                    reason: format!(
+                        "the equilibrium matrix is singular at this pose (condition number \
+                         {cond:.1e}): the cables cannot resist some motion of the body"
+                    ),
+                    residual: f64::NAN,
+                    iterations: 0,
+                });
+            }
         }
         // Continuation from the home pose.
         let home = self.system.default_pose();
@@ -387,6 +397,26 @@ impl InverseSolver {
         crate::linalg::solve6(&a, &rhs)
     }
 
+    /// Condition number (2-norm) of the straight-chord equilibrium matrix at the current
+    /// geometry, columns scaled to unit length.
+    fn chord_condition(&self, _load: (Vector3<f64>, Vector3<f64>)) -> f64 {
+        let dof = self.system.body.dof();
+        let n = self.geo.len();
+        let mut a = nalgebra::DMatrix::<f64>::zeros(dof, n);
+        for (k, g) in self.geo.iter().enumerate() {
+            let dir = g.u + Vector3::z() * (g.rise / g.span);
+            let col = column(dof, &dir, &g.lever);
+            let norm = col.norm().max(f64::MIN_POSITIVE);
+            for i in 0..dof {
+                a[(i, k)] = col[i] / norm;
+            }
+        }
+        let sv = a.singular_values();
+        let max = sv.iter().copied().fold(0.0, f64::max);
+        let min = sv.iter().copied().fold(f64::INFINITY, f64::min);
+        if min > 0.0 { max / min } else { f64::INFINITY }
+    }
+
     /// Every cable's state from its horizontal tension `h[k] > 0` at the current geometry.
     fn start_from(&mut self, h: &V6) -> Result<()> {
         for (k, g) in self.geo.iter().enumerate() {
@@ -399,6 +429,73 @@ impl InverseSolver {
             self.state[k] = (h[k], v, l0);
         }
         Ok(())
+    }
+
+    /// Exact winch speeds `dL0/dt` at the last solution (implicit function theorem on the
+    /// Newton system): the pose moving with `motion`'s velocity and angular velocity, and the
+    /// external load changing at `load_rate` (force, moment per second; zero for a steady load).
+    /// `None` before a solve or where the equilibrium matrix is singular.
+    pub fn length_rates(
+        &self,
+        motion: &Motion,
+        load_rate: (Vector3<f64>, Vector3<f64>),
+    ) -> Option<Vec<f64>> {
+        if self.history_len == 0 {
+            return None;
+        }
+        let dof = self.system.body.dof();
+        let n = self.state.len();
+        let v = motion.velocity_m_s;
+        let w = if dof == 6 {
+            motion.angular_velocity_rad_s
+        } else {
+            Vector3::zeros()
+        };
+        let mut a = M6::identity();
+        let mut rhs = V6::zeros();
+        for i in 0..3 {
+            rhs[i] = -load_rate.0[i];
+            if dof == 6 {
+                rhs[3 + i] = -load_rate.1[i];
+            }
+        }
+        let mut cl0 = [0.0f64; 6];
+        let mut dldh = [0.0f64; 6];
+        for k in 0..n {
+            let g = &self.geo[k];
+            let (h, vk, l0) = self.state[k];
+            let cl = closure(&self.system.cables[k].params, h, vk, l0);
+            let pdot = v + w.cross(&g.lever);
+            let span_dot = -g.u.dot(&pdot);
+            let rise_dot = -pdot.z;
+            let (p, q, r, s) = (cl.dx[1], cl.dx[2], cl.dz[1], cl.dz[2]);
+            let det = p * s - q * r;
+            if !det.is_finite() || det == 0.0 {
+                return None;
+            }
+            let inv = 1.0 / det;
+            let cv = (s * span_dot - q * rise_dot) * inv;
+            cl0[k] = (-r * span_dot + p * rise_dot) * inv;
+            let dvdh = -(s * cl.dx[0] - q * cl.dz[0]) * inv;
+            dldh[k] = -(-r * cl.dx[0] + p * cl.dz[0]) * inv;
+            let dir = g.u + Vector3::z() * dvdh;
+            a.set_column(k, &column(dof, &dir, &g.lever));
+            // Known parts of d/dt Σ f: H u̇ + cv e_z, and the lever turning (ω × r) × f.
+            let ph = Vector3::new(pdot.x, pdot.y, 0.0);
+            let udot = -(ph - g.u * g.u.dot(&ph)) / g.span;
+            let known = udot * h + Vector3::z() * cv;
+            rhs -= column(dof, &known, &g.lever);
+            if dof == 6 {
+                let f = g.u * h + Vector3::z() * vk;
+                let m = w.cross(&g.lever).cross(&f);
+                for i in 0..3 {
+                    rhs[3 + i] -= m[i];
+                }
+            }
+        }
+        let hdot = crate::linalg::solve6(&a, &rhs)?;
+        let out: Vec<f64> = (0..n).map(|k| cl0[k] + dldh[k] * hdot[k]).collect();
+        out.iter().all(|x| x.is_finite()).then_some(out)
     }
 
     /// Evaluates closures and balance at `states`, filling `evals`; returns (balance, merit, done).

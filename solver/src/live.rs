@@ -2,7 +2,7 @@
 //!
 //! [`LiveClock`] turns wall-clock seconds into scenario time (speed factor, pause, seek) and
 //! [`LiveRun`] solves the trajectory at that time, warm-started from the previous frame, with
-//! each cable's winch speed since the previous frame. The clock is fed by the caller (the
+//! each cable's exact winch speed at that instant. The clock is fed by the caller (the
 //! server's monotonic clock, or the browser's), so this module holds no time source of its own.
 
 use crate::error::{Result, SolverError};
@@ -83,7 +83,7 @@ pub struct LiveFrame {
     pub pose: Pose,
     /// The solution, or why there is none.
     pub result: std::result::Result<Solution, SolverError>,
-    /// Each cable's winch speed since the previous solved frame, m/s (0 for the first).
+    /// Each cable's exact winch speed at this instant, m/s (empty without a solution).
     pub length_rates_m_s: Vec<f64>,
     /// For a track: the source's azimuth and elevation, rad.
     pub sky: Option<(f64, f64)>,
@@ -97,7 +97,6 @@ pub struct LiveRun {
     solver: InverseSolver,
     start_s: f64,
     duration_s: f64,
-    prev: Option<(f64, Vec<f64>)>,
 }
 
 impl LiveRun {
@@ -111,7 +110,6 @@ impl LiveRun {
             solver: InverseSolver::new(system)?,
             start_s,
             duration_s,
-            prev: None,
         })
     }
 
@@ -140,21 +138,12 @@ impl LiveRun {
         let t = self.wrap(t);
         let (pose, motion) = self.trajectory.at(t);
         let (result, sky) = solve_at(&mut self.solver, &self.trajectory, t, &pose, &motion);
-        let mut rates = Vec::new();
-        if let Ok(sol) = &result {
-            let lengths = sol.unstretched_lengths_m();
-            rates = match self.prev.as_ref().filter(|(tp, _)| *tp < t) {
-                Some((tp, lp)) if lp.len() == lengths.len() => lengths
-                    .iter()
-                    .zip(lp)
-                    .map(|(l, p)| (l - p) / (t - tp))
-                    .collect(),
-                _ => vec![0.0; lengths.len()],
-            };
-            if self.prev.as_ref().is_none_or(|p| p.0 != t) {
-                self.prev = Some((t, lengths));
-            }
-        }
+        // Exact rates at this instant (also when paused: the motion of the shown instant).
+        let rates = match &result {
+            Ok(_) => crate::trajectory::exact_rates(&self.solver, &self.trajectory, t, &motion)
+                .unwrap_or_default(),
+            Err(_) => Vec::new(),
+        };
         let utc = match (&sky, &self.trajectory) {
             (Some(_), Trajectory::Track { start, .. }) => Some(start.plus_seconds(t)),
             _ => None,

@@ -10,11 +10,10 @@
 //! * [`Trajectory::FocalArc`] — the feed moving on a reflector's focal sphere at one azimuth
 //!   (a sidereal-rate sweep), derivatives by central differences of the pose law.
 //!
-//! [`TrajectoryRun`] solves sample after sample warm-started and gives each cable's winch speed
-//! `dL0/dt` by second-order differences of the solved lengths (central inside, three-point
-//! one-sided at the ends and next to unsolvable samples).
-
-use std::collections::VecDeque;
+//! [`TrajectoryRun`] solves sample after sample warm-started and gives each cable's exact winch
+//! speed `dL0/dt` from the Newton Jacobian (the implicit function theorem: the equilibrium's
+//! sensitivity to the pose times the pose's velocity, plus its sensitivity to the load times
+//! the load's rate) — no differences of solved lengths.
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -314,7 +313,32 @@ impl Trajectory {
                     0.0
                 };
                 let f = |t: f64| reflector.focal_pose(*azimuth_rad, zenith_start_rad + rate * t);
-                (f(t), differentiate(&f, t))
+                // Inside the arc's time span only: the pose law is not smooth across zenith 0
+                // (the tilt's axis turns there), so never difference across the start.
+                (f(t), differentiate_within(&f, t, 0.0, *duration_s))
+            }
+        }
+    }
+}
+
+impl Trajectory {
+    /// Rate of change of the d'Alembert load at `t` (force, moment per second), for the exact
+    /// winch speeds: from the analytic motion law (the circle, waypoints, a focal arc) by
+    /// central differences over 1 ms; zero for `Samples` (their motion is itself differenced)
+    /// and for a `Track` (at the sidereal rate it is below 10⁻⁵ N/s for a 30 t cabin).
+    pub fn load_rate(&self, system: &System, t: f64) -> (Vector3<f64>, Vector3<f64>) {
+        match self {
+            Trajectory::Samples { .. } | Trajectory::Track { .. } => {
+                (Vector3::zeros(), Vector3::zeros())
+            }
+            _ => {
+                let h = 1e-3;
+                let load = |t: f64| {
+                    let (p, m) = self.at(t);
+                    crate::system::external_load(system, &p, &m)
+                };
+                let (a, b) = (load(t + h), load(t - h));
+                ((a.0 - b.0) / (2.0 * h), (a.1 - b.1) / (2.0 * h))
             }
         }
     }
@@ -411,53 +435,85 @@ fn waypoint_motion(points: &[TimedPose], t: f64) -> (Pose, Motion) {
     )
 }
 
-/// Central differences over the samples (one-sided at the ends; zero motion for one sample).
+/// Motion at sample `k` from the parabola through three neighbouring samples (central inside,
+/// one-sided second order at the ends, so a motion starting from rest starts at zero speed);
+/// two samples give a constant velocity, one sample no motion.
 fn sampled_motion(samples: &[TimedPose], k: usize) -> (Pose, Motion) {
     let n = samples.len();
     let pose = samples[k].pose.clone();
     if n < 2 {
         return (pose, Motion::default());
     }
-    let (i0, i1) = if k == 0 {
-        (0, 1)
-    } else if k == n - 1 {
-        (n - 2, n - 1)
-    } else {
-        (k - 1, k + 1)
-    };
-    let (a, b) = (&samples[i0], &samples[i1]);
-    let dt = b.t_s - a.t_s;
-    let vel = (b.pose.position_m - a.pose.position_m) / dt;
-    let omega = (b.pose.orientation * a.pose.orientation.inverse()).scaled_axis() / dt;
-    let (acc, alpha) = if n >= 3 {
-        let c = k.clamp(1, n - 2);
-        let (p, q, r) = (&samples[c - 1], &samples[c], &samples[c + 1]);
-        let h1 = q.t_s - p.t_s;
-        let h2 = r.t_s - q.t_s;
-        let acc = 2.0
-            * ((r.pose.position_m - q.pose.position_m) / h2
-                - (q.pose.position_m - p.pose.position_m) / h1)
-            / (h1 + h2);
-        let w1 = (q.pose.orientation * p.pose.orientation.inverse()).scaled_axis() / h1;
-        let w2 = (r.pose.orientation * q.pose.orientation.inverse()).scaled_axis() / h2;
-        (acc, 2.0 * (w2 - w1) / (h1 + h2))
-    } else {
-        (Vector3::zeros(), Vector3::zeros())
-    };
+    if n == 2 {
+        let (a, b) = (&samples[0], &samples[1]);
+        let dt = b.t_s - a.t_s;
+        return (
+            pose,
+            Motion {
+                velocity_m_s: (b.pose.position_m - a.pose.position_m) / dt,
+                angular_velocity_rad_s: (b.pose.orientation * a.pose.orientation.inverse())
+                    .scaled_axis()
+                    / dt,
+                ..Motion::default()
+            },
+        );
+    }
+    let c = k.clamp(1, n - 2);
+    let (p, q, r) = (&samples[c - 1], &samples[c], &samples[c + 1]);
+    let (ta, tb, tc, t) = (p.t_s, q.t_s, r.t_s, samples[k].t_s);
+    // Lagrange weights of the first and second derivatives at t.
+    let d1 = [
+        (2.0 * t - tb - tc) / ((ta - tb) * (ta - tc)),
+        (2.0 * t - ta - tc) / ((tb - ta) * (tb - tc)),
+        (2.0 * t - ta - tb) / ((tc - ta) * (tc - tb)),
+    ];
+    let d2 = [
+        2.0 / ((ta - tb) * (ta - tc)),
+        2.0 / ((tb - ta) * (tb - tc)),
+        2.0 / ((tc - ta) * (tc - tb)),
+    ];
+    let pos = [p.pose.position_m, q.pose.position_m, r.pose.position_m];
+    // Rotations as vectors relative to the middle sample.
+    let rot = [
+        (p.pose.orientation * q.pose.orientation.inverse()).scaled_axis(),
+        Vector3::zeros(),
+        (r.pose.orientation * q.pose.orientation.inverse()).scaled_axis(),
+    ];
+    let mix = |v: &[Vector3<f64>; 3], w: &[f64; 3]| v[0] * w[0] + v[1] * w[1] + v[2] * w[2];
     (
         pose,
         Motion {
-            velocity_m_s: vel,
-            acceleration_m_s2: acc,
-            angular_velocity_rad_s: omega,
-            angular_acceleration_rad_s2: alpha,
+            velocity_m_s: mix(&pos, &d1),
+            acceleration_m_s2: mix(&pos, &d2),
+            angular_velocity_rad_s: mix(&rot, &d1),
+            angular_acceleration_rad_s2: mix(&rot, &d2),
         },
     )
 }
 
-/// Motion of a pose law `f(t)` by central differences (step 1 ms … scaled to the law).
+/// Motion of a pose law `f(t)` by central differences (step 0.5 s: the laws differenced here
+/// move at sidereal rates).
 pub(crate) fn differentiate(f: &dyn Fn(f64) -> Pose, t: f64) -> Motion {
+    differentiate_within(f, t, f64::NEG_INFINITY, f64::INFINITY)
+}
+
+/// [`differentiate`] using only times within `[lo, hi]`: one-sided (second order) at the ends.
+pub(crate) fn differentiate_within(f: &dyn Fn(f64) -> Pose, t: f64, lo: f64, hi: f64) -> Motion {
     let h = 0.5;
+    if hi - lo >= 2.0 * h && (t - h < lo || t + h > hi) {
+        let (s, t0) = if t - h < lo { (1.0, t) } else { (-1.0, t) };
+        let (a, b, c) = (f(t0), f(t0 + s * h), f(t0 + s * 2.0 * h));
+        let vel = (-3.0 * a.position_m + 4.0 * b.position_m - c.position_m) / (2.0 * h * s);
+        let acc = (c.position_m - 2.0 * b.position_m + a.position_m) / (h * h);
+        let w1 = (b.orientation * a.orientation.inverse()).scaled_axis() / (s * h);
+        let w2 = (c.orientation * b.orientation.inverse()).scaled_axis() / (s * h);
+        return Motion {
+            velocity_m_s: vel,
+            acceleration_m_s2: acc,
+            angular_velocity_rad_s: 1.5 * w1 - 0.5 * w2,
+            angular_acceleration_rad_s2: (w2 - w1) / (s * h),
+        };
+    }
     let (a, b, c) = (f(t - h), f(t), f(t + h));
     let vel = (c.position_m - a.position_m) / (2.0 * h);
     let acc = (c.position_m - 2.0 * b.position_m + a.position_m) / (h * h);
@@ -484,20 +540,21 @@ pub struct Sample {
     pub motion: Motion,
     /// The inverse solution, or why there is none at this sample.
     pub result: std::result::Result<Solution, SolverError>,
-    /// Each cable's `dL0/dt`, m/s (second-order differences; `None` where no neighbour was solved).
+    /// Each cable's `dL0/dt`, m/s: exact, from the Newton Jacobian (implicit function theorem)
+    /// and the motion; `None` where the sample has no solution.
     pub length_rates_m_s: Option<Vec<f64>>,
     /// For a `Track`: the source's azimuth (from north through east) and elevation, rad.
     pub sky: Option<(f64, f64)>,
+    /// Lowest natural frequency, Hz (when asked for with [`TrajectoryRun::with_modes`]).
+    pub min_frequency_hz: Option<f64>,
 }
 
-/// Solves a trajectory sample by sample (an iterator holding only a few samples: two behind,
-/// two ahead, for the winch speeds).
+/// Solves a trajectory sample by sample, warm-started (an iterator).
 pub struct TrajectoryRun {
     solver: InverseSolver,
     trajectory: Trajectory,
     next: usize,
-    behind: VecDeque<(f64, Vec<f64>)>,
-    ahead: VecDeque<Sample>,
+    modes: bool,
 }
 
 impl TrajectoryRun {
@@ -509,9 +566,14 @@ impl TrajectoryRun {
             solver,
             trajectory,
             next: 0,
-            behind: VecDeque::new(),
-            ahead: VecDeque::new(),
+            modes: false,
         })
+    }
+
+    /// Also computes each sample's lowest natural frequency.
+    pub fn with_modes(mut self, modes: bool) -> Self {
+        self.modes = modes;
+        self
     }
 
     /// Number of samples in all.
@@ -523,25 +585,16 @@ impl TrajectoryRun {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+}
 
-    fn solve_next(&mut self) -> Option<Sample> {
-        if self.next >= self.trajectory.len() {
-            return None;
-        }
-        let k = self.next;
-        self.next += 1;
-        let (t, pose, motion) = self.trajectory.sample(k);
-        let (result, sky) = solve_at(&mut self.solver, &self.trajectory, t, &pose, &motion);
-        Some(Sample {
-            index: k,
-            t_s: t,
-            pose,
-            motion,
-            result,
-            length_rates_m_s: None,
-            sky,
-        })
-    }
+/// The exact winch speeds at the solver's last solution for `trajectory` at `t`.
+pub fn exact_rates(
+    solver: &InverseSolver,
+    trajectory: &Trajectory,
+    t: f64,
+    motion: &Motion,
+) -> Option<Vec<f64>> {
+    solver.length_rates(motion, trajectory.load_rate(solver.system(), t))
 }
 
 /// Solves `trajectory` at time `t` (its pose and motion given): a track's source beyond the
@@ -591,74 +644,37 @@ pub fn solve_at(
     (result, sky.map(|(az, el, _)| (az, el)))
 }
 
-fn lengths(s: &Sample) -> Option<Vec<f64>> {
-    s.result.as_ref().ok().map(|r| r.unstretched_lengths_m())
-}
-
-/// Derivative at `t` of the parabola through three points (second order, any spacing).
-fn derivative3(t: f64, p: [(f64, &[f64]); 3]) -> Vec<f64> {
-    let [(ta, fa), (tb, fb), (tc, fc)] = p;
-    let ca = (2.0 * t - tb - tc) / ((ta - tb) * (ta - tc));
-    let cb = (2.0 * t - ta - tc) / ((tb - ta) * (tb - tc));
-    let cc = (2.0 * t - ta - tb) / ((tc - ta) * (tc - tb));
-    (0..fa.len())
-        .map(|i| ca * fa[i] + cb * fb[i] + cc * fc[i])
-        .collect()
-}
-
 impl Iterator for TrajectoryRun {
     type Item = Sample;
 
     fn next(&mut self) -> Option<Sample> {
-        while self.ahead.len() < 3 {
-            match self.solve_next() {
-                Some(s) => self.ahead.push_back(s),
-                None => break,
-            }
+        if self.next >= self.trajectory.len() {
+            return None;
         }
-        let mut cur = self.ahead.pop_front()?;
-        if let Some(here) = lengths(&cur) {
-            // Neighbours that were solved: up to two behind and two ahead.
-            let back: Vec<(f64, &[f64])> = self
-                .behind
-                .iter()
-                .rev()
-                .map(|(t, l)| (*t, l.as_slice()))
-                .collect();
-            let fwd_l: Vec<(f64, Vec<f64>)> = self
-                .ahead
-                .iter()
-                .take(2)
-                .map_while(|s| lengths(s).map(|l| (s.t_s, l)))
-                .collect();
-            let fwd: Vec<(f64, &[f64])> = fwd_l.iter().map(|(t, l)| (*t, l.as_slice())).collect();
-            let h = (cur.t_s, here.as_slice());
-            cur.length_rates_m_s = match (back.len(), fwd.len()) {
-                (b, f) if b >= 1 && f >= 1 => Some(derivative3(cur.t_s, [back[0], h, fwd[0]])),
-                (_, 2) => Some(derivative3(cur.t_s, [h, fwd[0], fwd[1]])),
-                (2, _) => Some(derivative3(cur.t_s, [back[1], back[0], h])),
-                (_, 1) => Some(
-                    here.iter()
-                        .zip(fwd[0].1)
-                        .map(|(a, b)| (b - a) / (fwd[0].0 - cur.t_s))
-                        .collect(),
-                ),
-                (1, _) => Some(
-                    here.iter()
-                        .zip(back[0].1)
-                        .map(|(a, b)| (a - b) / (cur.t_s - back[0].0))
-                        .collect(),
-                ),
-                _ => None,
-            };
-            self.behind.push_back((cur.t_s, here));
-            if self.behind.len() > 2 {
-                self.behind.pop_front();
-            }
-        } else {
-            // A failed sample breaks the chain: no differences across it.
-            self.behind.clear();
-        }
-        Some(cur)
+        let k = self.next;
+        self.next += 1;
+        let (t, pose, motion) = self.trajectory.sample(k);
+        let (result, sky) = solve_at(&mut self.solver, &self.trajectory, t, &pose, &motion);
+        let length_rates_m_s = match &result {
+            Ok(_) => exact_rates(&self.solver, &self.trajectory, t, &motion),
+            Err(_) => None,
+        };
+        let min_frequency_hz = match (&result, self.modes) {
+            (Ok(sol), true) => Some(crate::stiffness::lowest_frequency_hz(
+                self.solver.system(),
+                sol,
+            )),
+            _ => None,
+        };
+        Some(Sample {
+            index: k,
+            t_s: t,
+            pose,
+            motion,
+            result,
+            length_rates_m_s,
+            sky,
+            min_frequency_hz,
+        })
     }
 }

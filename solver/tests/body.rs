@@ -1,5 +1,6 @@
 //! A body on N cables: inverse, forward, presets, feasibility, trajectories.
 
+use feedtrack_solver::cable::LowestLocation;
 use feedtrack_solver::cable::solve_from_length;
 use feedtrack_solver::presets::{FAST_LIKE_GEOMETRY, fast_like, fast_like_with, paper_3_cable};
 use feedtrack_solver::rotation::{paper_rotation, tilt_rad};
@@ -142,7 +143,7 @@ fn pose_needing_a_push_is_infeasible_naming_the_cables() {
         &Pose::at(Vector3::new(400.0, 0.0, 0.0)),
         &Motion::default(),
     ) {
-        Err(SolverError::Infeasible { cables }) => {
+        Err(SolverError::Infeasible { cables, .. }) => {
             assert!(!cables.is_empty());
             assert!(cables.iter().all(|(_, t)| *t < 0.0));
             // Cable 1 (the one on the far side) would have to push.
@@ -150,15 +151,21 @@ fn pose_needing_a_push_is_infeasible_naming_the_cables() {
         }
         other => panic!("{other:?}"),
     }
-    // Accelerating upward faster than the cables can... pull: a = 2g up is fine, a = 2g down
-    // needs every cable to push.
+    // Accelerating downward at 20 m/s² (faster than gravity) needs a net pull down of
+    // m(20 − g) = 1020 N. Straight cables cannot give it (the chord estimate needs all three to
+    // push), but heavy ones can: each hangs in a deep loop below the body and its weight pulls
+    // the body down. The search finds that equilibrium, every H > 0.
     let motion = Motion {
         acceleration_m_s2: Vector3::new(0.0, 0.0, -20.0),
         ..Motion::default()
     };
-    match solve_inverse(&sys, &Pose::at(Vector3::new(30.0, 0.0, 0.0)), &motion) {
-        Err(SolverError::Infeasible { cables }) => assert_eq!(cables.len(), 3, "{cables:?}"),
-        other => panic!("{other:?}"),
+    let s = solve_inverse(&sys, &Pose::at(Vector3::new(30.0, 0.0, 0.0)), &motion).unwrap();
+    let pull: f64 = s.cables.iter().map(|c| c.cable.vertical_force_body_n).sum();
+    assert!((pull + 100.0 * (20.0 - 9.8)).abs() < 1e-6, "{pull}");
+    for c in &s.cables {
+        assert!(c.cable.horizontal_tension_n > 0.0);
+        assert!(c.cable.vertical_force_body_n < 0.0);
+        assert_eq!(c.lowest_point_world().1, LowestLocation::Interior);
     }
 }
 

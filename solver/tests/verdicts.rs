@@ -6,8 +6,8 @@ use feedtrack_solver::cable::CableParams;
 use feedtrack_solver::presets::fast_like;
 use feedtrack_solver::solution::ViolationKind;
 use feedtrack_solver::{
-    Body, CableSpec, ForwardSolver, InverseSolver, Motion, Pose, SolverError, System,
-    solve_forward, solve_inverse,
+    Body, ForwardSolver, InverseSolver, Motion, Pose, SolverError, System, solve_forward,
+    solve_inverse,
 };
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
@@ -190,5 +190,80 @@ fn refusals_say_what_was_searched() {
             assert!(evidence.contains("continuation"), "{evidence}");
         }
         other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn circle_winch_speeds_are_exact_at_any_step() {
+    use feedtrack_solver::presets::paper_3_cable;
+    use feedtrack_solver::trajectory::{Trajectory, TrajectoryRun};
+    let p = paper_3_cable();
+    let sys = p.system.clone();
+    // The case: step 1 s; differences of solved lengths were 2.4 % off at t = 0.
+    let Trajectory::Circle {
+        center_m,
+        radius_m,
+        angular_velocity_rad_s,
+        start_angle_rad,
+        orientation,
+        ..
+    } = p.default_trajectory
+    else {
+        unreachable!()
+    };
+    let traj = Trajectory::Circle {
+        center_m,
+        radius_m,
+        angular_velocity_rad_s,
+        start_angle_rad,
+        duration_s: 4.0,
+        step_s: 1.0,
+        orientation,
+    };
+    // Reference: central differences of exact cold solves over 10 µs (not the solver's rates).
+    let exact_rate = |t: f64| {
+        let l = |t: f64| {
+            let (p, m) = traj.at(t);
+            solve_inverse(&sys, &p, &m).unwrap().unstretched_lengths_m()
+        };
+        let (a, b) = (l(t + 1e-5), l(t - 1e-5));
+        a.iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y) / 2e-5)
+            .collect::<Vec<_>>()
+    };
+    for s in TrajectoryRun::new(sys.clone(), traj.clone()).unwrap() {
+        let r = s.length_rates_m_s.clone().unwrap();
+        let e = exact_rate(s.t_s);
+        for (a, b) in r.iter().zip(&e) {
+            assert!((a - b).abs() < 1e-6, "t {}: {r:?} vs {e:?}", s.t_s);
+        }
+        if s.t_s == 0.0 {
+            // Symmetric about the x axis at θ = 0: cable 1 still, cables 2 and 3 opposite.
+            assert!(r[0].abs() < 1e-9, "{r:?}");
+            assert!((r[1] + r[2]).abs() < 1e-9, "{r:?}");
+            assert!((r[1] + 7.0334).abs() < 1e-3, "{r:?}");
+        }
+    }
+}
+
+#[test]
+fn a_focal_arc_from_the_zenith_starts_without_a_spurious_spin_up() {
+    use feedtrack_solver::trajectory::Trajectory;
+    let sys = fast_like().system;
+    // 0 → 12° in 80 s (fast, so an error would show; below the 14° tilt limit, so the cabin
+    // tilts with the zenith angle all the way).
+    let arc = Trajectory::focal_arc(&sys, 180.0, 0.0, 12.0, 80.0, 1.0);
+    let rate = 12f64.to_radians() / 80.0;
+    for t in [0.0, 0.2, 40.0, 79.8, 80.0] {
+        let (_, m) = arc.at(t);
+        // The tilt grows at the zenith rate about a fixed horizontal axis: ω = rate, α = 0.
+        let w = m.angular_velocity_rad_s.norm();
+        assert!((w - rate).abs() < 1e-6 * rate, "t {t}: ω {w} vs {rate}");
+        assert!(
+            m.angular_acceleration_rad_s2.norm() < 1e-6 * rate,
+            "t {t}: α {:?}",
+            m.angular_acceleration_rad_s2
+        );
     }
 }

@@ -128,8 +128,14 @@ pub fn inverse(req: &InverseRequest) -> Result<SolveAnswer, ApiError> {
     let assumptions = sys.assumptions.clone();
     let mut solver = InverseSolver::new(sys).map_err(|e| prefixed(e, "system."))?;
     let sol = solver.solve(&pose, &motion)?;
+    // Winch speeds for a moving pose: exact for its velocities, the load held steady (a single
+    // pose carries no jerk).
+    let rates = match req.motion {
+        Some(_) => solver.length_rates(&motion, Default::default()),
+        None => None,
+    };
     finite(SolveAnswer {
-        solution: SolutionJson::from_solution(&sol, req.curve_points, None),
+        solution: SolutionJson::from_solution(&sol, req.curve_points, rates.as_deref()),
         equilibria: None,
         assumptions,
     })

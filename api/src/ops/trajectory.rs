@@ -67,7 +67,9 @@ pub fn trajectory_stream_within(
         });
     }
     let summary = TrajectorySummary::new(sys.cables.len(), sys.assumptions.clone());
-    let run = TrajectoryRun::new(sys, traj).map_err(|e| prefixed(e, "system."))?;
+    let run = TrajectoryRun::new(sys, traj)
+        .map_err(|e| prefixed(e, "system."))?
+        .with_modes(req.modes);
     Ok(TrajectoryStream {
         run,
         detail: req.detail,

@@ -19,7 +19,7 @@ pub struct SampleCableJson {
     pub cable: usize,
     /// Unstretched length, m.
     pub unstretched_length_m: f64,
-    /// Winch speed `dL0/dt`, m/s (absent when no neighbouring sample was solved).
+    /// Winch speed `dL0/dt`, m/s (exact, from the equilibrium's sensitivity to the motion).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub length_rate_m_s: Option<f64>,
     /// Horizontal tension (= horizontal force on the anchor), N.
@@ -49,9 +49,10 @@ pub struct CompactSolutionJson {
     pub residual_n: f64,
     /// Newton iterations.
     pub iterations: usize,
-    /// True when no configured tension limit is broken.
+    /// True when no verdict is broken (tension limits along the whole cable, clearance,
+    /// stability).
     pub feasible: bool,
-    /// Tension limits broken.
+    /// Verdicts broken.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub violations: Vec<ViolationJson>,
 }
@@ -87,6 +88,9 @@ pub struct SampleJson {
     /// For a `track`: where the source is and how the cabin follows it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sky: Option<SkyJson>,
+    /// Lowest natural frequency at this sample, Hz (with `modes: true`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_frequency_hz: Option<f64>,
     /// The solution or the error.
     #[serde(flatten)]
     pub body: SampleBody,
@@ -101,6 +105,7 @@ impl SampleJson {
             Ok(sol) => SampleJson {
                 t_s: s.t_s,
                 sky,
+                min_frequency_hz: s.min_frequency_hz,
                 status: if sol.feasible() {
                     Status::Ok
                 } else {
@@ -116,6 +121,7 @@ impl SampleJson {
             Err(e) => SampleJson {
                 t_s: s.t_s,
                 sky,
+                min_frequency_hz: None,
                 status: Status::of(&s.result),
                 body: SampleBody::Failed {
                     pose_requested: finite_pose(&s.pose),
@@ -135,6 +141,7 @@ impl SampleJson {
                 t_s: if s.t_s.is_finite() { s.t_s } else { 0.0 },
                 status: Status::Error,
                 sky: None,
+                min_frequency_hz: None,
                 body: SampleBody::Failed {
                     pose_requested: finite_pose(&s.pose),
                     error: e.body().error,

@@ -131,7 +131,8 @@ pub struct CableJson {
     pub lowest_point_m: [f64; 3],
     /// Where the lowest point is.
     pub lowest_point_location: Location,
-    /// Winch speed `dL0/dt`, m/s (trajectories only).
+    /// Winch speed `dL0/dt`, m/s: exact, from the equilibrium's sensitivity to the motion
+    /// (trajectories; `POST /inverse` with `motion`, the load held steady).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub length_rate_m_s: Option<f64>,
     /// Curve points in the world, m (if asked).

@@ -339,6 +339,9 @@ pub struct TrajectoryRequest {
     #[cfg_attr(feature = "openapi", schema(maximum = 1000))]
     #[serde(deserialize_with = "super::count")]
     pub curve_points: usize,
+    /// Also give each sample's lowest natural frequency (`min_frequency_hz`, JSON and NDJSON).
+    #[serde(default)]
+    pub modes: bool,
 }
 
 /// How much each trajectory sample carries.
