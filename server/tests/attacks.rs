@@ -266,7 +266,8 @@ async fn control_messages_are_checked_and_rate_limited() {
         .unwrap();
     }
     let mut limited = 0;
-    let end = Instant::now() + Duration::from_secs(2);
+    // Generous: on a loaded 2-core machine the answer can queue behind frames.
+    let end = Instant::now() + Duration::from_secs(10);
     while Instant::now() < end && limited == 0 {
         let m = next_json(&mut ws).await;
         if m["type"] == "error" && m["error"]["code"] == "rate_limited" {

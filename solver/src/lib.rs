@@ -34,6 +34,7 @@ pub mod bench;
 pub mod cable;
 pub mod error;
 pub mod forward;
+pub mod iers;
 pub mod inverse;
 mod linalg;
 pub mod live;

@@ -218,7 +218,7 @@ pub fn best_source(
         .iter()
         .filter_map(|&(name, ra_deg, dec_deg)| {
             let src = Source { ra_deg, dec_deg };
-            let (_, el) = observe(site, utc, src, EarthOrientation::default()).ok()?;
+            let (_, el) = observe(site, utc, src, crate::iers::EopChoice::TABLE.at(utc).0).ok()?;
             let zen = 90.0 - el.to_degrees();
             (zen <= max_zenith_deg).then_some((name, src, zen))
         })
@@ -237,12 +237,8 @@ pub fn observable_for(
 ) -> f64 {
     let mut t = 0.0;
     while t <= horizon_s {
-        match observe(
-            site,
-            utc.plus_seconds(t),
-            source,
-            EarthOrientation::default(),
-        ) {
+        let at = utc.plus_seconds(t);
+        match observe(site, at, source, crate::iers::EopChoice::TABLE.at(at).0) {
             Ok((_, el)) if 90.0 - el.to_degrees() <= max_zenith_deg => t += step_s,
             _ => return (t - step_s).max(0.0),
         }

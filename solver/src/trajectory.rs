@@ -18,10 +18,9 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::error::{Result, SolverError, positive};
+use crate::iers::EopChoice;
 use crate::inverse::InverseSolver;
-use crate::sky::{
-    EARTH_RATE_RAD_S, EarthOrientation, Source, Utc, az_zen, celestial_pole, enu, observe,
-};
+use crate::sky::{EARTH_RATE_RAD_S, Source, Utc, az_zen, celestial_pole, enu, observe};
 use crate::solution::Solution;
 use crate::system::{Motion, Pose, Reflector, Site, System};
 
@@ -77,8 +76,8 @@ pub enum Trajectory {
         source: Source,
         /// Start of the track (t = 0).
         start: Utc,
-        /// UT1−UTC and polar motion.
-        eop: EarthOrientation,
+        /// UT1−UTC and polar motion: the IERS table's unless given.
+        eop: EopChoice,
         /// Duration, s.
         duration_s: f64,
         /// Sampling step, s.
@@ -286,7 +285,12 @@ impl Trajectory {
                 eop,
                 ..
             } => {
-                let s0 = match observe(site, start.plus_seconds(t), *source, *eop) {
+                let s0 = match observe(
+                    site,
+                    start.plus_seconds(t),
+                    *source,
+                    eop.at(start.plus_seconds(t)).0,
+                ) {
                     Ok((az, el)) => enu(az, el),
                     Err(_) => Vector3::z(),
                 };
@@ -354,9 +358,14 @@ pub fn track_sky(t: &Trajectory, time_s: f64) -> Option<(f64, f64, f64)> {
             start,
             eop,
             ..
-        } => observe(site, start.plus_seconds(time_s), *source, *eop)
-            .ok()
-            .map(|(az, el)| (az, el, reflector.max_zenith_deg.to_radians())),
+        } => observe(
+            site,
+            start.plus_seconds(time_s),
+            *source,
+            eop.at(start.plus_seconds(time_s)).0,
+        )
+        .ok()
+        .map(|(az, el)| (az, el, reflector.max_zenith_deg.to_radians())),
         _ => None,
     }
 }
@@ -623,9 +632,14 @@ pub fn solve_at(
     ) = (&sky, trajectory)
     {
         // No sky position (a date the models refuse): an error, never the zenith pose.
-        let e = observe(site, start.plus_seconds(t), *source, *eop)
-            .err()
-            .unwrap_or_else(|| SolverError::invalid("start_utc", "no sky position at this time"));
+        let e = observe(
+            site,
+            start.plus_seconds(t),
+            *source,
+            eop.at(start.plus_seconds(t)).0,
+        )
+        .err()
+        .unwrap_or_else(|| SolverError::invalid("start_utc", "no sky position at this time"));
         solver.reset();
         return (Err(e), None);
     }

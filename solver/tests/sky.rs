@@ -63,6 +63,52 @@ fn azimuth_and_elevation_agree_with_astropy_to_one_arcsecond() {
     eprintln!("worst separation from astropy: {worst:.4} arcsec");
 }
 
+/// With no Earth orientation given, the compiled IERS table is used, and astropy (with its own
+/// default IERS tables) agrees to 0.05″ — also across a leap second and into the predictions.
+#[test]
+fn default_earth_orientation_agrees_with_astropy_and_its_iers_tables() {
+    use feedtrack_solver::iers::{EopChoice, EopSource};
+    let v: Value = serde_json::from_str(include_str!("data/altaz_astropy_iers.json")).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert!(cases.len() >= 90);
+    let mut worst: f64 = 0.0;
+    let mut worst_zero: f64 = 0.0;
+    for c in cases {
+        let f = |k: &str| c[k].as_f64().unwrap();
+        let site = Site {
+            latitude_deg: f("latitude_deg"),
+            longitude_deg: f("longitude_deg"),
+            height_m: f("height_m"),
+        };
+        let utc = Utc::parse(c["utc"].as_str().unwrap(), "utc").unwrap();
+        let src = Source {
+            ra_deg: f("ra_deg"),
+            dec_deg: f("dec_deg"),
+        };
+        let (eop, from) = EopChoice::TABLE.at(utc);
+        assert_eq!(from, EopSource::Table, "{c}");
+        let (az, el) = observe(&site, utc, src, eop).unwrap();
+        let d = sep_arcsec(
+            az,
+            el,
+            f("azimuth_deg").to_radians(),
+            f("elevation_deg").to_radians(),
+        );
+        worst = worst.max(d);
+        assert!(d < 0.05, "{c}: off by {d} arcsec");
+        let (az0, el0) = observe(&site, utc, src, EarthOrientation::default()).unwrap();
+        worst_zero = worst_zero.max(sep_arcsec(
+            az0,
+            el0,
+            f("azimuth_deg").to_radians(),
+            f("elevation_deg").to_radians(),
+        ));
+    }
+    eprintln!("worst: {worst:.4} arcsec with the table, {worst_zero:.3} arcsec with zeros");
+    // The table matters: zeros are arcseconds off.
+    assert!(worst_zero > 0.3, "{worst_zero}");
+}
+
 #[test]
 fn utc_parsing_rejects_nonsense_naming_the_field() {
     for bad in [

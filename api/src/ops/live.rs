@@ -195,8 +195,8 @@ pub fn best_track(
             start_utc: now.to_iso(),
             duration_s: dur.max(step_s),
             step_s,
-            ut1_minus_utc_s: 0.0,
-            polar_motion_arcsec: [0.0, 0.0],
+            ut1_minus_utc_s: None,
+            polar_motion_arcsec: None,
         },
     ))
 }

@@ -45,8 +45,8 @@ fn observations(req: &PlanRequest, sys: &System) -> Result<Vec<Observation>, Api
                 &o.start_utc,
                 o.duration_s,
                 req.step_s,
-                0.0,
-                [0.0, 0.0],
+                None,
+                None,
                 &format!("observations[{k}]."),
             )?;
             Ok(Observation {

@@ -66,7 +66,11 @@ pub fn trajectory_stream_within(
             field: "trajectory.step_s".into(),
         });
     }
-    let summary = TrajectorySummary::new(sys.cables.len(), sys.assumptions.clone());
+    let mut summary = TrajectorySummary::new(sys.cables.len(), sys.assumptions.clone());
+    if let feedtrack_solver::trajectory::Trajectory::Track { eop, start, .. } = &traj {
+        summary.earth_orientation =
+            Some(crate::wire::sample::EarthOrientationJson::at(eop, *start));
+    }
     let run = TrajectoryRun::new(sys, traj)
         .map_err(|e| prefixed(e, "system."))?
         .with_modes(req.modes);

@@ -191,15 +191,50 @@ pub struct TrajectorySummary {
     pub sample_count: usize,
     /// Samples that could not be solved (`infeasible` or `error`).
     pub failed_samples: usize,
-    /// Samples breaking a tension limit.
+    /// Samples breaking a verdict (tension limits, clearance, stability).
     pub limit_samples: usize,
     /// Per cable, the largest `|dL0/dt|` over the trajectory, m/s.
     pub max_length_rate_m_s: Vec<f64>,
     /// Per cable, the smallest and largest end tension over the solved samples, N.
     pub tension_range_n: Vec<[f64; 2]>,
+    /// A track: the Earth orientation used at its start, and where it came from.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub earth_orientation: Option<EarthOrientationJson>,
     /// Assumed (unpublished) numbers in the system used.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub assumptions: Vec<String>,
+}
+
+/// The Earth orientation a track used (at its start; the table's values are interpolated at
+/// every sample).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct EarthOrientationJson {
+    /// UT1 − UTC, s.
+    pub ut1_minus_utc_s: f64,
+    /// Polar motion `[x, y]`, arcsec.
+    pub polar_motion_arcsec: [f64; 2],
+    /// `iers_table`, `request`, `request_and_iers_table` or `zero_outside_iers_table`.
+    pub source: String,
+    /// The compiled table: its origin and its span.
+    pub table: String,
+}
+
+impl EarthOrientationJson {
+    /// The values `eop` gives at `utc`.
+    pub fn at(eop: &feedtrack_solver::iers::EopChoice, utc: feedtrack_solver::sky::Utc) -> Self {
+        use feedtrack_solver::iers;
+        let (e, src) = eop.at(utc);
+        let span = iers::table_range_mjd()
+            .map(|(a, b)| format!("MJD {a} to {b}"))
+            .unwrap_or_default();
+        EarthOrientationJson {
+            ut1_minus_utc_s: e.ut1_minus_utc_s,
+            polar_motion_arcsec: [e.polar_x_arcsec, e.polar_y_arcsec],
+            source: src.as_str().into(),
+            table: format!("{} ({span})", iers::table_source()),
+        }
+    }
 }
 
 impl TrajectorySummary {
@@ -211,6 +246,7 @@ impl TrajectorySummary {
             limit_samples: 0,
             max_length_rate_m_s: vec![0.0; cables],
             tension_range_n: vec![[f64::INFINITY, 0.0]; cables],
+            earth_orientation: None,
             assumptions,
         }
     }

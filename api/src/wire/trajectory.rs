@@ -86,13 +86,14 @@ pub enum TrajectoryJson {
         /// Sampling step, s.
         #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
         step_s: f64,
-        /// UT1 − UTC, s (default 0).
-        #[serde(default)]
-        ut1_minus_utc_s: f64,
-        /// Polar motion `[x, y]`, arcsec (default 0).
-        #[serde(default)]
+        /// UT1 − UTC, s (default: the compiled IERS table's at each instant, 1973 to the end
+        /// of its predictions; 0 outside it).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        ut1_minus_utc_s: Option<f64>,
+        /// Polar motion `[x, y]`, arcsec (default: the IERS table's, as for UT1 − UTC).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         #[cfg_attr(feature = "openapi", schema(min_items = 2, max_items = 2))]
-        polar_motion_arcsec: [f64; 2],
+        polar_motion_arcsec: Option<[f64; 2]>,
     },
     /// The feed on the system's focal sphere, zenith angle swept at constant rate at one
     /// azimuth (needs a system with a reflector).
@@ -296,7 +297,7 @@ impl TrajectoryJson {
                 duration_s: *duration_s,
                 step_s: *step_s,
                 ut1_minus_utc_s: eop.ut1_minus_utc_s,
-                polar_motion_arcsec: [eop.polar_x_arcsec, eop.polar_y_arcsec],
+                polar_motion_arcsec: eop.polar_motion_arcsec.map(|(x, y)| [x, y]),
             },
             Trajectory::FocalArc {
                 azimuth_rad,
@@ -365,8 +366,8 @@ pub(crate) fn track(
     start_utc: &str,
     duration_s: f64,
     step_s: f64,
-    ut1_minus_utc_s: f64,
-    polar_motion_arcsec: [f64; 2],
+    ut1_minus_utc_s: Option<f64>,
+    polar_motion_arcsec: Option<[f64; 2]>,
     prefix: &str,
 ) -> Result<Trajectory, SolverError> {
     let f = |name: &str| format!("{prefix}{name}");
@@ -394,9 +395,23 @@ pub(crate) fn track(
             "must be within [-90, 90]",
         ));
     }
-    finite(&f("ut1_minus_utc_s"), ut1_minus_utc_s)?;
-    for x in polar_motion_arcsec {
-        finite(&f("polar_motion_arcsec"), x)?;
+    if let Some(d) = ut1_minus_utc_s {
+        finite(&f("ut1_minus_utc_s"), d)?;
+        if d.abs() > 1.0 {
+            return Err(SolverError::invalid(
+                f("ut1_minus_utc_s"),
+                format!("must be within [-1, 1] s (UTC is kept within 0.9 s of UT1), got {d}"),
+            ));
+        }
+    }
+    for x in polar_motion_arcsec.iter().flatten() {
+        finite(&f("polar_motion_arcsec"), *x)?;
+        if x.abs() > 2.0 {
+            return Err(SolverError::invalid(
+                f("polar_motion_arcsec"),
+                format!("each must be within [-2, 2] arcsec (it stays below 0.6), got {x}"),
+            ));
+        }
     }
     let t = Trajectory::Track {
         reflector,
@@ -406,10 +421,9 @@ pub(crate) fn track(
             dec_deg: source.dec_deg,
         },
         start: sky::Utc::parse(start_utc, &f("start_utc"))?,
-        eop: sky::EarthOrientation {
+        eop: feedtrack_solver::iers::EopChoice {
             ut1_minus_utc_s,
-            polar_x_arcsec: polar_motion_arcsec[0],
-            polar_y_arcsec: polar_motion_arcsec[1],
+            polar_motion_arcsec: polar_motion_arcsec.map(|p| (p[0], p[1])),
         },
         duration_s,
         step_s,
