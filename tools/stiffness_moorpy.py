@@ -31,7 +31,8 @@ def geometry(offset_deg=40.0, ring=6.5, anchor_z=-20.0):
     return anchors, attach
 
 
-def case(name, mass, rho, ea, lengths, start_z):
+def build(mass, rho, ea, lengths, start_z):
+    """A MoorPy system: the body on six lines, solved to equilibrium."""
     anchors, attach = geometry()
     ms = mp.System(depth=2000, g=G)
     ms.lineTypes["c"] = dict(name="c", d_vol=0.0, w=rho * G, m=rho, EA=ea, material="steel",
@@ -46,6 +47,11 @@ def case(name, mass, rho, ea, lengths, start_z):
         ms.addLine(l, "c", pointA=pid - 1, pointB=pid)
     ms.initialize()
     ms.solveEquilibrium(tol=1e-10, maxIter=5000)
+    return ms, body, anchors, attach
+
+
+def case(name, mass, rho, ea, lengths, start_z):
+    ms, body, anchors, attach = build(mass, rho, ea, lengths, start_z)
     r6 = body.r6
     rot = rotationMatrix(r6[3], r6[4], r6[5])
     k = ms.getSystemStiffnessA()
@@ -59,11 +65,16 @@ def case(name, mass, rho, ea, lengths, start_z):
     }
 
 
-cases = [
-    case("fast-like, equal lengths", 30000.0, 9.0, 1.8e8, [320.0] * 6, -150.0),
-    case("fast-like, tilted", 30000.0, 9.0, 1.8e8, [318.0, 322.0, 325.0, 321.0, 317.0, 319.0], -150.0),
-    case("fast-like, off-centre", 30000.0, 9.0, 1.8e8, [300.0, 310.0, 335.0, 345.0, 335.0, 310.0], -150.0),
-    case("heavy cables, light body", 690.0, 14.6 / G, 5e7, [321.0, 323.0, 320.0, 324.0, 322.0, 320.5], -150.0),
-]
-print(json.dumps({"source": f"MoorPy {mp.__version__ if hasattr(mp, '__version__') else '1.3.0'} "
-                  "System.solveEquilibrium + getSystemStiffnessA", "cases": cases}, indent=1))
+def main():
+    cases = [
+        case("fast-like, equal lengths", 30000.0, 9.0, 1.8e8, [320.0] * 6, -150.0),
+        case("fast-like, tilted", 30000.0, 9.0, 1.8e8, [318.0, 322.0, 325.0, 321.0, 317.0, 319.0], -150.0),
+        case("fast-like, off-centre", 30000.0, 9.0, 1.8e8, [300.0, 310.0, 335.0, 345.0, 335.0, 310.0], -150.0),
+        case("heavy cables, light body", 690.0, 14.6 / G, 5e7, [321.0, 323.0, 320.0, 324.0, 322.0, 320.5], -150.0),
+    ]
+    print(json.dumps({"source": "MoorPy 1.3.0 System.solveEquilibrium + getSystemStiffnessA",
+                      "cases": cases}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -147,7 +147,9 @@ fn bench_prints_one_json_object_per_case() {
             "cable",
             "paper-3-cable-inverse",
             "fast-like-inverse",
-            "fast-like-forward"
+            "fast-like-forward",
+            "fast-like-modes",
+            "fast-like-workspace-1deg"
         ]
     );
     assert!(

@@ -16,7 +16,7 @@ use crate::system::{Motion, Pose};
 use crate::trajectory::Trajectory;
 
 /// The cases, in the order `feedtrack bench` runs them.
-pub const CASES: [(&str, &str); 4] = [
+pub const CASES: [(&str, &str); 6] = [
     (
         "cable",
         "one elastic 300 m cable of the fast-like preset, (H, V) from its length, cold start",
@@ -32,6 +32,14 @@ pub const CASES: [(&str, &str); 4] = [
     (
         "fast-like-forward",
         "fast-like pose from 6 cable lengths along the same arc, warm",
+    ),
+    (
+        "fast-like-modes",
+        "fast-like tangent stiffness, mass matrix and 6 modes at a solved pose of the arc",
+    ),
+    (
+        "fast-like-workspace-1deg",
+        "fast-like 1° × 1° map of the 40° cap (14 760 poses: verdicts, clearance, lowest mode)",
     ),
 ];
 
@@ -137,6 +145,35 @@ pub fn run_case(name: &str, budget_s: f64, clock: &mut dyn FnMut() -> f64) -> Re
                 Ok(it)
             })
         }
+        "fast-like-modes" => {
+            let (sys, samples) = fast_arc(64);
+            let mut inv = InverseSolver::new(sys.clone())?;
+            let mut sols = Vec::with_capacity(samples.len());
+            for (pose, motion) in &samples {
+                sols.push(inv.solve(pose, motion)?);
+            }
+            let mut k = 0usize;
+            Box::new(move |batch| {
+                for _ in 0..batch {
+                    let s = &sols[k % sols.len()];
+                    k += 1;
+                    let kk = crate::stiffness::stiffness6(&sys, black_box(s));
+                    let m = crate::stiffness::mass6(&sys, s);
+                    black_box(crate::stiffness::modes6(&kk, &m));
+                }
+                Ok(0)
+            })
+        }
+        "fast-like-workspace-1deg" => {
+            let sys = fast_like().system;
+            Box::new(move |batch| {
+                let mut n = 0;
+                for _ in 0..batch {
+                    n += crate::workspace::workspace(&sys, 1.0, 1.0)?.points.len();
+                }
+                Ok(n)
+            })
+        }
         _ => {
             let (sys, samples) = fast_arc(2000);
             let mut inv = InverseSolver::new(sys.clone())?;
@@ -161,11 +198,16 @@ pub fn run_case(name: &str, budget_s: f64, clock: &mut dyn FnMut() -> f64) -> Re
             })
         }
     };
-    // Warm up, then size batches to about 10 ms.
+    // Warm up, then size batches to about 10 ms (a whole map per batch for the workspace).
+    let slow = case == "fast-like-workspace-1deg";
     let t0 = clock();
-    work(100)?;
-    let per = ((clock() - t0) / 100.0).max(1e-9);
-    let batch = ((0.01 / per) as usize).clamp(10, 1_000_000);
+    work(if slow { 1 } else { 100 })?;
+    let per = ((clock() - t0) / if slow { 1.0 } else { 100.0 }).max(1e-9);
+    let batch = if slow {
+        1
+    } else {
+        ((0.01 / per) as usize).clamp(10, 1_000_000)
+    };
     let mut per_solve = Vec::new();
     let mut iterations = 0usize;
     let mut solves = 0usize;

@@ -125,6 +125,9 @@ pub struct Solution {
     pub violations: Vec<Violation>,
     /// Stability of the equilibrium (from the tangent stiffness with the lengths held).
     pub stability: crate::stiffness::Stability,
+    /// The tangent stiffness (lengths held), 6×6; a point mass fills the translation block
+    /// (see [`crate::stiffness`]).
+    pub stiffness: crate::stiffness::M6,
     /// Gaps to the reflector and ground, per cable then the cabin (empty without a reflector).
     pub clearances: Vec<Clearance>,
 }
@@ -199,6 +202,7 @@ pub(crate) fn assemble(
             min_eigenvalue_n_per_m: 0.0,
             length_scale_m: 1.0,
         },
+        stiffness: crate::stiffness::M6::zeros(),
         clearances: Vec::new(),
     };
     crate::verdict::judge(system, &mut sol);

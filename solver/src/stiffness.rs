@@ -63,42 +63,49 @@ pub fn cable_end_stiffness(system: &System, index: usize, solution: &Solution) -
     basis * kp * basis.transpose() + normal * (h / cs.span_m)
 }
 
-/// Stiffness of the body at a solved pose: 6×6 for a rigid body, 3×3 for a point mass
-/// (see the module's documentation for the order and units).
-pub fn body_stiffness(system: &System, solution: &Solution) -> DMatrix<f64> {
-    let dof = system.body.dof();
-    let mut k = DMatrix::zeros(dof, dof);
+/// 6×6 matrices of the stiffness and mass (a point mass fills the 3×3 translation block).
+pub type M6 = SMatrix<f64, 6, 6>;
+
+/// Stiffness of the body at a solved pose as a 6×6 (for a point mass only the translation
+/// block is filled); see the module's documentation for the order and units.
+pub fn stiffness6(system: &System, solution: &Solution) -> M6 {
+    let rigid = system.body.dof() == 6;
+    let mut k = M6::zeros();
     for (i, c) in solution.cables.iter().enumerate() {
         let ki = cable_end_stiffness(system, i, solution);
         let mut kv = k.fixed_view_mut::<3, 3>(0, 0);
         kv += ki;
-        if dof == 6 {
+        if rigid {
             let r = c.attachment_world_m - solution.pose.position_m;
             let rx = r.cross_matrix();
             let f = c.direction * c.cable.horizontal_tension_n
                 + Vector3::z() * c.cable.vertical_force_body_n;
-            let kr = -(ki * rx);
+            let rk = rx * ki;
             let mut b = k.fixed_view_mut::<3, 3>(0, 3);
-            b += kr;
+            b -= ki * rx;
             let mut b = k.fixed_view_mut::<3, 3>(3, 0);
-            b += rx * ki;
+            b += rk;
             let mut b = k.fixed_view_mut::<3, 3>(3, 3);
-            b += -(rx * ki * rx) - f.cross_matrix() * rx;
+            b -= rk * rx + f.cross_matrix() * rx;
         }
     }
-    (&k + k.transpose()) * 0.5
+    (k + k.transpose()) * 0.5
 }
 
-/// Gauss–Legendre nodes and weights on [−1, 1] (8 points) for the cables' mass integrals.
-const GAUSS8: [(f64, f64); 8] = [
-    (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
-    (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
-    (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
-    (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
-    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
-    (0.525_532_409_916_329, 0.313_706_645_877_887_3),
-    (0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
-    (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+/// [`stiffness6`] as a `dof × dof` matrix (6×6 for a rigid body, 3×3 for a point mass).
+pub fn body_stiffness(system: &System, solution: &Solution) -> DMatrix<f64> {
+    let d = system.body.dof();
+    DMatrix::from_fn(d, d, |i, j| solution.stiffness[(i, j)])
+}
+
+/// Gauss–Legendre nodes and weights on [−1, 1] (5 points: exact for degree 9; the cable's
+/// shape derivative is smooth, and a test checks the integral against 400 trapezoids).
+const GAUSS: [(f64, f64); 5] = [
+    (-0.906_179_845_938_664, 0.236_926_885_056_189_1),
+    (-0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (0.0, 0.568_888_888_888_888_9),
+    (0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
+    (0.906_179_845_938_664, 0.236_926_885_056_189_1),
 ];
 
 /// The 3×3 mass a cable adds at its attachment when it follows its static shape as the end
@@ -118,28 +125,31 @@ pub fn cable_mass(system: &System, index: usize, solution: &Solution) -> Matrix3
     let Some(finv) = Matrix2::new(end.dx[0], end.dx[1], end.dz[0], end.dz[1]).try_inverse() else {
         return Matrix3::identity() * (rho * l0 / 3.0);
     };
-    let u = c.direction;
-    let ez = Vector3::z();
-    let basis = SMatrix::<f64, 3, 2>::from_columns(&[u, ez]);
-    let normal = Matrix3::identity() - u * u.transpose() - ez * ez.transpose();
-    let mut m = Matrix3::zeros();
-    for (xi, wt) in GAUSS8 {
+    // In the cable's frame (u, e_z | n): G = [I₂ − J(s) F⁻¹, 0; 0, 1 − x(s)/span], so
+    // ∫ Gᵀ G ds is a 2×2 block in the cable's plane and a scalar across it.
+    let mut plane = Matrix2::zeros();
+    let mut across = 0.0;
+    for (xi, wt) in GAUSS {
         let sarc = 0.5 * l0 * (xi + 1.0);
         let cl = closure(&cs.params, h, v, sarc);
         let j = Matrix2::new(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]);
-        let g = Matrix3::identity()
-            - normal * (cl.x / cs.span_m)
-            - basis * (j * finv) * basis.transpose();
-        m += g.transpose() * g * (wt * 0.5 * l0);
+        let g = Matrix2::identity() - j * finv;
+        let w = wt * 0.5 * l0;
+        plane += g.transpose() * g * w;
+        let t = 1.0 - cl.x / cs.span_m;
+        across += t * t * w;
     }
-    m * rho
+    let u = c.direction;
+    let n = Vector3::new(-u.y, u.x, 0.0);
+    let basis = SMatrix::<f64, 3, 2>::from_columns(&[u, Vector3::z()]);
+    (basis * plane * basis.transpose() + n * n.transpose() * across) * rho
 }
 
-/// The body's mass matrix in the same order, with every cable's quasi-static mass
-/// ([`cable_mass`]) at its attachment.
-pub fn mass_matrix(system: &System, solution: &Solution) -> DMatrix<f64> {
-    let dof = system.body.dof();
-    let mut m = DMatrix::zeros(dof, dof);
+/// The body's mass matrix as a 6×6 (a point mass fills the translation block), with every
+/// cable's quasi-static mass ([`cable_mass`]) at its attachment.
+pub fn mass6(system: &System, solution: &Solution) -> M6 {
+    let rigid = system.body.dof() == 6;
+    let mut m = M6::zeros();
     let mass = system.body.mass_kg;
     for i in 0..3 {
         m[(i, i)] = mass;
@@ -153,18 +163,26 @@ pub fn mass_matrix(system: &System, solution: &Solution) -> DMatrix<f64> {
         let mc = cable_mass(system, i, solution);
         let mut t = m.fixed_view_mut::<3, 3>(0, 0);
         t += mc;
-        if dof == 6 {
+        if rigid {
             let rx = (c.attachment_world_m - solution.pose.position_m).cross_matrix();
             // Tᵀ mc T with T = [I  −[r]×].
+            let rm = rx * mc;
             let mut b = m.fixed_view_mut::<3, 3>(0, 3);
-            b += -(mc * rx);
+            b -= mc * rx;
             let mut b = m.fixed_view_mut::<3, 3>(3, 0);
-            b += rx * mc;
+            b += rm;
             let mut b = m.fixed_view_mut::<3, 3>(3, 3);
-            b += -(rx * mc * rx);
+            b -= rm * rx;
         }
     }
     m
+}
+
+/// [`mass6`] as a `dof × dof` matrix.
+pub fn mass_matrix(system: &System, solution: &Solution) -> DMatrix<f64> {
+    let d = system.body.dof();
+    let m = mass6(system, solution);
+    DMatrix::from_fn(d, d, |i, j| m[(i, j)])
 }
 
 /// Whether an equilibrium is stable: the smallest eigenvalue of the stiffness with rotations
@@ -188,25 +206,36 @@ pub fn length_scale_m(system: &System) -> f64 {
         .fold(1.0, f64::max)
 }
 
-/// Stability of a solved equilibrium from its tangent stiffness.
+/// Stability of a solved equilibrium from its tangent stiffness (`solution.stiffness`).
 pub fn stability(system: &System, solution: &Solution) -> Stability {
-    let k = body_stiffness(system, solution);
-    stability_of(system, &k)
+    stability_of(system, &solution.stiffness)
 }
 
-/// Stability from an already computed stiffness.
-pub fn stability_of(system: &System, k: &DMatrix<f64>) -> Stability {
+/// Stability from a 6×6 stiffness (the translation block only for a point mass).
+pub fn stability_of(system: &System, k: &M6) -> Stability {
     let l = length_scale_m(system);
-    let mut ks = k.clone();
-    let n = ks.nrows();
-    for i in 0..n {
-        for j in 0..n {
-            let si = if i >= 3 { 1.0 / l } else { 1.0 };
-            let sj = if j >= 3 { 1.0 / l } else { 1.0 };
-            ks[(i, j)] *= si * sj;
-        }
-    }
-    let eig = ks.symmetric_eigenvalues();
+    let eig: Vec<f64> = if system.body.dof() == 6 {
+        let s = SMatrix::<f64, 6, 6>::from_diagonal(&nalgebra::SVector::<f64, 6>::from([
+            1.0,
+            1.0,
+            1.0,
+            1.0 / l,
+            1.0 / l,
+            1.0 / l,
+        ]));
+        (s * k * s)
+            .symmetric_eigenvalues()
+            .iter()
+            .copied()
+            .collect()
+    } else {
+        k.fixed_view::<3, 3>(0, 0)
+            .into_owned()
+            .symmetric_eigenvalues()
+            .iter()
+            .copied()
+            .collect()
+    };
     let min = eig.iter().copied().fold(f64::INFINITY, f64::min);
     let max = eig.iter().copied().fold(0.0f64, |a, b| a.max(b.abs()));
     Stability {
@@ -235,22 +264,80 @@ pub struct Mode {
 /// Natural modes in ascending order of `ω²` (`K φ = ω² M φ`, by Cholesky reduction to a
 /// symmetric eigenproblem). `None` if the mass matrix is not positive definite.
 pub fn modes(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Option<Vec<Mode>> {
+    if k.nrows() == 6 && k.ncols() == 6 && m.nrows() == 6 && m.ncols() == 6 {
+        return modes6(
+            &M6::from_fn(|i, j| k[(i, j)]),
+            &M6::from_fn(|i, j| m[(i, j)]),
+        );
+    }
     let chol = m.clone().cholesky()?;
     let l = chol.l();
-    let linv = l.clone().try_inverse()?;
-    let a = &linv * k * linv.transpose();
+    let x = l.solve_lower_triangular(k)?;
+    let a = l.solve_lower_triangular(&x.transpose())?;
     let a = (&a + a.transpose()) * 0.5;
     let eig = SymmetricEigen::new(a);
     let n = k.nrows();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
-    let lt_inv = linv.transpose();
-    let out = order
-        .into_iter()
+    let pairs: Vec<(f64, DVector<f64>)> = (0..n)
         .map(|i| {
-            let lam = eig.eigenvalues[i];
             let y: DVector<f64> = eig.eigenvectors.column(i).into_owned();
-            let mut phi = &lt_inv * y;
+            let phi = l.transpose().solve_upper_triangular(&y).unwrap_or(y);
+            (eig.eigenvalues[i], phi)
+        })
+        .collect();
+    Some(finish_modes(pairs, |phi| m * phi))
+}
+
+/// [`modes`] on fixed-size 6×6 matrices (the fast path of a rigid body).
+pub fn modes6(k: &M6, m: &M6) -> Option<Vec<Mode>> {
+    type V6 = nalgebra::SVector<f64, 6>;
+    let chol = m.cholesky()?;
+    let l = chol.l();
+    let x = l.solve_lower_triangular(k)?;
+    let a = l.solve_lower_triangular(&x.transpose())?;
+    let a = (a + a.transpose()) * 0.5;
+    let eig = a.symmetric_eigen();
+    let lt = l.transpose();
+    let mut order = [0usize, 1, 2, 3, 4, 5];
+    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+    let mut out = Vec::with_capacity(6);
+    for i in order {
+        let lam = eig.eigenvalues[i];
+        let y: V6 = eig.eigenvectors.column(i).into_owned();
+        let mut phi = lt.solve_upper_triangular(&y).unwrap_or(y);
+        let norm = phi.norm();
+        if norm > 0.0 {
+            phi /= norm;
+        }
+        if phi[phi.iamax()] < 0.0 {
+            phi = -phi;
+        }
+        let mphi = m * phi;
+        let dominant = (0..6)
+            .max_by(|&a, &b| (phi[a] * mphi[a]).total_cmp(&(phi[b] * mphi[b])))
+            .unwrap_or(0);
+        out.push(Mode {
+            frequency_hz: if lam > 0.0 {
+                lam.sqrt() / (2.0 * std::f64::consts::PI)
+            } else {
+                0.0
+            },
+            eigenvalue_s2: lam,
+            shape: phi.as_slice().to_vec(),
+            dominant,
+        });
+    }
+    Some(out)
+}
+
+fn finish_modes(
+    mut pairs: Vec<(f64, DVector<f64>)>,
+    mass_times: impl Fn(&DVector<f64>) -> DVector<f64>,
+) -> Vec<Mode> {
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let n = pairs.len();
+    pairs
+        .into_iter()
+        .map(|(lam, mut phi)| {
             let norm = phi.norm();
             if norm > 0.0 {
                 phi /= norm;
@@ -259,7 +346,7 @@ pub fn modes(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Option<Vec<Mode>> {
             if phi[big] < 0.0 {
                 phi = -phi;
             }
-            let mphi = m * &phi;
+            let mphi = mass_times(&phi);
             let dominant = (0..n)
                 .max_by(|&a, &b| (phi[a] * mphi[a]).total_cmp(&(phi[b] * mphi[b])))
                 .unwrap_or(0);
@@ -274,17 +361,50 @@ pub fn modes(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Option<Vec<Mode>> {
                 dominant,
             }
         })
-        .collect();
-    Some(out)
+        .collect()
 }
 
-/// Lowest natural frequency at a solved pose, Hz (0 when unstable or undetermined).
+/// Lowest natural frequency at a solved pose, Hz (0 when unstable or undetermined): the
+/// smallest eigenvalue of `L⁻¹ K L⁻ᵀ`, `M = L Lᵀ`, on fixed-size matrices.
 pub fn lowest_frequency_hz(system: &System, solution: &Solution) -> f64 {
-    let k = body_stiffness(system, solution);
-    let m = mass_matrix(system, solution);
-    modes(&k, &m)
-        .and_then(|v| v.first().map(|m| m.frequency_hz))
-        .unwrap_or(0.0)
+    let k = &solution.stiffness;
+    let m = mass6(system, solution);
+    let lam = if system.body.dof() == 6 {
+        let Some(ch) = m.cholesky() else { return 0.0 };
+        let l = ch.l();
+        let Some(x) = l.solve_lower_triangular(k) else {
+            return 0.0;
+        };
+        let Some(a) = l.solve_lower_triangular(&x.transpose()) else {
+            return 0.0;
+        };
+        let a = (a + a.transpose()) * 0.5;
+        a.symmetric_eigenvalues()
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+    } else {
+        let kk = k.fixed_view::<3, 3>(0, 0).into_owned();
+        let mm = m.fixed_view::<3, 3>(0, 0).into_owned();
+        let Some(ch) = mm.cholesky() else { return 0.0 };
+        let l = ch.l();
+        let Some(x) = l.solve_lower_triangular(&kk) else {
+            return 0.0;
+        };
+        let Some(a) = l.solve_lower_triangular(&x.transpose()) else {
+            return 0.0;
+        };
+        let a = (a + a.transpose()) * 0.5;
+        a.symmetric_eigenvalues()
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+    };
+    if lam.is_finite() && lam > 0.0 {
+        lam.sqrt() / (2.0 * std::f64::consts::PI)
+    } else {
+        0.0
+    }
 }
 
 /// Static deflection `δ = K⁻¹ w` under an extra wrench `w` (force, then moment for a rigid

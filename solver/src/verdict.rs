@@ -7,7 +7,9 @@
 //! cone is `R − |P − C|` above the surface (negative: behind it); any other point is as far from
 //! the cap as from its rim circle. Outside the aperture circle, a ground plane (if given) at
 //! `z_g` adds the gap `P_z − z_g`. Along a cable the gap is sampled at nine points evenly spaced
-//! in arc length and refined by golden-section search around the smallest; the cabin is a sphere
+//! in arc length and refined by golden-section search around the smallest, unless even the
+//! worst case between samples stays clear of the margin by a sample spacing (then the reported
+//! gap is the smallest sample's, within that spacing of the exact one); the cabin is a sphere
 //! of the largest attachment radius about its centre of mass. A part closer than the reflector's
 //! `clearance_m` is a `clearance` violation.
 
@@ -60,7 +62,8 @@ pub(crate) fn judge(system: &System, sol: &mut Solution) {
                 );
                 c.attachment_world_m + c.direction * x + Vector3::z() * z
             };
-            let (gap, point) = min_along(cs.unstretched_length_m, |s| {
+            let stretch = 1.0 + cs.tension_max_n() * cs.params.compliance();
+            let (gap, point) = min_along(cs.unstretched_length_m, stretch, r.clearance_m, |s| {
                 let p = at(s);
                 (surface_gap(r, &p), p)
             });
@@ -97,6 +100,7 @@ pub(crate) fn judge(system: &System, sol: &mut Solution) {
             }
         }
     }
+    sol.stiffness = crate::stiffness::stiffness6(system, sol);
     sol.stability = crate::stiffness::stability(system, sol);
     if !sol.stability.stable {
         sol.violations.push(Violation {
@@ -110,8 +114,16 @@ pub(crate) fn judge(system: &System, sol: &mut Solution) {
 }
 
 /// Smallest of `f(s)` over `s ∈ [0, len]`: samples, then golden-section search around the
-/// smallest sample.
-fn min_along(len: f64, f: impl Fn(f64) -> (f64, Vector3<f64>)) -> (f64, Vector3<f64>) {
+/// smallest sample. The search is skipped when even the worst case between samples (the gap
+/// falls at most as fast as arc length, `stretch` per unstretched metre) stays a sample spacing
+/// clear of `margin`: the answer is then the smallest sample, within that spacing of the exact
+/// minimum and far from any verdict.
+fn min_along(
+    len: f64,
+    stretch: f64,
+    margin: f64,
+    f: impl Fn(f64) -> (f64, Vector3<f64>),
+) -> (f64, Vector3<f64>) {
     let step = len / (SAMPLES - 1) as f64;
     let mut best = (f64::INFINITY, Vector3::zeros(), 0usize);
     for i in 0..SAMPLES {
@@ -119,6 +131,9 @@ fn min_along(len: f64, f: impl Fn(f64) -> (f64, Vector3<f64>)) -> (f64, Vector3<
         if g < best.0 {
             best = (g, p, i);
         }
+    }
+    if best.0 - 1.5 * step * stretch > margin {
+        return (best.0, best.1);
     }
     let (mut a, mut b) = (
         step * best.2.saturating_sub(1) as f64,

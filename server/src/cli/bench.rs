@@ -34,6 +34,11 @@ enum Case {
     FastLikeInverse,
     /// fast-like forward problem, warm.
     FastLikeForward,
+    /// fast-like stiffness, mass matrix and modes at a solved pose.
+    FastLikeModes,
+    /// fast-like 1° × 1° workspace map with verdicts and lowest mode (time per map).
+    #[value(name = "fast-like-workspace-1deg")]
+    FastLikeWorkspace1deg,
 }
 
 impl Case {
@@ -43,6 +48,8 @@ impl Case {
             Case::Paper3CableInverse => "paper-3-cable-inverse",
             Case::FastLikeInverse => "fast-like-inverse",
             Case::FastLikeForward => "fast-like-forward",
+            Case::FastLikeModes => "fast-like-modes",
+            Case::FastLikeWorkspace1deg => "fast-like-workspace-1deg",
         }
     }
 }
