@@ -492,10 +492,10 @@ pub fn solve_forward_all(system: &System, lengths_m: &[f64]) -> Result<Vec<Solut
         }));
     }
     found.sort_by(|a, b| {
-        b.stability.stable.cmp(&a.stability.stable).then(
-            b.stability
+        b.stable.cmp(&a.stable).then(
+            b.stability()
                 .min_eigenvalue_n_per_m
-                .total_cmp(&a.stability.min_eigenvalue_n_per_m),
+                .total_cmp(&a.stability().min_eigenvalue_n_per_m),
         )
     });
     Ok(found)

@@ -13,7 +13,7 @@ use crate::sky::{EarthOrientation, Utc};
 const TABLE: &str = include_str!("../data/iers_eop.csv");
 
 /// One day of the table: MJD (0h UTC), UT1−UTC (s), polar motion x, y (arcsec).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Day {
     mjd: i64,
     ut1_utc_s: f64,
@@ -23,21 +23,41 @@ struct Day {
 
 fn table() -> &'static [Day] {
     static DAYS: OnceLock<Vec<Day>> = OnceLock::new();
-    DAYS.get_or_init(|| {
-        TABLE
-            .lines()
-            .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
-            .filter_map(|l| {
-                let mut it = l.split(',').map(|x| x.trim().parse::<i64>().ok());
-                Some(Day {
-                    mjd: it.next()??,
-                    ut1_utc_s: it.next()?? as f64 * 1e-6,
-                    x_arcsec: it.next()?? as f64 * 1e-6,
-                    y_arcsec: it.next()?? as f64 * 1e-6,
-                })
-            })
-            .collect()
-    })
+    DAYS.get_or_init(|| parse(TABLE).unwrap_or_default())
+}
+
+/// Decodes the table (see `tools/iers_table.py`): the first MJD from the second header line,
+/// then per day three integers, each column differenced twice; summing twice restores
+/// UT1−UTC in 10 µs and polar motion in 100 µas. `None` if it is malformed.
+fn parse(text: &str) -> Option<Vec<Day>> {
+    let mut lines = text.lines();
+    lines.next()?;
+    let first_mjd: i64 = lines
+        .next()?
+        .trim_start_matches("# first_mjd ")
+        .split(';')
+        .next()?
+        .trim()
+        .parse()
+        .ok()?;
+    let mut first = [0i64; 3];
+    let mut value = [0i64; 3];
+    let mut days = Vec::with_capacity(20_100);
+    for (k, l) in lines.filter(|l| !l.trim().is_empty()).enumerate() {
+        let mut it = l.split(',');
+        for c in 0..3 {
+            let d: i64 = it.next()?.trim().parse().ok()?;
+            first[c] += d;
+            value[c] += first[c];
+        }
+        days.push(Day {
+            mjd: first_mjd + k as i64,
+            ut1_utc_s: value[0] as f64 * 1e-5,
+            x_arcsec: value[1] as f64 * 1e-4,
+            y_arcsec: value[2] as f64 * 1e-4,
+        });
+    }
+    Some(days)
 }
 
 /// Source line of the compiled table (which package version it came from).
@@ -156,5 +176,28 @@ impl EopChoice {
             (true, true) => EopSource::Mixed,
         };
         (eo, source)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_decodes_to_plausible_values_for_every_day() {
+        let t = table();
+        assert!(t.len() > 19_000, "{}", t.len());
+        assert_eq!(t[0].mjd, 41_684);
+        for d in t {
+            assert!(d.ut1_utc_s.abs() < 0.95, "{d:?}");
+            assert!(d.x_arcsec.abs() < 0.7 && d.y_arcsec.abs() < 0.7, "{d:?}");
+        }
+        // A leap second (2016-12-31 → 2017-01-01, MJD 57753 → 57754): UT1−UTC jumps by +1 s.
+        let a = t[(57_753 - 41_684) as usize];
+        let b = t[(57_754 - 41_684) as usize];
+        assert!(
+            (b.ut1_utc_s - a.ut1_utc_s - 1.0).abs() < 0.01,
+            "{a:?} {b:?}"
+        );
     }
 }

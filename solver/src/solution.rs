@@ -123,8 +123,13 @@ pub struct Solution {
     pub iterations: usize,
     /// Every verdict broken: tension limits, clearance, stability.
     pub violations: Vec<Violation>,
-    /// Stability of the equilibrium (from the tangent stiffness with the lengths held).
-    pub stability: crate::stiffness::Stability,
+    /// True when the equilibrium is stable: the tangent stiffness (lengths held) is positive
+    /// definite (a Cholesky test; [`Solution::stability`] gives the smallest eigenvalue).
+    pub stable: bool,
+    /// Length that scales rotations in [`Solution::stability`], m.
+    pub length_scale_m: f64,
+    /// Degrees of freedom of the body (3 for a point mass, 6 for a rigid body).
+    pub dof: usize,
     /// The tangent stiffness (lengths held), 6×6; a point mass fills the translation block
     /// (see [`crate::stiffness`]).
     pub stiffness: crate::stiffness::M6,
@@ -136,6 +141,11 @@ impl Solution {
     /// True when no verdict is broken (tension limits, clearance, stability).
     pub fn feasible(&self) -> bool {
         self.violations.is_empty()
+    }
+    /// Stability with the smallest eigenvalue of the scaled stiffness (an eigen-decomposition:
+    /// computed when asked, not on every solve).
+    pub fn stability(&self) -> crate::stiffness::Stability {
+        crate::stiffness::stability_scaled(&self.stiffness, self.length_scale_m, self.dof)
     }
     /// Unstretched lengths of all cables, m.
     pub fn unstretched_lengths_m(&self) -> Vec<f64> {
@@ -197,11 +207,9 @@ pub(crate) fn assemble(
         closure_residual_m: closure_res,
         iterations,
         violations: Vec::new(),
-        stability: crate::stiffness::Stability {
-            stable: true,
-            min_eigenvalue_n_per_m: 0.0,
-            length_scale_m: 1.0,
-        },
+        stable: true,
+        length_scale_m: crate::stiffness::length_scale_m(system),
+        dof: system.body.dof(),
         stiffness: crate::stiffness::M6::zeros(),
         clearances: Vec::new(),
     };

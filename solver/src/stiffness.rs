@@ -206,30 +206,59 @@ pub fn length_scale_m(system: &System) -> f64 {
         .fold(1.0, f64::max)
 }
 
-/// Stability of a solved equilibrium from its tangent stiffness (`solution.stiffness`).
+/// Stability of a solved equilibrium (see [`Solution::stability`]).
 pub fn stability(system: &System, solution: &Solution) -> Stability {
-    stability_of(system, &solution.stiffness)
+    stability_scaled(
+        &solution.stiffness,
+        length_scale_m(system),
+        system.body.dof(),
+    )
 }
 
-/// Stability from a 6×6 stiffness (the translation block only for a point mass).
-pub fn stability_of(system: &System, k: &M6) -> Stability {
-    let l = length_scale_m(system);
-    let eig: Vec<f64> = if system.body.dof() == 6 {
-        let s = SMatrix::<f64, 6, 6>::from_diagonal(&nalgebra::SVector::<f64, 6>::from([
-            1.0,
-            1.0,
-            1.0,
-            1.0 / l,
-            1.0 / l,
-            1.0 / l,
-        ]));
-        (s * k * s)
-            .symmetric_eigenvalues()
-            .iter()
-            .copied()
-            .collect()
+/// The stiffness with rotations expressed as displacements at `l` (all entries in N/m): the
+/// `dof × dof` block of `S K S`, `S = diag(1, 1, 1, 1/l, 1/l, 1/l)`.
+fn scaled(k: &M6, l: f64) -> M6 {
+    let s = M6::from_diagonal(&nalgebra::SVector::<f64, 6>::from([
+        1.0,
+        1.0,
+        1.0,
+        1.0 / l,
+        1.0 / l,
+        1.0 / l,
+    ]));
+    s * k * s
+}
+
+/// True when the (scaled) stiffness is positive definite beyond rounding: its Cholesky
+/// factorisation exists and no pivot is below 10⁻¹² of the largest diagonal entry.
+pub fn is_stable(k: &M6, l: f64, dof: usize) -> bool {
+    let ks = scaled(k, l);
+    let scale = (0..dof).map(|i| ks[(i, i)].abs()).fold(0.0, f64::max);
+    let ok = |diag: &[f64]| diag.iter().all(|d| d * d > 1e-12 * scale);
+    if dof == 6 {
+        ks.cholesky().is_some_and(|c| {
+            let l = c.l();
+            ok(&(0..6).map(|i| l[(i, i)]).collect::<Vec<_>>())
+        })
     } else {
-        k.fixed_view::<3, 3>(0, 0)
+        ks.fixed_view::<3, 3>(0, 0)
+            .into_owned()
+            .cholesky()
+            .is_some_and(|c| {
+                let l = c.l();
+                ok(&[l[(0, 0)], l[(1, 1)], l[(2, 2)]])
+            })
+    }
+}
+
+/// Stability from a 6×6 stiffness (the translation block only when `dof` is 3), rotations
+/// scaled by `l`: the full eigenvalues.
+pub fn stability_scaled(k: &M6, l: f64, dof: usize) -> Stability {
+    let ks = scaled(k, l);
+    let eig: Vec<f64> = if dof == 6 {
+        ks.symmetric_eigenvalues().iter().copied().collect()
+    } else {
+        ks.fixed_view::<3, 3>(0, 0)
             .into_owned()
             .symmetric_eigenvalues()
             .iter()

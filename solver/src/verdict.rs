@@ -101,12 +101,12 @@ pub(crate) fn judge(system: &System, sol: &mut Solution) {
         }
     }
     sol.stiffness = crate::stiffness::stiffness6(system, sol);
-    sol.stability = crate::stiffness::stability(system, sol);
-    if !sol.stability.stable {
+    sol.stable = crate::stiffness::is_stable(&sol.stiffness, sol.length_scale_m, sol.dof);
+    if !sol.stable {
         sol.violations.push(Violation {
             kind: ViolationKind::Unstable,
             cable: None,
-            value: sol.stability.min_eigenvalue_n_per_m,
+            value: sol.stability().min_eigenvalue_n_per_m,
             limit: 0.0,
             point_m: None,
         });

@@ -114,7 +114,7 @@ fn forward_pose_and_stiffness_agree_with_moorpy() {
             let d = (&a - &b).abs().max() / b.abs().max();
             assert!(d < 1e-6, "{name}: block ({r},{cc}) off by {d:e}");
         }
-        assert!(stability(&sys, &sol).stable, "{name}");
+        assert!(sol.stable && stability(&sys, &sol).stable, "{name}");
     }
 }
 
@@ -225,14 +225,13 @@ fn equal_lengths_from_a_yawed_start_can_be_a_saddle_and_it_is_flagged() {
             continue;
         };
         let yaw_found = s.pose.orientation.angle();
+        // The Cholesky verdict and the eigenvalues agree.
+        assert_eq!(s.stable, s.stability().stable, "yaw {yaw}");
         let is_home = yaw_found < 1e-6;
-        assert_eq!(
-            s.stability.stable, is_home,
-            "yaw {yaw}: found {yaw_found} rad"
-        );
-        if !s.stability.stable {
+        assert_eq!(s.stable, is_home, "yaw {yaw}: found {yaw_found} rad");
+        if !s.stable {
             unstable += 1;
-            assert!(s.stability.min_eigenvalue_n_per_m < 0.0);
+            assert!(s.stability().min_eigenvalue_n_per_m < 0.0);
             assert!(!s.feasible());
             assert!(
                 s.violations
@@ -350,9 +349,9 @@ fn equal_lengths_have_several_equilibria_and_the_stable_one_comes_first() {
         .unstretched_lengths_m();
     let all = feedtrack_solver::solve_forward_all(&sys, &lengths).unwrap();
     assert!(all.len() >= 2, "found {}", all.len());
-    assert!(all[0].stability.stable);
+    assert!(all[0].stable);
     assert!((all[0].pose.position_m - home.position_m).norm() < 1e-6);
-    assert!(all[1..].iter().all(|s| !s.stability.stable));
+    assert!(all[1..].iter().all(|s| !s.stable));
     for s in &all {
         // Every one is an equilibrium with these lengths.
         assert!(s.residual_n < 1e-6 * sys.body.mass_kg * sys.gravity_m_s2);

@@ -63,7 +63,7 @@ fn held_out(
             .collect();
         fwd.reset();
         if let Ok(s) = fwd.solve(&l, None)
-            && s.stability.stable
+            && s.stable
             && s.cables.iter().all(|c| c.cable.horizontal_tension_n > 0.0)
         {
             out.push((s.pose.clone(), l));

@@ -354,7 +354,7 @@ impl SolutionJson {
             iterations: s.iterations,
             feasible: s.feasible(),
             violations: s.violations.iter().map(ViolationJson::from).collect(),
-            stability: (&s.stability).into(),
+            stability: (&s.stability()).into(),
             body_clearance_m: s
                 .clearances
                 .iter()
