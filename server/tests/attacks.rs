@@ -569,3 +569,144 @@ async fn budgets_are_configurable() {
     );
     let _ = std::fs::remove_file(cfg);
 }
+
+/// The verdicts issue's new surface: `/modes`, `equilibria: "all"`, Earth-orientation overrides,
+/// `modes: true` on trajectories. Each attack tried, kept.
+#[tokio::test]
+async fn modes_and_equilibria_requests_are_bounded_and_checked() {
+    let s = Server::start(&[], &[]);
+    let zenith = json!({"position_m": [0, 0, -161.67]});
+    // A load beyond anything linear: a clear error naming the field, not an absurd answer.
+    let (code, v, _) = post(
+        &s,
+        "/api/v1/modes",
+        &json!({"preset": "fast-like", "pose": zenith, "load": {"force_n": [1e308, 1e308, 0]}}),
+    )
+    .await;
+    assert_eq!(code, 422, "{v}");
+    assert_eq!(v["error"]["code"], "invalid_input");
+    assert_eq!(v["error"]["field"], "load.force_n");
+    // The largest load taken still gives a finite deflection.
+    let (code, v, _) = post(
+        &s,
+        "/api/v1/modes",
+        &json!({"preset": "fast-like", "pose": zenith,
+                "load": {"force_n": [1e9, -1e9, 1e9], "moment_nm": [1e11, 1e11, -1e11]}}),
+    )
+    .await;
+    assert_eq!(code, 200, "{v}");
+    assert!(
+        v["deflection"]["translation_mm"][0]
+            .as_f64()
+            .unwrap()
+            .is_finite()
+    );
+    // Unknown fields and a pose with no all-tension equilibrium.
+    let (code, v, _) = post(
+        &s,
+        "/api/v1/modes",
+        &json!({"preset": "fast-like", "pose": zenith, "loads": {}}),
+    )
+    .await;
+    assert_eq!(
+        (code, v["error"]["code"].as_str()),
+        (422, Some("invalid_request")),
+        "{v}"
+    );
+    let (code, v, t) = post(
+        &s,
+        "/api/v1/modes",
+        &json!({"preset": "fast-like", "pose": {"position_m": [0, 285, -25]}}),
+    )
+    .await;
+    assert_eq!(
+        (code, v["error"]["code"].as_str()),
+        (422, Some("infeasible")),
+        "{v}"
+    );
+    assert!(
+        v["error"]["message"].as_str().unwrap().contains("searched"),
+        "{v}"
+    );
+    assert!(t < Duration::from_secs(1), "{t:?}");
+    // A normal answer is finite and ordered.
+    let (code, v, _) = post(
+        &s,
+        "/api/v1/modes",
+        &json!({"preset": "fast-like", "pose": zenith}),
+    )
+    .await;
+    assert_eq!(code, 200, "{v}");
+    let f: Vec<f64> = v["modes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["frequency_hz"].as_f64().unwrap())
+        .collect();
+    assert!(
+        f.windows(2).all(|w| w[0] <= w[1]) && (0.12..=0.2).contains(&f[0]),
+        "{f:?}"
+    );
+    // equilibria: "all" is bounded by the cable count and refuses a start pose it ignores.
+    let many: Vec<Value> = (0..65)
+        .map(|k| {
+            let a = k as f64 * 0.0966;
+            json!({"anchor_m": [300.0 * a.cos(), 300.0 * a.sin(), 0.0], "weight_n_per_m": 1.0})
+        })
+        .collect();
+    let (code, v, _) = post(
+        &s,
+        "/api/v1/forward",
+        &json!({"system": {"body": {"mass_kg": 100}, "cables": many},
+                "unstretched_lengths_m": vec![320.0; 65], "equilibria": "all"}),
+    )
+    .await;
+    assert_eq!(
+        (code, v["error"]["field"].as_str()),
+        (422, Some("equilibria")),
+        "{v}"
+    );
+    let (code, v, _) = post(
+        &s,
+        "/api/v1/forward",
+        &json!({"preset": "fast-like", "unstretched_lengths_m": [327, 327, 327, 327, 327, 327],
+                "equilibria": "all", "initial_pose": zenith}),
+    )
+    .await;
+    assert_eq!(
+        (code, v["error"]["field"].as_str()),
+        (422, Some("initial_pose")),
+        "{v}"
+    );
+    // Earth orientation overrides out of any physical range.
+    for (field, value) in [
+        ("ut1_minus_utc_s", json!(5.0)),
+        ("polar_motion_arcsec", json!([0, 9])),
+    ] {
+        let mut traj = json!({"type": "track", "source": {"ra_deg": 83.6, "dec_deg": 22},
+            "start_utc": "2026-12-12T17:00:00Z", "duration_s": 10, "step_s": 10});
+        traj[field] = value;
+        let (code, v, _) = post(
+            &s,
+            "/api/v1/trajectory",
+            &json!({"preset": "fast-like", "trajectory": traj}),
+        )
+        .await;
+        assert_eq!(code, 422, "{v}");
+        assert_eq!(v["error"]["field"], format!("trajectory.{field}"), "{v}");
+    }
+    // modes: true on a long trajectory stays within the sample budget like any other.
+    let (code, v, _) = post(
+        &s,
+        "/api/v1/trajectory",
+        &json!({"preset": "fast-like", "modes": true, "trajectory": {"type": "focal_arc",
+            "azimuth_deg": 0, "zenith_start_deg": 0, "zenith_end_deg": 30,
+            "duration_s": 1e9, "step_s": 1}}),
+    )
+    .await;
+    assert_eq!(
+        (code, v["error"]["code"].as_str()),
+        (422, Some("too_many_samples")),
+        "{v}"
+    );
+}

@@ -195,6 +195,10 @@ pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
     })
 }
 
+/// Largest load component `POST /modes` takes, N (the moment's: 100 × this, N·m): far beyond any
+/// cabin's weight, where small-motion stiffness means nothing anyway.
+pub const MAX_LOAD_N: f64 = 1e9;
+
 /// `POST /modes`: stiffness, modes and deflection at a pose.
 pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
     use feedtrack_solver::stiffness;
@@ -225,10 +229,17 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
     let deflection = match &req.load {
         None => None,
         Some(l) => {
-            for (name, v) in [("load.force_n", l.force_n), ("load.moment_nm", l.moment_nm)] {
+            for (name, v, max) in [
+                ("load.force_n", l.force_n, MAX_LOAD_N),
+                ("load.moment_nm", l.moment_nm, MAX_LOAD_N * 100.0),
+            ] {
                 for x in v {
-                    if !x.is_finite() {
-                        return Err(SolverError::invalid(name, "must hold finite numbers").into());
+                    if !(x.is_finite() && x.abs() <= max) {
+                        return Err(SolverError::invalid(
+                            name,
+                            format!("each component must be within ±{max:e}, got {x}"),
+                        )
+                        .into());
                     }
                 }
             }
@@ -236,12 +247,30 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
             if dof == 6 {
                 w.extend_from_slice(&l.moment_nm);
             }
-            let d = stiffness::deflection(&k, &w).ok_or_else(|| {
-                ApiError::new(
-                    ErrorCode::NoEquilibrium,
-                    "the stiffness is singular at this pose: no static deflection",
-                )
-            })?;
+            // Solved for the load's direction, then scaled: a huge load gives an infinite
+            // deflection (reported), never an overflow inside the solve.
+            let scale = w.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            let unit: Vec<f64> = w
+                .iter()
+                .map(|x| if scale > 0.0 { x / scale } else { 0.0 })
+                .collect();
+            let d = stiffness::deflection(&k, &unit)
+                .map(|d| d.iter().map(|x| x * scale).collect::<Vec<f64>>())
+                .ok_or_else(|| {
+                    ApiError::new(
+                        ErrorCode::NoEquilibrium,
+                        "the stiffness is singular at this pose: no static deflection",
+                    )
+                })?;
+            if d.iter().any(|x| !x.is_finite()) {
+                return Err(ApiError::Other {
+                    code: ErrorCode::NotFinite,
+                    field: Some("load".into()),
+                    message: "the deflection under this load is not a finite number (the load \
+                              is far beyond anything linear stiffness describes)"
+                        .into(),
+                });
+            }
             Some(DeflectionJson {
                 translation_mm: [d[0] * 1e3, d[1] * 1e3, d[2] * 1e3],
                 rotation_deg: (dof == 6)

@@ -33,11 +33,12 @@ pub struct ModesRequest {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct LoadJson {
-    /// Force, N (default 0).
+    /// Force, N (default 0; each component within ±1e9).
     #[serde(default)]
     #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub force_n: [f64; 3],
-    /// Moment about the centre of mass, N·m (default 0; ignored for a point mass).
+    /// Moment about the centre of mass, N·m (default 0; each within ±1e11; ignored for a point
+    /// mass).
     #[serde(default)]
     #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub moment_nm: [f64; 3],

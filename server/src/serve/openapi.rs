@@ -82,7 +82,12 @@ fn tighten(doc: &mut Value) {
         return;
     };
     let positive = json!({"type": "number", "exclusiveMinimum": 0.0});
-    for name in ["InverseRequest", "ForwardRequest", "TrajectoryRequest"] {
+    for name in [
+        "InverseRequest",
+        "ForwardRequest",
+        "TrajectoryRequest",
+        "ModesRequest",
+    ] {
         if let Some(s) = schemas.get_mut(name) {
             s["oneOf"] = exactly_one(
                 "preset",
@@ -119,6 +124,31 @@ fn tighten(doc: &mut Value) {
             {"type": "array", "minItems": 3, "maxItems": 3, "description": "Principal moments `[Ixx, Iyy, Izz]`.",
              "items": {"type": "number", "exclusiveMinimum": 0.0}}
         ]);
+    }
+    if let Some(props) = schemas
+        .get_mut("LoadJson")
+        .and_then(|s| s.get_mut("properties"))
+    {
+        let f = feedtrack_api::ops::MAX_LOAD_N;
+        props["force_n"]["items"] = json!({"type": "number", "minimum": -f, "maximum": f});
+        props["moment_nm"]["items"] =
+            json!({"type": "number", "minimum": -100.0 * f, "maximum": 100.0 * f});
+    }
+    if let Some(variants) = schemas
+        .get_mut("TrajectoryJson")
+        .and_then(|s| s.get_mut("oneOf"))
+        .and_then(Value::as_array_mut)
+    {
+        for v in variants {
+            if let Some(p) = v.get_mut("properties").and_then(Value::as_object_mut)
+                && p.contains_key("polar_motion_arcsec")
+            {
+                p["polar_motion_arcsec"]["items"] =
+                    json!({"type": "number", "minimum": -2.0, "maximum": 2.0});
+                p["ut1_minus_utc_s"]["minimum"] = json!(-1.0);
+                p["ut1_minus_utc_s"]["maximum"] = json!(1.0);
+            }
+        }
     }
     for name in ["TrajectoryJson", "ControlJson"] {
         if let Some(variants) = schemas
