@@ -127,7 +127,8 @@ pub struct Warning {
 /// Per-cable summary of an item.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CableSummary {
-    /// Smallest tension along the cable (its ends), N (0 when nothing was solved).
+    /// Smallest tension along the cable (`H` where the sag dips between the ends), N (0 when
+    /// nothing was solved).
     pub tension_min_n: f64,
     /// Largest tension, N.
     pub tension_max_n: f64,
@@ -388,7 +389,7 @@ fn summarise(
             Ok(sol) => {
                 for c in &sol.cables {
                     let pc = &mut cables[c.index];
-                    let tmin = c.cable.tension_body_n().min(c.cable.tension_anchor_n());
+                    let tmin = c.cable.tension_min_n();
                     pc.tension_min_n = pc.tension_min_n.min(tmin);
                     pc.tension_max_n = pc.tension_max_n.max(c.cable.tension_max_n());
                     if let Some(r) = s.length_rates_m_s.as_ref().map(|r| r[c.index]) {

@@ -166,6 +166,16 @@ pub fn plan_until(
                 .collect(),
         })
         .collect();
+    let earth_orientation = req.observations.first().and_then(|o| {
+        feedtrack_solver::sky::Utc::parse(&o.start_utc, "start_utc")
+            .ok()
+            .map(|t| {
+                crate::wire::sample::EarthOrientationJson::at(
+                    &feedtrack_solver::iers::EopChoice::TABLE,
+                    t,
+                )
+            })
+    });
     let mut assumptions = sys.assumptions.clone();
     assumptions.push(format!(
         "slew limits {} m/s and {} m/s², winch speed limit {} m/s (defaults assumed unless given)",
@@ -176,6 +186,7 @@ pub fn plan_until(
         items,
         slew: req.slew,
         max_winch_speed_m_s: req.max_winch_speed_m_s,
+        earth_orientation,
         assumptions,
     })
 }

@@ -182,7 +182,8 @@ pub struct PlanWarning {
 pub struct PlanCable {
     /// Cable (from 1).
     pub cable: usize,
-    /// Smallest end tension, N.
+    /// Smallest tension along the cable over the item (`H` where the sag dips between the
+    /// ends), N.
     pub tension_min_n: f64,
     /// Largest tension, N.
     pub tension_max_n: f64,
@@ -236,6 +237,10 @@ pub struct PlanAnswer {
     pub slew: SlewJson,
     /// The winch speed limit used, m/s.
     pub max_winch_speed_m_s: f64,
+    /// The Earth orientation used at the first observation's start (the IERS table's,
+    /// interpolated at every sample).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub earth_orientation: Option<super::sample::EarthOrientationJson>,
     /// Assumed numbers (system, slew and winch defaults).
     pub assumptions: Vec<String>,
 }

@@ -195,7 +195,8 @@ pub struct TrajectorySummary {
     pub limit_samples: usize,
     /// Per cable, the largest `|dL0/dt|` over the trajectory, m/s.
     pub max_length_rate_m_s: Vec<f64>,
-    /// Per cable, the smallest and largest end tension over the solved samples, N.
+    /// Per cable, the smallest tension along it and the largest (at an end) over the solved
+    /// samples, N.
     pub tension_range_n: Vec<[f64; 2]>,
     /// A track: the Earth orientation used at its start, and where it came from.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -267,9 +268,8 @@ impl TrajectorySummary {
                 self.max_length_rate_m_s[i] = self.max_length_rate_m_s[i].max(r.abs());
             }
             let r = &mut self.tension_range_n[i];
-            let (tb, ta) = (c.cable.tension_body_n(), c.cable.tension_anchor_n());
-            r[0] = r[0].min(tb.min(ta));
-            r[1] = r[1].max(tb.max(ta));
+            r[0] = r[0].min(c.cable.tension_min_n());
+            r[1] = r[1].max(c.cable.tension_max_n());
         }
     }
 
