@@ -200,4 +200,37 @@ mod tests {
             "{a:?} {b:?}"
         );
     }
+
+    #[test]
+    fn each_source_is_said_and_a_date_off_the_table_gets_zeros() {
+        let at = |t: &str| Utc::parse(t, "t").unwrap();
+        let inside = at("2016-12-31T23:59:00Z");
+        let (e, s) = EopChoice::TABLE.at(inside);
+        assert_eq!(s, EopSource::Table);
+        // Across the leap second the interpolation holds UT1 − TAI: no half-second smear.
+        let (e2, _) = EopChoice::TABLE.at(at("2017-01-01T00:01:00Z"));
+        assert!(
+            (e2.ut1_minus_utc_s - e.ut1_minus_utc_s - 1.0).abs() < 1e-3,
+            "{e:?} {e2:?}"
+        );
+        for far in ["1950-06-01T00:00:00Z", "2090-06-01T00:00:00Z"] {
+            let (e, s) = EopChoice::TABLE.at(at(far));
+            assert_eq!(
+                (s, e),
+                (EopSource::Zero, EarthOrientation::default()),
+                "{far}"
+            );
+        }
+        let given = EopChoice {
+            ut1_minus_utc_s: Some(0.25),
+            polar_motion_arcsec: None,
+        };
+        let (e, s) = given.at(inside);
+        assert_eq!((s, e.ut1_minus_utc_s), (EopSource::Mixed, 0.25));
+        let both = EopChoice {
+            ut1_minus_utc_s: Some(0.25),
+            polar_motion_arcsec: Some((0.1, 0.2)),
+        };
+        assert_eq!(both.at(at("2090-06-01T00:00:00Z")).1, EopSource::Request);
+    }
 }

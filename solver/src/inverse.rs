@@ -280,11 +280,16 @@ impl InverseSolver {
             None => {
                 // The massless equilibrium matrix is singular: some motion of the body is not
                 // resisted by straight cables at all. Its condition number is the evidence.
-                let cond = self.chord_condition(load);
+                let cond = self.chord_condition();
+                let cond = if cond.is_finite() {
+                    format!("condition number {cond:.1e}")
+                } else {
+                    "its condition number overflows".into()
+                };
                 return Err(SolverError::NoConvergence {
                     reason: format!(
-                        "the equilibrium matrix is singular at this pose (condition number \
-                         {cond:.1e}): the cables cannot resist some motion of the body"
+                        "the equilibrium matrix is singular at this pose ({cond}): the cables \
+                         cannot resist some motion of the body"
                     ),
                     residual: f64::NAN,
                     iterations: 0,
@@ -399,7 +404,7 @@ impl InverseSolver {
 
     /// Condition number (2-norm) of the straight-chord equilibrium matrix at the current
     /// geometry, columns scaled to unit length.
-    fn chord_condition(&self, _load: (Vector3<f64>, Vector3<f64>)) -> f64 {
+    fn chord_condition(&self) -> f64 {
         let dof = self.system.body.dof();
         let n = self.geo.len();
         let mut a = nalgebra::DMatrix::<f64>::zeros(dof, n);

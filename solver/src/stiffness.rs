@@ -26,7 +26,11 @@
 //! share). It ignores the cables' own transverse dynamics, so it is an estimate of the lowest
 //! coupled mode, not of the cable modes above it.
 
-use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, SMatrix, SymmetricEigen, Vector3};
+use nalgebra::allocator::Allocator;
+use nalgebra::{
+    Const, DMatrix, DVector, DefaultAllocator, DimDiff, DimSub, Matrix2, Matrix3, SMatrix,
+    SymmetricEigen, U1, Vector3,
+};
 
 use crate::cable::closure;
 use crate::solution::Solution;
@@ -233,21 +237,10 @@ fn scaled(k: &M6, l: f64) -> M6 {
 /// factorisation exists and no pivot is below 10⁻¹² of the largest diagonal entry.
 pub fn is_stable(k: &M6, l: f64, dof: usize) -> bool {
     let ks = scaled(k, l);
-    let scale = (0..dof).map(|i| ks[(i, i)].abs()).fold(0.0, f64::max);
-    let ok = |diag: &[f64]| diag.iter().all(|d| d * d > 1e-12 * scale);
     if dof == 6 {
-        ks.cholesky().is_some_and(|c| {
-            let l = c.l();
-            ok(&(0..6).map(|i| l[(i, i)]).collect::<Vec<_>>())
-        })
+        positive_definite(ks)
     } else {
-        ks.fixed_view::<3, 3>(0, 0)
-            .into_owned()
-            .cholesky()
-            .is_some_and(|c| {
-                let l = c.l();
-                ok(&[l[(0, 0)], l[(1, 1)], l[(2, 2)]])
-            })
+        positive_definite(ks.fixed_view::<3, 3>(0, 0).into_owned())
     }
 }
 
@@ -255,23 +248,50 @@ pub fn is_stable(k: &M6, l: f64, dof: usize) -> bool {
 /// scaled by `l`: the full eigenvalues.
 pub fn stability_scaled(k: &M6, l: f64, dof: usize) -> Stability {
     let ks = scaled(k, l);
-    let eig: Vec<f64> = if dof == 6 {
-        ks.symmetric_eigenvalues().iter().copied().collect()
+    let (min, max) = if dof == 6 {
+        eigen_range(ks)
     } else {
-        ks.fixed_view::<3, 3>(0, 0)
-            .into_owned()
-            .symmetric_eigenvalues()
-            .iter()
-            .copied()
-            .collect()
+        eigen_range(ks.fixed_view::<3, 3>(0, 0).into_owned())
     };
-    let min = eig.iter().copied().fold(f64::INFINITY, f64::min);
-    let max = eig.iter().copied().fold(0.0f64, |a, b| a.max(b.abs()));
     Stability {
         stable: min.is_finite() && min > 1e-12 * max,
         min_eigenvalue_n_per_m: if min.is_finite() { min } else { 0.0 },
         length_scale_m: l,
     }
+}
+
+/// Cholesky with every pivot above 10⁻¹² of the largest diagonal entry.
+fn positive_definite<const D: usize>(a: SMatrix<f64, D, D>) -> bool {
+    let scale = (0..D).map(|i| a[(i, i)].abs()).fold(0.0, f64::max);
+    a.cholesky().is_some_and(|c| {
+        let l = c.l();
+        (0..D).all(|i| l[(i, i)] * l[(i, i)] > 1e-12 * scale)
+    })
+}
+
+/// Smallest eigenvalue and largest |eigenvalue| of a symmetric matrix.
+fn eigen_range<const D: usize>(a: SMatrix<f64, D, D>) -> (f64, f64)
+where
+    Const<D>: DimSub<U1>,
+    DefaultAllocator: Allocator<DimDiff<Const<D>, U1>>,
+{
+    let eig = a.symmetric_eigenvalues();
+    (
+        eig.iter().copied().fold(f64::INFINITY, f64::min),
+        eig.iter().copied().fold(0.0f64, |m, x| m.max(x.abs())),
+    )
+}
+
+/// `L⁻¹ K L⁻ᵀ` with `M = L Lᵀ` (symmetrised): the symmetric form of `K φ = ω² M φ`; `None`
+/// when `M` is not positive definite.
+fn reduce<const D: usize>(
+    k: SMatrix<f64, D, D>,
+    m: SMatrix<f64, D, D>,
+) -> Option<SMatrix<f64, D, D>> {
+    let l = m.cholesky()?.l();
+    let x = l.solve_lower_triangular(&k)?;
+    let a = l.solve_lower_triangular(&x.transpose())?;
+    Some((a + a.transpose()) * 0.5)
 }
 
 /// Degree of freedom names in the stiffness's order.
@@ -396,43 +416,21 @@ fn finish_modes(
 /// Lowest natural frequency at a solved pose, Hz (0 when unstable or undetermined): the
 /// smallest eigenvalue of `L⁻¹ K L⁻ᵀ`, `M = L Lᵀ`, on fixed-size matrices.
 pub fn lowest_frequency_hz(system: &System, solution: &Solution) -> f64 {
-    let k = &solution.stiffness;
+    let k = solution.stiffness;
     let m = mass6(system, solution);
+    // The smallest ω² of K φ = ω² M φ.
     let lam = if system.body.dof() == 6 {
-        let Some(ch) = m.cholesky() else { return 0.0 };
-        let l = ch.l();
-        let Some(x) = l.solve_lower_triangular(k) else {
-            return 0.0;
-        };
-        let Some(a) = l.solve_lower_triangular(&x.transpose()) else {
-            return 0.0;
-        };
-        let a = (a + a.transpose()) * 0.5;
-        a.symmetric_eigenvalues()
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min)
+        reduce(k, m).map(|a| eigen_range(a).0)
     } else {
-        let kk = k.fixed_view::<3, 3>(0, 0).into_owned();
-        let mm = m.fixed_view::<3, 3>(0, 0).into_owned();
-        let Some(ch) = mm.cholesky() else { return 0.0 };
-        let l = ch.l();
-        let Some(x) = l.solve_lower_triangular(&kk) else {
-            return 0.0;
-        };
-        let Some(a) = l.solve_lower_triangular(&x.transpose()) else {
-            return 0.0;
-        };
-        let a = (a + a.transpose()) * 0.5;
-        a.symmetric_eigenvalues()
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min)
+        reduce(
+            k.fixed_view::<3, 3>(0, 0).into_owned(),
+            m.fixed_view::<3, 3>(0, 0).into_owned(),
+        )
+        .map(|a| eigen_range(a).0)
     };
-    if lam.is_finite() && lam > 0.0 {
-        lam.sqrt() / (2.0 * std::f64::consts::PI)
-    } else {
-        0.0
+    match lam {
+        Some(lam) if lam.is_finite() && lam > 0.0 => lam.sqrt() / (2.0 * std::f64::consts::PI),
+        _ => 0.0,
     }
 }
 
