@@ -69,7 +69,7 @@ impl CableParams {
 
 /// `sqrt(a² + b²)`: a plain square root (much faster than `hypot`) unless that would overflow.
 #[inline]
-fn hyp(a: f64, b: f64) -> f64 {
+pub(crate) fn hyp(a: f64, b: f64) -> f64 {
     let (a, b) = (a.abs(), b.abs());
     if a < 1e150 && b < 1e150 {
         (a * a + b * b).sqrt()
@@ -231,12 +231,11 @@ impl CableSolution {
     }
     /// Tension at the body end.
     pub fn tension_body_n(&self) -> f64 {
-        self.horizontal_tension_n.hypot(self.vertical_force_body_n)
+        hyp(self.horizontal_tension_n, self.vertical_force_body_n)
     }
     /// Tension at the anchor end.
     pub fn tension_anchor_n(&self) -> f64 {
-        self.horizontal_tension_n
-            .hypot(self.vertical_force_anchor_n())
+        hyp(self.horizontal_tension_n, self.vertical_force_anchor_n())
     }
     /// Largest tension along the cable (always at one of the ends).
     pub fn tension_max_n(&self) -> f64 {

@@ -32,6 +32,7 @@
 
 pub mod bench;
 pub mod cable;
+pub mod eigen;
 pub mod error;
 pub mod forward;
 pub mod iers;

@@ -26,13 +26,10 @@
 //! share). It ignores the cables' own transverse dynamics, so it is an estimate of the lowest
 //! coupled mode, not of the cable modes above it.
 
-use nalgebra::allocator::Allocator;
-use nalgebra::{
-    Const, DMatrix, DVector, DefaultAllocator, DimDiff, DimSub, Matrix2, Matrix3, SMatrix,
-    SymmetricEigen, U1, Vector3,
-};
+use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, SMatrix, SymmetricEigen, Vector3};
 
 use crate::cable::closure;
+use crate::eigen::sym_eigen;
 use crate::solution::Solution;
 use crate::system::System;
 
@@ -102,14 +99,13 @@ pub fn body_stiffness(system: &System, solution: &Solution) -> DMatrix<f64> {
     DMatrix::from_fn(d, d, |i, j| solution.stiffness[(i, j)])
 }
 
-/// Gauss–Legendre nodes and weights on [−1, 1] (5 points: exact for degree 9; the cable's
+/// Gauss–Legendre nodes and weights on [−1, 1] (4 points: exact for degree 7; the cable's
 /// shape derivative is smooth, and a test checks the integral against 400 trapezoids).
-const GAUSS: [(f64, f64); 5] = [
-    (-0.906_179_845_938_664, 0.236_926_885_056_189_1),
-    (-0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
-    (0.0, 0.568_888_888_888_888_9),
-    (0.538_469_310_105_683_1, 0.478_628_670_499_366_5),
-    (0.906_179_845_938_664, 0.236_926_885_056_189_1),
+const GAUSS: [(f64, f64); 4] = [
+    (-0.861_136_311_594_052_6, 0.347_854_845_137_453_57),
+    (-0.339_981_043_584_856_26, 0.652_145_154_862_546_4),
+    (0.339_981_043_584_856_26, 0.652_145_154_862_546_4),
+    (0.861_136_311_594_052_6, 0.347_854_845_137_453_57),
 ];
 
 /// The 3×3 mass a cable adds at its attachment when it follows its static shape as the end
@@ -270,16 +266,17 @@ fn positive_definite<const D: usize>(a: SMatrix<f64, D, D>) -> bool {
 }
 
 /// Smallest eigenvalue and largest |eigenvalue| of a symmetric matrix.
-fn eigen_range<const D: usize>(a: SMatrix<f64, D, D>) -> (f64, f64)
-where
-    Const<D>: DimSub<U1>,
-    DefaultAllocator: Allocator<DimDiff<Const<D>, U1>>,
-{
-    let eig = a.symmetric_eigenvalues();
+fn eigen_range<const D: usize>(a: SMatrix<f64, D, D>) -> (f64, f64) {
+    let eig = sym_eigen(&to_rows(&a), false).values;
     (
         eig.iter().copied().fold(f64::INFINITY, f64::min),
         eig.iter().copied().fold(0.0f64, |m, x| m.max(x.abs())),
     )
+}
+
+/// A fixed-size matrix as row arrays (for [`sym_eigen`]).
+fn to_rows<const D: usize>(a: &SMatrix<f64, D, D>) -> [[f64; D]; D] {
+    std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)]))
 }
 
 /// `L⁻¹ K L⁻ᵀ` with `M = L Lᵀ` (symmetrised): the symmetric form of `K φ = ω² M φ`; `None`
@@ -344,14 +341,11 @@ pub fn modes6(k: &M6, m: &M6) -> Option<Vec<Mode>> {
     let x = l.solve_lower_triangular(k)?;
     let a = l.solve_lower_triangular(&x.transpose())?;
     let a = (a + a.transpose()) * 0.5;
-    let eig = a.symmetric_eigen();
+    let eig = sym_eigen(&to_rows(&a), true);
     let lt = l.transpose();
-    let mut order = [0usize, 1, 2, 3, 4, 5];
-    order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
     let mut out = Vec::with_capacity(6);
-    for i in order {
-        let lam = eig.eigenvalues[i];
-        let y: V6 = eig.eigenvectors.column(i).into_owned();
+    for (lam, y) in eig.values.into_iter().zip(eig.vectors) {
+        let y = V6::from(y);
         let mut phi = lt.solve_upper_triangular(&y).unwrap_or(y);
         let norm = phi.norm();
         if norm > 0.0 {

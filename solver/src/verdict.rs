@@ -8,8 +8,8 @@
 //! the cap as from its rim circle. Outside the aperture circle, a ground plane (if given) at
 //! `z_g` adds the gap `P_z − z_g`. Along a cable the gap is sampled at nine points evenly spaced
 //! in arc length and refined by golden-section search around the smallest, unless even the
-//! worst case between samples stays clear of the margin by a sample spacing (then the reported
-//! gap is the smallest sample's, within that spacing of the exact one); the cabin is a sphere
+//! worst case between samples stays clear of the margin (then the reported gap is the smallest
+//! sample's, within half a sample spacing of the exact one); the cabin is a sphere
 //! of the largest attachment radius about its centre of mass. A part closer than the reflector's
 //! `clearance_m` is a `clearance` violation.
 
@@ -114,10 +114,11 @@ pub(crate) fn judge(system: &System, sol: &mut Solution) {
 }
 
 /// Smallest of `f(s)` over `s ∈ [0, len]`: samples, then golden-section search around the
-/// smallest sample. The search is skipped when even the worst case between samples (the gap
-/// falls at most as fast as arc length, `stretch` per unstretched metre) stays a sample spacing
-/// clear of `margin`: the answer is then the smallest sample, within that spacing of the exact
-/// minimum and far from any verdict.
+/// smallest sample. The search is skipped when even the worst case between every two samples
+/// (the gap falls at most as fast as arc length, `stretch` per unstretched metre, so it is at
+/// least the two samples' mean less half the stretched spacing) stays clear of `margin`: the
+/// answer is then the smallest sample, within half a spacing of the exact minimum and far from
+/// any verdict.
 fn min_along(
     len: f64,
     stretch: f64,
@@ -126,13 +127,21 @@ fn min_along(
 ) -> (f64, Vector3<f64>) {
     let step = len / (SAMPLES - 1) as f64;
     let mut best = (f64::INFINITY, Vector3::zeros(), 0usize);
+    // Between samples `i` and `i + 1` the curve is at most `ℓ = step·stretch` long, so the gap
+    // there is at least `(g_i + g_{i+1} − ℓ) / 2`.
+    let mut bound = f64::INFINITY;
+    let mut prev = f64::NAN;
     for i in 0..SAMPLES {
         let (g, p) = f(step * i as f64);
         if g < best.0 {
             best = (g, p, i);
         }
+        if i > 0 {
+            bound = bound.min(0.5 * (prev + g - step * stretch));
+        }
+        prev = g;
     }
-    if best.0 - 1.5 * step * stretch > margin {
+    if bound > margin {
         return (best.0, best.1);
     }
     let (mut a, mut b) = (
@@ -176,7 +185,7 @@ pub fn surface_gap(r: &Reflector, p: &Vector3<f64>) -> f64 {
         r.radius_m - dist
     } else {
         // Nearest point of the rim circle.
-        (rho - half).hypot(d.z + rim_depth)
+        crate::cable::hyp(rho - half, d.z + rim_depth)
     };
     if let Some(zg) = r.ground_z_m
         && rho > half
