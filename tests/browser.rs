@@ -297,7 +297,13 @@ async fn viewer_in_headless_chromium() {
         static_dir.join("pkg/feedtrack_web_bg.wasm").exists(),
         "the viewer is not built: run `cargo xtask dist` (or `cargo xtask test`)"
     );
-    let cfg = config::load(None, Some("127.0.0.1:0".parse().unwrap()), Some(static_dir)).unwrap();
+    let cfg = config::load(
+        None,
+        Some("127.0.0.1:0".parse().unwrap()),
+        Some(static_dir),
+        Some(":memory:".into()),
+    )
+    .unwrap();
     let server = serve::start(cfg).await.unwrap();
     let base = format!("http://{}", server.addr);
     let driver = chromedriver();

@@ -13,6 +13,7 @@ fn app() -> Router {
         None,
         None,
         Some(std::env::temp_dir().join("feedtrack-no-static")),
+        Some(":memory:".into()),
     )
     .unwrap();
     router(AppState::new(cfg).unwrap())

@@ -43,6 +43,7 @@ pub mod paper;
 pub mod plan;
 pub mod presets;
 pub mod rotation;
+pub mod schedule;
 pub mod sky;
 pub mod solution;
 pub mod stiffness;

@@ -121,6 +121,11 @@ impl Utc {
         }
     }
 
+    /// Milliseconds since the Unix epoch (a UTC day counted as 86 400 s, as Unix time does).
+    pub fn unix_ms(&self) -> f64 {
+        self.seconds_since(&Utc::from_unix_ms(0.0)) * 1e3
+    }
+
     /// This instant plus `seconds` (a UTC day is taken as 86 400 s: off by at most the one
     /// second of a leap second inserted in between).
     pub fn plus_seconds(&self, seconds: f64) -> Self {

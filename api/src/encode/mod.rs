@@ -4,6 +4,7 @@
 //! crate: names are free text and get RFC 4180 quoting).
 
 pub mod plan;
+pub mod telemetry;
 
 use crate::ops::TrajectoryStream;
 use crate::wire::{SampleBody, SampleJson, TrajectorySummary};

@@ -10,7 +10,8 @@ use crate::error::ApiError;
 use crate::wire::sky::sky_json;
 use crate::wire::vec::a3;
 use crate::wire::{
-    FrameCableJson, FrameJson, ScenarioJson, SourceJson, Status, SystemJson, TrajectoryJson,
+    FrameCableJson, FrameJson, LiveModeJson, ScenarioJson, SourceJson, Status, SystemJson,
+    TrajectoryJson,
 };
 
 /// Builds the scenario description for a preset and trajectory (default: the preset's own).
@@ -33,6 +34,8 @@ pub fn scenario(
             trajectory: TrajectoryJson::from_trajectory(&traj),
             duration_s: duration,
             assumptions: p.system.assumptions.clone(),
+            mode: LiveModeJson::Replay,
+            schedule: None,
         },
         p.system,
         traj,
@@ -104,6 +107,9 @@ impl LiveRun {
         let (pose, _) = self.run.trajectory().at(t);
         let q = pose.orientation;
         FrameJson {
+            mode: LiveModeJson::Replay,
+            schedule: None,
+            measured: None,
             seq: self.seq,
             scenario_id: self.scenario.scenario_id,
             t_s: t,
@@ -125,7 +131,7 @@ impl LiveRun {
     }
 }
 
-fn frame_json(
+pub(crate) fn frame_json(
     f: &LiveFrame,
     seq: u64,
     scenario_id: u64,
@@ -154,6 +160,9 @@ fn frame_json(
         Err(_) => vec![],
     };
     FrameJson {
+        mode: LiveModeJson::Replay,
+        schedule: None,
+        measured: None,
         seq,
         scenario_id,
         t_s: f.t_s,

@@ -3,10 +3,15 @@
 
 mod live;
 mod plan;
+mod schedule;
 mod trajectory;
 
 pub use live::{LiveRun, best_track, scenario};
 pub use plan::{MAX_KEPT_SAMPLES, plan, plan_sample_count, plan_until};
+pub use schedule::{
+    CheckedSchedule, MAX_NAME_CHARS, Measurement, ScheduleLive, Telemetry, check_schedule,
+    frame_pose,
+};
 
 /// The budgets of one request that a front end may set (the defaults are the constants).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

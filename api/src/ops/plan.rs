@@ -17,7 +17,7 @@ fn name_of(o: &ObservationJson) -> String {
         .unwrap_or_else(|| format!("RA {} Dec {}", o.source.ra_deg, o.source.dec_deg))
 }
 
-fn options(req: &PlanRequest) -> PlanOptions {
+pub(crate) fn options(req: &PlanRequest) -> PlanOptions {
     PlanOptions {
         step_s: req.step_s,
         slew: SlewLimits {
@@ -30,7 +30,7 @@ fn options(req: &PlanRequest) -> PlanOptions {
 }
 
 /// The plan's tracks, validated (errors name `observations[k].…`).
-fn observations(req: &PlanRequest, sys: &System) -> Result<Vec<Observation>, ApiError> {
+pub(crate) fn observations(req: &PlanRequest, sys: &System) -> Result<Vec<Observation>, ApiError> {
     plan::check_options(&options(req))?;
     if req.observations.is_empty() {
         return Err(SolverError::invalid("observations", "give at least one observation").into());

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::schedule::{FrameScheduleJson, LiveModeJson, MeasuredJson, TimelineJson};
 use super::sky::SkyJson;
 use super::solution::Status;
 use super::system::SystemJson;
@@ -39,6 +40,9 @@ pub struct FrameCableJson {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct FrameJson {
+    /// `now` (wall-clock UTC, the active schedule) or `replay` (a scenario on its own clock).
+    #[serde(default)]
+    pub mode: LiveModeJson,
     /// Frame counter of the run (increases by one per computed frame; a client that skips
     /// frames sees gaps).
     pub seq: u64,
@@ -63,12 +67,19 @@ pub struct FrameJson {
     pub quaternion_wxyz: [f64; 4],
     /// Every cable (empty when there is no solution).
     pub cables: Vec<FrameCableJson>,
-    /// For a track: the scenario time as UTC.
+    /// The instant the frame shows (RFC 3339 UTC): the wall clock in `now` mode, a track's
+    /// scenario time in `replay` (absent for trajectories without a date).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub utc: Option<String>,
     /// For a track: where the source is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sky: Option<SkyJson>,
+    /// In `now` mode: where the instant falls in the active schedule.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schedule: Option<Box<FrameScheduleJson>>,
+    /// The latest measurement (telemetry), with its age at this frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measured: Option<Box<MeasuredJson>>,
 }
 
 /// What a live client is told when it connects and whenever the scenario changes.
@@ -87,6 +98,12 @@ pub struct ScenarioJson {
     pub duration_s: f64,
     /// Assumed numbers of the system.
     pub assumptions: Vec<String>,
+    /// `now` or `replay` (as in frames).
+    #[serde(default)]
+    pub mode: LiveModeJson,
+    /// In `now` mode: the active schedule's items, for a timeline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schedule: Option<TimelineJson>,
 }
 
 /// A control message from a live client, by `op`.
@@ -127,6 +144,31 @@ pub enum ControlJson {
         /// Frames per second.
         rate_hz: f64,
     },
+    /// Follow the active schedule at the wall clock (`now` mode; needs an active schedule).
+    Now {
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+    /// Leave `now` mode: replay the last scenario on its own clock.
+    Replay {
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
+    /// A measurement (as `POST /api/v1/telemetry` takes it); answered with `measured`.
+    Telemetry {
+        /// Instant of the measurement (RFC 3339 UTC).
+        utc: String,
+        /// Every cable's unstretched length from its encoder, m.
+        unstretched_lengths_m: Vec<f64>,
+        /// Measured anchor tension per cable, N.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        tensions_n: Option<Vec<f64>>,
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
     /// Run another preset and trajectory (all clients see it).
     Scenario {
         /// Preset name.
@@ -150,6 +192,9 @@ impl ControlJson {
             ControlJson::Seek { .. } => "seek",
             ControlJson::Subscribe { .. } => "subscribe",
             ControlJson::Scenario { .. } => "scenario",
+            ControlJson::Now { .. } => "now",
+            ControlJson::Replay { .. } => "replay",
+            ControlJson::Telemetry { .. } => "telemetry",
         }
     }
     /// The token sent with the message, if any.
@@ -159,7 +204,10 @@ impl ControlJson {
             | ControlJson::Resume { token }
             | ControlJson::Speed { token, .. }
             | ControlJson::Seek { token, .. }
-            | ControlJson::Scenario { token, .. } => token.as_deref(),
+            | ControlJson::Scenario { token, .. }
+            | ControlJson::Now { token }
+            | ControlJson::Replay { token }
+            | ControlJson::Telemetry { token, .. } => token.as_deref(),
             ControlJson::Subscribe { .. } => None,
         }
     }
@@ -179,6 +227,9 @@ pub struct ClockJson {
     pub scenario_id: u64,
     /// This client's frame rate, Hz.
     pub rate_hz: f64,
+    /// `now` or `replay`.
+    #[serde(default)]
+    pub mode: LiveModeJson,
 }
 
 /// A message from the server on the live stream, by `type`.
@@ -196,6 +247,11 @@ pub enum ServerMessage {
         op: String,
         /// The clock after it.
         clock: ClockJson,
+    },
+    /// A measurement sent on the socket, solved.
+    Measured {
+        /// The measured pose and its deviation.
+        measured: MeasuredJson,
     },
     /// A control message was refused.
     Error {

@@ -8,6 +8,7 @@ pub mod plan;
 pub mod pose;
 pub mod preset;
 pub mod sample;
+pub mod schedule;
 pub mod sky;
 pub mod solution;
 pub mod system;
@@ -24,6 +25,11 @@ pub use plan::{
 pub use pose::{MotionJson, OrientationJson, PoseJson};
 pub use preset::PresetJson;
 pub use sample::{CompactSolutionJson, SampleBody, SampleCableJson, SampleJson, TrajectorySummary};
+pub use schedule::{
+    FrameScheduleJson, ItemActivityJson, LiveModeJson, MeasuredJson, ScheduleJson,
+    ScheduleListJson, ScheduleRequest, ScheduleSummaryJson, TelemetryRecordJson, TelemetryRequest,
+    TimelineItemJson, TimelineJson,
+};
 pub use sky::{CatalogueEntry, SkyJson, WorkspaceJson, WorkspacePoint};
 pub use solution::{
     CableJson, Equilibria, ForwardRequest, InverseRequest, Limit, SolutionJson, SolveAnswer,

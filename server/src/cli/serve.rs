@@ -17,10 +17,14 @@ pub struct Args {
     /// Directory of the viewer's static files [default: static].
     #[arg(long)]
     static_dir: Option<PathBuf>,
+    /// Directory of the database of schedules and telemetry (SQLite, created if missing)
+    /// [default: ./feedtrack-data]. `:memory:` keeps nothing (tests only).
+    #[arg(long)]
+    data_dir: Option<PathBuf>,
     /// TOML config file; flags override it. Keys: bind, static_dir, token, cors_origins,
     /// body_limit_bytes, max_connections, header_read_timeout_s, idle_timeout_s,
     /// shutdown_deadline_s, max_streams, max_solves, control_messages_per_s, max_samples,
-    /// max_kept_samples, max_solve_s, and a [live] table
+    /// max_kept_samples, max_solve_s, data_dir, telemetry_retention_days, and a [live] table
     /// with preset, trajectory, speed (README: "Security and limits").
     #[arg(long)]
     config: Option<PathBuf>,
@@ -36,7 +40,12 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
-    let config = match serve::config::load(args.config.as_deref(), args.bind, args.static_dir) {
+    let config = match serve::config::load(
+        args.config.as_deref(),
+        args.bind,
+        args.static_dir,
+        args.data_dir,
+    ) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("feedtrack: {e}");

@@ -27,6 +27,8 @@ use super::transport::Limits;
 /// max_samples = 1000000            # samples one request may solve
 /// max_kept_samples = 10000         # samples a plan may keep in its answer
 /// max_solve_s = 30                 # time one plan may take
+/// data_dir = "./feedtrack-data"    # schedules and telemetry (SQLite); ":memory:" keeps nothing
+/// telemetry_retention_days = 7     # measurements older than this are deleted
 ///
 /// [live]
 /// preset = "fast-like"
@@ -67,6 +69,10 @@ pub struct FileConfig {
     pub max_kept_samples: Option<usize>,
     /// Time one plan may take, s.
     pub max_solve_s: Option<f64>,
+    /// Directory of the database.
+    pub data_dir: Option<PathBuf>,
+    /// Telemetry is kept this many days.
+    pub telemetry_retention_days: Option<f64>,
     /// The live run.
     #[serde(default)]
     pub live: LiveConfig,
@@ -115,6 +121,10 @@ pub struct Config {
     pub budget: feedtrack_api::ops::Budget,
     /// Time one plan may take.
     pub max_solve: Duration,
+    /// Directory of the database (schedules, telemetry); `:memory:` keeps nothing.
+    pub data_dir: PathBuf,
+    /// How long telemetry is kept.
+    pub telemetry_retention: Duration,
 }
 
 impl Config {
@@ -146,6 +156,7 @@ pub fn load(
     path: Option<&Path>,
     bind: Option<SocketAddr>,
     static_dir: Option<PathBuf>,
+    data_dir: Option<PathBuf>,
 ) -> Result<Config, String> {
     let file: FileConfig = match path {
         Some(p) => {
@@ -234,5 +245,14 @@ pub fn load(
             )?,
         },
         max_solve: seconds("max_solve_s", file.max_solve_s, 30.0, 86_400.0)?,
+        data_dir: data_dir
+            .or(file.data_dir)
+            .unwrap_or_else(|| PathBuf::from("feedtrack-data")),
+        telemetry_retention: seconds(
+            "telemetry_retention_days",
+            file.telemetry_retention_days.map(|d| d * 86_400.0),
+            7.0 * 86_400.0,
+            3650.0 * 86_400.0,
+        )?,
     })
 }

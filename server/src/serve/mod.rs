@@ -15,7 +15,9 @@ pub mod handlers;
 pub mod live;
 pub mod metrics;
 pub mod openapi;
+pub mod schedules;
 pub mod statics;
+pub mod store;
 pub mod transport;
 
 use std::sync::Arc;
@@ -312,6 +314,8 @@ impl AppState {
                 }
             }
         }
+        let store = store::Store::open(&config.data_dir, config.telemetry_retention)
+            .map_err(|e| format!("database: {e}"))?;
         let live = Engine::new(
             &config.live_preset,
             config.live_trajectory.as_ref(),
@@ -319,6 +323,7 @@ impl AppState {
             metrics.clone(),
             config.token.clone(),
             config.token_required(),
+            store,
         )
         .map_err(|e| format!("live scenario: {}", e.body().error.message))?;
         let (config_streams, config_solves) = (config.max_streams, config.max_solves);
@@ -354,6 +359,7 @@ pub async fn start(config: Config) -> Result<Running, String> {
     let mut config = config;
     config.bind = addr;
     let app = AppState::new(config)?;
+    schedules::restore_active(&app).await?;
     let (shutdown, tracker) = (app.shutdown.clone(), app.tracker.clone());
     let (limits, app_metrics) = (app.config.transport, app.metrics.clone());
     let engine_task = tokio::spawn(app.live.clone().run(shutdown.clone()));

@@ -9,7 +9,7 @@ use utoipa::OpenApi;
 use utoipa_axum::router::OpenApiRouter;
 use utoipa_axum::routes;
 
-use super::{AppState, handlers, live};
+use super::{AppState, handlers, live, schedules};
 
 #[derive(OpenApi)]
 #[openapi(
@@ -28,6 +28,7 @@ use super::{AppState, handlers, live};
         (name = "solve", description = "Cables, poses, trajectories and plans"),
         (name = "presets", description = "Built-in systems, the catalogue, the workspace map"),
         (name = "live", description = "The live stream"),
+        (name = "schedules", description = "Stored schedules the live run follows, and telemetry"),
         (name = "meta", description = "Liveness")
     )
 )]
@@ -47,6 +48,10 @@ pub fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::modes))
         .routes(routes!(handlers::trajectory))
         .routes(routes!(handlers::plan))
+        .routes(routes!(schedules::create, schedules::list))
+        .routes(routes!(schedules::get_one, schedules::delete))
+        .routes(routes!(schedules::activate))
+        .routes(routes!(schedules::telemetry, schedules::telemetry_export))
         .route("/live", axum::routing::get(live::socket))
         .route("/openapi.json", axum::routing::get(handlers::openapi));
     OpenApiRouter::with_openapi(ApiDoc::openapi()).nest("/api/v1", v1)

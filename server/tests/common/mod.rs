@@ -23,6 +23,9 @@ impl Server {
         if !args.contains(&"--bind") {
             cmd.args(["--bind", "127.0.0.1:0"]);
         }
+        if !args.contains(&"--data-dir") {
+            cmd.args(["--data-dir", ":memory:"]);
+        }
         for (k, v) in env {
             cmd.env(k, v);
         }

@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket};
-use feedtrack_api::wire::{ControlJson, ServerMessage};
+use feedtrack_api::wire::{ControlJson, ServerMessage, TelemetryRequest};
 use futures_util::stream::{SplitSink, SplitStream};
 use futures_util::{SinkExt, StreamExt};
 use tokio::sync::mpsc;
@@ -149,6 +149,36 @@ async fn read(
         }
         let reply = match msg {
             Message::Text(t) => Some(match feedtrack_api::parse::<ControlJson>(t.as_bytes()) {
+                Ok(ControlJson::Telemetry {
+                    utc,
+                    unstretched_lengths_m,
+                    tensions_n,
+                    token,
+                }) => {
+                    let req = TelemetryRequest {
+                        utc,
+                        unstretched_lengths_m,
+                        tensions_n,
+                    };
+                    if !authorized && !engine.token_ok(token.as_deref()) {
+                        ServerMessage::Error {
+                            op: Some("telemetry".into()),
+                            error: feedtrack_api::ErrorDetail::new(
+                                feedtrack_api::ErrorCode::Unauthorized,
+                                "telemetry needs the server's token",
+                                Some("token"),
+                            ),
+                        }
+                    } else {
+                        match engine.ingest(&req).await {
+                            Ok(measured) => ServerMessage::Measured { measured },
+                            Err(e) => ServerMessage::Error {
+                                op: Some("telemetry".into()),
+                                error: e.body().error,
+                            },
+                        }
+                    }
+                }
                 Ok(c) => match engine.apply(&c, authorized, &rate) {
                     Ok(clock) => ServerMessage::Ack {
                         op: c.op().into(),

@@ -6,14 +6,20 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use axum::extract::ws::Utf8Bytes;
-use feedtrack_api::ops::LiveRun;
-use feedtrack_api::wire::{ClockJson, ControlJson, ServerMessage, TrajectoryJson};
+use feedtrack_api::ops::{LiveRun, ScheduleLive, Telemetry, frame_pose};
+use feedtrack_api::wire::{
+    ClockJson, ControlJson, FrameJson, LiveModeJson, MeasuredJson, PlanRequest, ServerMessage,
+    TelemetryRequest, TrajectoryJson,
+};
 use feedtrack_api::{ApiError, ErrorCode, ErrorDetail};
+use feedtrack_solver::Pose;
 use feedtrack_solver::live::{LiveClock, wrap};
+use feedtrack_solver::sky::Utc;
 use tokio::sync::watch;
 use tokio_util::sync::CancellationToken;
 
 use crate::serve::metrics::Metrics;
+use crate::serve::store::Store;
 
 /// Rate at which the engine computes frames (the most a client may ask for).
 pub const ENGINE_HZ: f64 = 60.0;
@@ -49,11 +55,39 @@ pub struct Published {
     pub text: Utf8Bytes,
 }
 
+/// The active schedule, as the engine follows it in `now` mode.
+pub struct NowRun {
+    /// The stored schedule's id.
+    pub schedule_id: i64,
+    name: String,
+    plan: PlanRequest,
+    /// Its scenario (the `now` scenario message, with the timeline).
+    scenario: Arc<ScenarioRun>,
+    /// For the commanded pose at a measurement's instant (not solved).
+    commander: ScheduleLive,
+}
+
 struct State {
     scenario: Arc<ScenarioRun>,
     clock: LiveClock,
     next_id: u64,
     last_change: Option<Instant>,
+    /// The active schedule, if any.
+    now: Option<Arc<NowRun>>,
+    /// Following it (`now` mode); false: replaying `scenario`.
+    follow_now: bool,
+}
+
+impl State {
+    fn in_now(&self) -> Option<&Arc<NowRun>> {
+        self.now.as_ref().filter(|_| self.follow_now)
+    }
+}
+
+/// The latest measurement.
+struct Latest {
+    measured: MeasuredJson,
+    utc: Utc,
 }
 
 /// Least time between two scenario changes (each one sends the scenario to every watcher).
@@ -62,6 +96,13 @@ pub const SCENARIO_EVERY: Duration = Duration::from_millis(500);
 /// The live run.
 pub struct Engine {
     state: Mutex<State>,
+    /// Telemetry's forward problem, warm from the previous measurement.
+    telemetry: Mutex<Telemetry>,
+    latest: Mutex<Option<Latest>>,
+    /// The pose of the latest replay frame (the command a measurement is compared with).
+    last_pose: Mutex<Option<Pose>>,
+    /// The database (schedules, telemetry).
+    pub store: Store,
     frames: watch::Sender<Arc<Published>>,
     /// Metrics of the server.
     pub metrics: Arc<Metrics>,
@@ -101,7 +142,7 @@ fn scenario_run(
     })
 }
 
-fn lock(m: &Mutex<State>) -> std::sync::MutexGuard<'_, State> {
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     // A panic while holding this lock cannot leave the state inconsistent (plain fields).
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
@@ -126,6 +167,7 @@ impl Engine {
         metrics: Arc<Metrics>,
         token: Option<String>,
         token_required: bool,
+        store: Store,
     ) -> Result<Arc<Self>, ApiError> {
         let run = Arc::new(scenario_run(1, preset, trajectory)?);
         let clock = LiveClock::new(run.start_s, 0.0, speed);
@@ -135,11 +177,17 @@ impl Engine {
         });
         let (frames, _) = watch::channel(first);
         Ok(Arc::new(Self {
+            telemetry: Mutex::new(Telemetry::new(&run.preset)?),
+            latest: Mutex::new(None),
+            last_pose: Mutex::new(None),
+            store,
             state: Mutex::new(State {
                 scenario: run,
                 clock,
                 next_id: 2,
                 last_change: None,
+                now: None,
+                follow_now: false,
             }),
             frames,
             metrics,
@@ -159,68 +207,46 @@ impl Engine {
         let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / ENGINE_HZ));
         tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
         let mut run: Option<LiveRun> = None;
+        let mut now_live: Option<ScheduleLive> = None;
         loop {
             tokio::select! {
                 _ = shutdown.cancelled() => return,
                 _ = tick.tick() => {}
             }
-            let (scenario, t, speed, paused) = {
+            let (scenario, t, speed, paused, now) = {
                 let st = lock(&self.state);
-                let t = st.scenario.fold(st.clock.now(self.wall_s()));
-                (st.scenario.clone(), t, st.clock.speed, st.clock.paused)
-            };
-            if run.as_ref().map(|r| r.scenario.scenario_id) != Some(scenario.id) {
-                match LiveRun::new(scenario.id, &scenario.preset, Some(&scenario.trajectory)) {
-                    Ok(r) => run = Some(r),
-                    Err(_) => continue,
+                match st.in_now() {
+                    Some(n) => (n.scenario.clone(), 0.0, 1.0, false, Some(n.clone())),
+                    None => {
+                        let t = st.scenario.fold(st.clock.now(self.wall_s()));
+                        (
+                            st.scenario.clone(),
+                            t,
+                            st.clock.speed,
+                            st.clock.paused,
+                            None,
+                        )
+                    }
                 }
-            }
-            let Some(r) = run.as_mut() else {
-                continue;
             };
             let started = Instant::now();
             let wall = wall_ms();
-            // Nothing a client sent may stop the engine: a panic in a dependency becomes an
-            // error frame, the run is rebuilt, and the next frame is solved anyway.
-            let frame = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                r.frame(t, wall, speed, paused)
-            }));
-            let frame = match frame {
-                Ok(f) if feedtrack_api::finite::first_non_finite(&f).is_some() => {
-                    self.metrics.live_frame_errors.inc();
-                    r.error_frame(
-                        t,
-                        wall,
-                        speed,
-                        paused,
-                        "this instant's pose or forces are not finite numbers".into(),
-                    )
-                }
-                Ok(f) => {
-                    if f.error.is_some() {
-                        self.metrics.live_frame_errors.inc();
-                    }
-                    f
-                }
-                Err(_) => {
-                    self.metrics.live_frame_errors.inc();
-                    tracing::warn!(t_s = t, "live frame panicked; the run is rebuilt");
-                    let f = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        r.error_frame(
-                            t,
-                            wall,
-                            speed,
-                            paused,
-                            "the solve failed at this instant".into(),
-                        )
-                    }));
-                    run = None;
-                    match f {
-                        Ok(f) => f,
-                        Err(_) => continue,
-                    }
+            let utc = Utc::from_unix_ms(wall);
+            let frame = match now {
+                Some(n) => self.now_frame(&n, &mut now_live, utc, wall),
+                None => {
+                    now_live = None;
+                    self.replay_frame(&scenario, &mut run, t, wall, speed, paused)
                 }
             };
+            let Some(mut frame) = frame else {
+                continue;
+            };
+            if let Some(l) = lock(&self.latest).as_ref() {
+                let mut m = l.measured.clone();
+                m.age_s = utc.seconds_since(&l.utc);
+                frame.measured = Some(Box::new(m));
+            }
             self.metrics
                 .observe_solve("live", started.elapsed().as_secs_f64());
             let Ok(text) = serde_json::to_string(&ServerMessage::Frame(frame)) else {
@@ -233,13 +259,108 @@ impl Engine {
         }
     }
 
+    /// A `now` frame of the active schedule at `utc` (the run rebuilt when the schedule changes).
+    fn now_frame(
+        &self,
+        n: &NowRun,
+        live: &mut Option<ScheduleLive>,
+        utc: Utc,
+        wall: f64,
+    ) -> Option<FrameJson> {
+        if live.as_ref().map(|l| l.scenario.scenario_id) != Some(n.scenario.id) {
+            *live = ScheduleLive::new(n.schedule_id, &n.name, &n.plan, n.scenario.id).ok();
+        }
+        let l = live.as_mut()?;
+        match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| l.frame(utc, wall))) {
+            Ok(f) if feedtrack_api::finite::first_non_finite(&f).is_none() => {
+                if f.error.is_some() {
+                    self.metrics.live_frame_errors.inc();
+                }
+                Some(f)
+            }
+            _ => {
+                self.metrics.live_frame_errors.inc();
+                tracing::warn!("live (now) frame failed; the run is rebuilt");
+                *live = None;
+                None
+            }
+        }
+    }
+
+    /// A replay frame of `scenario` at scenario time `t`.
+    fn replay_frame(
+        &self,
+        scenario: &ScenarioRun,
+        run: &mut Option<LiveRun>,
+        t: f64,
+        wall: f64,
+        speed: f64,
+        paused: bool,
+    ) -> Option<FrameJson> {
+        if run.as_ref().map(|r| r.scenario.scenario_id) != Some(scenario.id) {
+            *run = LiveRun::new(scenario.id, &scenario.preset, Some(&scenario.trajectory)).ok();
+        }
+        let r = run.as_mut()?;
+        // Nothing a client sent may stop the engine: a panic in a dependency becomes an
+        // error frame, the run is rebuilt, and the next frame is solved anyway.
+        let frame = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            r.frame(t, wall, speed, paused)
+        }));
+        let frame = match frame {
+            Ok(f) if feedtrack_api::finite::first_non_finite(&f).is_some() => {
+                self.metrics.live_frame_errors.inc();
+                r.error_frame(
+                    t,
+                    wall,
+                    speed,
+                    paused,
+                    "this instant's pose or forces are not finite numbers".into(),
+                )
+            }
+            Ok(f) => {
+                if f.error.is_some() {
+                    self.metrics.live_frame_errors.inc();
+                }
+                f
+            }
+            Err(_) => {
+                self.metrics.live_frame_errors.inc();
+                tracing::warn!(t_s = t, "live frame panicked; the run is rebuilt");
+                let f = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    r.error_frame(
+                        t,
+                        wall,
+                        speed,
+                        paused,
+                        "the solve failed at this instant".into(),
+                    )
+                }));
+                *run = None;
+                f.ok()?
+            }
+        };
+        *lock(&self.last_pose) = Some(frame_pose(&frame));
+        Some(frame)
+    }
+
     fn clock_json(&self, st: &State, rate_hz: f64) -> ClockJson {
-        ClockJson {
-            t_s: st.scenario.fold(st.clock.now(self.wall_s())),
-            speed: st.clock.speed,
-            paused: st.clock.paused,
-            scenario_id: st.scenario.id,
-            rate_hz,
+        match st.in_now() {
+            Some(n) => ClockJson {
+                t_s: 0.0,
+                speed: 1.0,
+                paused: false,
+                scenario_id: n.scenario.id,
+                rate_hz,
+                mode: LiveModeJson::Now,
+            },
+            None => ClockJson {
+                t_s: st.scenario.fold(st.clock.now(self.wall_s())),
+                speed: st.clock.speed,
+                paused: st.clock.paused,
+                scenario_id: st.scenario.id,
+                rate_hz,
+                mode: LiveModeJson::Replay,
+            },
         }
     }
 
@@ -281,7 +402,50 @@ impl Engine {
         let wall = self.wall_s();
         let mut st = lock(&self.state);
         let run = st.scenario.clone();
+        if st.in_now().is_some()
+            && matches!(
+                msg,
+                ControlJson::Pause { .. }
+                    | ControlJson::Resume { .. }
+                    | ControlJson::Speed { .. }
+                    | ControlJson::Seek { .. }
+            )
+        {
+            return Err(ErrorDetail::new(
+                ErrorCode::InvalidInput,
+                format!(
+                    "the live run follows the active schedule at the wall clock (now mode): {} \
+                     does not apply; send {{\"op\":\"replay\"}} to replay a scenario instead",
+                    msg.op()
+                ),
+                Some("op"),
+            ));
+        }
         match msg {
+            ControlJson::Now { .. } => {
+                if st.now.is_none() {
+                    return Err(ErrorDetail::new(
+                        ErrorCode::InvalidInput,
+                        "no schedule is active: activate one (POST /api/v1/schedules/{id}/activate)",
+                        Some("op"),
+                    ));
+                }
+                st.follow_now = true;
+            }
+            ControlJson::Replay { .. } => {
+                if st.follow_now {
+                    st.follow_now = false;
+                    let start = run.start_s;
+                    st.clock.seek(start, wall);
+                }
+            }
+            ControlJson::Telemetry { .. } => {
+                return Err(ErrorDetail::new(
+                    ErrorCode::Internal,
+                    "telemetry is taken by the socket's reader",
+                    Some("op"),
+                ));
+            }
             ControlJson::Pause { .. } => st.clock.set_paused(true, wall, |t| run.fold(t)),
             ControlJson::Resume { .. } => st.clock.set_paused(false, wall, |t| run.fold(t)),
             ControlJson::Speed { factor, .. } => {
@@ -341,6 +505,7 @@ impl Engine {
                 st.last_change = Some(Instant::now());
                 st.clock.seek(new.start_s, wall);
                 st.scenario = Arc::new(new);
+                st.follow_now = false;
             }
         }
         Ok(self.clock_json(&st, f64::from_bits(rate_hz.load(Ordering::Relaxed))))
@@ -354,6 +519,102 @@ impl Engine {
     /// The current scenario's preset and id.
     pub fn scenario_info(&self) -> (String, u64) {
         let st = lock(&self.state);
-        (st.scenario.preset.clone(), st.scenario.id)
+        match st.in_now() {
+            Some(n) => (n.scenario.preset.clone(), n.scenario.id),
+            None => (st.scenario.preset.clone(), st.scenario.id),
+        }
+    }
+
+    /// Follows stored schedule `id` (its `plan`) at the wall clock from now on (`now` mode).
+    pub fn activate(&self, id: i64, name: &str, plan: &PlanRequest) -> Result<(), ApiError> {
+        let mut st = lock(&self.state);
+        let scenario_id = st.next_id;
+        let commander = ScheduleLive::new(id, name, plan, scenario_id)?;
+        if commander.scenario.preset != st.scenario.preset {
+            return Err(ApiError::Other {
+                code: ErrorCode::InvalidInput,
+                message: format!(
+                    "the live run (and its telemetry) is of preset {}; this schedule is for {}",
+                    st.scenario.preset, commander.scenario.preset
+                ),
+                field: Some("plan.preset".into()),
+            });
+        }
+        let message = serde_json::to_string(&ServerMessage::Scenario(Box::new(
+            commander.scenario.clone(),
+        )))
+        .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
+        let scenario = Arc::new(ScenarioRun {
+            id: scenario_id,
+            preset: commander.scenario.preset.clone(),
+            message: message.into(),
+            trajectory: commander.scenario.trajectory.clone(),
+            start_s: 0.0,
+            duration_s: commander.scenario.duration_s,
+        });
+        st.next_id += 1;
+        st.now = Some(Arc::new(NowRun {
+            schedule_id: id,
+            name: name.to_string(),
+            plan: plan.clone(),
+            scenario,
+            commander,
+        }));
+        st.follow_now = true;
+        Ok(())
+    }
+
+    /// Stops following schedule `id` if it is the active one (the replay resumes).
+    pub fn deactivate(&self, id: i64) {
+        let mut st = lock(&self.state);
+        if st.now.as_ref().is_some_and(|n| n.schedule_id == id) {
+            st.now = None;
+            if st.follow_now {
+                st.follow_now = false;
+                let (start, wall) = (st.scenario.start_s, self.wall_s());
+                st.clock.seek(start, wall);
+            }
+        }
+    }
+
+    /// The pose commanded at `utc`: the active schedule's in `now` mode, else the latest
+    /// replay frame's.
+    pub fn commanded(&self, utc: &Utc) -> Option<Pose> {
+        let now = lock(&self.state).in_now().cloned();
+        match now {
+            Some(n) => n.commander.commanded(utc),
+            None => lock(&self.last_pose).clone(),
+        }
+    }
+
+    /// Takes a measurement: checks it, solves its pose (warm), compares it with the command at
+    /// its instant, stores it (answering only once it is committed) and shows it in the next
+    /// frames.
+    pub async fn ingest(&self, req: &TelemetryRequest) -> Result<MeasuredJson, ApiError> {
+        let m = lock(&self.telemetry).check(req)?;
+        let commanded = self.commanded(&m.utc);
+        let now = Utc::from_unix_ms(wall_ms());
+        let measured = lock(&self.telemetry).measure(&m, commanded.as_ref(), now)?;
+        let (a, b) = (
+            serde_json::to_string(req)
+                .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?,
+            serde_json::to_string(&measured)
+                .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?,
+        );
+        self.store
+            .insert_telemetry(m.utc.unix_ms(), a, b)
+            .await
+            .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
+        let mut latest = lock(&self.latest);
+        if latest
+            .as_ref()
+            .is_none_or(|l| m.utc.seconds_since(&l.utc) >= 0.0)
+        {
+            *latest = Some(Latest {
+                measured: measured.clone(),
+                utc: m.utc,
+            });
+        }
+        Ok(measured)
     }
 }

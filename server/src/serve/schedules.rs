@@ -1,0 +1,402 @@
+//! Stored schedules and telemetry: `/api/v1/schedules…` and `/api/v1/telemetry`. Changes need
+//! the token by the live run's rule ([`Authorized`]); every change is committed to the
+//! database before it is answered.
+
+use std::time::Instant;
+
+use axum::Json;
+use axum::body::Body;
+use axum::extract::{FromRequestParts, Path, Query, State};
+use axum::http::request::Parts;
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use feedtrack_api::ops;
+use feedtrack_api::wire::{
+    MeasuredJson, PlanRequest, ScheduleJson, ScheduleListJson, ScheduleRequest,
+    ScheduleSummaryJson, TelemetryRecordJson, TelemetryRequest,
+};
+use feedtrack_api::{ApiError, ErrorBody, ErrorCode};
+use feedtrack_solver::sky::Utc;
+use serde::Deserialize;
+use utoipa::IntoParams;
+
+use super::AppState;
+use super::error::{HttpError, blocking, slot};
+use super::extract::ApiJson;
+use super::store::{ScheduleRow, StoreError};
+
+/// The request may change state: it carries the token (`Authorization: Bearer …`) when the
+/// server requires one (always when one is configured; beyond loopback always).
+pub struct Authorized;
+
+impl FromRequestParts<AppState> for Authorized {
+    type Rejection = HttpError;
+
+    async fn from_request_parts(parts: &mut Parts, app: &AppState) -> Result<Self, HttpError> {
+        let token = parts
+            .headers
+            .get(header::AUTHORIZATION)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.strip_prefix("Bearer "))
+            .map(str::trim);
+        if app.live.token_ok(token) {
+            Ok(Authorized)
+        } else {
+            Err(HttpError::new(
+                ErrorCode::Unauthorized,
+                if app.config.token.is_some() {
+                    "this changes the server's state: send the token (Authorization: Bearer …)"
+                } else {
+                    "changes are disabled on this server: it listens beyond loopback and no \
+                     FEEDTRACK_TOKEN is configured"
+                },
+            ))
+        }
+    }
+}
+
+fn db(e: StoreError) -> HttpError {
+    tracing::error!(error = %e, "database");
+    HttpError::new(ErrorCode::Internal, e.to_string())
+}
+
+fn now_utc() -> Utc {
+    Utc::from_unix_ms(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs_f64() * 1e3)
+            .unwrap_or(0.0),
+    )
+}
+
+fn summary(r: &ScheduleRow) -> ScheduleSummaryJson {
+    ScheduleSummaryJson {
+        id: r.id,
+        name: r.name.clone(),
+        created_utc: r.created_utc.clone(),
+        active: r.active,
+        start_utc: r.start_utc.clone(),
+        end_utc: r.end_utc.clone(),
+    }
+}
+
+fn whole(r: &ScheduleRow) -> Result<ScheduleJson, HttpError> {
+    let s = summary(r);
+    Ok(ScheduleJson {
+        id: s.id,
+        name: s.name,
+        created_utc: s.created_utc,
+        active: s.active,
+        start_utc: s.start_utc,
+        end_utc: s.end_utc,
+        report: serde_json::from_str(&r.report_json)
+            .map_err(|e| HttpError::new(ErrorCode::Internal, format!("stored report: {e}")))?,
+    })
+}
+
+fn not_found(id: i64) -> HttpError {
+    HttpError::new(ErrorCode::NotFound, format!("no schedule {id}"))
+}
+
+/// A schedule id from the path (a JSON 404 for anything else).
+fn id_of(
+    p: Result<Path<String>, axum::extract::rejection::PathRejection>,
+) -> Result<i64, HttpError> {
+    let Path(text) = p.map_err(|e| HttpError::new(ErrorCode::NotFound, e.body_text()))?;
+    text.parse::<i64>()
+        .ok()
+        .filter(|id| *id > 0)
+        .ok_or_else(|| HttpError::new(ErrorCode::NotFound, format!("no schedule {text:?}")))
+}
+
+#[utoipa::path(post, path = "/schedules", tag = "schedules", request_body = ScheduleRequest,
+    responses((status = 201, description = "Validated, solved and stored (inactive); a plan with \
+                warnings is stored with them in its report", body = ScheduleJson),
+              (status = 400, description = "Malformed JSON", body = ErrorBody),
+              (status = 401, description = "The token is needed", body = ErrorBody),
+              (status = 404, description = "Unknown preset", body = ErrorBody),
+              (status = 413, description = "Body too large", body = ErrorBody),
+              (status = 422, description = "Invalid name or plan (fields under `plan.`)", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken", body = ErrorBody)))]
+pub async fn create(
+    State(app): State<AppState>,
+    _auth: Authorized,
+    ApiJson(req): ApiJson<ScheduleRequest>,
+) -> Result<Response, HttpError> {
+    let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
+    let t = Instant::now();
+    let deadline = Instant::now() + app.config.max_solve;
+    let budget = app.config.budget;
+    let plan = req.plan.clone();
+    let checked = blocking(move || {
+        let _permit = permit;
+        ops::check_schedule(&req, &budget, &mut || Instant::now() < deadline).map(|c| (req, c))
+    })
+    .await;
+    app.metrics
+        .observe_solve("schedule", t.elapsed().as_secs_f64());
+    let (req, checked) = checked?;
+    let internal = |e: serde_json::Error| HttpError::new(ErrorCode::Internal, e.to_string());
+    let plan_json = serde_json::to_string(&plan).map_err(internal)?;
+    let report_json = serde_json::to_string(&checked.report).map_err(internal)?;
+    let created = now_utc().to_iso();
+    let id = app
+        .live
+        .store
+        .insert_schedule(
+            req.name.trim().to_string(),
+            created.clone(),
+            checked.start_utc.clone(),
+            checked.end_utc.clone(),
+            plan_json,
+            report_json.clone(),
+        )
+        .await
+        .map_err(db)?;
+    let body = whole(&ScheduleRow {
+        id,
+        name: req.name.trim().to_string(),
+        created_utc: created,
+        active: false,
+        start_utc: checked.start_utc,
+        end_utc: checked.end_utc,
+        plan_json: String::new(),
+        report_json,
+    })?;
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, format!("/api/v1/schedules/{id}"))],
+        Json(body),
+    )
+        .into_response())
+}
+
+#[utoipa::path(get, path = "/schedules", tag = "schedules",
+    responses((status = 200, description = "Every stored schedule, newest first", body = ScheduleListJson)))]
+pub async fn list(State(app): State<AppState>) -> Result<Json<ScheduleListJson>, HttpError> {
+    let rows = app.live.store.list_schedules().await.map_err(db)?;
+    Ok(Json(ScheduleListJson {
+        schedules: rows.iter().map(summary).collect(),
+    }))
+}
+
+#[utoipa::path(get, path = "/schedules/{id}", tag = "schedules",
+    params(("id" = i64, Path, description = "The schedule's id", minimum = 1)),
+    responses((status = 200, description = "The schedule with its report", body = ScheduleJson),
+              (status = 404, description = "No such schedule", body = ErrorBody)))]
+pub async fn get_one(
+    State(app): State<AppState>,
+    id: Result<Path<String>, axum::extract::rejection::PathRejection>,
+) -> Result<Json<ScheduleJson>, HttpError> {
+    let id = id_of(id)?;
+    let row = app.live.store.schedule(id).await.map_err(db)?;
+    Ok(Json(whole(&row.ok_or_else(|| not_found(id))?)?))
+}
+
+#[utoipa::path(post, path = "/schedules/{id}/activate", tag = "schedules",
+    params(("id" = i64, Path, description = "The schedule's id", minimum = 1)),
+    responses((status = 200, description = "Active: the live run follows it at the wall clock \
+                (`now` mode); any other schedule is deactivated", body = ScheduleSummaryJson),
+              (status = 401, description = "The token is needed", body = ErrorBody),
+              (status = 404, description = "No such schedule", body = ErrorBody),
+              (status = 422, description = "Its preset is not the live run's", body = ErrorBody)))]
+pub async fn activate(
+    State(app): State<AppState>,
+    _auth: Authorized,
+    id: Result<Path<String>, axum::extract::rejection::PathRejection>,
+) -> Result<Json<ScheduleSummaryJson>, HttpError> {
+    let id = id_of(id)?;
+    let row = app
+        .live
+        .store
+        .schedule(id)
+        .await
+        .map_err(db)?
+        .ok_or_else(|| not_found(id))?;
+    let plan = plan_of(&row)?;
+    // The engine takes it first (a schedule it cannot run is refused before it is marked).
+    start_following(&app, &row, &plan)?;
+    if !app.live.store.activate(id).await.map_err(db)? {
+        app.live.deactivate(id);
+        return Err(not_found(id));
+    }
+    let mut s = summary(&row);
+    s.active = true;
+    Ok(Json(s))
+}
+
+fn plan_of(row: &ScheduleRow) -> Result<PlanRequest, HttpError> {
+    serde_json::from_str(&row.plan_json)
+        .map_err(|e| HttpError::new(ErrorCode::Internal, format!("stored plan: {e}")))
+}
+
+fn start_following(app: &AppState, row: &ScheduleRow, plan: &PlanRequest) -> Result<(), HttpError> {
+    app.live
+        .activate(row.id, &row.name, plan)
+        .map_err(HttpError::from)
+}
+
+#[utoipa::path(delete, path = "/schedules/{id}", tag = "schedules",
+    params(("id" = i64, Path, description = "The schedule's id", minimum = 1)),
+    responses((status = 200, description = "Deleted (deactivated first: the live run goes back \
+                to replay)", body = ScheduleSummaryJson),
+              (status = 401, description = "The token is needed", body = ErrorBody),
+              (status = 404, description = "No such schedule", body = ErrorBody)))]
+pub async fn delete(
+    State(app): State<AppState>,
+    _auth: Authorized,
+    id: Result<Path<String>, axum::extract::rejection::PathRejection>,
+) -> Result<Json<ScheduleSummaryJson>, HttpError> {
+    let id = id_of(id)?;
+    app.live.deactivate(id);
+    let row = app.live.store.delete_schedule(id).await.map_err(db)?;
+    let row = row.ok_or_else(|| not_found(id))?;
+    let mut s = summary(&row);
+    s.active = false;
+    Ok(Json(s))
+}
+
+/// At start: the schedule that was active when the server stopped is followed again.
+pub async fn restore_active(app: &AppState) -> Result<(), String> {
+    let row = app
+        .live
+        .store
+        .active_schedule()
+        .await
+        .map_err(|e| format!("database: {e}"))?;
+    if let Some(row) = row {
+        let plan = plan_of(&row).map_err(|e| e.0.to_string())?;
+        match app.live.activate(row.id, &row.name, &plan) {
+            Ok(()) => {
+                tracing::info!(id = row.id, name = %row.name, "live run: following the active schedule")
+            }
+            Err(e) => {
+                tracing::warn!(id = row.id, error = %e, "the active schedule cannot be run; replaying")
+            }
+        }
+    }
+    Ok(())
+}
+
+#[utoipa::path(post, path = "/telemetry", tag = "schedules", request_body = TelemetryRequest,
+    responses((status = 200, description = "Solved (the pose the lengths hold), compared with the \
+                command at its instant, stored and shown in the next live frames", body = MeasuredJson),
+              (status = 400, description = "Malformed JSON", body = ErrorBody),
+              (status = 401, description = "The token is needed", body = ErrorBody),
+              (status = 422, description = "Invalid field, or no equilibrium for these lengths", body = ErrorBody)))]
+pub async fn telemetry(
+    State(app): State<AppState>,
+    _auth: Authorized,
+    ApiJson(req): ApiJson<TelemetryRequest>,
+) -> Result<Json<MeasuredJson>, HttpError> {
+    let t = Instant::now();
+    let m = app.live.ingest(&req).await.map_err(HttpError::from);
+    app.metrics
+        .observe_solve("telemetry", t.elapsed().as_secs_f64());
+    Ok(Json(m?))
+}
+
+/// Most measurements one `GET /telemetry` answers.
+pub const MAX_TELEMETRY_ROWS: usize = 100_000;
+
+/// Query of `GET /telemetry`.
+#[derive(Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct TelemetryQuery {
+    /// From this instant (RFC 3339 UTC, inclusive; default: 24 h ago).
+    from: Option<String>,
+    /// To this instant (exclusive; default: now).
+    to: Option<String>,
+    /// `ndjson` (default) or `csv`.
+    format: Option<String>,
+    /// Most measurements (default and at most 100 000); when cut, the header
+    /// `x-feedtrack-next-from` says where to go on.
+    #[param(minimum = 1, maximum = 100000)]
+    limit: Option<usize>,
+}
+
+#[utoipa::path(get, path = "/telemetry", tag = "schedules", params(TelemetryQuery),
+    responses((status = 200, description = "Stored measurements with their solutions, oldest first: \
+                NDJSON (one TelemetryRecordJson a line) or CSV",
+                content((TelemetryRecordJson = "application/x-ndjson"), (String = "text/csv"))),
+              (status = 422, description = "Invalid query", body = ErrorBody)))]
+pub async fn telemetry_export(
+    State(app): State<AppState>,
+    q: Result<Query<TelemetryQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Response, HttpError> {
+    let Query(q) = q.map_err(|e| {
+        HttpError(ApiError::Shape {
+            field: None,
+            message: e.body_text(),
+        })
+    })?;
+    let now = now_utc();
+    let parse = |v: &Option<String>, field: &str, default: Utc| -> Result<Utc, HttpError> {
+        match v {
+            Some(s) => Ok(Utc::parse(s, field).map_err(ApiError::from)?),
+            None => Ok(default),
+        }
+    };
+    let from = parse(&q.from, "from", now.plus_seconds(-86_400.0))?;
+    let to = parse(&q.to, "to", now.plus_seconds(1.0))?;
+    let limit = q.limit.unwrap_or(MAX_TELEMETRY_ROWS);
+    if !(1..=MAX_TELEMETRY_ROWS).contains(&limit) {
+        return Err(HttpError(ApiError::Other {
+            code: ErrorCode::InvalidInput,
+            message: format!("limit must be in [1, {MAX_TELEMETRY_ROWS}], got {limit}"),
+            field: Some("limit".into()),
+        }));
+    }
+    let csv = match q.format.as_deref() {
+        None | Some("ndjson") => false,
+        Some("csv") => true,
+        Some(other) => {
+            return Err(HttpError(ApiError::Other {
+                code: ErrorCode::InvalidInput,
+                message: format!("format is ndjson or csv, got {other:?}"),
+                field: Some("format".into()),
+            }));
+        }
+    };
+    let rows = app
+        .live
+        .store
+        .telemetry(from.unix_ms(), to.unix_ms(), limit)
+        .await
+        .map_err(db)?;
+    let next = (rows.len() == limit)
+        .then(|| {
+            rows.last()
+                .map(|r| Utc::from_unix_ms(r.utc_ms + 1.0).to_iso())
+        })
+        .flatten();
+    let body = blocking(move || {
+        if csv {
+            feedtrack_api::encode::telemetry::telemetry_csv(
+                &rows
+                    .iter()
+                    .map(|r| (&r.measurement_json[..], &r.measured_json[..]))
+                    .collect::<Vec<_>>(),
+            )
+        } else {
+            feedtrack_api::encode::telemetry::telemetry_ndjson(
+                &rows
+                    .iter()
+                    .map(|r| (&r.measurement_json[..], &r.measured_json[..]))
+                    .collect::<Vec<_>>(),
+            )
+        }
+    })
+    .await?;
+    let mime = if csv {
+        "text/csv; charset=utf-8"
+    } else {
+        "application/x-ndjson"
+    };
+    let mut resp = ([(header::CONTENT_TYPE, mime)], Body::from(body)).into_response();
+    if let Some(n) = next.and_then(|n| header::HeaderValue::from_str(&n).ok()) {
+        resp.headers_mut().insert("x-feedtrack-next-from", n);
+    }
+    Ok(resp)
+}
