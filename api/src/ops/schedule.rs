@@ -241,6 +241,9 @@ pub fn frame_pose(f: &FrameJson) -> Pose {
     }
 }
 
+/// Most seconds a measurement's instant may be ahead of the receiver's clock.
+pub const MAX_AHEAD_S: f64 = 5.0;
+
 /// Longest cable length a measurement may give, m.
 pub const MAX_LENGTH_M: f64 = 100_000.0;
 /// Largest tension a measurement may give, N.
@@ -270,11 +273,22 @@ impl Telemetry {
         })
     }
 
-    /// Checks a measurement's fields (no solving).
-    pub fn check(&self, req: &TelemetryRequest) -> Result<Measurement, ApiError> {
+    /// Checks a measurement's fields (no solving); `now` is the receiver's clock.
+    pub fn check(&self, req: &TelemetryRequest, now: Utc) -> Result<Measurement, ApiError> {
         let utc = Utc::parse(&req.utc, "utc")?;
         if !utc.in_sofa_range() {
             return Err(invalid("utc", format!("'{}' is out of range", req.utc)));
+        }
+        let ahead = utc.seconds_since(&now);
+        if ahead > MAX_AHEAD_S {
+            return Err(invalid(
+                "utc",
+                format!(
+                    "'{}' is {ahead:.1} s ahead of this server's clock (at most {MAX_AHEAD_S} s: \
+                     check the sender's clock)",
+                    req.utc
+                ),
+            ));
         }
         let n = self.solver.system().cables.len();
         if req.unstretched_lengths_m.len() != n {

@@ -11,6 +11,7 @@ mod paper;
 mod plan;
 mod presets;
 mod serve;
+mod simulate;
 mod solve;
 mod workspace;
 
@@ -71,6 +72,12 @@ enum Command {
     Workspace(workspace::Args),
     /// List the built-in radio source catalogue (J2000; rounded positions).
     Catalogue,
+    /// Send simulated encoder readings to a running server (a demo and test client).
+    ///
+    /// Follows the server's live stream and sends each frame's commanded cable lengths with
+    /// noise and a slow drift as telemetry (the `telemetry` op on the socket); prints each
+    /// measured deviation. Not a model of real encoders.
+    SimulateTelemetry(simulate::Args),
     /// Print the OpenAPI 3.1 document of the HTTP API (as served at /api/v1/openapi.json).
     Openapi,
 }
@@ -166,6 +173,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Some(Command::Presets(a)) => presets::run(a),
         Some(Command::Workspace(a)) => workspace::run(a),
         Some(Command::Catalogue) => catalogue::run(),
+        Some(Command::SimulateTelemetry(a)) => simulate::run(a),
         Some(Command::Openapi) => openapi::run(),
     }
 }

@@ -591,9 +591,9 @@ impl Engine {
     /// its instant, stores it (answering only once it is committed) and shows it in the next
     /// frames.
     pub async fn ingest(&self, req: &TelemetryRequest) -> Result<MeasuredJson, ApiError> {
-        let m = lock(&self.telemetry).check(req)?;
-        let commanded = self.commanded(&m.utc);
         let now = Utc::from_unix_ms(wall_ms());
+        let m = lock(&self.telemetry).check(req, now)?;
+        let commanded = self.commanded(&m.utc);
         let measured = lock(&self.telemetry).measure(&m, commanded.as_ref(), now)?;
         let (a, b) = (
             serde_json::to_string(req)
