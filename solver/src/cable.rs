@@ -106,9 +106,20 @@ pub struct Closure {
     pub dz: [f64; 3],
 }
 
-/// Evaluates the closure at `(H, V, L0)` with its analytic Jacobian. `H` must be > 0.
+/// What the closure and its Jacobian share: the end point and the tensions at both ends.
+struct Shape {
+    x: f64,
+    z: f64,
+    t0: f64,
+    t1: f64,
+    tsum: f64,
+    v1: f64,
+    d: f64,
+    c: f64,
+}
+
 #[inline]
-pub fn closure(params: &CableParams, h_n: f64, v_n: f64, l0_m: f64) -> Closure {
+fn shape(params: &CableParams, h_n: f64, v_n: f64, l0_m: f64) -> Shape {
     let w = params.weight_n_per_m;
     let c = params.compliance();
     let wl = w * l0_m;
@@ -126,6 +137,32 @@ pub fn closure(params: &CableParams, h_n: f64, v_n: f64, l0_m: f64) -> Closure {
     };
     let x = h_n * l0_m * c + h_n / w * d;
     let z = (v_n * l0_m + 0.5 * w * l0_m * l0_m) * c + l0_m * (v_n + v1) / tsum;
+    Shape {
+        x,
+        z,
+        t0,
+        t1,
+        tsum,
+        v1,
+        d,
+        c,
+    }
+}
+
+/// Evaluates the closure at `(H, V, L0)` with its analytic Jacobian. `H` must be > 0.
+#[inline]
+pub fn closure(params: &CableParams, h_n: f64, v_n: f64, l0_m: f64) -> Closure {
+    let w = params.weight_n_per_m;
+    let Shape {
+        x,
+        z,
+        t0,
+        t1,
+        tsum,
+        v1,
+        d,
+        c,
+    } = shape(params, h_n, v_n, l0_m);
     // T0·T1 − V·V1 without cancellation.
     let vv = v_n * v1;
     let q = if vv > 0.0 {
@@ -159,7 +196,7 @@ pub fn point_at(params: &CableParams, h_n: f64, v_n: f64, s_m: f64) -> (f64, f64
     if h_n <= 0.0 {
         return (0.0, vertical_z(params, v_n, s_m));
     }
-    let c = closure(params, h_n, v_n, s_m);
+    let c = shape(params, h_n, v_n, s_m);
     (c.x, c.z)
 }
 

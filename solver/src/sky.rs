@@ -147,8 +147,35 @@ impl Utc {
     }
 }
 
+/// The star-independent astrometry (SOFA `apco13`: precession-nutation, the Earth's position
+/// and velocity, the site) of the last instant observed on this thread.
+#[derive(Clone, Copy)]
+struct SkyContext {
+    site: (f64, f64, f64),
+    polar_arcsec: (f64, f64),
+    utc: Utc,
+    astrom: sofars::astro::IauAstrom,
+    /// The last question and its answer (a track asks twice per sample: pose and verdict).
+    last: Option<(Utc, Source, EarthOrientation, (f64, f64))>,
+}
+
+thread_local! {
+    static SKY: std::cell::RefCell<Option<SkyContext>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Longest time over which the astrometry context is reused, only its Earth rotation angle
+/// brought up to date (SOFA `aper13`), s. What it leaves behind is the diurnal aberration's
+/// turn with the Earth, ≤ 0.32″ · 2π · 60 s / 1 sidereal day ≈ 0.0014″, and slower drifts
+/// (precession, nutation, annual aberration) far below that.
+pub const SKY_CONTEXT_REUSE_S: f64 = 60.0;
+
 /// Topocentric azimuth (from north through east) and elevation of `source` at `utc`, rad.
 /// No refraction.
+///
+/// IAU SOFA (`sofars`): `apco13` + `atciq` + `atioq`, which is `atco13` with the expensive
+/// astrometry context reused (and its Earth rotation angle updated) for up to
+/// [`SKY_CONTEXT_REUSE_S`] on the same site and polar motion, so a track sampled every second
+/// computes the full precession-nutation once a minute.
 pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> Result<(f64, f64)> {
     if !utc.in_sofa_range() {
         return Err(SolverError::invalid(
@@ -160,39 +187,100 @@ pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> 
         ));
     }
     let das2r = std::f64::consts::PI / (180.0 * 3600.0);
-    // `sofars` panics on some inputs it should refuse: whatever slips past the checks above
-    // becomes an error, never a panic of the caller (on targets that unwind).
-    let call = std::panic::catch_unwind(|| {
-        sofars::astro::atco13(
-            source.ra_deg.to_radians(),
-            source.dec_deg.to_radians(),
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            utc.jd1,
-            utc.jd2,
-            eop.ut1_minus_utc_s,
-            site.longitude_deg.to_radians(),
-            site.latitude_deg.to_radians(),
-            site.height_m,
-            eop.polar_x_arcsec * das2r,
-            eop.polar_y_arcsec * das2r,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-        )
+    let key_site = (site.longitude_deg, site.latitude_deg, site.height_m);
+    let key_polar = (eop.polar_x_arcsec, eop.polar_y_arcsec);
+    let repeat = SKY.with(|c| {
+        c.borrow().as_ref().and_then(|k| match k.last {
+            Some((u, src, e, ans))
+                if k.site == key_site && u == utc && src == source && e == eop =>
+            {
+                Some(ans)
+            }
+            _ => None,
+        })
     });
-    let (aob, zob, ..) = call
-        .map_err(|_| SolverError::invalid("start_utc", "SOFA failed on this date"))?
-        .map_err(|j| {
-            SolverError::invalid("start_utc", format!("SOFA refused the date (status {j})"))
-        })?;
-    Ok((
+    if let Some(ans) = repeat {
+        return Ok(ans);
+    }
+    let reused = SKY.with(|c| {
+        c.borrow().as_ref().and_then(|k| {
+            let same = k.site == key_site
+                && (k.polar_arcsec.0 - key_polar.0).abs() <= 1e-4
+                && (k.polar_arcsec.1 - key_polar.1).abs() <= 1e-4
+                && utc.seconds_since(&k.utc).abs() <= SKY_CONTEXT_REUSE_S;
+            same.then_some(k.astrom)
+        })
+    });
+    let reused = reused.and_then(|mut astrom| {
+        let (u1, u2) = sofars::ts::utcut1(utc.jd1, utc.jd2, eop.ut1_minus_utc_s).ok()?;
+        sofars::astro::aper13(u1, u2, &mut astrom);
+        Some(astrom)
+    });
+    let mut astrom = match reused {
+        Some(a) => a,
+        None => {
+            // `sofars` panics on some inputs it should refuse: whatever slips past the checks
+            // above becomes an error, never a panic of the caller (on targets that unwind).
+            let call = std::panic::catch_unwind(|| {
+                let mut astrom = sofars::astro::IauAstrom::default();
+                let mut eo = 0.0;
+                sofars::astro::apco13(
+                    utc.jd1,
+                    utc.jd2,
+                    eop.ut1_minus_utc_s,
+                    site.longitude_deg.to_radians(),
+                    site.latitude_deg.to_radians(),
+                    site.height_m,
+                    eop.polar_x_arcsec * das2r,
+                    eop.polar_y_arcsec * das2r,
+                    0.0,
+                    0.0,
+                    0.0,
+                    1.0,
+                    &mut astrom,
+                    &mut eo,
+                )
+                .map(|_| astrom)
+            });
+            let astrom = call
+                .map_err(|_| SolverError::invalid("start_utc", "SOFA failed on this date"))?
+                .map_err(|j| {
+                    SolverError::invalid("start_utc", format!("SOFA refused the date (status {j})"))
+                })?;
+            SKY.with(|c| {
+                *c.borrow_mut() = Some(SkyContext {
+                    site: key_site,
+                    polar_arcsec: key_polar,
+                    utc,
+                    astrom,
+                    last: None,
+                })
+            });
+            astrom
+        }
+    };
+    let (ri, di) = sofars::astro::atciq(
+        source.ra_deg.to_radians(),
+        source.dec_deg.to_radians(),
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        &mut astrom,
+    );
+    let (aob, zob, ..) = sofars::astro::atioq(ri, di, &astrom);
+    let ans = (
         aob.rem_euclid(std::f64::consts::TAU),
         std::f64::consts::FRAC_PI_2 - zob,
-    ))
+    );
+    SKY.with(|c| {
+        if let Some(k) = c.borrow_mut().as_mut()
+            && k.site == key_site
+        {
+            k.last = Some((utc, source, eop, ans));
+        }
+    });
+    Ok(ans)
 }
 
 /// A short catalogue of well-known radio sources, J2000 positions rounded to about an

@@ -301,7 +301,7 @@ impl Trajectory {
                     let (az, zen) = az_zen(&s);
                     reflector.focal_pose(az, zen)
                 };
-                (f(0.0), differentiate(&f, 0.0))
+                pose_and_motion_within(&f, 0.0, f64::NEG_INFINITY, f64::INFINITY)
             }
             Trajectory::FocalArc {
                 reflector,
@@ -501,13 +501,19 @@ fn sampled_motion(samples: &[TimedPose], k: usize) -> (Pose, Motion) {
 }
 
 /// Motion of a pose law `f(t)` by central differences (step 0.5 s: the laws differenced here
-/// move at sidereal rates).
-pub(crate) fn differentiate(f: &dyn Fn(f64) -> Pose, t: f64) -> Motion {
-    differentiate_within(f, t, f64::NEG_INFINITY, f64::INFINITY)
+/// move at sidereal rates), using only times within `[lo, hi]`: one-sided (second order) at
+/// the ends.
+pub(crate) fn differentiate_within(f: &dyn Fn(f64) -> Pose, t: f64, lo: f64, hi: f64) -> Motion {
+    pose_and_motion_within(f, t, lo, hi).1
 }
 
-/// [`differentiate`] using only times within `[lo, hi]`: one-sided (second order) at the ends.
-pub(crate) fn differentiate_within(f: &dyn Fn(f64) -> Pose, t: f64, lo: f64, hi: f64) -> Motion {
+/// The pose `f(t)` and its motion ([`differentiate_within`]), `f` evaluated three times.
+pub(crate) fn pose_and_motion_within(
+    f: &dyn Fn(f64) -> Pose,
+    t: f64,
+    lo: f64,
+    hi: f64,
+) -> (Pose, Motion) {
     let h = 0.5;
     if hi - lo >= 2.0 * h && (t - h < lo || t + h > hi) {
         let (s, t0) = if t - h < lo { (1.0, t) } else { (-1.0, t) };
@@ -516,24 +522,26 @@ pub(crate) fn differentiate_within(f: &dyn Fn(f64) -> Pose, t: f64, lo: f64, hi:
         let acc = (c.position_m - 2.0 * b.position_m + a.position_m) / (h * h);
         let w1 = (b.orientation * a.orientation.inverse()).scaled_axis() / (s * h);
         let w2 = (c.orientation * b.orientation.inverse()).scaled_axis() / (s * h);
-        return Motion {
+        let m = Motion {
             velocity_m_s: vel,
             acceleration_m_s2: acc,
             angular_velocity_rad_s: 1.5 * w1 - 0.5 * w2,
             angular_acceleration_rad_s2: (w2 - w1) / (s * h),
         };
+        return (a, m);
     }
     let (a, b, c) = (f(t - h), f(t), f(t + h));
     let vel = (c.position_m - a.position_m) / (2.0 * h);
     let acc = (c.position_m - 2.0 * b.position_m + a.position_m) / (h * h);
     let w1 = (b.orientation * a.orientation.inverse()).scaled_axis() / h;
     let w2 = (c.orientation * b.orientation.inverse()).scaled_axis() / h;
-    Motion {
+    let m = Motion {
         velocity_m_s: vel,
         acceleration_m_s2: acc,
         angular_velocity_rad_s: 0.5 * (w1 + w2),
         angular_acceleration_rad_s2: (w2 - w1) / h,
-    }
+    };
+    (b, m)
 }
 
 /// One solved sample of a trajectory.

@@ -129,3 +129,71 @@ fn utc_parsing_rejects_nonsense_naming_the_field() {
     assert_eq!(t.to_iso(), "2026-12-12T22:00:00.000Z");
     assert_eq!(t.plus_seconds(90.5).to_iso(), "2026-12-12T22:01:30.500Z");
 }
+
+/// Along a track the astrometry context is reused for up to a minute (only the Earth rotation
+/// angle updated): it must agree with SOFA's full `atco13` at every instant.
+#[test]
+fn a_reused_astrometry_context_agrees_with_the_full_sofa_transformation() {
+    let site = Site {
+        latitude_deg: 25.6529,
+        longitude_deg: 106.8566,
+        height_m: 1110.0,
+    };
+    let eop = EarthOrientation {
+        ut1_minus_utc_s: 0.1,
+        polar_x_arcsec: 0.12,
+        polar_y_arcsec: 0.34,
+    };
+    let das2r = std::f64::consts::PI / (180.0 * 3600.0);
+    let start = Utc::parse("2026-12-15T01:00:00Z", "t").unwrap();
+    let mut worst: f64 = 0.0;
+    for src in [
+        Source {
+            ra_deg: 187.7059,
+            dec_deg: 12.3911,
+        },
+        Source {
+            ra_deg: 83.633,
+            dec_deg: 22.0145,
+        },
+        Source {
+            ra_deg: 266.4168,
+            dec_deg: -29.0078,
+        },
+    ] {
+        for k in 0..200 {
+            let utc = start.plus_seconds(k as f64 * 1.7);
+            let (az, el) = observe(&site, utc, src, eop).unwrap();
+            let (aob, zob, ..) = sofars::astro::atco13(
+                src.ra_deg.to_radians(),
+                src.dec_deg.to_radians(),
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                utc.jd1,
+                utc.jd2,
+                eop.ut1_minus_utc_s,
+                site.longitude_deg.to_radians(),
+                site.latitude_deg.to_radians(),
+                site.height_m,
+                eop.polar_x_arcsec * das2r,
+                eop.polar_y_arcsec * das2r,
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+            )
+            .unwrap();
+            let sep = sep_arcsec(az, el, aob, std::f64::consts::FRAC_PI_2 - zob);
+            worst = worst.max(sep);
+        }
+    }
+    eprintln!("reuse: worst {worst:.6} arcsec from atco13");
+    // The diurnal aberration turns by at most 60 s of Earth rotation: ≤ 0.0014″.
+    assert!(worst < 0.002, "worst {worst}″ from atco13");
+    assert!(
+        worst > 0.0,
+        "the context was never reused (the test would prove nothing)"
+    );
+}
