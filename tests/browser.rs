@@ -451,6 +451,188 @@ async fn viewer_in_headless_chromium() {
             c.close().await.unwrap();
         }
     }
+    now_mode_in_the_page(&driver, &base, &server.addr.to_string()).await;
     server.shutdown.cancel();
     let _ = server.task.await;
+}
+
+/// Pixels of the ghost cabin's colour (scene::GHOST, sRGB ≈ (255, 115, 191)).
+fn ghost_pixels(png_bytes: &[u8]) -> usize {
+    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    buf[..info.buffer_size()]
+        .chunks(info.color_type.samples())
+        .filter(|p| p[0] > 225 && (80..160).contains(&p[1]) && (150..225).contains(&p[2]))
+        .count()
+}
+
+/// A source passing near the zenith now (so the schedule is observable at any hour).
+fn zenith_plan() -> Value {
+    use feedtrack_solver::sky::{self, Utc};
+    let now_ms = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
+        * 1e3;
+    let now = Utc::from_unix_ms(now_ms);
+    let site = feedtrack_solver::presets::fast_like().system.site.unwrap();
+    let el = |ra: f64| {
+        let src = sky::Source {
+            ra_deg: ra,
+            dec_deg: site.latitude_deg,
+        };
+        sky::observe(&site, now, src, Default::default()).unwrap().1
+    };
+    let ra = (0..360)
+        .map(f64::from)
+        .max_by(|a, b| el(*a).total_cmp(&el(*b)))
+        .unwrap();
+    let obs = |name: &str, from_s: f64, dur: f64| {
+        json!({"source": {"ra_deg": ra, "dec_deg": site.latitude_deg, "name": name},
+               "start_utc": now.plus_seconds(from_s).to_iso(), "duration_s": dur})
+    };
+    json!({"name": "browser test", "plan": {"preset": "fast-like", "step_s": 10,
+           "observations": [obs("First", -60.0, 600.0), obs("Second", 900.0, 600.0)]}})
+}
+
+/// The live page in now mode: the badge, the source, the timeline, the measured ghost, and
+/// the Now / Replay buttons.
+async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str) {
+    let c = session(driver, "webgl").await;
+    c.goto(&format!("{base}/?backend=webgl&mode=live"))
+        .await
+        .unwrap();
+    wait_frames(&c, 10.0).await;
+    let badge =
+        "const b = document.getElementById('mode-badge'); return [b.dataset.mode, b.textContent]";
+    let b = js(&c, badge).await;
+    assert_eq!(b[0], "replay", "{b}");
+    assert!(b[1].as_str().unwrap().starts_with("REPLAY ×"), "{b}");
+    let http = reqwest::Client::new();
+    let created: Value = http
+        .post(format!("{base}/api/v1/schedules"))
+        .json(&zenith_plan())
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let id = created["id"].as_i64().expect("stored");
+    let r = http
+        .post(format!("{base}/api/v1/schedules/{id}/activate"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    wait_for(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'now'",
+        "NOW",
+    )
+    .await;
+    let b = js(&c, badge).await;
+    assert_eq!(b[1], "NOW", "{b}");
+    wait_for(
+        &c,
+        "return document.getElementById('now-source').dataset.source === 'First'",
+        "the source's name",
+    )
+    .await;
+    let text = js(&c, "return [document.getElementById('now-source').textContent, document.getElementById('now-next').textContent, document.getElementById('play').disabled]").await;
+    assert!(text[0].as_str().unwrap().contains("First"), "{text}");
+    assert!(
+        text[1].as_str().unwrap().starts_with("next item in"),
+        "{text}"
+    );
+    assert_eq!(text[2], true, "replay controls are disabled in now mode");
+    // Follow the cabin and come closer, then measure: the ghost ring appears.
+    js(&c, "const cv = document.getElementById('canvas'); cv.dispatchEvent(new MouseEvent('dblclick', {bubbles: true})); for (let i = 0; i < 12; i++) cv.dispatchEvent(new WheelEvent('wheel', {deltaY: -120, bubbles: true, cancelable: true})); return true").await;
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    let canvas = || async {
+        c.find(Locator::Id("canvas"))
+            .await
+            .unwrap()
+            .screenshot()
+            .await
+            .unwrap()
+    };
+    let before = ghost_pixels(&canvas().await);
+    assert_eq!(
+        js(
+            &c,
+            "return document.getElementById('measured').dataset.state"
+        )
+        .await,
+        "none"
+    );
+    let f = server_frame(addr).await;
+    let lengths: Vec<f64> = f["cables"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["unstretched_length_m"].as_f64().unwrap())
+        .collect();
+    let r = http
+        .post(format!("{base}/api/v1/telemetry"))
+        .json(&json!({"utc": f["utc"], "unstretched_lengths_m": lengths}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    wait_for(
+        &c,
+        "return document.getElementById('measured').dataset.state === 'fresh'",
+        "the measured readout",
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let shot = canvas().await;
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS") {
+        std::fs::write(
+            Path::new(&dir).join("now-mode.png"),
+            c.screenshot().await.unwrap(),
+        )
+        .unwrap();
+    }
+    let after = ghost_pixels(&shot);
+    eprintln!("now mode: ghost-coloured pixels {before} before telemetry, {after} after");
+    assert!(
+        after > before + 30,
+        "the ghost cabin is not drawn ({before} → {after} pixels)"
+    );
+    let m = js(&c, "return document.getElementById('measured').textContent").await;
+    assert!(m.as_str().unwrap().contains("deviation"), "{m}");
+    // No telemetry for a few seconds: said so.
+    wait_for(
+        &c,
+        "return document.getElementById('measured').dataset.state === 'stale'",
+        "the stale telemetry note",
+    )
+    .await;
+    assert!(
+        js(&c, "return document.getElementById('measured').textContent")
+            .await
+            .as_str()
+            .unwrap()
+            .contains("no telemetry for")
+    );
+    // Replay leaves now mode; Now returns.
+    click(&c, "replay").await;
+    wait_for(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'replay'",
+        "REPLAY",
+    )
+    .await;
+    click(&c, "now").await;
+    wait_for(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'now'",
+        "NOW again",
+    )
+    .await;
+    c.close().await.unwrap();
 }

@@ -3,7 +3,7 @@
 //! by `tools/iers_table.py` from the `astropy-iers-data` package (IERS finals2000A: Bulletin B
 //! where final, Bulletin A and its predictions after) and compiled in: nothing is downloaded.
 //!
-//! Between two days the values are interpolated linearly, UT1−UTC as UT1−TAI so that a leap
+//! Between two days the values are interpolated linearly (at the start of each UTC minute), UT1−UTC as UT1−TAI so that a leap
 //! second inside the interval does not smear (TAI−UTC from SOFA's `dat`).
 
 use std::sync::OnceLock;
@@ -80,7 +80,11 @@ fn tai_minus_utc(mjd: i64) -> Option<f64> {
 /// UT1−UTC and polar motion at `utc` from the table; `None` outside it.
 pub fn lookup(utc: Utc) -> Option<EarthOrientation> {
     let t = table();
-    let mjd = utc.jd1 - 2_400_000.5 + utc.jd2;
+    // Interpolated at the start of the minute (leap seconds fall at a minute's end, so the
+    // day and TAI−UTC are unchanged): the values drift by at most a few µs and 10⁻⁶″ a
+    // minute, and every instant of a minute shares them, so the sky's astrometry context is
+    // computed once a minute (`sky::observe`).
+    let mjd = ((utc.jd1 - 2_400_000.5 + utc.jd2) * 1440.0).floor() / 1440.0;
     if !mjd.is_finite() {
         return None;
     }

@@ -152,8 +152,9 @@ impl Utc {
 #[derive(Clone, Copy)]
 struct SkyContext {
     site: (f64, f64, f64),
-    polar_arcsec: (f64, f64),
-    utc: Utc,
+    eop: EarthOrientation,
+    /// The whole minute it was computed for.
+    grid: Utc,
     astrom: sofars::astro::IauAstrom,
     /// The last question and its answer (a track asks twice per sample: pose and verdict).
     last: Option<(Utc, Source, EarthOrientation, (f64, f64))>,
@@ -163,19 +164,32 @@ thread_local! {
     static SKY: std::cell::RefCell<Option<SkyContext>> = const { std::cell::RefCell::new(None) };
 }
 
-/// Longest time over which the astrometry context is reused, only its Earth rotation angle
-/// brought up to date (SOFA `aper13`), s. What it leaves behind is the diurnal aberration's
-/// turn with the Earth, ≤ 0.32″ · 2π · 60 s / 1 sidereal day ≈ 0.0014″, and slower drifts
-/// (precession, nutation, annual aberration) far below that.
-pub const SKY_CONTEXT_REUSE_S: f64 = 60.0;
+/// The astrometry context is computed for the start of each UTC minute and used for every
+/// instant of that minute, only its Earth rotation angle brought up to date (SOFA `aper13`),
+/// s. What it leaves behind is the diurnal aberration's turn with the Earth, ≤ 0.32″ · 2π ·
+/// 60 s / 1 sidereal day ≈ 0.0014″, and slower drifts (precession, nutation, annual
+/// aberration) far below that. The answer depends only on the question (not on what was
+/// asked before, nor on the thread): the context is a function of the minute, the site and
+/// the Earth orientation.
+pub const SKY_CONTEXT_S: f64 = 60.0;
+
+/// The start of `utc`'s minute (on the quasi-JD scale SOFA uses).
+fn minute_of(utc: Utc) -> Utc {
+    let days = (utc.jd1 - 2_451_545.0) + utc.jd2;
+    let per_day = 86_400.0 / SKY_CONTEXT_S;
+    Utc {
+        jd1: 2_451_545.0,
+        jd2: (days * per_day).floor() / per_day,
+    }
+}
 
 /// Topocentric azimuth (from north through east) and elevation of `source` at `utc`, rad.
 /// No refraction.
 ///
 /// IAU SOFA (`sofars`): `apco13` + `atciq` + `atioq`, which is `atco13` with the expensive
-/// astrometry context reused (and its Earth rotation angle updated) for up to
-/// [`SKY_CONTEXT_REUSE_S`] on the same site and polar motion, so a track sampled every second
-/// computes the full precession-nutation once a minute.
+/// astrometry context computed once per minute ([`SKY_CONTEXT_S`]) for the same site and Earth
+/// orientation, so a track sampled every second computes the full precession-nutation once a
+/// minute.
 pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> Result<(f64, f64)> {
     if !utc.in_sofa_range() {
         return Err(SolverError::invalid(
@@ -188,7 +202,7 @@ pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> 
     }
     let das2r = std::f64::consts::PI / (180.0 * 3600.0);
     let key_site = (site.longitude_deg, site.latitude_deg, site.height_m);
-    let key_polar = (eop.polar_x_arcsec, eop.polar_y_arcsec);
+    let grid = minute_of(utc);
     let repeat = SKY.with(|c| {
         c.borrow().as_ref().and_then(|k| match k.last {
             Some((u, src, e, ans))
@@ -202,21 +216,12 @@ pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> 
     if let Some(ans) = repeat {
         return Ok(ans);
     }
-    let reused = SKY.with(|c| {
+    let cached = SKY.with(|c| {
         c.borrow().as_ref().and_then(|k| {
-            let same = k.site == key_site
-                && (k.polar_arcsec.0 - key_polar.0).abs() <= 1e-4
-                && (k.polar_arcsec.1 - key_polar.1).abs() <= 1e-4
-                && utc.seconds_since(&k.utc).abs() <= SKY_CONTEXT_REUSE_S;
-            same.then_some(k.astrom)
+            (k.site == key_site && k.eop == eop && k.grid == grid).then_some(k.astrom)
         })
     });
-    let reused = reused.and_then(|mut astrom| {
-        let (u1, u2) = sofars::ts::utcut1(utc.jd1, utc.jd2, eop.ut1_minus_utc_s).ok()?;
-        sofars::astro::aper13(u1, u2, &mut astrom);
-        Some(astrom)
-    });
-    let mut astrom = match reused {
+    let context = match cached {
         Some(a) => a,
         None => {
             // `sofars` panics on some inputs it should refuse: whatever slips past the checks
@@ -225,8 +230,8 @@ pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> 
                 let mut astrom = sofars::astro::IauAstrom::default();
                 let mut eo = 0.0;
                 sofars::astro::apco13(
-                    utc.jd1,
-                    utc.jd2,
+                    grid.jd1,
+                    grid.jd2,
                     eop.ut1_minus_utc_s,
                     site.longitude_deg.to_radians(),
                     site.latitude_deg.to_radians(),
@@ -250,8 +255,8 @@ pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> 
             SKY.with(|c| {
                 *c.borrow_mut() = Some(SkyContext {
                     site: key_site,
-                    polar_arcsec: key_polar,
-                    utc,
+                    eop,
+                    grid,
                     astrom,
                     last: None,
                 })
@@ -259,6 +264,12 @@ pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> 
             astrom
         }
     };
+    // Brought to this instant: the Earth rotation angle from its own UT1.
+    let mut astrom = context;
+    let (u1, u2) = sofars::ts::utcut1(utc.jd1, utc.jd2, eop.ut1_minus_utc_s).map_err(|j| {
+        SolverError::invalid("start_utc", format!("SOFA refused the date (status {j})"))
+    })?;
+    sofars::astro::aper13(u1, u2, &mut astrom);
     let (ri, di) = sofars::astro::atciq(
         source.ra_deg.to_radians(),
         source.dec_deg.to_radians(),

@@ -51,6 +51,10 @@ export function setupControls(presets, transport) {
     else transport.pause();
   });
   $('speed').addEventListener('change', () => transport.setSpeed(Number($('speed').value)));
+  // Now / Replay: only the server has schedules.
+  for (const id of ['now', 'replay']) $(id).hidden = transport.mode !== 'live';
+  $('now').addEventListener('click', () => transport.followNow());
+  $('replay').addEventListener('click', () => transport.replay());
   // The slider is the time since the trajectory's start, 0 … duration_s.
   $('time').addEventListener('change', () => transport.seek(Number($('time').value) + transport.startS()));
   $('bench').addEventListener('click', () => {

@@ -9,6 +9,7 @@
 //   plots.js      uPlot time plots
 //   plan.js       observation plan and its timeline
 //   export.js     PNG screenshot and CSV download
+//   schedule.js   NOW / REPLAY badge, the active schedule's timeline, the measured cabin
 //   state.js      window.feedtrack, what the page shows (read by the browser tests)
 import init, { presets_json, run_bench } from '../pkg/feedtrack_web.js';
 import { params, state } from './state.js';
@@ -19,6 +20,7 @@ import * as controls from './controls.js';
 import { resetPlots, pushPlot, drawPlots } from './plots.js';
 import { setupPlan } from './plan.js';
 import { setupExport, record, clearHistory, afterRender } from './export.js';
+import { showMode, showMeasured } from './schedule.js';
 
 const { setError } = readouts;
 
@@ -78,6 +80,8 @@ function loop() {
       lastDom = now;
       readouts.showFrame(state.frame);
       controls.showFrame(state.frame, transport.startS());
+      showMode(state.frame);
+      showMeasured(state.frame);
       drawPlots();
       readouts.showStatus();
     }

@@ -7,6 +7,7 @@
 //   t.paused                       the clock's state as known before the first frame
 //   t.startS()                     scenario time of the trajectory's start, s
 //   t.pause() t.resume() t.setSpeed(factor) t.seek(t_s) t.scenario(preset, trajectory?)
+//   t.followNow() t.replay()       live only: follow the active schedule / leave now mode
 //   t.plan(requestText)            → Promise of the plan answer (POST /api/v1/plan or in wasm)
 //
 // Events: onScenario(text) with the `{"type":"scenario",…}` message, onStatus(text, good) for the
@@ -104,6 +105,8 @@ class LiveTransport {
   setSpeed(factor) { this.send({ op: 'speed', factor }); }
   seek(t_s) { this.send({ op: 'seek', t_s }); }
   scenario(preset, trajectory) { this.send({ op: 'scenario', preset, trajectory }); }
+  followNow() { this.send({ op: 'now' }); }
+  replay() { this.send({ op: 'replay' }); }
 
   async plan(text) {
     const r = await fetch('api/v1/plan', { method: 'POST', body: text, headers: { 'Content-Type': 'application/json' } });
@@ -161,6 +164,9 @@ class OfflineTransport {
     this.clock.t0 = t_s;
     this.clock.wall0 = performance.now();
   }
+  // The page's own solver has no schedules: always a replay.
+  followNow() {}
+  replay() {}
 
   async plan(text) {
     return JSON.parse(plan_json(text));

@@ -458,6 +458,11 @@ pub fn build_dynamic(
     } else {
         cylinder(&mut d.mesh, &pos, &rot, ring, 4.0, cabin);
     }
+    // The measured cabin (telemetry), a ghost: a ring a little wider than the cabin at the
+    // measured pose and a line from the commanded centre to it, in its own colour.
+    if let Some(m) = &frame.measured {
+        ghost(&mut d, m, ring.max(0.01 * stat.radius as f64));
+    }
     // Axis of the cabin (body z), 4 ring radii long.
     let axis_len = if ring > 0.5 {
         4.0 * ring
@@ -493,6 +498,26 @@ pub fn build_dynamic(
         ));
     }
     d
+}
+
+/// Colour of the measured (ghost) cabin: pink, outside the tension colour map and unlike the
+/// magenta of a cable over its limit.
+pub const GHOST: [f32; 4] = [1.0, 0.45, 0.75, 1.0];
+/// Segments of the ghost's ring.
+pub const GHOST_SEGMENTS: usize = 32;
+
+fn ghost(d: &mut DynamicScene, m: &feedtrack_api::wire::MeasuredJson, ring: f64) {
+    let pos = Vector3::new(m.position_m[0], m.position_m[1], m.position_m[2]);
+    let q = m.quaternion_wxyz;
+    let rot = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
+    let r = 1.25 * ring;
+    let at = |k: usize| {
+        let a = std::f64::consts::TAU * k as f64 / GHOST_SEGMENTS as f64;
+        f3(&(pos + rot * Vector3::new(r * a.cos(), r * a.sin(), 0.0)))
+    };
+    for k in 0..GHOST_SEGMENTS {
+        d.segments.push(seg(at(k), at(k + 1), GHOST, GHOST, 3.0));
+    }
 }
 
 fn cylinder(
@@ -600,6 +625,37 @@ mod tests {
         }
         assert!(!stat.transparent.is_empty(), "the reflector bowl");
         assert!(stat.path.len() > 10);
+    }
+
+    #[test]
+    fn the_measured_cabin_is_drawn_as_a_ghost_ring_at_its_pose() {
+        let mut run = LiveRun::new(1, "fast-like", None).unwrap();
+        let system = run.scenario.system.to_system().unwrap();
+        let mut frame = run.frame(100.0, 0.0, 1.0, false);
+        let stat = build_static(&run.scenario, &system);
+        let plain = build_dynamic(&system, &frame, &VecDeque::new(), &stat);
+        let mut p = frame.position_m;
+        p[0] += 3.0;
+        frame.measured = Some(Box::new(feedtrack_api::wire::MeasuredJson {
+            utc: "2026-12-15T00:00:00Z".into(),
+            position_m: p,
+            quaternion_wxyz: frame.quaternion_wxyz,
+            deviation_mm: 3000.0,
+            tilt_deviation_deg: 0.0,
+            tension_residual_n: None,
+            age_s: 0.1,
+        }));
+        let d = build_dynamic(&system, &frame, &VecDeque::new(), &stat);
+        let ghost: Vec<&Segment> = d.segments.iter().filter(|s| s.c0 == GHOST).collect();
+        assert_eq!(ghost.len(), GHOST_SEGMENTS);
+        assert_eq!(d.segments.len(), plain.segments.len() + GHOST_SEGMENTS);
+        // The ring is centred on the measured position.
+        let mean: Vec<f64> = (0..3)
+            .map(|i| ghost.iter().map(|s| s.p0[i] as f64).sum::<f64>() / GHOST_SEGMENTS as f64)
+            .collect();
+        for i in 0..3 {
+            assert!((mean[i] - p[i]).abs() < 1e-3, "{mean:?} vs {p:?}");
+        }
     }
 
     #[test]
