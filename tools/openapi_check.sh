@@ -14,7 +14,7 @@ examples=${2:-50}
 seed=${3:-1}
 port=$((20000 + RANDOM % 20000))
 log=$(mktemp)
-RUST_LOG=warn "$bin" serve --bind "127.0.0.1:$port" --static-dir "$(mktemp -d)" >"$log" 2>&1 &
+RUST_LOG=warn "$bin" serve --bind "127.0.0.1:$port" --static-dir "$(mktemp -d)" --data-dir "$(mktemp -d)" >"$log" 2>&1 &
 pid=$!
 trap 'kill $pid 2>/dev/null || true; rm -f "$log"' EXIT
 python3 - "$port" <<'PY'

@@ -102,6 +102,19 @@ fn tighten(doc: &mut Value) {
             );
         }
     }
+    // A stored schedule keeps its report without samples.
+    if let Some(s) = schemas.get_mut("ScheduleRequest") {
+        s["properties"]["plan"] = json!({"allOf": [
+            {"$ref": "#/components/schemas/PlanRequest"},
+            {"properties": {"include_samples": {"type": "boolean", "enum": [false]}}}
+        ]});
+    }
+    if let Some(s) = schemas.get_mut("TelemetryRequest") {
+        s["properties"]["unstretched_lengths_m"]["items"] = json!({"type": "number",
+            "exclusiveMinimum": 0.0, "maximum": feedtrack_api::ops::MAX_LENGTH_M});
+        s["properties"]["tensions_n"]["items"] = json!({"type": "number",
+            "minimum": 0.0, "maximum": feedtrack_api::ops::MAX_TENSION_N});
+    }
     if let Some(s) = schemas.get_mut("CableSpecJson") {
         s["oneOf"] = exactly_one(
             "weight_n_per_m",

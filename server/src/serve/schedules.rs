@@ -299,6 +299,16 @@ pub async fn telemetry(
 /// Most measurements one `GET /telemetry` answers.
 pub const MAX_TELEMETRY_ROWS: usize = 100_000;
 
+/// Format of `GET /telemetry`.
+#[derive(Deserialize, utoipa::ToSchema, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum ExportFormat {
+    /// One `TelemetryRecordJson` a line.
+    Ndjson,
+    /// One row per measurement, a column per cable.
+    Csv,
+}
+
 /// Query of `GET /telemetry`.
 #[derive(Deserialize, IntoParams)]
 #[into_params(parameter_in = Query)]
@@ -309,7 +319,8 @@ pub struct TelemetryQuery {
     /// To this instant (exclusive; default: now).
     to: Option<String>,
     /// `ndjson` (default) or `csv`.
-    format: Option<String>,
+    #[param(inline)]
+    format: Option<ExportFormat>,
     /// Most measurements (default and at most 100 000); when cut, the header
     /// `x-feedtrack-next-from` says where to go on.
     #[param(minimum = 1, maximum = 100000)]
@@ -348,17 +359,7 @@ pub async fn telemetry_export(
             field: Some("limit".into()),
         }));
     }
-    let csv = match q.format.as_deref() {
-        None | Some("ndjson") => false,
-        Some("csv") => true,
-        Some(other) => {
-            return Err(HttpError(ApiError::Other {
-                code: ErrorCode::InvalidInput,
-                message: format!("format is ndjson or csv, got {other:?}"),
-                field: Some("format".into()),
-            }));
-        }
-    };
+    let csv = q.format == Some(ExportFormat::Csv);
     let rows = app
         .live
         .store
