@@ -56,6 +56,14 @@ impl Noise {
     }
 }
 
+fn wall_utc() -> String {
+    let ms = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64() * 1e3)
+        .unwrap_or(0.0);
+    feedtrack_solver::sky::Utc::from_unix_ms(ms).to_iso()
+}
+
 /// Runs `feedtrack simulate-telemetry`.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     for (name, v, lo, hi) in [
@@ -141,9 +149,11 @@ async fn simulate(args: Args) -> anyhow::Result<ExitCode> {
                 let Some(cables) = v["cables"].as_array().filter(|c| !c.is_empty()) else {
                     continue;
                 };
-                let utc = match v["utc"].as_str() {
-                    Some(u) => u.to_string(),
-                    None => continue,
+                // In now mode the frame's instant; in replay the frame shows scenario time, so
+                // the measurement is stamped with the wall clock.
+                let utc = match (v["mode"].as_str(), v["utc"].as_str()) {
+                    (Some("now"), Some(u)) => u.to_string(),
+                    _ => wall_utc(),
                 };
                 let minutes = started.elapsed().as_secs_f64() / 60.0;
                 let lengths: Vec<f64> = cables
