@@ -217,3 +217,134 @@ impl ScheduleRun {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::SlewLimits;
+    use crate::presets::fast_like;
+    use crate::sky::Source;
+
+    fn obs(name: &str, start: Utc, dur: f64, ra: f64) -> Observation {
+        let p = fast_like().system;
+        Observation {
+            name: name.into(),
+            track: Trajectory::Track {
+                reflector: p.reflector.clone().unwrap(),
+                site: p.site.clone().unwrap(),
+                source: Source {
+                    ra_deg: ra,
+                    dec_deg: 25.0,
+                },
+                start,
+                eop: crate::iers::EopChoice::TABLE,
+                duration_s: dur,
+                step_s: 10.0,
+            },
+            duration_s: dur,
+        }
+    }
+
+    #[test]
+    fn idle_before_between_and_after_and_a_slew_that_overruns_keeps_precedence() {
+        let t0 = Utc::parse("2026-12-15T12:00:00Z", "t").unwrap();
+        let opts = PlanOptions {
+            step_s: 10.0,
+            slew: SlewLimits {
+                max_speed_m_s: 0.2,
+                max_acceleration_m_s2: 0.01,
+            },
+            max_winch_speed_m_s: 1.0,
+            keep_samples: false,
+        };
+        // B starts 60 s after A ends, but the slew between them (tens of metres at 0.2 m/s) is
+        // longer: it runs into B's time.
+        let items = items(
+            &[
+                obs("A", t0, 600.0, 30.0),
+                obs("B", t0.plus_seconds(660.0), 600.0, 60.0),
+            ],
+            &opts,
+        );
+        assert_eq!(
+            items.iter().map(|i| i.activity).collect::<Vec<_>>(),
+            [Activity::Track, Activity::Slew, Activity::Track]
+        );
+        let slew = &items[1];
+        assert!(
+            slew.duration_s > 80.0 && slew.duration_s < 500.0,
+            "{}",
+            slew.duration_s
+        );
+        let at = |s: f64| locate(&items, &t0.plus_seconds(s));
+        let before = at(-5.0);
+        assert_eq!(
+            (
+                before.activity,
+                before.item_index,
+                before.source_name.as_deref()
+            ),
+            (Activity::Idle, None, Some("A"))
+        );
+        assert_eq!(before.next_item, Some(t0));
+        let a = at(100.0);
+        assert_eq!((a.activity, a.item_index), (Activity::Track, Some(0)));
+        assert!((a.t_s - 100.0).abs() < 1e-6);
+        // 30 s into the slew: still slewing toward B, B is next.
+        let s = at(630.0);
+        assert_eq!(
+            (s.activity, s.item_index, s.source_name.as_deref()),
+            (Activity::Slew, Some(1), Some("B"))
+        );
+        // Inside B's time but the slew is not done: the slew keeps precedence.
+        let over = at(670.0);
+        assert_eq!(over.activity, Activity::Slew);
+        let b = at(600.0 + slew.duration_s + 10.0);
+        assert_eq!((b.activity, b.item_index), (Activity::Track, Some(2)));
+        let after = at(2000.0);
+        assert_eq!(
+            (after.activity, after.item_index, after.next_item),
+            (Activity::Idle, Some(2), None)
+        );
+        // Idle holds the last pose: B's end pose after the schedule, A's start before it.
+        let end = items[2].trajectory.at(600.0).0;
+        let held = commanded_pose(&items, &t0.plus_seconds(2000.0)).unwrap();
+        assert!((held.position_m - end.position_m).norm() < 1e-9);
+        let first = items[0].trajectory.at(0.0).0;
+        let held = commanded_pose(&items, &t0.plus_seconds(-5.0)).unwrap();
+        assert!((held.position_m - first.position_m).norm() < 1e-9);
+        // The slew starts where A ends and ends where B starts.
+        let s0 = items[1].trajectory.at(0.0).0;
+        assert!((s0.position_m - items[0].trajectory.at(600.0).0.position_m).norm() < 1e-6);
+    }
+
+    #[test]
+    fn a_schedule_run_solves_the_instant_and_holds_when_idle() {
+        let t0 = Utc::parse("2026-12-15T12:00:00Z", "t").unwrap();
+        let opts = PlanOptions {
+            step_s: 10.0,
+            slew: SlewLimits {
+                max_speed_m_s: 0.5,
+                max_acceleration_m_s2: 0.05,
+            },
+            max_winch_speed_m_s: 1.0,
+            keep_samples: false,
+        };
+        let items = items(&[obs("A", t0, 600.0, 30.0)], &opts);
+        let mut run = ScheduleRun::new(fast_like().system, items).unwrap();
+        let (f, p) = run.frame(&t0.plus_seconds(100.0));
+        assert_eq!(p.activity, Activity::Track);
+        let want = run.items()[0].trajectory.at(100.0).0;
+        assert!((f.pose.position_m - want.position_m).norm() < 1e-9);
+        let (f, p) = run.frame(&t0.plus_seconds(5000.0));
+        assert_eq!(p.activity, Activity::Idle);
+        if let Ok(sol) = &f.result {
+            assert!(sol.cables.len() == 6);
+            assert!(
+                f.length_rates_m_s.iter().all(|r| *r == 0.0),
+                "holding: no winch moves"
+            );
+        }
+        assert_eq!(f.utc, Some(t0.plus_seconds(5000.0)));
+    }
+}
