@@ -40,6 +40,7 @@ pub mod inverse;
 mod linalg;
 pub mod live;
 pub mod paper;
+pub mod parallel;
 pub mod plan;
 pub mod presets;
 pub mod rotation;

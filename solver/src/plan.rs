@@ -243,11 +243,11 @@ pub fn plan(
     observations: &[Observation],
     opts: &PlanOptions,
 ) -> Result<Vec<PlanItem>> {
-    plan_until(system, observations, opts, &mut || true)
+    plan_until(system, observations, opts, &|| true)
 }
 
 /// Solves `run` while `keep_going()` says so (asked every 256 samples).
-fn solve_run(run: TrajectoryRun, keep_going: &mut dyn FnMut() -> bool) -> Result<Vec<Sample>> {
+fn solve_run(run: TrajectoryRun, keep_going: &(dyn Fn() -> bool + Sync)) -> Result<Vec<Sample>> {
     let mut out = Vec::with_capacity(run.len().min(1 << 16));
     for s in run {
         if out.len() % 256 == 255 && !keep_going() {
@@ -261,12 +261,14 @@ fn solve_run(run: TrajectoryRun, keep_going: &mut dyn FnMut() -> bool) -> Result
 }
 
 /// [`plan`], stopped with [`SolverError::Stopped`] as soon as `keep_going()` says no (a
-/// time limit of the caller's).
+/// time limit of the caller's). The tracks are solved first, on every core
+/// ([`crate::parallel`]), then the slews between them (each starts where its track's last solved
+/// sample is), so the answer is the one an in-order solve gives.
 pub fn plan_until(
     system: &System,
     observations: &[Observation],
     opts: &PlanOptions,
-    keep_going: &mut dyn FnMut() -> bool,
+    keep_going: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<PlanItem>> {
     check_options(opts)?;
     if observations.is_empty() {
@@ -275,8 +277,7 @@ pub fn plan_until(
             "give at least one observation",
         ));
     }
-    let mut items = Vec::new();
-    let mut last_end: Option<(Utc, Pose)> = None;
+    let mut starts = Vec::with_capacity(observations.len());
     for (k, o) in observations.iter().enumerate() {
         let Trajectory::Track { start, .. } = &o.track else {
             return Err(SolverError::invalid(
@@ -284,10 +285,50 @@ pub fn plan_until(
                 "an observation is a track of a source",
             ));
         };
-        let (_, first_pose, _) = o.track.sample(0);
-        if let Some((end_utc, end_pose)) = last_end.take() {
-            let gap = start.seconds_since(&end_utc);
-            let (poses, dur) = slew_poses(&end_pose, &first_pose, &opts.slew, opts.step_s);
+        starts.push(*start);
+    }
+    // Each track solved and summarised at once (only its item and its end are kept).
+    let tracks: Vec<Result<(PlanItem, Pose)>> = crate::parallel::map(observations.len(), |k| {
+        let o = &observations[k];
+        let samples = solve_run(
+            TrajectoryRun::new(system.clone(), o.track.clone())?,
+            keep_going,
+        )?;
+        // Where the track ends: its last solved sample's pose (its first pose if none solved).
+        let end = samples
+            .iter()
+            .rev()
+            .find(|s| s.result.is_ok())
+            .map(|s| s.pose.clone())
+            .unwrap_or_else(|| o.track.sample(0).1);
+        let item = summarise(
+            ItemKind::Observation,
+            k,
+            o.name.clone(),
+            starts[k],
+            o.duration_s,
+            system,
+            samples,
+            opts,
+            opts.step_s,
+        );
+        Ok((item, end))
+    });
+    let tracks: Vec<(PlanItem, Pose)> = tracks.into_iter().collect::<Result<_>>()?;
+    let ends: Vec<(Utc, &Pose)> = observations
+        .iter()
+        .zip(&tracks)
+        .zip(&starts)
+        .map(|((o, (_, end)), start)| (start.plus_seconds(o.duration_s), end))
+        .collect();
+    let slews: Vec<Result<PlanItem>> =
+        crate::parallel::map(observations.len().saturating_sub(1), |j| {
+            let k = j + 1;
+            let o = &observations[k];
+            let (end_utc, end_pose) = &ends[j];
+            let (_, first_pose, _) = o.track.sample(0);
+            let gap = starts[k].seconds_since(end_utc);
+            let (poses, dur) = slew_poses(end_pose, &first_pose, &opts.slew, opts.step_s);
             let n = poses.len().saturating_sub(1).max(1);
             let samples: Vec<Sample> =
                 match TrajectoryRun::new(system.clone(), Trajectory::Samples { samples: poses }) {
@@ -298,7 +339,7 @@ pub fn plan_until(
                 ItemKind::Slew,
                 k,
                 format!("slew to {}", o.name),
-                end_utc,
+                *end_utc,
                 dur,
                 system,
                 samples,
@@ -308,39 +349,26 @@ pub fn plan_until(
             if dur > gap {
                 let d = (first_pose.position_m - end_pose.position_m).norm();
                 item.warnings.push(Warning {
-                    kind: WarningKind::NoTime,
-                    t_s: gap.max(0.0),
-                    utc: end_utc.plus_seconds(gap.max(0.0)),
-                    cable: None,
-                    message: format!(
-                        "the slew of {d:.1} m needs {dur:.0} s within the limits; the gap is {gap:.0} s"
-                    ),
-                });
+                kind: WarningKind::NoTime,
+                t_s: gap.max(0.0),
+                utc: end_utc.plus_seconds(gap.max(0.0)),
+                cable: None,
+                message: format!(
+                    "the slew of {d:.1} m needs {dur:.0} s within the limits; the gap is {gap:.0} s"
+                ),
+            });
             }
-            items.push(item);
+            Ok(item)
+        });
+    let mut slews = slews.into_iter();
+    let mut items = Vec::with_capacity(observations.len() * 2);
+    for (k, (item, _)) in tracks.into_iter().enumerate() {
+        if k > 0
+            && let Some(slew) = slews.next()
+        {
+            items.push(slew?);
         }
-        let samples = solve_run(
-            TrajectoryRun::new(system.clone(), o.track.clone())?,
-            keep_going,
-        )?;
-        let end = samples
-            .iter()
-            .rev()
-            .find(|s| s.result.is_ok())
-            .map(|s| s.pose.clone())
-            .unwrap_or_else(|| first_pose.clone());
-        last_end = Some((start.plus_seconds(o.duration_s), end));
-        items.push(summarise(
-            ItemKind::Observation,
-            k,
-            o.name.clone(),
-            *start,
-            o.duration_s,
-            system,
-            samples,
-            opts,
-            opts.step_s,
-        ));
+        items.push(item);
     }
     Ok(items)
 }

@@ -77,17 +77,22 @@ pub fn workspace(
     let Some(refl) = system.reflector.clone() else {
         return Err(SolverError::invalid("preset", "no reflector"));
     };
-    let mut solver = InverseSolver::new(system.clone())?;
-    let mut points = Vec::new();
+    InverseSolver::new(system.clone())?;
     let na = (360.0 / azimuth_step_deg).round() as usize;
     let nz = (refl.max_zenith_deg / zenith_step_deg).floor() as usize;
-    for i in 0..na {
+    // Each azimuth row from a fresh solver (warm along the row), so the rows are independent
+    // and computed on every core.
+    let rows = crate::parallel::map(na, |i| {
         let az = i as f64 * azimuth_step_deg;
-        solver.reset();
+        let mut solver = match InverseSolver::new(system.clone()) {
+            Ok(s) => s,
+            Err(_) => return Vec::new(),
+        };
+        let mut row = Vec::with_capacity(nz + 1);
         for j in 0..=nz {
             let zen = j as f64 * zenith_step_deg;
             let pose = refl.focal_pose(az.to_radians(), zen.to_radians());
-            let point = match solver.solve(&pose, &Motion::default()) {
+            row.push(match solver.solve(&pose, &Motion::default()) {
                 Ok(sol) => {
                     let mut best: Option<(f64, usize)> = None;
                     for c in &sol.cables {
@@ -122,10 +127,11 @@ pub fn workspace(
                         error: Some(e),
                     }
                 }
-            };
-            points.push(point);
+            });
         }
-    }
+        row
+    });
+    let points: Vec<WorkspacePoint> = rows.into_iter().flatten().collect();
     Ok(Workspace {
         azimuth_step_deg,
         zenith_step_deg,

@@ -90,14 +90,14 @@ pub const MAX_KEPT_SAMPLES: usize = 10_000;
 /// `POST /plan`: each observation's track, then a slew to the next (straight line, trapezoidal
 /// speed profile within the slew limits, orientation interpolated), with a feasibility report.
 pub fn plan(req: &PlanRequest) -> Result<PlanAnswer, ApiError> {
-    plan_until(req, &super::Budget::default(), &mut || true)
+    plan_until(req, &super::Budget::default(), &|| true)
 }
 
 /// [`plan`], stopped (`time_limit`) when `keep_going()` says no.
 pub fn plan_until(
     req: &PlanRequest,
     budget: &super::Budget,
-    keep_going: &mut dyn FnMut() -> bool,
+    keep_going: &(dyn Fn() -> bool + Sync),
 ) -> Result<PlanAnswer, ApiError> {
     let sys = presets::preset(&req.preset)?.system;
     let obs = observations(req, &sys)?;

@@ -73,7 +73,7 @@ fn in_plan(e: ApiError) -> ApiError {
 pub fn check_schedule(
     req: &ScheduleRequest,
     budget: &Budget,
-    keep_going: &mut dyn FnMut() -> bool,
+    keep_going: &(dyn Fn() -> bool + Sync),
 ) -> Result<CheckedSchedule, ApiError> {
     let name = req.name.trim();
     if name.is_empty() || req.name.chars().count() > MAX_NAME_CHARS {

@@ -353,7 +353,7 @@ pub async fn plan(
     let budget = app.config.budget;
     let p = blocking(move || {
         let _permit = permit;
-        ops::plan_until(&req, &budget, &mut || std::time::Instant::now() < deadline)
+        ops::plan_until(&req, &budget, &|| std::time::Instant::now() < deadline)
     })
     .await;
     app.metrics.observe_solve("plan", t.elapsed().as_secs_f64());

@@ -130,7 +130,7 @@ pub async fn create(
     let plan = req.plan.clone();
     let checked = blocking(move || {
         let _permit = permit;
-        ops::check_schedule(&req, &budget, &mut || Instant::now() < deadline).map(|c| (req, c))
+        ops::check_schedule(&req, &budget, &|| Instant::now() < deadline).map(|c| (req, c))
     })
     .await;
     app.metrics
