@@ -619,7 +619,8 @@ async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str) {
             .unwrap()
             .contains("no telemetry for")
     );
-    // Replay leaves now mode; Now returns.
+    // Replay leaves now mode; Now returns (mode changes: at most one per 0.5 s).
+    tokio::time::sleep(Duration::from_millis(700)).await;
     click(&c, "replay").await;
     wait_for(
         &c,
@@ -627,6 +628,7 @@ async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str) {
         "REPLAY",
     )
     .await;
+    tokio::time::sleep(Duration::from_millis(700)).await;
     click(&c, "now").await;
     wait_for(
         &c,

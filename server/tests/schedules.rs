@@ -97,6 +97,7 @@ async fn a_schedule_runs_at_the_wall_clock_and_survives_sigkill() {
     .await;
     assert_eq!(st, 200, "{act}");
     assert_eq!(act["active"], true);
+    assert_eq!(act["following"], true);
     // The scenario message carries the timeline; frames follow the wall clock.
     let sc = loop {
         let m = next_json(&mut ws).await;
@@ -131,12 +132,29 @@ async fn a_schedule_runs_at_the_wall_clock_and_survives_sigkill() {
         e["error"]["message"].as_str().unwrap().contains("now mode"),
         "{e}"
     );
+    // (Mode changes go to every viewer: at most one per 0.5 s, activation included.)
+    tokio::time::sleep(Duration::from_millis(600)).await;
     let a = send(&mut ws, json!({"op": "replay"})).await;
     assert_eq!(a["clock"]["mode"], "replay", "{a}");
+    let e = send(&mut ws, json!({"op": "now"})).await;
+    assert_eq!(e["error"]["code"], "rate_limited", "{e}");
+    // Still the active schedule, but not followed while replaying: the list says both.
+    let (_, one) = get(&s.url(&format!("/api/v1/schedules/{id}"))).await;
+    let one: Value = serde_json::from_str(&one).unwrap();
+    assert_eq!(
+        (&one["active"], &one["following"]),
+        (&json!(true), &json!(false))
+    );
+    tokio::time::sleep(Duration::from_millis(600)).await;
     let a = send(&mut ws, json!({"op": "now"})).await;
     assert_eq!(a["clock"]["mode"], "now", "{a}");
     // Telemetry of the commanded lengths: acknowledged, then shown in frames.
-    let f = next_of(&mut ws, "frame").await;
+    let f = loop {
+        let f = next_of(&mut ws, "frame").await;
+        if f["mode"] == "now" {
+            break f;
+        }
+    };
     let lengths: Vec<f64> = f["cables"]
         .as_array()
         .unwrap()
@@ -261,6 +279,36 @@ async fn telemetry_of_a_known_pose_gives_that_pose_back() {
     for r in m["tension_residual_n"].as_array().unwrap() {
         assert!((r.as_f64().unwrap() - 100.0).abs() < 1e-3, "{m}");
     }
+    // Paging through measurements that share an instant skips and repeats nothing.
+    for _ in 0..5 {
+        let (st, _) = post(
+            &s.url("/api/v1/telemetry"),
+            &json!({"utc": utc, "unstretched_lengths_m": lengths}),
+            None,
+        )
+        .await;
+        assert_eq!(st, 200);
+    }
+    let mut seen = 0;
+    let mut after: Option<String> = None;
+    for _ in 0..10 {
+        let q = after
+            .as_ref()
+            .map_or(String::new(), |a| format!("&after={a}"));
+        let resp = reqwest::get(s.url(&format!("/api/v1/telemetry?limit=2{q}")))
+            .await
+            .unwrap();
+        assert_eq!(resp.status().as_u16(), 200);
+        after = resp
+            .headers()
+            .get("x-feedtrack-next-after")
+            .map(|v| v.to_str().unwrap().to_string());
+        seen += resp.text().await.unwrap().lines().count();
+        if after.is_none() {
+            break;
+        }
+    }
+    assert_eq!(seen, 6, "every stored measurement, once");
     // Its age: the instant was rounded to the millisecond.
     assert!(m["age_s"].as_f64().unwrap() > -0.001, "{m}");
 }
@@ -312,6 +360,28 @@ async fn changes_need_the_token_and_bad_input_is_refused_by_field() {
     let r = send_any(&mut ws, m).await;
     assert_eq!(r["type"], "measured", "{r}");
 
+    // A page of another site may not change anything (cross-site request forgery), with or
+    // without the token; the server's own page may.
+    for (origin, want) in [("http://evil.example", 403), (&*s.base, 201)] {
+        let r = reqwest::Client::new()
+            .post(s.url("/api/v1/schedules"))
+            .header("origin", origin)
+            .header("content-type", "text/plain")
+            .bearer_auth("s3cret")
+            .body(body.to_string())
+            .send()
+            .await
+            .unwrap();
+        assert_eq!(r.status().as_u16(), want, "{origin}");
+    }
+    let r = reqwest::Client::new()
+        .post(s.url(&format!("/api/v1/schedules/{id}/activate")))
+        .header("origin", "http://evil.example")
+        .header("authorization", "bearer s3cret")
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 403);
     // Attacks, each refused with the field named.
     let cases: Vec<(Value, &str, &str)> = vec![
         (
@@ -375,6 +445,41 @@ async fn changes_need_the_token_and_bad_input_is_refused_by_field() {
             "name",
         ),
         (
+            json!({"name": "\u{200B}\u{200B}", "plan": plan_now()}),
+            "/api/v1/schedules",
+            "name",
+        ),
+        (
+            json!({"name": "a\u{202E}b", "plan": plan_now()}),
+            "/api/v1/schedules",
+            "name",
+        ),
+        (
+            json!({"name": "x", "plan": with_source_name("N".repeat(201))}),
+            "/api/v1/schedules",
+            "plan.observations[0].source.name",
+        ),
+        (
+            json!({"name": "x", "plan": reversed(plan_now())}),
+            "/api/v1/schedules",
+            "plan.observations[1].start_utc",
+        ),
+        (
+            json!({"name": "x", "plan": many_observations(251)}),
+            "/api/v1/schedules",
+            "plan.observations",
+        ),
+        (
+            json!({"name": "x", "plan": {"preset": "fast-like", "observations": [{"source": {"ra_deg": 0, "dec_deg": 0}, "start_utc": "2099-12-31T23:59:00Z", "duration_s": 3600}]}}),
+            "/api/v1/schedules",
+            "plan.observations[0].duration_s",
+        ),
+        (
+            json!({"name": "x", "plan": {"preset": "fast-like", "observations": [{"source": {"ra_deg": 0, "dec_deg": 0}, "start_utc": "2026-12-31T23:59:00Z", "duration_s": 0}]}}),
+            "/api/v1/schedules",
+            "plan.observations[0].duration_s",
+        ),
+        (
             json!({"name": "x", "plan": {"preset": "fast-like", "observations": []}}),
             "/api/v1/schedules",
             "plan.observations",
@@ -429,6 +534,25 @@ async fn changes_need_the_token_and_bad_input_is_refused_by_field() {
         let (st, body) = get(&s.url(&format!("/api/v1/telemetry{q}"))).await;
         assert!(st == 422 || st == 400, "{q}: {st} {body}");
     }
+}
+
+fn with_source_name(name: String) -> Value {
+    let mut p = plan_now();
+    p["observations"][0]["source"]["name"] = json!(name);
+    p
+}
+
+fn reversed(mut p: Value) -> Value {
+    let o = p["observations"].as_array_mut().unwrap();
+    o.reverse();
+    p
+}
+
+fn many_observations(n: usize) -> Value {
+    let mut p = plan_now();
+    let one = p["observations"][0].clone();
+    p["observations"] = json!(vec![one; n]);
+    p
 }
 
 /// Sends a message and returns the next reply (`ack`, `error` or `measured`).

@@ -17,7 +17,9 @@ use crate::wire::{
 };
 
 /// Longest schedule name, characters.
-pub const MAX_NAME_CHARS: usize = 200;
+pub const MAX_NAME_CHARS: usize = crate::wire::trajectory::MAX_NAME_CHARS;
+/// Most observations of a stored schedule (its timeline is sent to every viewer).
+pub const MAX_OBSERVATIONS: usize = 250;
 
 /// A schedule checked for storing: its plan report and its span.
 #[derive(Debug, Clone)]
@@ -75,21 +77,63 @@ pub fn check_schedule(
     budget: &Budget,
     keep_going: &(dyn Fn() -> bool + Sync),
 ) -> Result<CheckedSchedule, ApiError> {
-    let name = req.name.trim();
-    if name.is_empty() || req.name.chars().count() > MAX_NAME_CHARS {
-        return Err(invalid(
-            "name",
-            format!("give a name of 1 to {MAX_NAME_CHARS} characters"),
-        ));
+    if let Some(why) = crate::wire::trajectory::display_name_problem(&req.name) {
+        return Err(invalid("name", format!("the name {why}")));
     }
-    if req.name.chars().any(char::is_control) {
-        return Err(invalid("name", "the name may not hold control characters"));
+    if req.plan.observations.len() > MAX_OBSERVATIONS {
+        return Err(invalid(
+            "plan.observations",
+            format!(
+                "a stored schedule has at most {MAX_OBSERVATIONS} observations (its timeline goes \
+                 to every viewer), got {}",
+                req.plan.observations.len()
+            ),
+        ));
     }
     if req.plan.include_samples {
         return Err(invalid(
             "plan.include_samples",
             "a stored schedule keeps its report without samples; leave include_samples out",
         ));
+    }
+    let mut prev_end: Option<Utc> = None;
+    for (k, o) in req.plan.observations.iter().enumerate() {
+        let field = format!("plan.observations[{k}]");
+        if !(o.duration_s.is_finite() && o.duration_s > 0.0) {
+            return Err(invalid(
+                &format!("{field}.duration_s"),
+                "a stored observation lasts more than 0 s",
+            ));
+        }
+        // Dates that do not parse are refused by the plan below, with the same field.
+        let Ok(start) = Utc::parse(&o.start_utc, "start_utc") else {
+            continue;
+        };
+        let end = start.plus_seconds(o.duration_s);
+        if !end.in_sofa_range() {
+            return Err(invalid(
+                &format!("{field}.duration_s"),
+                format!(
+                    "it would end at {}, outside the dates the sky models cover",
+                    end.to_iso()
+                ),
+            ));
+        }
+        if let Some(p) = prev_end
+            && start.seconds_since(&p) < 0.0
+        {
+            return Err(invalid(
+                &format!("{field}.start_utc"),
+                format!(
+                    "starts at {} before observation {} ends ({}): a stored schedule's \
+                     observations are in time order without overlap",
+                    start.to_iso(),
+                    k - 1,
+                    p.to_iso()
+                ),
+            ));
+        }
+        prev_end = Some(end);
     }
     let report = super::plan_until(&req.plan, budget, keep_going).map_err(in_plan)?;
     let (mut start, mut end): (Option<Utc>, Option<Utc>) = (None, None);

@@ -29,8 +29,12 @@ pub struct ScheduleSummaryJson {
     pub name: String,
     /// When it was stored (RFC 3339 UTC).
     pub created_utc: String,
-    /// True when the live run follows it.
+    /// The active schedule (at most one): the live run follows it unless a viewer asked for a
+    /// replay (see `following`), and after a restart.
     pub active: bool,
+    /// True while the live run follows it at this moment (`now` mode).
+    #[serde(default)]
+    pub following: bool,
     /// Start of its first item.
     pub start_utc: String,
     /// End of its last item.
@@ -47,8 +51,11 @@ pub struct ScheduleJson {
     pub name: String,
     /// When it was stored (RFC 3339 UTC).
     pub created_utc: String,
-    /// True when the live run follows it.
+    /// The active schedule (see the summary's `active`).
     pub active: bool,
+    /// True while the live run follows it at this moment (`now` mode).
+    #[serde(default)]
+    pub following: bool,
     /// Start of its first item.
     pub start_utc: String,
     /// End of its last item.
@@ -66,6 +73,7 @@ impl ScheduleJson {
             name: self.name.clone(),
             created_utc: self.created_utc.clone(),
             active: self.active,
+            following: self.following,
             start_utc: self.start_utc.clone(),
             end_utc: self.end_utc.clone(),
         }

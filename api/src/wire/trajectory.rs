@@ -357,6 +357,30 @@ pub enum Detail {
     Full,
 }
 
+/// Longest name shown to operators (a source, a schedule), characters.
+pub const MAX_NAME_CHARS: usize = 200;
+
+/// Why `name` cannot be shown as a name: blank, longer than [`MAX_NAME_CHARS`], or holding
+/// control or invisible formatting characters (zero-width, bidirectional overrides), which
+/// would let a name hide or disguise itself on the operator's screen.
+pub fn display_name_problem(name: &str) -> Option<String> {
+    let invisible = |c: char| {
+        c.is_control()
+            || matches!(c, '\u{200B}'..='\u{200F}' | '\u{202A}'..='\u{202E}'
+                | '\u{2060}'..='\u{206F}' | '\u{FEFF}' | '\u{00AD}')
+    };
+    if name.chars().count() > MAX_NAME_CHARS {
+        return Some(format!("at most {MAX_NAME_CHARS} characters"));
+    }
+    if name.chars().any(invisible) {
+        return Some("may not hold control or invisible formatting characters".into());
+    }
+    if name.trim().is_empty() {
+        return Some("may not be blank".into());
+    }
+    None
+}
+
 /// A track of `source` from `start_utc` for `system` (which needs a reflector and a site);
 /// errors name fields under `prefix` (`trajectory.`, `observations[2].`).
 #[allow(clippy::too_many_arguments)]
@@ -381,6 +405,11 @@ pub(crate) fn track(
             "a track needs a system with a reflector and a site",
         ));
     };
+    if let Some(name) = &source.name
+        && let Some(why) = display_name_problem(name)
+    {
+        return Err(SolverError::invalid(f("source.name"), why));
+    }
     finite(&f("source.ra_deg"), source.ra_deg)?;
     if !(0.0..=360.0).contains(&source.ra_deg) {
         return Err(SolverError::invalid(

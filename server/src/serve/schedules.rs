@@ -26,19 +26,18 @@ use super::extract::ApiJson;
 use super::store::{ScheduleRow, StoreError};
 
 /// The request may change state: it carries the token (`Authorization: Bearer …`) when the
-/// server requires one (always when one is configured; beyond loopback always).
+/// server requires one (always when one is configured; beyond loopback always), and a browser
+/// sent it from the server's own origin (or one in `cors_origins`).
 pub struct Authorized;
 
 impl FromRequestParts<AppState> for Authorized {
     type Rejection = HttpError;
 
     async fn from_request_parts(parts: &mut Parts, app: &AppState) -> Result<Self, HttpError> {
-        let token = parts
-            .headers
-            .get(header::AUTHORIZATION)
-            .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.strip_prefix("Bearer "))
-            .map(str::trim);
+        // A web page of another site may not change anything here (cross-site request
+        // forgery: a browser sends such a POST without asking first).
+        super::live::check_origin(app, &parts.headers, "change the state of")?;
+        let token = super::live::bearer(&parts.headers);
         if app.live.token_ok(token) {
             Ok(Authorized)
         } else {
@@ -69,24 +68,26 @@ fn now_utc() -> Utc {
     )
 }
 
-fn summary(r: &ScheduleRow) -> ScheduleSummaryJson {
+fn summary(r: &ScheduleRow, following: Option<i64>) -> ScheduleSummaryJson {
     ScheduleSummaryJson {
         id: r.id,
         name: r.name.clone(),
         created_utc: r.created_utc.clone(),
         active: r.active,
+        following: following == Some(r.id),
         start_utc: r.start_utc.clone(),
         end_utc: r.end_utc.clone(),
     }
 }
 
-fn whole(r: &ScheduleRow) -> Result<ScheduleJson, HttpError> {
-    let s = summary(r);
+fn whole(r: &ScheduleRow, following: Option<i64>) -> Result<ScheduleJson, HttpError> {
+    let s = summary(r, following);
     Ok(ScheduleJson {
         id: s.id,
         name: s.name,
         created_utc: s.created_utc,
         active: s.active,
+        following: s.following,
         start_utc: s.start_utc,
         end_utc: s.end_utc,
         report: serde_json::from_str(&r.report_json)
@@ -153,16 +154,19 @@ pub async fn create(
         )
         .await
         .map_err(db)?;
-    let body = whole(&ScheduleRow {
-        id,
-        name: req.name.trim().to_string(),
-        created_utc: created,
-        active: false,
-        start_utc: checked.start_utc,
-        end_utc: checked.end_utc,
-        plan_json: String::new(),
-        report_json,
-    })?;
+    let body = whole(
+        &ScheduleRow {
+            id,
+            name: req.name.trim().to_string(),
+            created_utc: created,
+            active: false,
+            start_utc: checked.start_utc,
+            end_utc: checked.end_utc,
+            plan_json: String::new(),
+            report_json,
+        },
+        None,
+    )?;
     Ok((
         StatusCode::CREATED,
         [(header::LOCATION, format!("/api/v1/schedules/{id}"))],
@@ -176,7 +180,10 @@ pub async fn create(
 pub async fn list(State(app): State<AppState>) -> Result<Json<ScheduleListJson>, HttpError> {
     let rows = app.live.store.list_schedules().await.map_err(db)?;
     Ok(Json(ScheduleListJson {
-        schedules: rows.iter().map(summary).collect(),
+        schedules: rows
+            .iter()
+            .map(|r| summary(r, app.live.following()))
+            .collect(),
     }))
 }
 
@@ -190,7 +197,10 @@ pub async fn get_one(
 ) -> Result<Json<ScheduleJson>, HttpError> {
     let id = id_of(id)?;
     let row = app.live.store.schedule(id).await.map_err(db)?;
-    Ok(Json(whole(&row.ok_or_else(|| not_found(id))?)?))
+    Ok(Json(whole(
+        &row.ok_or_else(|| not_found(id))?,
+        app.live.following(),
+    )?))
 }
 
 #[utoipa::path(post, path = "/schedules/{id}/activate", tag = "schedules",
@@ -220,7 +230,7 @@ pub async fn activate(
         app.live.deactivate(id);
         return Err(not_found(id));
     }
-    let mut s = summary(&row);
+    let mut s = summary(&row, app.live.following());
     s.active = true;
     Ok(Json(s))
 }
@@ -251,7 +261,7 @@ pub async fn delete(
     app.live.deactivate(id);
     let row = app.live.store.delete_schedule(id).await.map_err(db)?;
     let row = row.ok_or_else(|| not_found(id))?;
-    let mut s = summary(&row);
+    let mut s = summary(&row, None);
     s.active = false;
     Ok(Json(s))
 }
@@ -322,9 +332,13 @@ pub struct TelemetryQuery {
     #[param(inline)]
     format: Option<ExportFormat>,
     /// Most measurements (default and at most 100 000); when cut, the header
-    /// `x-feedtrack-next-from` says where to go on.
+    /// `x-feedtrack-next-after` gives the `after` of the next page.
     #[param(minimum = 1, maximum = 100000)]
     limit: Option<usize>,
+    /// Continue after this cursor (`x-feedtrack-next-after` of the previous page): nothing is
+    /// skipped or repeated, even where measurements share an instant.
+    #[param(pattern = "^-?[0-9.]+:-?[0-9]+$")]
+    after: Option<String>,
 }
 
 #[utoipa::path(get, path = "/telemetry", tag = "schedules", params(TelemetryQuery),
@@ -360,17 +374,31 @@ pub async fn telemetry_export(
         }));
     }
     let csv = q.format == Some(ExportFormat::Csv);
+    let after = match &q.after {
+        None => None,
+        Some(c) => Some(
+            c.split_once(':')
+                .and_then(|(a, b)| Some((a.parse::<f64>().ok()?, b.parse::<i64>().ok()?)))
+                .filter(|(a, _)| a.is_finite())
+                .ok_or_else(|| {
+                    HttpError(ApiError::Other {
+                        code: ErrorCode::InvalidInput,
+                        message: format!(
+                            "after is the x-feedtrack-next-after of a previous page (ms:id), got {c:?}"
+                        ),
+                        field: Some("after".into()),
+                    })
+                })?,
+        ),
+    };
     let rows = app
         .live
         .store
-        .telemetry(from.unix_ms(), to.unix_ms(), limit)
+        .telemetry(from.unix_ms(), to.unix_ms(), after, limit)
         .await
         .map_err(db)?;
     let next = (rows.len() == limit)
-        .then(|| {
-            rows.last()
-                .map(|r| Utc::from_unix_ms(r.utc_ms + 1.0).to_iso())
-        })
+        .then(|| rows.last().map(|r| format!("{}:{}", r.utc_ms, r.id)))
         .flatten();
     let body = blocking(move || {
         if csv {
@@ -397,7 +425,7 @@ pub async fn telemetry_export(
     };
     let mut resp = ([(header::CONTENT_TYPE, mime)], Body::from(body)).into_response();
     if let Some(n) = next.and_then(|n| header::HeaderValue::from_str(&n).ok()) {
-        resp.headers_mut().insert("x-feedtrack-next-from", n);
+        resp.headers_mut().insert("x-feedtrack-next-after", n);
     }
     Ok(resp)
 }

@@ -68,6 +68,8 @@ pub struct ScheduleRow {
 /// A stored measurement's row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TelemetryRow {
+    /// Its row id (with `utc_ms`, the export's cursor).
+    pub id: i64,
     /// Its instant, ms since the Unix epoch.
     pub utc_ms: f64,
     /// The measurement as sent (JSON).
@@ -314,23 +316,28 @@ impl Store {
         .await
     }
 
-    /// Measurements with `from_ms ≤ utc < to_ms`, oldest first, at most `limit`.
+    /// Measurements with `from_ms ≤ utc < to_ms`, ordered by instant then arrival, after the
+    /// cursor `after` (`(utc_ms, id)` of the last one already read), at most `limit`.
     pub async fn telemetry(
         &self,
         from_ms: f64,
         to_ms: f64,
+        after: Option<(f64, i64)>,
         limit: usize,
     ) -> Result<Vec<TelemetryRow>, StoreError> {
+        let (a_ms, a_id) = after.unwrap_or((f64::NEG_INFINITY, i64::MIN));
         self.call(move |t| {
             let mut q = t.prepare_cached(
-                "SELECT utc_ms, measurement_json, measured_json FROM telemetry \
-                 WHERE utc_ms >= ?1 AND utc_ms < ?2 ORDER BY utc_ms, id LIMIT ?3",
+                "SELECT id, utc_ms, measurement_json, measured_json FROM telemetry \
+                 WHERE utc_ms >= ?1 AND utc_ms < ?2 AND (utc_ms > ?3 OR (utc_ms = ?3 AND id > ?4)) \
+                 ORDER BY utc_ms, id LIMIT ?5",
             )?;
-            let rows = q.query_map(params![from_ms, to_ms, limit as i64], |r| {
+            let rows = q.query_map(params![from_ms, to_ms, a_ms, a_id, limit as i64], |r| {
                 Ok(TelemetryRow {
-                    utc_ms: r.get(0)?,
-                    measurement_json: r.get(1)?,
-                    measured_json: r.get(2)?,
+                    id: r.get(0)?,
+                    utc_ms: r.get(1)?,
+                    measurement_json: r.get(2)?,
+                    measured_json: r.get(3)?,
                 })
             })?;
             rows.collect()

@@ -421,6 +421,18 @@ impl Engine {
                 Some("op"),
             ));
         }
+        if matches!(msg, ControlJson::Now { .. } | ControlJson::Replay { .. })
+            && st.last_change.is_some_and(|l| l.elapsed() < SCENARIO_EVERY)
+        {
+            return Err(ErrorDetail::new(
+                ErrorCode::RateLimited,
+                format!(
+                    "the live run changed less than {} ms ago; try again shortly",
+                    SCENARIO_EVERY.as_millis()
+                ),
+                None,
+            ));
+        }
         match msg {
             ControlJson::Now { .. } => {
                 if st.now.is_none() {
@@ -430,11 +442,15 @@ impl Engine {
                         Some("op"),
                     ));
                 }
-                st.follow_now = true;
+                if !st.follow_now {
+                    st.follow_now = true;
+                    st.last_change = Some(Instant::now());
+                }
             }
             ControlJson::Replay { .. } => {
                 if st.follow_now {
                     st.follow_now = false;
+                    st.last_change = Some(Instant::now());
                     let start = run.start_s;
                     st.clock.seek(start, wall);
                 }
@@ -527,15 +543,19 @@ impl Engine {
 
     /// Follows stored schedule `id` (its `plan`) at the wall clock from now on (`now` mode).
     pub fn activate(&self, id: i64, name: &str, plan: &PlanRequest) -> Result<(), ApiError> {
-        let mut st = lock(&self.state);
-        let scenario_id = st.next_id;
+        // The schedule is built outside the state lock: frames go on meanwhile.
+        let (scenario_id, preset) = {
+            let mut st = lock(&self.state);
+            st.next_id += 1;
+            (st.next_id - 1, st.scenario.preset.clone())
+        };
         let commander = ScheduleLive::new(id, name, plan, scenario_id)?;
-        if commander.scenario.preset != st.scenario.preset {
+        if commander.scenario.preset != preset {
             return Err(ApiError::Other {
                 code: ErrorCode::InvalidInput,
                 message: format!(
-                    "the live run (and its telemetry) is of preset {}; this schedule is for {}",
-                    st.scenario.preset, commander.scenario.preset
+                    "the live run (and its telemetry) is of preset {preset}; this schedule is for {}",
+                    commander.scenario.preset
                 ),
                 field: Some("plan.preset".into()),
             });
@@ -544,6 +564,18 @@ impl Engine {
             commander.scenario.clone(),
         )))
         .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
+        if message.len() > MAX_SCENARIO_BYTES {
+            return Err(ApiError::Other {
+                code: ErrorCode::InvalidInput,
+                message: format!(
+                    "the schedule's timeline would be a {} kB message to every watcher; at most \
+                     {} kB (fewer observations, shorter names)",
+                    message.len() / 1024,
+                    MAX_SCENARIO_BYTES / 1024
+                ),
+                field: Some("plan.observations".into()),
+            });
+        }
         let scenario = Arc::new(ScenarioRun {
             id: scenario_id,
             preset: commander.scenario.preset.clone(),
@@ -552,7 +584,7 @@ impl Engine {
             start_s: 0.0,
             duration_s: commander.scenario.duration_s,
         });
-        st.next_id += 1;
+        let mut st = lock(&self.state);
         st.now = Some(Arc::new(NowRun {
             schedule_id: id,
             name: name.to_string(),
@@ -561,7 +593,13 @@ impl Engine {
             commander,
         }));
         st.follow_now = true;
+        st.last_change = Some(Instant::now());
         Ok(())
+    }
+
+    /// Whether the live run follows the active schedule now (`now` mode).
+    pub fn following(&self) -> Option<i64> {
+        lock(&self.state).in_now().map(|n| n.schedule_id)
     }
 
     /// Stops following schedule `id` if it is the active one (the replay resumes).

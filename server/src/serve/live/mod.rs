@@ -27,6 +27,40 @@ use super::error::HttpError;
 /// Most bytes of one control message.
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
 
+/// A browser page's `Origin` must be the server's own or one listed in `cors_origins`; clients
+/// without an `Origin` (not browsers) pass. `what` completes "a page from … may not …".
+pub fn check_origin(app: &AppState, headers: &HeaderMap, what: &str) -> Result<(), HttpError> {
+    let Some(origin) = headers.get(header::ORIGIN) else {
+        return Ok(());
+    };
+    let host = headers
+        .get(header::HOST)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("");
+    let origin = origin.to_str().unwrap_or("");
+    let same = origin
+        .strip_prefix("http://")
+        .or_else(|| origin.strip_prefix("https://"))
+        .is_some_and(|o| o == host);
+    if same || app.config.cors_origins.iter().any(|o| o == origin) {
+        return Ok(());
+    }
+    Err(HttpError::new(
+        ErrorCode::ForbiddenOrigin,
+        format!(
+            "a page from {origin:?} may not {what} {host:?} (same origin only, or list it in \
+             cors_origins)"
+        ),
+    ))
+}
+
+/// The bearer token of `Authorization` (the scheme in any case).
+pub fn bearer(headers: &HeaderMap) -> Option<&str> {
+    let v = headers.get(header::AUTHORIZATION)?.to_str().ok()?.trim();
+    let (scheme, token) = v.split_once(' ')?;
+    scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
+}
+
 #[utoipa::path(get, path = "/live", tag = "live",
     params(("token" = Option<String>, Query, description = "The server's token, for changing the live run")),
     responses((status = 101, description = "Switching to the WebSocket protocol: frames of the live \
@@ -52,32 +86,10 @@ pub async fn socket(
             .into_response();
         }
     };
-    if let Some(origin) = headers.get(header::ORIGIN) {
-        let host = headers
-            .get(header::HOST)
-            .and_then(|v| v.to_str().ok())
-            .unwrap_or("");
-        let origin = origin.to_str().unwrap_or("");
-        let same = origin
-            .strip_prefix("http://")
-            .or_else(|| origin.strip_prefix("https://"))
-            .is_some_and(|o| o == host);
-        if !same && !app.config.cors_origins.iter().any(|o| o == origin) {
-            return HttpError::new(
-                ErrorCode::ForbiddenOrigin,
-                format!(
-                    "a page from {origin:?} may not open the live stream of {host:?} (same origin \
-                     only, or list it in cors_origins)"
-                ),
-            )
-            .into_response();
-        }
+    if let Err(e) = check_origin(&app, &headers, "open the live stream of") {
+        return e.into_response();
     }
-    let bearer = headers
-        .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "));
-    let token = bearer.or(query.get("token").map(String::as_str));
+    let token = bearer(&headers).or(query.get("token").map(String::as_str));
     let authorized = app.live.token_ok(token);
     let (engine, shutdown, tracker) = (app.live.clone(), app.shutdown.clone(), app.tracker.clone());
     let rate = app.config.control_messages_per_s;
