@@ -9,8 +9,8 @@ mod trajectory;
 pub use live::{LiveRun, best_track, scenario};
 pub use plan::{MAX_KEPT_SAMPLES, plan, plan_sample_count, plan_until};
 pub use schedule::{
-    CheckedSchedule, MAX_AHEAD_S, MAX_LENGTH_M, MAX_NAME_CHARS, MAX_OBSERVATIONS, MAX_TENSION_N,
-    Measurement, ScheduleLive, Telemetry, check_schedule, frame_pose,
+    CheckedSchedule, MAX_AHEAD_S, MAX_LENGTH_M, MAX_OBSERVATIONS, MAX_TENSION_N, Measurement,
+    ScheduleLive, Telemetry, check_schedule, frame_pose,
 };
 
 /// The budgets of one request that a front end may set (the defaults are the constants).

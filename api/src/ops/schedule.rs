@@ -16,8 +16,6 @@ use crate::wire::{
     TimelineItemJson, TimelineJson, TrajectoryJson,
 };
 
-/// Longest schedule name, characters.
-pub const MAX_NAME_CHARS: usize = crate::wire::trajectory::MAX_NAME_CHARS;
 /// Most observations of a stored schedule (its timeline is sent to every viewer).
 pub const MAX_OBSERVATIONS: usize = 250;
 

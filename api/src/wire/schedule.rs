@@ -45,39 +45,12 @@ pub struct ScheduleSummaryJson {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ScheduleJson {
-    /// Its id.
-    pub id: i64,
-    /// Its name.
-    pub name: String,
-    /// When it was stored (RFC 3339 UTC).
-    pub created_utc: String,
-    /// The active schedule (see the summary's `active`).
-    pub active: bool,
-    /// True while the live run follows it at this moment (`now` mode).
-    #[serde(default)]
-    pub following: bool,
-    /// Start of its first item.
-    pub start_utc: String,
-    /// End of its last item.
-    pub end_utc: String,
+    /// Its id, name, times and state (as in the list).
+    #[serde(flatten)]
+    pub schedule: ScheduleSummaryJson,
     /// The plan's report (as `POST /plan` answered it when the schedule was stored).
     #[cfg_attr(feature = "openapi", schema(value_type = PlanAnswer))]
     pub report: serde_json::Value,
-}
-
-impl ScheduleJson {
-    /// Without the report.
-    pub fn summary(&self) -> ScheduleSummaryJson {
-        ScheduleSummaryJson {
-            id: self.id,
-            name: self.name.clone(),
-            created_utc: self.created_utc.clone(),
-            active: self.active,
-            following: self.following,
-            start_utc: self.start_utc.clone(),
-            end_utc: self.end_utc.clone(),
-        }
-    }
 }
 
 /// `GET /api/v1/schedules`.

@@ -81,15 +81,8 @@ fn summary(r: &ScheduleRow, following: Option<i64>) -> ScheduleSummaryJson {
 }
 
 fn whole(r: &ScheduleRow, following: Option<i64>) -> Result<ScheduleJson, HttpError> {
-    let s = summary(r, following);
     Ok(ScheduleJson {
-        id: s.id,
-        name: s.name,
-        created_utc: s.created_utc,
-        active: s.active,
-        following: s.following,
-        start_utc: s.start_utc,
-        end_utc: s.end_utc,
+        schedule: summary(r, following),
         report: serde_json::from_str(&r.report_json)
             .map_err(|e| HttpError::new(ErrorCode::Internal, format!("stored report: {e}")))?,
     })
@@ -225,7 +218,7 @@ pub async fn activate(
         .ok_or_else(|| not_found(id))?;
     let plan = plan_of(&row)?;
     // The engine takes it first (a schedule it cannot run is refused before it is marked).
-    start_following(&app, &row, &plan)?;
+    app.live.activate(row.id, &row.name, &plan)?;
     if !app.live.store.activate(id).await.map_err(db)? {
         app.live.deactivate(id);
         return Err(not_found(id));
@@ -238,12 +231,6 @@ pub async fn activate(
 fn plan_of(row: &ScheduleRow) -> Result<PlanRequest, HttpError> {
     serde_json::from_str(&row.plan_json)
         .map_err(|e| HttpError::new(ErrorCode::Internal, format!("stored plan: {e}")))
-}
-
-fn start_following(app: &AppState, row: &ScheduleRow, plan: &PlanRequest) -> Result<(), HttpError> {
-    app.live
-        .activate(row.id, &row.name, plan)
-        .map_err(HttpError::from)
 }
 
 #[utoipa::path(delete, path = "/schedules/{id}", tag = "schedules",
