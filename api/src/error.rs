@@ -132,6 +132,14 @@ pub enum ApiError {
         /// The field that sets the sample count.
         field: String,
     },
+    /// A source that is not up in the asked window, with the next window it is.
+    #[error("{message}")]
+    NotUp {
+        /// In words (the zenith angle, the limit, the next window).
+        message: String,
+        /// The next observable window, if one within the search's horizon.
+        next_window: Option<Box<WindowJson>>,
+    },
     /// Any other class (transport errors raised by a front end).
     #[error("{message}")]
     Other {
@@ -177,6 +185,7 @@ impl ApiError {
             ApiError::Solver(e) => ErrorCode::of_solver(e),
             ApiError::TooManySamples { .. } => ErrorCode::TooManySamples,
             ApiError::Other { code, .. } => *code,
+            ApiError::NotUp { .. } => ErrorCode::NotObservable,
         }
     }
 
@@ -187,6 +196,7 @@ impl ApiError {
             ApiError::Shape { field, .. } | ApiError::Other { field, .. } => field.clone(),
             ApiError::Solver(e) => e.field(),
             ApiError::TooManySamples { field, .. } => Some(field.clone()),
+            ApiError::NotUp { .. } => Some("trajectory.start_utc".into()),
         }
     }
 
@@ -210,6 +220,10 @@ impl ApiError {
                 message: self.to_string(),
                 field: self.field(),
                 cables,
+                next_window: match self {
+                    ApiError::NotUp { next_window, .. } => next_window.clone(),
+                    _ => None,
+                },
             },
         }
     }
@@ -238,6 +252,20 @@ pub struct ErrorDetail {
     /// estimated tension (N, negative = push).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cables: Option<Vec<InfeasibleCable>>,
+    /// For `not_observable` (a live track): the next window in which the source is up.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub next_window: Option<Box<WindowJson>>,
+}
+
+/// A span of UTC in which a source is within the zenith limit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct WindowJson {
+    /// Start (RFC 3339 UTC).
+    pub start_utc: String,
+    /// End (RFC 3339 UTC).
+    pub end_utc: String,
 }
 
 impl ErrorDetail {
@@ -248,6 +276,7 @@ impl ErrorDetail {
             message: message.into(),
             field: field.map(str::to_string),
             cables: None,
+            next_window: None,
         }
     }
 }

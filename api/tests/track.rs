@@ -127,3 +127,76 @@ fn track_needs_a_site_and_valid_inputs() {
         "trajectory.source.dec_deg"
     );
 }
+
+fn live_track(ra: f64, dec: f64, duration: f64) -> feedtrack_api::wire::TrajectoryJson {
+    serde_json::from_value(
+        json!({"type": "track", "source": {"ra_deg": ra, "dec_deg": dec,
+        "name": "test source"}, "start_utc": START, "duration_s": duration, "step_s": 1.0}),
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_live_track_of_a_source_that_is_not_up_is_refused_with_its_next_window() {
+    // 180° of RA from the transiting one: far below the limit now, up about 12 h later.
+    let t = live_track(transiting_ra(25.0) + 180.0, 25.0, 3600.0);
+    let e = match api::scenario(1, "fast-like", Some(&t)) {
+        Err(e) => e,
+        Ok(_) => panic!("accepted a source below the limit"),
+    };
+    let body = e.body().error;
+    assert_eq!(body.code.as_str(), "not_observable");
+    assert_eq!(body.field.as_deref(), Some("trajectory.start_utc"));
+    assert!(body.message.contains("test source"), "{}", body.message);
+    assert!(body.message.contains("next observable"), "{}", body.message);
+    let w = body.next_window.expect("the next window");
+    let start = feedtrack_solver::sky::Utc::parse(START, "t").unwrap();
+    let a = feedtrack_solver::sky::Utc::parse(&w.start_utc, "t").unwrap();
+    let b = feedtrack_solver::sky::Utc::parse(&w.end_utc, "t").unwrap();
+    let (a, b) = (a.seconds_since(&start), b.seconds_since(&start));
+    assert!(a > 6.0 * 3600.0 && a < 18.0 * 3600.0 && b > a, "{w:?}");
+    // Started at its window: accepted, and the scenario carries the source and its pass.
+    let mut t2 = t.clone();
+    if let feedtrack_api::wire::TrajectoryJson::Track { start_utc, .. } = &mut t2 {
+        *start_utc = w.start_utc.clone();
+    }
+    let (scn, _, _) = api::scenario(1, "fast-like", Some(&t2)).unwrap();
+    let src = scn.source.expect("the source");
+    assert_eq!(src.name, "test source");
+    assert_eq!(src.zenith_limit_deg, 40.0);
+    assert_eq!(src.pass.len(), 289);
+    let first = src.pass[0].unwrap();
+    assert!(90.0 - first[1] <= 40.0 + 1e-6, "{first:?}");
+}
+
+#[test]
+fn a_live_track_ends_where_its_source_passes_the_zenith_limit_and_says_so() {
+    // Transiting 10° from the zenith now: within 40° for a few hours, not for 12.
+    let t = live_track(transiting_ra(25.6), 25.6, 12.0 * 3600.0);
+    let (scn, _, traj) = api::scenario(1, "fast-like", Some(&t)).unwrap();
+    assert!(
+        scn.duration_s < 6.0 * 3600.0 && scn.duration_s > 3600.0,
+        "{}",
+        scn.duration_s
+    );
+    assert_eq!(scn.notices.len(), 1, "{:?}", scn.notices);
+    assert!(scn.notices[0].contains("zenith limit"), "{:?}", scn.notices);
+    // Every sample of what is run is observable.
+    let mut run =
+        feedtrack_solver::trajectory::TrajectoryRun::new(fast_like().system, traj).unwrap();
+    let mut n = 0;
+    for s in run.by_ref().step_by(600) {
+        assert!(s.result.is_ok(), "t = {}: {:?}", s.t_s, s.result.err());
+        n += 1;
+    }
+    assert!(n > 5);
+    // A short track well inside the window is run as asked, without a notice.
+    let (scn, _, _) = api::scenario(
+        1,
+        "fast-like",
+        Some(&live_track(transiting_ra(25.6), 25.6, 600.0)),
+    )
+    .unwrap();
+    assert_eq!(scn.duration_s, 600.0);
+    assert!(scn.notices.is_empty());
+}

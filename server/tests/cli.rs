@@ -116,7 +116,7 @@ fn trajectory_as_json_ndjson_and_csv() {
     );
     assert_eq!(code, 0);
     let lines: Vec<&str> = out.lines().collect();
-    assert!(lines[0].starts_with("t_s,status,cable"));
+    assert!(lines[0].starts_with("t_s,utc,status,cable"));
     assert_eq!(lines.len(), 1 + 25 * 3);
 }
 

@@ -350,6 +350,68 @@ pub fn observable_for(
     horizon_s
 }
 
+/// Where `source` stands over `site` from `from` on: `n` az/el points (rad) `step_s` apart, and
+/// the windows (seconds from `from`, refined to 1 s) in which its zenith angle is within
+/// `max_zenith_deg`. Instants the models refuse count as not observable.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkyPass {
+    /// Azimuth and elevation, rad, at `k · step_s` from the start (`None` where refused).
+    pub points: Vec<Option<(f64, f64)>>,
+    /// Observable windows `[start, end]`, s from the start, in order.
+    pub windows: Vec<(f64, f64)>,
+}
+
+/// The source's pass over `site` for `horizon_s` from `from` (see [`SkyPass`]).
+pub fn sky_pass(
+    site: &Site,
+    from: Utc,
+    source: Source,
+    max_zenith_deg: f64,
+    step_s: f64,
+    horizon_s: f64,
+) -> SkyPass {
+    let step = step_s.max(1.0);
+    let n = (horizon_s.max(0.0) / step).floor() as usize + 1;
+    let at = |t: f64| {
+        let u = from.plus_seconds(t);
+        observe(site, u, source, crate::iers::EopChoice::TABLE.at(u).0).ok()
+    };
+    let up =
+        |p: Option<(f64, f64)>| p.is_some_and(|(_, el)| 90.0 - el.to_degrees() <= max_zenith_deg);
+    let points: Vec<Option<(f64, f64)>> = (0..n).map(|k| at(k as f64 * step)).collect();
+    // The instant where `up` changes between a and b (a's state differs from b's), to 1 s.
+    let edge = |mut a: f64, mut b: f64| {
+        let rising = !up(at(a));
+        while b - a > 1.0 {
+            let m = 0.5 * (a + b);
+            if up(at(m)) == rising {
+                b = m;
+            } else {
+                a = m;
+            }
+        }
+        if rising { b } else { a }
+    };
+    let mut windows = Vec::new();
+    let mut open = up(points[0]).then_some(0.0);
+    for k in 1..n {
+        let (was, is) = (up(points[k - 1]), up(points[k]));
+        let (a, b) = ((k - 1) as f64 * step, k as f64 * step);
+        if !was && is {
+            open = Some(edge(a, b));
+        } else if was
+            && !is
+            && let Some(s) = open.take()
+        {
+            windows.push((s, edge(a, b)));
+        }
+    }
+    if let Some(s) = open {
+        windows.push((s, (n - 1) as f64 * step));
+    }
+    SkyPass { points, windows }
+}
+
 /// Earth's rotation rate relative to the stars (sidereal), rad/s.
 pub const EARTH_RATE_RAD_S: f64 = 7.292_115_146_706_979e-5;
 

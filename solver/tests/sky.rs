@@ -197,3 +197,54 @@ fn a_reused_astrometry_context_agrees_with_the_full_sofa_transformation() {
         "the context was never reused (the test would prove nothing)"
     );
 }
+
+#[test]
+fn a_pass_s_windows_open_and_close_where_the_zenith_angle_crosses_the_limit() {
+    use feedtrack_solver::sky::{CATALOGUE, sky_pass};
+    let site = feedtrack_solver::presets::fast_like().system.site.unwrap();
+    let from = Utc::parse("2026-12-15T00:00:00Z", "t").unwrap();
+    let zen = |name: &str, t: f64| {
+        let &(_, ra_deg, dec_deg) = CATALOGUE.iter().find(|c| c.0 == name).unwrap();
+        let u = from.plus_seconds(t);
+        let eop = feedtrack_solver::iers::EopChoice::TABLE.at(u).0;
+        90.0 - observe(&site, u, Source { ra_deg, dec_deg }, eop)
+            .unwrap()
+            .1
+            .to_degrees()
+    };
+    let mut windows = 0;
+    for &(name, ra_deg, dec_deg) in &CATALOGUE {
+        let p = sky_pass(
+            &site,
+            from,
+            Source { ra_deg, dec_deg },
+            40.0,
+            600.0,
+            86_400.0,
+        );
+        assert_eq!(p.points.len(), 145, "{name}");
+        for &(a, b) in &p.windows {
+            assert!(a < b && (0.0..=86_400.0).contains(&a), "{name}: {a} {b}");
+            // Inside at both ends; just outside beyond an end that is not the horizon's.
+            assert!(
+                zen(name, a) <= 40.0 && zen(name, b) <= 40.0,
+                "{name}: {a} {b}"
+            );
+            if a > 0.0 {
+                assert!(zen(name, a - 1.5) > 40.0, "{name}: opens at {a}");
+            }
+            if b < 86_400.0 {
+                assert!(zen(name, b + 1.5) > 40.0, "{name}: closes at {b}");
+            }
+            windows += 1;
+        }
+        // Sgr A* (Dec −29°) never comes within 40° of the zenith at latitude 25.6°.
+        if name == "Sgr A*" {
+            assert!(p.windows.is_empty());
+        }
+    }
+    assert!(
+        windows >= 8,
+        "most catalogue sources pass within a day: {windows}"
+    );
+}

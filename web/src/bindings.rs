@@ -38,6 +38,9 @@ pub struct Viewer {
     frame: Option<FrameJson>,
     dirty: bool,
     cpu_ms: f64,
+    /// From the last frame: where the cable numbers go, the cabin's centre and radius.
+    labels: Vec<[f32; 3]>,
+    cabin: Option<([f32; 3], f32)>,
 }
 
 #[wasm_bindgen]
@@ -66,6 +69,8 @@ impl Viewer {
             frame: None,
             dirty: true,
             cpu_ms: 0.0,
+            labels: vec![],
+            cabin: None,
         })
     }
 
@@ -95,7 +100,7 @@ impl Viewer {
         self.r
             .set_static(&self.stat.segments, &self.stat.mesh, &self.stat.transparent);
         if scn.scenario_id != self.scenario_id {
-            self.camera = OrbitCamera::new(self.stat.center, 2.6 * self.stat.radius);
+            self.camera = self.home_camera(&system);
             self.trail.clear();
         }
         self.scenario_id = scn.scenario_id;
@@ -124,9 +129,11 @@ impl Viewer {
             frame.position_m[1] as f32,
             frame.position_m[2] as f32,
         ];
-        let moved = self.trail.back().is_none_or(|q| {
-            (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2) > 1e-4
-        });
+        // A frame without a solution (parked) adds nothing to the trail.
+        let moved = !frame.cables.is_empty()
+            && self.trail.back().is_none_or(|q| {
+                (q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2) > 1e-4
+            });
         if moved {
             if self.trail.len() == TRAIL {
                 self.trail.pop_front();
@@ -136,8 +143,10 @@ impl Viewer {
         let d = build_dynamic(system, &frame, &self.trail, &self.stat);
         self.r.set_dynamic(&d.segments, &d.mesh);
         if self.follow {
-            self.camera.target = Vector3::new(p[0], p[1], p[2]);
+            self.camera.target = Vector3::from(d.cabin);
         }
+        self.labels = d.cable_labels;
+        self.cabin = Some((d.cabin, d.cabin_radius));
         self.frame = Some(frame);
         self.dirty = true;
         self.cpu_ms = now_ms() - t0;
@@ -201,9 +210,84 @@ impl Viewer {
         self.follow
     }
 
+    /// Back to the scenario's first view (and stop following the cabin).
+    pub fn reset_view(&mut self) {
+        if let Some(system) = &self.system {
+            self.camera = self.home_camera(system);
+        }
+        self.follow = false;
+        self.dirty = true;
+    }
+
+    /// Where the page writes its overlay, in CSS pixels from the canvas's top left (`null`
+    /// behind the camera): `{"anchors": [[x, y]…], "cables": [[x, y]…], "cabin": [x, y],
+    /// "cabin_px": radius on screen, "north": [dx, dy] (unit, screen), "px_per_m": at the
+    /// point looked at}`.
+    pub fn overlay(&self, css_width: f32, css_height: f32) -> String {
+        let Some(system) = &self.system else {
+            return "{}".into();
+        };
+        let aspect = css_width / css_height.max(1.0);
+        let r = self.stat.radius;
+        let px = |p: Vector3<f32>| {
+            self.camera.project(p, aspect, r).map(|[x, y]| {
+                [
+                    (0.5 * (x + 1.0) * css_width).round(),
+                    (0.5 * (1.0 - y) * css_height).round(),
+                ]
+            })
+        };
+        let anchors: Vec<_> = system
+            .cables
+            .iter()
+            .map(|c| px(c.anchor_m.cast::<f32>()))
+            .collect();
+        let cables: Vec<_> = self.labels.iter().map(|&p| px(Vector3::from(p))).collect();
+        let t = self.camera.target;
+        let (north, px_per_m) = match (px(t), px(t + Vector3::y()), px(t + self.camera.right())) {
+            (Some(a), Some(b), Some(c)) => {
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let n = dx.hypot(dy);
+                let north = if n > 1e-6 {
+                    [dx / n, dy / n]
+                } else {
+                    [0.0, -1.0]
+                };
+                // One metre across the screen at the target (right is perpendicular to the view).
+                let scale = ((c[0] - a[0]).powi(2) + (c[1] - a[1]).powi(2)).sqrt();
+                (north, scale)
+            }
+            _ => ([0.0, -1.0], 0.0),
+        };
+        let (cabin, cabin_px) = match self.cabin {
+            Some((c, radius)) => {
+                let at = px(Vector3::from(c));
+                let edge = px(Vector3::from(c) + self.camera.right() * radius);
+                let rpx = match (at, edge) {
+                    (Some(a), Some(b)) => (b[0] - a[0]).hypot(b[1] - a[1]),
+                    _ => 0.0,
+                };
+                (at, rpx)
+            }
+            None => (None, 0.0),
+        };
+        serde_json::json!({
+            "anchors": anchors, "cables": cables, "cabin": cabin, "cabin_px": cabin_px,
+            "north": north, "px_per_m": px_per_m,
+        })
+        .to_string()
+    }
+
     /// The colour scale's range `[lo, hi]`, N.
     pub fn tension_range(&self) -> Vec<f64> {
         vec![self.stat.tension_range_n.0, self.stat.tension_range_n.1]
+    }
+
+    /// The tension limits marked on the colour bar `[min, max]`, N (empty without limits).
+    pub fn tension_limits(&self) -> Vec<f64> {
+        self.stat
+            .tension_limits_n
+            .map_or(vec![], |(lo, hi)| vec![lo, hi])
     }
 
     /// The focal cap's tension-margin colour range `[lo, hi]`, N (`[0, 0]` without a cap).
@@ -220,10 +304,71 @@ impl Viewer {
     }
 }
 
+impl Viewer {
+    /// The scenario's first view, with zoom limits: never nearer than three cabin radii (the
+    /// camera stays outside the cabin), never farther than twenty scene radii.
+    fn home_camera(&self, system: &System) -> OrbitCamera {
+        let ring = system
+            .cables
+            .iter()
+            .map(|c| c.attachment_m.xy().norm())
+            .fold(0.0, f64::max) as f32;
+        let r = self.stat.radius;
+        OrbitCamera::new(self.stat.center, 2.6 * r)
+            .with_limits((3.0 * ring).max(0.02 * r), 20.0 * r)
+    }
+}
+
 /// The CSS gradient of the tension colormap (for the legend).
 #[wasm_bindgen]
 pub fn legend_gradient() -> String {
     crate::colormap::css_gradient(12)
+}
+
+/// The CSS gradient of the margin colormap (the focal cap's own legend).
+#[wasm_bindgen]
+pub fn margin_gradient() -> String {
+    crate::colormap::margin_css_gradient(7)
+}
+
+/// `POST /api/v1/trajectory`'s CSV for `request` (`{"preset", "trajectory"}`), solved in the
+/// page: the viewer's CSV download offline (the same columns as the server's).
+#[wasm_bindgen]
+pub fn trajectory_csv(request: &str) -> Result<String, JsValue> {
+    let req: feedtrack_api::wire::TrajectoryRequest =
+        parse(request.as_bytes()).map_err(|e| err(e.body().error.message))?;
+    let stream = api::trajectory_stream(&req).map_err(|e| err(e.body().error.message))?;
+    let mut out = Vec::new();
+    feedtrack_api::encode::write_trajectory(
+        stream,
+        feedtrack_api::encode::TrajectoryFormat::Csv,
+        usize::MAX,
+        &mut |b| {
+            out.extend_from_slice(&b);
+            true
+        },
+    );
+    String::from_utf8(out).map_err(err)
+}
+
+/// A source's pass over `preset`'s site for `horizon_s` from `from_utc` (see
+/// `feedtrack_api::ops::source_pass`): `{"name", …, "pass", "windows"}`.
+#[wasm_bindgen]
+pub fn source_pass_json(
+    preset: &str,
+    ra_deg: f64,
+    dec_deg: f64,
+    from_utc: &str,
+    horizon_s: f64,
+) -> Result<String, JsValue> {
+    let src = feedtrack_api::wire::SourceJson {
+        ra_deg,
+        dec_deg,
+        name: None,
+    };
+    let p = api::source_pass(preset, &src, from_utc, horizon_s)
+        .map_err(|e| err(e.body().error.message))?;
+    serde_json::to_string(&p).map_err(err)
 }
 
 /// Plans observations in the page, as `POST /api/v1/plan` answers (the offline mode).

@@ -18,6 +18,10 @@ pub struct OrbitCamera {
     pub distance: f32,
     /// Vertical field of view, rad.
     pub fov_y: f32,
+    /// Nearest the camera may come to its target, m (outside the cabin).
+    pub min_distance: f32,
+    /// Farthest, m.
+    pub max_distance: f32,
 }
 
 impl OrbitCamera {
@@ -29,7 +33,24 @@ impl OrbitCamera {
             pitch: -0.45,
             distance,
             fov_y: 0.8,
+            min_distance: 1.0,
+            max_distance: 1e5,
         }
+    }
+
+    /// This camera with zoom limits `[near, far]`, m (the distance clamped into them).
+    pub fn with_limits(mut self, near: f32, far: f32) -> Self {
+        self.min_distance = near.max(0.01);
+        self.max_distance = far.max(self.min_distance);
+        self.distance = self.distance.clamp(self.min_distance, self.max_distance);
+        self
+    }
+
+    /// `p` on screen: normalised device coordinates (x right, y up, in ±1 when visible), or
+    /// `None` when behind the camera.
+    pub fn project(&self, p: Vector3<f32>, aspect: f32, scene_radius: f32) -> Option<[f32; 2]> {
+        let v = self.view_proj(aspect, scene_radius) * nalgebra::Vector4::new(p.x, p.y, p.z, 1.0);
+        (v.w > 1e-6).then(|| [v.x / v.w, v.y / v.w])
     }
 
     /// Unit vector from the eye toward the target.
@@ -89,7 +110,7 @@ impl OrbitCamera {
     /// Zooms by `factor` (< 1: closer).
     pub fn zoom(&mut self, factor: f32) {
         if factor.is_finite() && factor > 0.0 {
-            self.distance = (self.distance * factor).clamp(1.0, 1e5);
+            self.distance = (self.distance * factor).clamp(self.min_distance, self.max_distance);
         }
     }
 
@@ -142,6 +163,21 @@ mod tests {
         assert_eq!(c.distance, 50.0);
         c.zoom(f32::NAN);
         assert_eq!(c.distance, 50.0);
+        // Limits: never nearer than the near limit (inside the cabin), nor beyond the far one.
+        let mut near = OrbitCamera::new(Vector3::zeros(), 100.0).with_limits(20.0, 5000.0);
+        for _ in 0..40 {
+            near.zoom(0.8);
+        }
+        assert_eq!(near.distance, 20.0);
+        for _ in 0..80 {
+            near.zoom(1.25);
+        }
+        assert_eq!(near.distance, 5000.0);
+        assert_eq!(near.project(near.target, 1.5, 300.0), Some([0.0, 0.0]));
+        assert_eq!(
+            near.project(near.eye() - near.forward() * 10.0, 1.5, 300.0),
+            None
+        );
         let before = c.target;
         c.pan(100.0, 0.0, 800.0);
         assert!(

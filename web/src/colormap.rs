@@ -5,25 +5,20 @@ use crate::turbo_table::TURBO;
 
 /// Colour of `x` in `[0, 1]` (clamped; NaN gives the low end).
 pub fn turbo(x: f32) -> [f32; 3] {
-    let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
-    let f = x * (TURBO.len() - 1) as f32;
-    let i = (f.floor() as usize).min(TURBO.len() - 2);
-    let t = f - i as f32;
-    let (a, b) = (TURBO[i], TURBO[i + 1]);
-    [
-        a[0] + (b[0] - a[0]) * t,
-        a[1] + (b[1] - a[1]) * t,
-        a[2] + (b[2] - a[2]) * t,
-    ]
+    lerp_table(&TURBO, x)
 }
 
 /// CSS stops for a legend gradient (`rgb(…) p%` list), from the same table.
 pub fn css_gradient(stops: usize) -> String {
+    gradient(stops, turbo)
+}
+
+fn gradient(stops: usize, map: fn(f32) -> [f32; 3]) -> String {
     let stops = stops.max(2);
     (0..stops)
         .map(|k| {
             let x = k as f32 / (stops - 1) as f32;
-            let [r, g, b] = turbo(x);
+            let [r, g, b] = map(x);
             format!(
                 "rgb({}, {}, {}) {:.1}%",
                 (r * 255.0).round(),
@@ -34,6 +29,41 @@ pub fn css_gradient(stops: usize) -> String {
         })
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// The margin colormap (a quantity where *low is bad*): ColorBrewer's 7-class "RdYlBu" stops,
+/// red (no margin) through yellow to blue (ample), so that it cannot be read as a tension.
+pub const MARGIN: [[f32; 3]; 7] = [
+    [0.843, 0.188, 0.153], // #d73027
+    [0.988, 0.553, 0.349], // #fc8d59
+    [0.996, 0.878, 0.565], // #fee090
+    [1.0, 1.0, 0.749],     // #ffffbf
+    [0.878, 0.953, 0.973], // #e0f3f8
+    [0.569, 0.749, 0.859], // #91bfdb
+    [0.271, 0.459, 0.706], // #4575b4
+];
+
+/// Margin colour of `x` in `[0, 1]` (0: none, red; 1: ample, blue; clamped; NaN gives red).
+pub fn margin(x: f32) -> [f32; 3] {
+    lerp_table(&MARGIN, x)
+}
+
+fn lerp_table(table: &[[f32; 3]], x: f32) -> [f32; 3] {
+    let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
+    let f = x * (table.len() - 1) as f32;
+    let i = (f.floor() as usize).min(table.len() - 2);
+    let t = f - i as f32;
+    let (a, b) = (table[i], table[i + 1]);
+    [
+        a[0] + (b[0] - a[0]) * t,
+        a[1] + (b[1] - a[1]) * t,
+        a[2] + (b[2] - a[2]) * t,
+    ]
+}
+
+/// CSS stops for the margin legend, from [`MARGIN`].
+pub fn margin_css_gradient(stops: usize) -> String {
+    gradient(stops, margin)
 }
 
 /// The colour that marks a slack or over-limit cable (outside the colormap).
@@ -72,6 +102,18 @@ mod tests {
             "middle is green: {mid:?}"
         );
         assert!(hi[0] > hi[1] && hi[0] > hi[2], "high end is red: {hi:?}");
+    }
+
+    #[test]
+    fn the_margin_map_runs_from_red_to_blue_unlike_the_tension_map() {
+        let (none, ample) = (margin(0.0), margin(1.0));
+        assert!(none[0] > 0.8 && none[2] < 0.2, "no margin is red: {none:?}");
+        assert!(ample[2] > ample[0], "ample margin is blue: {ample:?}");
+        // The tension map's high end (red) must not read as ample margin.
+        let hot = turbo(0.95);
+        assert!(hot[0] > hot[2] && ample[2] > ample[0]);
+        assert_eq!(margin(f32::NAN), margin(0.0));
+        assert_eq!(margin_css_gradient(7).matches("rgb(").count(), 7);
     }
 
     #[test]

@@ -10,7 +10,7 @@ use feedtrack_solver::System;
 use feedtrack_solver::cable::CableSolution;
 use nalgebra::{UnitQuaternion, Vector3};
 
-use crate::colormap::{ALERT, turbo};
+use crate::colormap::{ALERT, margin, turbo};
 
 /// A line segment drawn as a screen-space ribbon (an instance of the ribbon pipeline).
 #[repr(C)]
@@ -79,8 +79,11 @@ pub struct StaticScene {
     pub center: Vector3<f32>,
     /// Radius of the scene, m.
     pub radius: f32,
-    /// Tension range of the colour scale, N.
+    /// Tension range of the colour scale, N: from the cables' tension limits when every cable
+    /// has them (fixed, never scaled to outliers), else from the trajectory's tensions.
     pub tension_range_n: (f64, f64),
+    /// The tension limits marked on the colour bar `(lowest minimum, highest maximum)`, N.
+    pub tension_limits_n: Option<(f64, f64)>,
     /// Height of the ground plane, m.
     pub ground_z: f64,
     /// The planned path (body positions over the trajectory), m.
@@ -143,8 +146,22 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
         lo = 0.0;
         hi = 2.0 * w;
     }
-    let pad = 0.1 * (hi - lo).max(1.0);
-    s.tension_range_n = nice_range(lo - pad, hi + pad);
+    let limits: Option<Vec<(f64, f64)>> =
+        system.cables.iter().map(|c| c.tension_limits_n).collect();
+    s.tension_limits_n = limits.filter(|l| !l.is_empty()).map(|l| {
+        (
+            l.iter().map(|x| x.0).fold(f64::INFINITY, f64::min),
+            l.iter().map(|x| x.1).fold(0.0, f64::max),
+        )
+    });
+    s.tension_range_n = match s.tension_limits_n {
+        // Zero to a little past the maximum, so that both limits sit inside the bar.
+        Some((_, max)) => nice_range(0.0, 1.15 * max),
+        None => {
+            let pad = 0.1 * (hi - lo).max(1.0);
+            nice_range(lo - pad, hi + pad)
+        }
+    };
 
     // Extents.
     let anchors: Vec<Vector3<f64>> = system.cables.iter().map(|c| c.anchor_m).collect();
@@ -252,8 +269,8 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             }
         }
         let rf = r.focal_sphere_radius_m();
-        // The working cap coloured by tension margin (the workspace map; magenta where some
-        // pose cannot be held).
+        // The working cap coloured by tension margin (the workspace map) in the margin map
+        // (red: none, blue: ample; magenta where some pose cannot be held).
         let ws = feedtrack_solver::workspace::workspace(system, 15.0, 5.0).ok();
         let max_margin = ws
             .as_ref()
@@ -282,7 +299,7 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             match best {
                 Some(p) if p.feasible => {
                     let m = p.margin.map_or(0.0, |m| m.0) / max_margin;
-                    rgba(turbo(m as f32), 0.8)
+                    rgba(margin(m as f32), 0.8)
                 }
                 _ => rgba(ALERT, 0.9),
             }
@@ -372,6 +389,12 @@ pub struct DynamicScene {
     pub segments: Vec<Segment>,
     /// Opaque triangles.
     pub mesh: Vec<MeshVertex>,
+    /// Where each cable's number is written: on its curve, a third of the way from the anchor.
+    pub cable_labels: Vec<[f32; 3]>,
+    /// The cabin's drawn centre (the parked pose when there is no solution), m.
+    pub cabin: [f32; 3],
+    /// The cabin's drawn radius, m.
+    pub cabin_radius: f32,
 }
 
 /// Builds a frame's geometry. `trail` holds the last body positions (newest last).
@@ -411,6 +434,7 @@ pub fn build_dynamic(
             .into_iter()
             .map(|(x, z)| f3(&(p + u * x + Vector3::z() * z)))
             .collect();
+        d.cable_labels.push(pts[(2 * (pts.len() - 1)) / 3]);
         let w = spec.params.weight_n_per_m;
         let color_at = |s: f64| {
             if alert {
@@ -452,7 +476,27 @@ pub fn build_dynamic(
         .iter()
         .map(|c| c.attachment_m.xy().norm())
         .fold(0.0, f64::max);
-    let cabin = [0.98, 0.66, 0.25, 1.0];
+    // No solution at this instant (a source beyond the zenith limit, a failed solve): the
+    // requested pose is never drawn as if held. The cabin is shown parked at the home pose,
+    // grey; the page marks it in words.
+    let parked = frame.cables.is_empty();
+    let (pos, rot) = if parked {
+        let home = system.default_pose();
+        (home.position_m, home.orientation)
+    } else {
+        (pos, rot)
+    };
+    let cabin = if parked {
+        PARKED
+    } else {
+        [0.98, 0.66, 0.25, 1.0]
+    };
+    d.cabin = f3(&pos);
+    d.cabin_radius = if system.body.is_point_mass() || ring < 0.5 {
+        0.012 * stat.radius.max(10.0)
+    } else {
+        ring as f32
+    };
     if system.body.is_point_mass() || ring < 0.5 {
         cube(&mut d.mesh, f3(&pos), 0.012 * stat.radius.max(10.0), cabin);
     } else {
@@ -474,6 +518,9 @@ pub fn build_dynamic(
     d.segments
         .push(seg(f3(&pos), f3(&tip), axis_c, axis_c, 3.0));
     // The planned path ahead (the next tenth of the trajectory), brighter than the rest.
+    if parked {
+        return d;
+    }
     if let (Some(&t0), Some(&t1)) = (stat.path_t.first(), stat.path_t.last()) {
         let horizon = 0.1 * (t1 - t0);
         let ahead = [0.55, 0.95, 1.0, 0.8];
@@ -499,6 +546,9 @@ pub fn build_dynamic(
     }
     d
 }
+
+/// Colour of a parked cabin (no solution at this instant).
+pub const PARKED: [f32; 4] = [0.5, 0.5, 0.55, 1.0];
 
 /// Colour of the measured (ghost) cabin: pink, outside the tension colour map and unlike the
 /// magenta of a cable over its limit.
@@ -603,11 +653,9 @@ mod tests {
         let system = run.scenario.system.to_system().unwrap();
         let frame = run.frame(100.0, 0.0, 1.0, false);
         let stat = build_static(&run.scenario, &system);
-        let (lo, hi) = stat.tension_range_n;
-        assert!(
-            lo < 77_000.0 && hi > 200_000.0 && hi < 400_000.0,
-            "{lo} {hi}"
-        );
+        // The colour scale comes from the limits (20–800 kN), not from the trajectory.
+        assert_eq!(stat.tension_limits_n, Some((20_000.0, 800_000.0)));
+        assert_eq!(stat.tension_range_n, (0.0, 920_000.0));
         let dynamic = build_dynamic(&system, &frame, &VecDeque::new(), &stat);
         let per = CURVE_POINTS - 1;
         for (k, c) in frame.cables.iter().enumerate() {
@@ -670,5 +718,42 @@ mod tests {
         assert_eq!(d.segments[per].c0, rgba(ALERT, 1.0));
         assert!(d.segments[per].width > d.segments[0].width);
         assert_ne!(d.segments[0].c0, rgba(ALERT, 1.0));
+    }
+
+    #[test]
+    fn an_instant_without_a_solution_is_drawn_parked_not_at_the_requested_pose() {
+        let mut run = LiveRun::new(1, "fast-like", None).unwrap();
+        let system = run.scenario.system.to_system().unwrap();
+        let stat = build_static(&run.scenario, &system);
+        let mut frame = run.frame(100.0, 0.0, 1.0, false);
+        // As a track's frame when its source is beyond the zenith limit: no cables, a pose
+        // far outside the dish.
+        frame.cables.clear();
+        frame.status = feedtrack_api::wire::Status::NotObservable;
+        frame.position_m = [0.0, 400.0, 160.0];
+        let d = build_dynamic(&system, &frame, &VecDeque::new(), &stat);
+        let cabin: Vec<&MeshVertex> = d.mesh.iter().filter(|v| v.color == PARKED).collect();
+        assert!(
+            !cabin.is_empty(),
+            "the parked cabin is drawn in its own colour"
+        );
+        let home = system.default_pose().position_m;
+        let far = cabin
+            .iter()
+            .map(|v| {
+                (0..3)
+                    .map(|i| (v.pos[i] as f64 - home[i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .fold(0.0, f64::max);
+        assert!(far < 20.0, "every vertex near the home pose ({far} m)");
+        // No cables and no path ahead: only the cabin's axis, from the parked pose.
+        assert_eq!(d.segments.len(), 1);
+        let a = d.segments[0].p0;
+        assert!(
+            (0..3).all(|i| (a[i] as f64 - home[i]).abs() < 1e-3),
+            "{a:?}"
+        );
     }
 }

@@ -110,7 +110,7 @@ pub fn write_trajectory(
 }
 
 /// Header of the CSV form of a trajectory: one row per sample and cable.
-pub const CSV_HEADER: &str = "t_s,status,cable,x_m,y_m,z_m,unstretched_length_m,length_rate_m_s,horizontal_tension_n,vertical_force_body_n,vertical_force_anchor_n,anchor_azimuth_deg,tension_max_n";
+pub const CSV_HEADER: &str = "t_s,utc,status,cable,x_m,y_m,z_m,unstretched_length_m,length_rate_m_s,horizontal_tension_n,vertical_force_body_n,vertical_force_anchor_n,anchor_azimuth_deg,tension_max_n";
 
 /// The columns of one cable in a CSV row.
 type CableRow = (usize, f64, Option<f64>, f64, f64, f64, f64, f64);
@@ -155,8 +155,9 @@ pub fn csv_rows(s: &SampleJson, out: &mut Vec<u8>) {
                 });
             let _ = writeln!(
                 out,
-                "{},{},,{},{},{},,,,,,,",
+                "{},{},{},,{},{},{},,,,,,,",
                 s.t_s,
+                s.utc.as_deref().unwrap_or(""),
                 s.status.as_str(),
                 p[0],
                 p[1],
@@ -168,8 +169,9 @@ pub fn csv_rows(s: &SampleJson, out: &mut Vec<u8>) {
     for (n, l, r, h, v, va, az, tm) in cables {
         let _ = writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             s.t_s,
+            s.utc.as_deref().unwrap_or(""),
             s.status.as_str(),
             n,
             pos[0],

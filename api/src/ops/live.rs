@@ -6,24 +6,188 @@ use feedtrack_solver::sky::{self, Utc};
 use feedtrack_solver::trajectory::Trajectory;
 use feedtrack_solver::{System, presets};
 
-use crate::error::ApiError;
+use crate::error::{ApiError, WindowJson};
 use crate::wire::sky::sky_json;
 use crate::wire::vec::a3;
 use crate::wire::{
-    FrameCableJson, FrameJson, LiveModeJson, ScenarioJson, SourceJson, Status, SystemJson,
-    TrajectoryJson,
+    FrameCableJson, FrameJson, LiveModeJson, ScenarioJson, ScenarioSourceJson, SourceJson, Status,
+    SystemJson, TrajectoryJson,
 };
 
+/// How far ahead a live track looks for its source's pass and next window, s.
+pub const PASS_HORIZON_S: f64 = 24.0 * 3600.0;
+/// Time between the points of a scenario's sky pass, s.
+pub const PASS_STEP_S: f64 = 300.0;
+
+fn hhmmss(u: &Utc) -> String {
+    u.to_iso().get(11..19).unwrap_or("").to_string()
+}
+
+fn pass_json(
+    site: &feedtrack_solver::Site,
+    limit: f64,
+    start: Utc,
+    src: sky::Source,
+    name: &str,
+    horizon_s: f64,
+) -> (ScenarioSourceJson, sky::SkyPass) {
+    let pass = sky::sky_pass(site, start, src, limit, PASS_STEP_S, horizon_s);
+    let json = ScenarioSourceJson {
+        name: name.to_string(),
+        ra_deg: src.ra_deg,
+        dec_deg: src.dec_deg,
+        zenith_limit_deg: limit,
+        from_utc: start.to_iso(),
+        step_s: PASS_STEP_S,
+        pass: pass
+            .points
+            .iter()
+            .map(|p| p.map(|(az, el)| [az.to_degrees(), el.to_degrees()]))
+            .collect(),
+        windows: pass
+            .windows
+            .iter()
+            .map(|&(a, b)| WindowJson {
+                start_utc: start.plus_seconds(a).to_iso(),
+                end_utc: start.plus_seconds(b).to_iso(),
+            })
+            .collect(),
+    };
+    (json, pass)
+}
+
+/// `source`'s pass over `preset`'s site for `horizon_s` (at most a day) from `from_utc`: where it
+/// stands and its windows within the zenith limit (the viewer's plan editor checks each
+/// observation with it before the plan is run).
+pub fn source_pass(
+    preset: &str,
+    source: &SourceJson,
+    from_utc: &str,
+    horizon_s: f64,
+) -> Result<ScenarioSourceJson, ApiError> {
+    let p = presets::preset(preset)?;
+    let (Some(site), Some(refl)) = (&p.system.site, &p.system.reflector) else {
+        return Err(ApiError::new(
+            crate::error::ErrorCode::InvalidInput,
+            format!("preset {preset} has no site and reflector: no sky"),
+        ));
+    };
+    let start = Utc::parse(from_utc, "from_utc")?;
+    let horizon = if horizon_s.is_finite() {
+        horizon_s.clamp(0.0, PASS_HORIZON_S)
+    } else {
+        PASS_HORIZON_S
+    };
+    let finite = source.ra_deg.is_finite() && source.dec_deg.abs() <= 90.0;
+    if !start.in_sofa_range() || !finite {
+        return Err(ApiError::new(
+            crate::error::ErrorCode::InvalidInput,
+            "the instant or the source's coordinates are out of range",
+        ));
+    }
+    let src = sky::Source {
+        ra_deg: source.ra_deg,
+        dec_deg: source.dec_deg,
+    };
+    let name = source.name.clone().unwrap_or_default();
+    Ok(pass_json(site, refl.max_zenith_deg, start, src, &name, horizon).0)
+}
+
+/// A live track checked against its source's pass: refused (with the next window) when the
+/// source is not up at the start, ended where it passes the zenith limit (said in `notices`).
+fn checked_track(
+    system: &System,
+    t: &TrajectoryJson,
+    notices: &mut Vec<String>,
+) -> Result<(TrajectoryJson, Option<ScenarioSourceJson>), ApiError> {
+    let TrajectoryJson::Track {
+        source,
+        start_utc,
+        duration_s,
+        step_s,
+        ..
+    } = t
+    else {
+        return Ok((t.clone(), None));
+    };
+    let (Some(site), Some(refl)) = (&system.site, &system.reflector) else {
+        return Ok((t.clone(), None)); // to_trajectory says what is missing
+    };
+    let start = Utc::parse(start_utc, "trajectory.start_utc")?;
+    if !(start.in_sofa_range() && source.ra_deg.is_finite() && source.dec_deg.is_finite()) {
+        return Ok((t.clone(), None)); // to_trajectory refuses it, naming the field
+    }
+    let src = sky::Source {
+        ra_deg: source.ra_deg,
+        dec_deg: source.dec_deg,
+    };
+    let name = source
+        .name
+        .clone()
+        .unwrap_or_else(|| format!("RA {:.3}° Dec {:.3}°", source.ra_deg, source.dec_deg));
+    let limit = refl.max_zenith_deg;
+    let (json, pass) = pass_json(site, limit, start, src, &name, PASS_HORIZON_S);
+    let window = |&(a, b): &(f64, f64)| WindowJson {
+        start_utc: start.plus_seconds(a).to_iso(),
+        end_utc: start.plus_seconds(b).to_iso(),
+    };
+    let up_now = pass.windows.first().filter(|w| w.0 == 0.0);
+    let Some(&(_, end)) = up_now else {
+        let zen = pass.points[0].map(|(_, el)| 90.0 - el.to_degrees());
+        let next = pass.windows.first();
+        let message = format!(
+            "{name} is not observable at {} UTC{}, beyond the {limit}° zenith limit; {}",
+            hhmmss(&start),
+            zen.map(|z| format!(" (zenith angle {z:.1}°)"))
+                .unwrap_or_default(),
+            match next {
+                Some(&(a, b)) => format!(
+                    "it is next observable {}–{} UTC",
+                    hhmmss(&start.plus_seconds(a)),
+                    hhmmss(&start.plus_seconds(b))
+                ),
+                None => "it does not come within the limit in the next 24 h".into(),
+            }
+        );
+        return Err(ApiError::NotUp {
+            message,
+            next_window: next.map(window).map(Box::new),
+        });
+    };
+    let step = step_s.max(1e-3);
+    if end < *duration_s {
+        let kept = ((end / step).floor() * step).max(step.min(end));
+        notices.push(format!(
+            "{name} passes the {limit}° zenith limit at {} UTC: the track ends there ({:.0} min \
+             of the {:.0} min asked)",
+            hhmmss(&start.plus_seconds(end)),
+            kept / 60.0,
+            duration_s / 60.0
+        ));
+        let mut trimmed = t.clone();
+        if let TrajectoryJson::Track { duration_s, .. } = &mut trimmed {
+            *duration_s = kept;
+        }
+        return Ok((trimmed, Some(json)));
+    }
+    Ok((t.clone(), Some(json)))
+}
+
 /// Builds the scenario description for a preset and trajectory (default: the preset's own).
+/// A track is checked against its source's pass ([`checked_track`]).
 pub fn scenario(
     scenario_id: u64,
     preset_name: &str,
     trajectory: Option<&TrajectoryJson>,
 ) -> Result<(ScenarioJson, System, Trajectory), ApiError> {
     let p = presets::preset(preset_name)?;
-    let traj = match trajectory {
-        Some(t) => t.to_trajectory(&p.system)?,
-        None => p.default_trajectory.clone(),
+    let mut notices = Vec::new();
+    let (traj, source) = match trajectory {
+        Some(t) => {
+            let (t, source) = checked_track(&p.system, t, &mut notices)?;
+            (t.to_trajectory(&p.system)?, source)
+        }
+        None => (p.default_trajectory.clone(), None),
     };
     let duration = traj.time(traj.len().saturating_sub(1)) - traj.time(0);
     Ok((
@@ -36,6 +200,8 @@ pub fn scenario(
             assumptions: p.system.assumptions.clone(),
             mode: LiveModeJson::Replay,
             schedule: None,
+            source,
+            notices,
         },
         p.system,
         traj,

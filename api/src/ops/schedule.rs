@@ -234,6 +234,8 @@ impl ScheduleLive {
             duration_s: end.seconds_since(&start),
             assumptions: sys.assumptions.clone(),
             mode: LiveModeJson::Now,
+            source: None,
+            notices: vec![],
             schedule: Some(timeline),
         };
         Ok(Self {

@@ -14,6 +14,8 @@ pub struct TrajectoryStream {
     detail: Detail,
     curve_points: usize,
     summary: TrajectorySummary,
+    /// A track's start: each sample then carries its UTC.
+    start: Option<feedtrack_solver::sky::Utc>,
 }
 
 impl TrajectoryStream {
@@ -36,11 +38,9 @@ impl Iterator for TrajectoryStream {
     fn next(&mut self) -> Option<SampleJson> {
         let s = self.run.next()?;
         self.summary.add(&s);
-        Some(SampleJson::from_sample_finite(
-            &s,
-            self.detail,
-            self.curve_points,
-        ))
+        let mut json = SampleJson::from_sample_finite(&s, self.detail, self.curve_points);
+        json.utc = self.start.map(|u| u.plus_seconds(s.t_s).to_iso());
+        Some(json)
     }
 }
 
@@ -67,7 +67,9 @@ pub fn trajectory_stream_within(
         });
     }
     let mut summary = TrajectorySummary::new(sys.cables.len(), sys.assumptions.clone());
+    let mut track_start = None;
     if let feedtrack_solver::trajectory::Trajectory::Track { eop, start, .. } = &traj {
+        track_start = Some(*start);
         summary.earth_orientation =
             Some(crate::wire::sample::EarthOrientationJson::at(eop, *start));
     }
@@ -79,6 +81,7 @@ pub fn trajectory_stream_within(
         detail: req.detail,
         curve_points: req.curve_points,
         summary,
+        start: track_start,
     })
 }
 

@@ -7,7 +7,7 @@ use super::sky::SkyJson;
 use super::solution::Status;
 use super::system::SystemJson;
 use super::trajectory::TrajectoryJson;
-use crate::error::ErrorDetail;
+use crate::error::{ErrorDetail, WindowJson};
 
 /// One cable in a live frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -104,6 +104,37 @@ pub struct ScenarioJson {
     /// In `now` mode: the active schedule's items, for a timeline.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub schedule: Option<TimelineJson>,
+    /// For a track: the source, its pass over the site and its observable windows.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<ScenarioSourceJson>,
+    /// What was changed from the request, in words (e.g. a track ended where its source
+    /// passes the zenith limit).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notices: Vec<String>,
+}
+
+/// The source a live track follows: its name, where it stands over the next hours and when it
+/// is within the zenith limit (for the viewer's header and sky panel).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ScenarioSourceJson {
+    /// Catalogue name, or "RA … Dec …".
+    pub name: String,
+    /// Right ascension (ICRS), deg.
+    pub ra_deg: f64,
+    /// Declination (ICRS), deg.
+    pub dec_deg: f64,
+    /// The reflector's zenith limit, deg.
+    pub zenith_limit_deg: f64,
+    /// Instant of the pass's first point (the track's start), RFC 3339 UTC.
+    pub from_utc: String,
+    /// Time between the pass's points, s.
+    pub step_s: f64,
+    /// `[azimuth_deg, elevation_deg]` every `step_s` from `from_utc` (null where the Earth
+    /// models refuse the date).
+    pub pass: Vec<Option<[f64; 2]>>,
+    /// The windows (within the pass) in which the zenith angle is within the limit.
+    pub windows: Vec<WindowJson>,
 }
 
 /// A control message from a live client, by `op`.

@@ -16,7 +16,10 @@ pub mod trajectory;
 pub(crate) mod vec;
 
 pub use cable::{CableAnswer, CableRequest, Location, LowestPointJson};
-pub use live::{ClockJson, ControlJson, FrameCableJson, FrameJson, ScenarioJson, ServerMessage};
+pub use live::{
+    ClockJson, ControlJson, FrameCableJson, FrameJson, ScenarioJson, ScenarioSourceJson,
+    ServerMessage,
+};
 pub use modes::{DeflectionJson, LoadJson, ModeJson, ModesAnswer, ModesRequest};
 pub use plan::{
     ItemKindJson, ObservationJson, PlanAnswer, PlanCable, PlanItem, PlanRequest, PlanWarning,

@@ -83,6 +83,9 @@ pub enum SampleBody {
 pub struct SampleJson {
     /// Time, s.
     pub t_s: f64,
+    /// For a `track`: the sample's instant (RFC 3339 UTC).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub utc: Option<String>,
     /// What this sample is.
     pub status: Status,
     /// For a `track`: where the source is and how the cabin follows it.
@@ -104,6 +107,7 @@ impl SampleJson {
         match &s.result {
             Ok(sol) => SampleJson {
                 t_s: s.t_s,
+                utc: None,
                 sky,
                 min_frequency_hz: s.min_frequency_hz,
                 status: if sol.feasible() {
@@ -120,6 +124,7 @@ impl SampleJson {
             },
             Err(e) => SampleJson {
                 t_s: s.t_s,
+                utc: None,
                 sky,
                 min_frequency_hz: None,
                 status: Status::of(&s.result),
@@ -139,6 +144,7 @@ impl SampleJson {
             Ok(out) => out,
             Err(e) => SampleJson {
                 t_s: if s.t_s.is_finite() { s.t_s } else { 0.0 },
+                utc: None,
                 status: Status::Error,
                 sky: None,
                 min_frequency_hz: None,
