@@ -15,6 +15,9 @@ use feedtrack::serve::{self, config};
 use futures_util::StreamExt;
 use serde_json::{Value, json};
 
+#[path = "console.rs"]
+mod console;
+
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
@@ -163,12 +166,13 @@ fn check_pixels(png_bytes: &[u8], label: &str) {
         })
         .count() as f64
         / n;
-    // Cables: saturated greens/yellows/oranges of the turbo colormap.
+    // Cables and the cap: saturated colours (the tension and margin maps), not greys.
     let cable = px
         .iter()
         .filter(|p| {
-            let (r, g, b) = (p[0] as i32, p[1] as i32, p[2] as i32);
-            g > 150 && b < 110 && (g - b) > 80 && r > 60
+            let hi = p.iter().copied().max().unwrap_or(0) as i32;
+            let lo = p.iter().copied().min().unwrap_or(0) as i32;
+            hi - lo > 90
         })
         .count();
     let mut distinct: Vec<[u8; 3]> = px
@@ -183,7 +187,10 @@ fn check_pixels(png_bytes: &[u8], label: &str) {
         "{label}: background only {:.0} %",
         background * 100.0
     );
-    assert!(cable > 300, "{label}: only {cable} cable-coloured pixels");
+    assert!(
+        cable > 300,
+        "{label}: only {cable} saturated (cable or cap) pixels"
+    );
     assert!(
         distinct.len() > 40,
         "{label}: only {} colours",
@@ -354,9 +361,11 @@ async fn viewer_in_headless_chromium() {
             }
             check_pixels(&shot, &label);
             pause_and_play(&c, &label).await;
-            // The plan timeline: three observations and the slews between them, warnings marked.
+            // The plan timeline: the default plan's observations (sources up now, each checked
+            // before running) and the slews between them, warnings marked.
             js(&c, "document.getElementById('plan-box').open = true; document.getElementById('plan-run').click(); return true").await;
-            wait_for(&c, "return !!(window.feedtrack.plan && document.querySelectorAll('#plan-timeline .item').length === 5)", "the plan timeline").await;
+            wait_for(&c, "return !!(window.feedtrack.plan && document.querySelectorAll('#plan-timeline .item').length === window.feedtrack.plan.items.length)", "the plan timeline").await;
+            console::plan_checks(&c, &label).await;
             let marks = js(&c, "return [document.querySelectorAll('#plan-timeline .mark').length, window.feedtrack.plan.items.reduce((n, it) => n + it.warnings.length, 0)]").await;
             assert_eq!(
                 marks[0], marks[1],
@@ -448,12 +457,16 @@ async fn viewer_in_headless_chromium() {
                 js(&c, "document.getElementById('play').click(); return true").await;
                 tokio::time::sleep(Duration::from_millis(300)).await;
             }
+            console::console_checks(&c, &label, mode, &base).await;
             c.close().await.unwrap();
         }
     }
     now_mode_in_the_page(&driver, &base, &server.addr.to_string()).await;
     server.shutdown.cancel();
     let _ = server.task.await;
+    for backend in ["webgl", "webgpu"] {
+        console::stale_and_reconnect(&driver, backend).await;
+    }
 }
 
 /// Pixels of the ghost cabin's colour (scene::GHOST, sRGB ≈ (255, 115, 191)).

@@ -392,11 +392,19 @@ pub fn sky_pass(
         }
         if rising { b } else { a }
     };
+    // The windows from the grid, and the horizon's own end when it falls between two points.
+    let mut times: Vec<f64> = (0..n).map(|k| k as f64 * step).collect();
+    let mut states: Vec<bool> = points.iter().map(|&p| up(p)).collect();
+    let end = horizon_s.max(0.0);
+    if end > times[n - 1] + 1e-9 {
+        times.push(end);
+        states.push(up(at(end)));
+    }
     let mut windows = Vec::new();
-    let mut open = up(points[0]).then_some(0.0);
-    for k in 1..n {
-        let (was, is) = (up(points[k - 1]), up(points[k]));
-        let (a, b) = ((k - 1) as f64 * step, k as f64 * step);
+    let mut open = states[0].then_some(0.0);
+    for k in 1..times.len() {
+        let (was, is) = (states[k - 1], states[k]);
+        let (a, b) = (times[k - 1], times[k]);
         if !was && is {
             open = Some(edge(a, b));
         } else if was
@@ -407,7 +415,7 @@ pub fn sky_pass(
         }
     }
     if let Some(s) = open {
-        windows.push((s, (n - 1) as f64 * step));
+        windows.push((s, times[times.len() - 1]));
     }
     SkyPass { points, windows }
 }

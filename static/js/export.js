@@ -1,13 +1,18 @@
-// Downloads: the view as PNG (taken right after a draw) and the frames shown as CSV.
-import { $ } from './state.js';
+// Downloads: the view as PNG, composited with the legend, the time, the source, the mode and
+// every cable's values (taken right after a draw, while the canvas holds the frame); and the
+// whole shown trajectory as CSV with the server's columns (POST /api/v1/trajectory live, the
+// same encoder in the page offline).
+import { trajectory_csv, legend_gradient } from '../pkg/feedtrack_web.js';
+import { $, state, cableColor } from './state.js';
+import { notice } from './readouts.js';
 
-const history = [];            // rows for the CSV export
-const maxRows = 200000;
 let wantShot = false;
+let transportMode = 'offline';
 
-export function setupExport() {
+export function setupExport(mode) {
+  transportMode = mode;
   $('shot').addEventListener('click', () => { wantShot = true; });
-  $('csv').addEventListener('click', exportCsv);
+  $('csv').addEventListener('click', () => exportCsv().catch((e) => notice('CSV: ' + (e.message || e), 'error')));
 }
 
 function download(name, blob) {
@@ -19,31 +24,100 @@ function download(name, blob) {
   setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 1000);
 }
 
+/** Height of the composited strip below the view, CSS px. */
+export const STRIP_PX = 150;
+
+function gradientStops() {
+  // "rgb(r, g, b) p%, …" → [[p, 'rgb(…)'], …]
+  return legend_gradient().split(/,\s*(?=rgb)/).map((s) => {
+    const m = s.match(/(rgb\([^)]*\))\s+([\d.]+)%/);
+    return m ? [Number(m[2]) / 100, m[1]] : null;
+  }).filter(Boolean);
+}
+
+/** The view with its legend, time, source and values below it, on one 2-D canvas. */
+export function composite(canvas) {
+  const dpr = window.devicePixelRatio || 1;
+  const strip = Math.round(STRIP_PX * dpr);
+  const out = document.createElement('canvas');
+  out.width = canvas.width;
+  out.height = canvas.height + strip;
+  const g = out.getContext('2d');
+  g.drawImage(canvas, 0, 0);
+  g.fillStyle = '#0f1722';
+  g.fillRect(0, canvas.height, out.width, strip);
+  g.scale(dpr, dpr);
+  const top = canvas.height / dpr;
+  const f = state.frame;
+  const scn = state.scenario;
+  g.fillStyle = '#dfe7f1';
+  g.font = '600 14px sans-serif';
+  const src = $('source-head').textContent || '';
+  g.fillText(`feedtrack · ${$('mode-badge').textContent || state.mode} · ${src}`.slice(0, 160), 10, top + 20);
+  g.font = '12px ui-monospace, monospace';
+  g.fillText($('clock').textContent + (state.stale ? ' · ' + $('age').textContent : ''), 10, top + 38);
+  // Tension legend (the viewer's colour scale) with the limits.
+  const [lo, hi] = state.view.viewer.tension_range();
+  const x0 = 10, y0 = top + 50, bw = 220;
+  const grad = g.createLinearGradient(x0, 0, x0 + bw, 0);
+  for (const [p, c] of gradientStops()) grad.addColorStop(p, c);
+  g.fillStyle = grad;
+  g.fillRect(x0, y0, bw, 14);
+  g.fillStyle = '#dfe7f1';
+  g.font = '11px sans-serif';
+  g.fillText(`cable tension ${(lo / 1000).toFixed(0)}–${(hi / 1000).toFixed(0)} kN`, x0, y0 + 28);
+  const lim = state.view.viewer.tension_limits();
+  for (const v of lim) {
+    const x = x0 + bw * (v - lo) / (hi - lo);
+    g.fillStyle = '#ffffff';
+    g.fillRect(x - 1, y0 - 3, 2, 20);
+  }
+  if (lim.length) g.fillText(`limits ${lim[0] / 1000}–${lim[1] / 1000} kN`, x0, y0 + 42);
+  // Every cable's values.
+  g.font = '11px ui-monospace, monospace';
+  const cx = 260;
+  g.fillStyle = '#8fa1b6';
+  g.fillText('#   L0 m       dL0/dt mm/s  T anchor kN  state', cx, top + 54);
+  (f ? f.cables : []).forEach((c, i) => {
+    const y = top + 68 + 12 * i;
+    g.fillStyle = cableColor(i);
+    g.fillRect(cx, y - 9, 9, 9);
+    g.fillStyle = '#dfe7f1';
+    g.fillText(`${String(i + 1).padEnd(3)} ${c.unstretched_length_m.toFixed(3).padStart(9)}  ${(c.length_rate_m_s * 1000).toFixed(2).padStart(10)}  ${(c.tension_anchor_n / 1000).toFixed(2).padStart(10)}  ${c.within_limits ? 'ok' : 'LIMIT'}`, cx + 14, y);
+  });
+  if (f && !f.cables.length) {
+    g.fillStyle = '#ff8080';
+    g.fillText(`no solution at this instant (${f.status}): the cabin is shown parked`, cx, top + 70);
+  }
+  if (scn) {
+    g.fillStyle = '#8fa1b6';
+    g.fillText(`${scn.preset} · assumptions: see the page`, 10, top + STRIP_PX - 10);
+  }
+  return out;
+}
+
 /** Call right after drawing, in the same task: the canvas still holds the frame. */
 export function afterRender(canvas) {
   if (!wantShot) return;
   wantShot = false;
-  canvas.toBlob((b) => b && download('feedtrack.png', b), 'image/png');
+  const out = composite(canvas);
+  state.lastShot = { width: out.width, height: out.height, view_height: canvas.height, url: out.toDataURL('image/png') };
+  out.toBlob((b) => b && download('feedtrack.png', b), 'image/png');
 }
 
-function exportCsv() {
-  const head = 't_s,cable,unstretched_length_m,length_rate_m_s,horizontal_tension_n,vertical_force_body_n,vertical_force_anchor_n,anchor_azimuth_deg,tension_body_n,tension_anchor_n,within_limits\n';
-  const lines = history.map((r) => r.join(',')).join('\n');
-  download('feedtrack-trajectory.csv', new Blob([head + lines + '\n'], { type: 'text/csv' }));
-}
-
-/** Keeps frame `f`'s cables for the CSV (the last 200 000 rows). */
-export function record(f) {
-  for (let i = 0; i < f.cables.length; i++) {
-    const c = f.cables[i];
-    history.push([f.t_s, i + 1, c.unstretched_length_m, c.length_rate_m_s, c.horizontal_tension_n,
-      c.vertical_force_body_n, c.vertical_force_anchor_n, c.anchor_azimuth_deg, c.tension_body_n,
-      c.tension_anchor_n, c.within_limits]);
+/** The whole shown trajectory, as `POST /api/v1/trajectory` with `Accept: text/csv` answers. */
+async function exportCsv() {
+  const scn = state.scenario;
+  if (!scn) return;
+  const request = JSON.stringify({ preset: scn.preset, trajectory: scn.trajectory });
+  let text;
+  if (transportMode === 'live') {
+    const r = await fetch('api/v1/trajectory', { method: 'POST', body: request, headers: { 'Content-Type': 'application/json', Accept: 'text/csv' } });
+    text = await r.text();
+    if (!r.ok) throw new Error(JSON.parse(text).error.message);
+  } else {
+    text = trajectory_csv(request);
   }
-  if (history.length > maxRows) history.splice(0, history.length - maxRows);
-}
-
-/** A new scenario: forget the rows of the last one. */
-export function clearHistory() {
-  history.length = 0;
+  state.lastCsv = text;
+  download('feedtrack-trajectory.csv', new Blob([text], { type: 'text/csv' }));
 }

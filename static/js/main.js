@@ -10,6 +10,8 @@
 //   plan.js       observation plan and its timeline
 //   export.js     PNG screenshot and CSV download
 //   schedule.js   NOW / REPLAY badge, the active schedule's timeline, the measured cabin
+//   overlay.js    tower and cable numbers, north arrow, scale bar, cabin marker over the view
+//   sky.js        the source's pass and the zenith limit (az/el)
 //   state.js      window.feedtrack, what the page shows (read by the browser tests)
 import init, { presets_json, run_bench } from '../pkg/feedtrack_web.js';
 import { params, state } from './state.js';
@@ -19,8 +21,10 @@ import * as readouts from './readouts.js';
 import * as controls from './controls.js';
 import { resetPlots, pushPlot, drawPlots } from './plots.js';
 import { setupPlan } from './plan.js';
-import { setupExport, record, clearHistory, afterRender } from './export.js';
+import { setupExport, afterRender } from './export.js';
 import { showMode, showMeasured } from './schedule.js';
+import { drawOverlay } from './overlay.js';
+import { drawSky } from './sky.js';
 
 const { setError } = readouts;
 
@@ -41,10 +45,11 @@ function onScenario(text) {
   view.showLegend(m);
   controls.showScenario(m);
   readouts.showAssumptions(m);
-  resetPlots(m.system.cables.length);
-  clearHistory();
+  resetPlots(m.system.cables.length, view.viewer.tension_limits());
   readouts.buildTable(m.system.cables.length);
 }
+
+const PARKED_WHY = { not_observable: 'source beyond the zenith limit', infeasible: 'no taut equilibrium', error: 'no solution' };
 
 const mean = (m, x) => (m ? 0.95 * m + 0.05 * x : x);
 
@@ -63,13 +68,20 @@ function loop() {
       state.speed = f.speed;
       if (fresh) {
         pushPlot(f);
-        record(f);
+        // Frames counted as they come (not as drawn): the count stops when the data does.
+        if (state.frames === 0) state.first_frame_ms = performance.now();  // since navigation start
+        state.frames++;
+        state.last_frame_at = performance.now();
+        state.last_frame_wall = Date.now();
       }
     }
     const drawMs = viewer.render();
     afterRender(view.canvas);
-    if (state.frames === 0 && state.frame) state.first_frame_ms = performance.now();  // since navigation start
-    if (state.frame) state.frames++;
+    if (state.frame) {
+      const f = state.frame;
+      drawOverlay(viewer, view.canvas.clientWidth, view.canvas.clientHeight,
+        f.cables.length ? '' : (PARKED_WHY[f.status] || f.status));
+    }
     if (frameMs > 0) state.frame_cpu_ms = mean(state.frame_cpu_ms, frameMs);
     state.draw_cpu_ms = mean(state.draw_cpu_ms, drawMs);
     readouts.showFrameCount();
@@ -78,11 +90,16 @@ function loop() {
     const now = performance.now();
     if (state.frame && now - lastDom > 200) {
       lastDom = now;
-      readouts.showFrame(state.frame);
-      controls.showFrame(state.frame, transport.startS());
-      showMode(state.frame);
-      showMeasured(state.frame);
-      drawPlots();
+      readouts.showAge(now);
+      if (!state.stale) {
+        readouts.showFrame(state.frame);
+        controls.showFrame(state.frame, transport.startS());
+        showMode(state.frame);
+        showMeasured(state.frame);
+        readouts.showSourceHead(state.scenario, state.frame);
+        drawSky(state.scenario, state.frame);
+        drawPlots();
+      }
       readouts.showStatus();
     }
   } catch (e) {
@@ -98,6 +115,7 @@ async function main() {
     state.mode = forced === 'live' || forced === 'offline' ? forced : ((await probeLive()) ? 'live' : 'offline');
     const pref = { webgl: 'webgl', webgl2: 'webgl', webgpu: 'webgpu' }[params.get('backend')] || 'auto';
     view = await View.create(pref);
+    Object.defineProperty(state, 'view', { value: view, enumerable: false });
     state.backend = view.viewer.backend();
     readouts.showSetup();
     view.showLegendBar();
@@ -105,11 +123,12 @@ async function main() {
     transport = createTransport(state.mode, {
       onScenario,
       onStatus: readouts.setConn,
-      onServerError: (message) => readouts.note('server: ' + message),
+      onServerError: (detail) => controls.showRefusal(detail),
     }, { token: params.get('token'), preset: params.get('preset') || 'fast-like' });
+    Object.defineProperty(state, 'transport', { value: transport, enumerable: false });
     controls.setupControls(JSON.parse(presets_json()), transport);
     setupPlan(transport);
-    setupExport();
+    setupExport(state.mode);
     transport.start();
     requestAnimationFrame(loop);
   } catch (e) {

@@ -1,29 +1,90 @@
-// The observation-plan panel: an editable request, planned by the transport (the server's
-// POST /api/v1/plan live, the wasm planner offline), and its timeline with the warnings marked.
-import { catalogue_json } from '../pkg/feedtrack_web.js';
-import { $, state } from './state.js';
+// The observation-plan panel: an editable request, checked per observation as it is edited
+// (is the source within the zenith limit over its whole window?), planned by the transport
+// (the server's POST /api/v1/plan live, the wasm planner offline), and its timeline on a UTC
+// axis with a now-marker and the warnings marked, listed per item.
+import { catalogue_json, source_pass_json } from '../pkg/feedtrack_web.js';
+import { $, state, hhmmss } from './state.js';
 
-function defaultPlan() {
-  // Three catalogue sources, half an hour each, an hour apart from now (edit freely).
-  const cat = JSON.parse(catalogue_json());
-  const pick = ['Crab Nebula (Tau A)', 'Cas A', '3C 286'].map((n) => cat.find((c) => c.name === n)).filter(Boolean);
-  const t0 = Date.now();
-  return {
-    preset: 'fast-like', step_s: 60,
-    observations: pick.map((c, i) => ({
-      source: { ra_deg: c.ra_deg, dec_deg: c.dec_deg, name: c.name },
-      start_utc: new Date(t0 + i * 3600e3).toISOString(), duration_s: 1800,
-    })),
-  };
+const pass = (ra, dec, fromIso, horizonS) => JSON.parse(source_pass_json('fast-like', ra, dec, fromIso, horizonS));
+
+/** Three catalogue sources that are up (or soonest up) from now, half an hour each where their
+ * windows allow, one after the other with ten minutes to slew. */
+export function defaultPlan(nowMs = Date.now()) {
+  const from = new Date(nowMs).toISOString();
+  const cands = JSON.parse(catalogue_json()).map((c) => {
+    const p = pass(c.ra_deg, c.dec_deg, from, 12 * 3600);
+    return { c, w: p.windows.map((w) => [Date.parse(w.start_utc), Date.parse(w.end_utc)]) };
+  }).filter((x) => x.w.length).sort((a, b) => a.w[0][0] - b.w[0][0]);
+  const obs = [];
+  let t = nowMs + 60e3;
+  for (const { c, w } of cands) {
+    if (obs.length === 3) break;
+    const win = w.find(([, b]) => b - Math.max(t, w[0][0]) >= 600e3);
+    if (!win) continue;
+    const start = Math.max(t, win[0]);
+    const dur = Math.min(1800e3, win[1] - start - 5e3);
+    if (dur < 600e3) continue;
+    obs.push({ source: { ra_deg: c.ra_deg, dec_deg: c.dec_deg, name: c.name },
+      start_utc: new Date(Math.ceil(start / 1000) * 1000).toISOString(), duration_s: Math.floor(dur / 1000) });
+    t = start + dur + 600e3;
+  }
+  return { preset: 'fast-like', step_s: 60, observations: obs };
+}
+
+/** Per observation, before running: the source within the zenith limit over its window? */
+export function checkPlan(text) {
+  let req;
+  try {
+    req = JSON.parse(text);
+  } catch (e) {
+    return [{ ok: false, text: 'not JSON: ' + e.message }];
+  }
+  const obs = Array.isArray(req.observations) ? req.observations : [];
+  if (!obs.length) return [{ ok: false, text: 'no observations' }];
+  return obs.map((o, i) => {
+    const name = (o.source && o.source.name) || `#${i + 1}`;
+    const t0 = Date.parse(o.start_utc), d = Number(o.duration_s);
+    if (!o.source || !isFinite(o.source.ra_deg) || !isFinite(o.source.dec_deg) || !isFinite(t0) || !(d > 0)) {
+      return { ok: false, text: `${i + 1}. ${name}: needs source.ra_deg, source.dec_deg, start_utc and duration_s > 0` };
+    }
+    let p;
+    try {
+      p = pass(o.source.ra_deg, o.source.dec_deg, new Date(t0).toISOString(), Math.min(d, 86400));
+    } catch (e) {
+      return { ok: false, text: `${i + 1}. ${name}: ${e}` };
+    }
+    const lim = p.zenith_limit_deg;
+    const w = p.windows[0];
+    const t1 = t0 + d * 1000;
+    if (!w || Date.parse(w.start_utc) > t0 + 1000) {
+      return { ok: false, text: `${i + 1}. ${name}: beyond ${lim}° of the zenith at its start (${hhmmss(o.start_utc)} UTC)` + (w ? `; up from ${hhmmss(w.start_utc)} UTC` : '') };
+    }
+    if (Date.parse(w.end_utc) < t1 - 1000) {
+      return { ok: false, text: `${i + 1}. ${name}: passes ${lim}° at ${hhmmss(w.end_utc)} UTC, ${Math.round((t1 - Date.parse(w.end_utc)) / 60000)} min before its end` };
+    }
+    return { ok: true, text: `${i + 1}. ${name}: within ${lim}° of the zenith throughout` };
+  });
+}
+
+function showCheck() {
+  const list = checkPlan($('plan-request').value);
+  state.planCheck = list;
+  $('plan-check').replaceChildren(...list.map((c) => Object.assign(document.createElement('li'), {
+    className: c.ok ? 'ok' : 'warn', textContent: (c.ok ? '✓ ' : '⚠ ') + c.text,
+  })));
 }
 
 export function setupPlan(transport) {
   $('plan-request').value = JSON.stringify(defaultPlan(), null, 1);
+  let timer = null;
+  $('plan-request').addEventListener('input', () => { clearTimeout(timer); timer = setTimeout(showCheck, 300); });
+  $('plan-box').addEventListener('toggle', showCheck);
   $('plan-run').addEventListener('click', () => runPlan(transport));
 }
 
 async function runPlan(transport) {
   const text = $('plan-request').value;
+  showCheck();
   let answer;
   try {
     answer = await transport.plan(text);
@@ -35,14 +96,23 @@ async function runPlan(transport) {
   drawPlan(answer);
 }
 
+const label = (it) => (it.kind === 'slew' || it.name.startsWith(it.kind) ? it.name : `${it.kind} ${it.name}`);
+
 function drawPlan(p) {
   const line = $('plan-timeline');
-  const total = p.items.reduce((s, it) => s + Math.max(it.duration_s, 1), 0);
-  line.replaceChildren(...p.items.map((it) => {
+  const t = (it) => Date.parse(it.start_utc);
+  const now = Date.now();
+  let t0 = Math.min(...p.items.map(t));
+  const t1 = Math.max(...p.items.map((it) => t(it) + 1000 * Math.max(it.duration_s, 1)));
+  // A plan that starts soon: the axis begins now, so the now-marker shows how soon.
+  if (now < t0 && t0 - now < 0.25 * (t1 - t0)) t0 = now;
+  const pct = (x) => (100 * (x - t0) / Math.max(1, t1 - t0));
+  const items = p.items.map((it) => {
     const d = document.createElement('div');
     d.className = 'item ' + (it.ok ? it.kind : 'warn');
-    d.style.flex = String(Math.max(it.duration_s, 1) / total);
-    d.title = `${it.kind} ${it.name}: ${it.start_utc}, ${Math.round(it.duration_s)} s` +
+    d.style.left = pct(t(it)) + '%';
+    d.style.width = Math.max(0.3, pct(t(it) + 1000 * Math.max(it.duration_s, 1)) - pct(t(it))) + '%';
+    d.title = `${label(it)}: ${hhmmss(it.start_utc)} UTC, ${Math.round(it.duration_s)} s` +
       (it.warnings.length ? ' — ' + it.warnings.map((w) => w.kind).join(', ') : '');
     d.textContent = it.kind === 'slew' ? '→' : it.name;
     for (const w of it.warnings) {
@@ -53,10 +123,49 @@ function drawPlan(p) {
       d.appendChild(m);
     }
     return d;
-  }));
-  $('plan-warnings').replaceChildren(...p.items.flatMap((it) => it.warnings.map((w) => {
+  });
+  if (now >= t0 && now <= t1) {
+    const n = document.createElement('div');
+    n.className = 'now-marker';
+    n.style.left = pct(now) + '%';
+    n.title = 'now';
+    items.push(n);
+  }
+  line.replaceChildren(...items);
+  drawAxis(t0, t1, now);
+  // Warnings grouped per item.
+  $('plan-warnings').replaceChildren(...p.items.filter((it) => it.warnings.length).map((it) => {
     const li = document.createElement('li');
-    li.textContent = `${it.kind} ${it.name}: ${w.kind} from ${w.utc.slice(11, 19)} UTC — ${w.message}`;
+    const b = document.createElement('b');
+    b.textContent = `${label(it)} (${hhmmss(it.start_utc)} UTC): ${it.warnings.length} warning${it.warnings.length > 1 ? 's' : ''}`;
+    const ul = document.createElement('ul');
+    ul.replaceChildren(...it.warnings.map((w) => Object.assign(document.createElement('li'), {
+      textContent: `${w.kind} from ${hhmmss(w.utc)} UTC — ${w.message}`,
+    })));
+    li.append(b, ul);
     return li;
-  })));
+  }));
+}
+
+function drawAxis(t0, t1, now) {
+  const cv = $('plan-axis');
+  cv.width = Math.max(100, cv.clientWidth);
+  const ctx = cv.getContext('2d');
+  const w = cv.width;
+  ctx.clearRect(0, 0, w, cv.height);
+  const x = (t) => w * (t - t0) / Math.max(1, t1 - t0);
+  ctx.fillStyle = '#aaa';
+  ctx.strokeStyle = '#666';
+  ctx.font = '10px monospace';
+  const nice = [1, 2, 5, 10, 15, 30, 60, 120, 180, 360].map((m) => m * 60e3);
+  const step = nice.find((s) => (t1 - t0) / s <= 7) || nice[nice.length - 1];
+  for (let t = Math.ceil(t0 / step) * step; t <= t1; t += step) {
+    ctx.beginPath(); ctx.moveTo(x(t), 0); ctx.lineTo(x(t), 5); ctx.stroke();
+    ctx.fillText(new Date(t).toISOString().slice(11, 16), Math.min(w - 30, Math.max(0, x(t) - 14)), 16);
+  }
+  ctx.fillText('UTC', w - 24, 23);
+  if (now >= t0 && now <= t1) {
+    ctx.fillStyle = '#ff4d4d';
+    ctx.fillRect(x(now) - 1, 0, 2, 8);
+  }
 }

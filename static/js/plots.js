@@ -1,70 +1,140 @@
-// The time plots (uPlot, the global from vendor/uPlot.iife.min.js): tension at the anchor and
-// unstretched length of every cable, the last 600 frames, with a cursor line at the shown frame.
-import { $, state } from './state.js';
+// The time plots (uPlot, the global from vendor/uPlot.iife.min.js): tension at the anchor,
+// unstretched length and winch speed of every cable over the last 600 frames, each cable in
+// its fixed colour (as the table's swatches and the 3-D labels), the cables after the third
+// dashed so that symmetric pairs stay visible, the tension limits as lines, a UTC axis when the
+// frames have one, a legend with the values under the cursor and a line at the shown frame.
+import { $, state, cableColor } from './state.js';
 
-const plot = { t: [], tension: [], length: [], uT: null, uL: null, cables: 0 };
-const colors = ['#ff7f0e', '#1f77b4', '#2ca02c', '#d62728', '#9467bd', '#8c564b', '#e377c2', '#17becf'];
+const plot = { x: [], tension: [], length: [], rate: [], u: [], cables: 0, utc: false, limits: null };
 const maxPoints = 600;
 
-function makePlot(el, label, unit, n) {
-  const cursorLine = {
+const utcLabel = (v) => new Date(v * 1000).toISOString().slice(11, 19);
+
+function makePlot(el, title, unit, n, fmt, lines) {
+  // The y range fits the data (so that the cables can be told apart), widened to a limit
+  // that is near; a limit out of range is written at the edge it lies beyond.
+  const range = (u, lo, hi) => {
+    const span = hi - lo || Math.abs(hi) || 1;
+    for (const [v] of lines()) {
+      if (v < lo && lo - v < 0.5 * span) lo = v;
+      if (v > hi && v - hi < 0.5 * span) hi = v;
+    }
+    const pad = 0.08 * (hi - lo || Math.abs(hi) || 1);
+    return [lo - pad, hi + pad];
+  };
+  const marks = {
     hooks: {
       draw: [(u) => {
-        if (!state.frame) return;
-        const x = u.valToPos(state.frame.t_s, 'x', true);
         const ctx = u.ctx;
         ctx.save();
-        ctx.strokeStyle = '#ffb347';
-        ctx.lineWidth = 1.5 * devicePixelRatio;
-        ctx.beginPath();
-        ctx.moveTo(x, u.bbox.top);
-        ctx.lineTo(x, u.bbox.top + u.bbox.height);
-        ctx.stroke();
+        // Limit lines (dashed red) with their values.
+        for (const [v, label] of lines()) {
+          const y = u.valToPos(v, 'y', true);
+          ctx.fillStyle = '#ff8080';
+          ctx.font = `${10 * devicePixelRatio}px sans-serif`;
+          if (y < u.bbox.top) {
+            ctx.fillText(`↑ ${label} (above)`, u.bbox.left + 4, u.bbox.top + 11 * devicePixelRatio);
+            continue;
+          }
+          if (y > u.bbox.top + u.bbox.height) {
+            ctx.fillText(`↓ ${label} (below)`, u.bbox.left + 4, u.bbox.top + u.bbox.height - 3 * devicePixelRatio);
+            continue;
+          }
+          ctx.strokeStyle = '#ff5c5c';
+          ctx.setLineDash([6 * devicePixelRatio, 4 * devicePixelRatio]);
+          ctx.lineWidth = 1.5 * devicePixelRatio;
+          ctx.beginPath();
+          ctx.moveTo(u.bbox.left, y);
+          ctx.lineTo(u.bbox.left + u.bbox.width, y);
+          ctx.stroke();
+          ctx.setLineDash([]);
+          ctx.fillStyle = '#ff8080';
+          ctx.font = `${10 * devicePixelRatio}px sans-serif`;
+          ctx.fillText(label, u.bbox.left + 4, y - 3 * devicePixelRatio);
+        }
+        // The shown frame.
+        if (state.frame && plot.x.length) {
+          const x = u.valToPos(plot.x[plot.x.length - 1], 'x', true);
+          ctx.strokeStyle = '#ffb347';
+          ctx.lineWidth = 1.5 * devicePixelRatio;
+          ctx.beginPath();
+          ctx.moveTo(x, u.bbox.top);
+          ctx.lineTo(x, u.bbox.top + u.bbox.height);
+          ctx.stroke();
+        }
         ctx.restore();
       }],
     },
   };
   return new uPlot({
-    width: Math.max(200, el.clientWidth - 8), height: 170, title: label,
-    scales: { x: { time: false } },
-    axes: [{ stroke: '#8fa1b6', label: 't (s)' }, { stroke: '#8fa1b6', label: unit, size: 60 }],
-    series: [{}, ...Array.from({ length: n }, (_, i) => ({ label: 'cable ' + (i + 1), stroke: colors[i % colors.length], width: 1.5, points: { show: false } }))],
-    legend: { show: false },
-    plugins: [cursorLine],
+    width: Math.max(200, el.parentElement.clientWidth - 8), height: 160, title,
+    scales: { x: { time: false }, y: { range } },
+    axes: [
+      { stroke: '#8fa1b6', label: plot.utc ? 'UTC' : 't (s)', size: 34, labelSize: 14,
+        values: plot.utc ? (u, splits) => splits.map(utcLabel) : undefined },
+      { stroke: '#8fa1b6', label: unit, size: 58, labelSize: 14 },
+    ],
+    series: [
+      { label: plot.utc ? 'UTC' : 't', value: (u, v) => (v == null ? '—' : plot.utc ? utcLabel(v) : v.toFixed(1) + ' s') },
+      ...Array.from({ length: n }, (_, i) => ({
+        label: String(i + 1), stroke: cableColor(i), width: i < 3 ? 2 : 1.6,
+        dash: i < 3 ? undefined : [5, 3], points: { show: false },
+        value: (u, v) => (v == null ? '—' : fmt(v)),
+      })),
+    ],
+    legend: { show: true, live: true },
+    cursor: { drag: { x: false, y: false } },
+    plugins: [marks],
   }, [[], ...Array.from({ length: n }, () => [])], el);
 }
 
-/** Empty plots for `n` cables. */
-export function resetPlots(n) {
+/** Empty plots for `n` cables; `limits` [min, max] N draws the tension limits ([] none,
+ * undefined: as before); `utc` sets the time axis (undefined: as before). */
+export function resetPlots(n, limits, utc) {
   plot.cables = n;
-  plot.t = [];
+  if (limits !== undefined) plot.limits = limits && limits.length === 2 ? limits : null;
+  if (utc !== undefined) plot.utc = utc;
+  plot.x = [];
   plot.tension = Array.from({ length: n }, () => []);
   plot.length = Array.from({ length: n }, () => []);
-  for (const u of [plot.uT, plot.uL]) if (u) u.destroy();
-  plot.uT = makePlot($('plot-tension'), 'tension at the anchor', 'kN', n);
-  plot.uL = makePlot($('plot-length'), 'unstretched length', 'm', n);
+  plot.rate = Array.from({ length: n }, () => []);
+  for (const u of plot.u) u.destroy();
+  const lim = () => (plot.limits ? [[plot.limits[0] / 1000, `min ${plot.limits[0] / 1000} kN`], [plot.limits[1] / 1000, `max ${plot.limits[1] / 1000} kN`]] : []);
+  plot.u = [
+    makePlot($('plot-tension'), 'tension at the anchor', 'kN', n, (v) => v.toFixed(1), lim),
+    makePlot($('plot-length'), 'unstretched length', 'm', n, (v) => v.toFixed(2), () => []),
+    makePlot($('plot-rate'), 'winch speed dL0/dt', 'mm/s', n, (v) => v.toFixed(2), () => []),
+  ];
+  state.plotColors = Array.from({ length: n }, (_, i) => cableColor(i));
 }
 
-/** Adds frame `f` (a new time); starts over when the time goes back (loop or seek). */
+/** Adds frame `f` (a new time); starts over when the time goes back (loop or seek). A frame
+ * without a solution adds a gap. */
 export function pushPlot(f) {
-  if (!f.cables.length) return;
-  const last = plot.t.length ? plot.t[plot.t.length - 1] : -Infinity;
-  if (f.t_s < last) resetPlots(plot.cables);      // looped or sought back
-  else if (f.t_s === last) return;
-  plot.t.push(f.t_s);
-  f.cables.forEach((c, i) => {
-    plot.tension[i].push(c.tension_anchor_n / 1000);
-    plot.length[i].push(c.unstretched_length_m);
-  });
-  if (plot.t.length > maxPoints) {
-    plot.t.shift();
-    plot.tension.forEach((s) => s.shift());
-    plot.length.forEach((s) => s.shift());
+  const utc = !!f.utc;
+  const x = utc ? Date.parse(f.utc) / 1000 : f.t_s;
+  if (utc !== plot.utc) resetPlots(plot.cables, undefined, utc);
+  const last = plot.x.length ? plot.x[plot.x.length - 1] : -Infinity;
+  if (x < last) resetPlots(plot.cables);      // looped or sought back
+  else if (x === last) return;
+  plot.x.push(x);
+  for (let i = 0; i < plot.cables; i++) {
+    const c = f.cables[i];
+    plot.tension[i].push(c ? c.tension_anchor_n / 1000 : null);
+    plot.length[i].push(c ? c.unstretched_length_m : null);
+    plot.rate[i].push(c ? c.length_rate_m_s * 1000 : null);
+  }
+  if (plot.x.length > maxPoints) {
+    plot.x.shift();
+    for (const s of [plot.tension, plot.length, plot.rate]) s.forEach((a) => a.shift());
   }
 }
 
 export function drawPlots() {
-  if (!plot.uT) return;
-  plot.uT.setData([plot.t, ...plot.tension]);
-  plot.uL.setData([plot.t, ...plot.length]);
+  if (!plot.u.length) return;
+  plot.u[0].setData([plot.x, ...plot.tension]);
+  plot.u[1].setData([plot.x, ...plot.length]);
+  plot.u[2].setData([plot.x, ...plot.rate]);
+  // The legend shows the latest values unless the cursor is over a plot (then its values).
+  for (const u of plot.u) if (!(u.cursor.left >= 0) && plot.x.length) u.setLegend({ idx: plot.x.length - 1 });
 }

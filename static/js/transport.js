@@ -7,11 +7,13 @@
 //   t.paused                       the clock's state as known before the first frame
 //   t.startS()                     scenario time of the trajectory's start, s
 //   t.pause() t.resume() t.setSpeed(factor) t.seek(t_s) t.scenario(preset, trajectory?)
+//   t.startup()                    back to the startup run (the server's, or the page's first)
 //   t.followNow() t.replay()       live only: follow the active schedule / leave now mode
 //   t.plan(requestText)            → Promise of the plan answer (POST /api/v1/plan or in wasm)
 //
 // Events: onScenario(text) with the `{"type":"scenario",…}` message, onStatus(text, good) for the
-// connection line, onServerError(message) for a control message the server refused.
+// connection line, onServerError(detail) for a control message or scenario refused (`detail`:
+// the error body's `error`: code, message, field, next_window).
 import { OfflineRun, plan_json } from '../pkg/feedtrack_web.js';
 
 /** Whether the page is served by `feedtrack serve` (its API answers). */
@@ -74,7 +76,7 @@ class LiveTransport {
       if (m.type === 'scenario') {
         this.start0 = trajectoryStart(m.trajectory);
         this.on.onScenario(t);
-      } else if (m.type === 'error') this.on.onServerError(m.error.message);
+      } else if (m.type === 'error') this.on.onServerError(m.error);
     };
     ws.onclose = () => {
       this.ws = null;
@@ -105,6 +107,7 @@ class LiveTransport {
   setSpeed(factor) { this.send({ op: 'speed', factor }); }
   seek(t_s) { this.send({ op: 'seek', t_s }); }
   scenario(preset, trajectory) { this.send({ op: 'scenario', preset, trajectory }); }
+  startup() { this.send({ op: 'startup' }); }
   followNow() { this.send({ op: 'now' }); }
   replay() { this.send({ op: 'replay' }); }
 
@@ -129,6 +132,10 @@ class OfflineTransport {
     this.scenario(this.preset);
   }
 
+  startup() {
+    this.scenario(this.preset);
+  }
+
   now() {
     const c = this.clock;
     return c.paused ? c.t0 : c.t0 + (performance.now() - c.wall0) / 1000 * c.speed;
@@ -139,9 +146,16 @@ class OfflineTransport {
     this.clock.wall0 = performance.now();
   }
 
-  // Throws (and keeps the run going) when the wasm refuses the preset or trajectory.
+  // A refused preset or trajectory keeps the run going and is reported as the server would.
   scenario(preset, trajectory) {
-    this.run = new OfflineRun(preset, trajectory ? JSON.stringify(trajectory) : '');
+    try {
+      this.run = new OfflineRun(preset, trajectory ? JSON.stringify(trajectory) : '');
+    } catch (e) {
+      let detail = { message: String(e && e.message || e) };
+      try { detail = JSON.parse(String(e)).error; } catch (_) { /* a plain message */ }
+      this.on.onServerError(detail);
+      return;
+    }
     const c = this.clock;
     this.clock = { t0: this.run.start_s(), wall0: performance.now(), speed: c.speed, paused: c.paused };
     this.on.onScenario(this.run.scenario_json());

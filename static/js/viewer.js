@@ -1,6 +1,6 @@
 // The wgpu viewer (wasm) on its canvas: creation with the WebGL2 fallback, sizing, camera input
 // (drag, wheel, pinch, double-click to follow the cabin) and the tension legend.
-import { Viewer, legend_gradient } from '../pkg/feedtrack_web.js';
+import { Viewer, legend_gradient, margin_gradient } from '../pkg/feedtrack_web.js';
 import { $ } from './state.js';
 
 export class View {
@@ -27,17 +27,35 @@ export class View {
 
   showLegendBar() {
     $('legend-bar').style.background = 'linear-gradient(to right, ' + legend_gradient() + ')';
+    $('cap-bar').style.background = 'linear-gradient(to right, ' + margin_gradient() + ')';
   }
 
-  /** The legend's range and notes for scenario `m` (after `viewer.set_scenario`). */
+  /** The legends for scenario `m` (after `viewer.set_scenario`): the tension scale (fixed from
+   * the cables' limits, which are marked on it) and the focal cap's margin in its own map. */
   showLegend(m) {
     const [lo, hi] = this.viewer.tension_range();
-    $('legend-lo').textContent = (lo / 1000).toFixed(lo < 1e4 ? 1 : 0) + ' kN';
-    $('legend-hi').textContent = (hi / 1000).toFixed(hi < 1e4 ? 1 : 0) + ' kN';
-    $('scale-note').textContent = m.system.reflector ? 'grid 50 m · bar 100 m' : 'grid 10 m · bar 20 m';
+    const kN = (x) => (x / 1000).toFixed(x < 1e4 ? 1 : 0) + ' kN';
+    $('legend-lo').textContent = kN(lo);
+    $('legend-hi').textContent = kN(hi);
+    const lim = this.viewer.tension_limits();
+    const bar = $('legend-bar');
+    bar.dataset.lo = String(lo);
+    bar.dataset.hi = String(hi);
+    ['limit-min', 'limit-max'].forEach((id, k) => {
+      const el = $(id);
+      el.hidden = lim.length !== 2;
+      if (lim.length === 2) {
+        el.style.left = `calc(${(100 * (lim[k] - lo) / (hi - lo)).toFixed(2)}% - 1px)`;
+        el.dataset.n = String(lim[k]);
+        el.title = (k ? 'maximum' : 'minimum') + ' tension ' + kN(lim[k]);
+      }
+    });
+    $('legend-limits').textContent = lim.length === 2 ? `limits ${kN(lim[0])} · ${kN(lim[1])}` : 'no tension limits';
+    $('legend-title').textContent = lim.length === 2 ? 'cable tension (scale fixed by the limits)' : 'cable tension';
     const [clo, chi] = this.viewer.cap_margin_range();
-    $('cap-note').textContent = chi > 0
-      ? `focal cap: tension margin ${(clo / 1000).toFixed(0)}–${(chi / 1000).toFixed(0)} kN (same colours)` : '';
+    $('cap-legend').hidden = !(chi > 0);
+    $('cap-lo').textContent = kN(clo);
+    $('cap-hi').textContent = kN(chi);
   }
 
   /** Keeps the drawing buffer at the canvas's size and wires the camera to the pointer. */
@@ -87,5 +105,6 @@ export class View {
       viewer.zoom(Math.exp(e.deltaY * (e.ctrlKey ? 0.01 : 0.0015)));   // ctrlKey: pinch
     }, { passive: false });
     canvas.addEventListener('dblclick', () => viewer.toggle_follow());
+    canvas.tabIndex = 0;
   }
 }

@@ -414,8 +414,10 @@ impl OfflineRun {
                 .map_err(|e| err(e.body().error.message))?,
             )
         };
-        let run =
-            LiveRun::new(1, preset, traj.as_ref()).map_err(|e| err(e.body().error.message))?;
+        // Refused: the error body as JSON (code, message, field, next_window), as the server
+        // sends it on the live socket.
+        let run = LiveRun::new(1, preset, traj.as_ref())
+            .map_err(|e| err(serde_json::to_string(&e.body()).unwrap_or_default()))?;
         Ok(OfflineRun { run })
     }
 

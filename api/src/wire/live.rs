@@ -200,6 +200,13 @@ pub enum ControlJson {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         token: Option<String>,
     },
+    /// Back to the server's startup run (its configured scenario, or the catalogue source best
+    /// placed now).
+    Startup {
+        /// Bearer token.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        token: Option<String>,
+    },
     /// Run another preset and trajectory (all clients see it).
     Scenario {
         /// Preset name.
@@ -226,6 +233,7 @@ impl ControlJson {
             ControlJson::Now { .. } => "now",
             ControlJson::Replay { .. } => "replay",
             ControlJson::Telemetry { .. } => "telemetry",
+            ControlJson::Startup { .. } => "startup",
         }
     }
     /// The token sent with the message, if any.
@@ -238,6 +246,7 @@ impl ControlJson {
             | ControlJson::Scenario { token, .. }
             | ControlJson::Now { token }
             | ControlJson::Replay { token }
+            | ControlJson::Startup { token }
             | ControlJson::Telemetry { token, .. } => token.as_deref(),
             ControlJson::Subscribe { .. } => None,
         }

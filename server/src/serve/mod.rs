@@ -296,7 +296,8 @@ impl AppState {
     /// source best placed now.
     pub fn new(mut config: Config) -> Result<AppState, String> {
         let metrics = Arc::new(Metrics::new());
-        if config.live_trajectory.is_none() {
+        let best_source = config.live_trajectory.is_none();
+        if best_source {
             let now = std::time::SystemTime::now()
                 .duration_since(std::time::UNIX_EPOCH)
                 .map(|d| d.as_secs_f64() * 1e3)
@@ -326,6 +327,9 @@ impl AppState {
             store,
         )
         .map_err(|e| format!("live scenario: {}", e.body().error.message))?;
+        if best_source {
+            live.startup_tracks_best_source();
+        }
         let (config_streams, config_solves) = (config.max_streams, config.max_solves);
         Ok(AppState {
             config: Arc::new(config),

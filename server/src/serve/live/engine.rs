@@ -109,6 +109,11 @@ pub struct Engine {
     token: Option<String>,
     token_required: bool,
     origin: Instant,
+    /// The startup run's preset and trajectory, for the `startup` op.
+    startup: (String, Option<TrajectoryJson>),
+    /// The startup run tracks the catalogue source best placed at the time (chosen again by
+    /// the `startup` op); false: the configured trajectory.
+    startup_best_source: std::sync::atomic::AtomicBool,
 }
 
 fn scenario_run(
@@ -140,6 +145,44 @@ fn scenario_run(
         start_s: run.start_s(),
         duration_s: json.duration_s,
     })
+}
+
+/// Runs `preset` along `trajectory` from now on (the `scenario` and `startup` ops).
+fn change_scenario(
+    st: &mut State,
+    preset: &str,
+    trajectory: Option<&TrajectoryJson>,
+    wall: f64,
+) -> Result<(), ErrorDetail> {
+    // Refused early when too soon: the build (a day's sky pass for a track) is not free.
+    if st.last_change.is_some_and(|l| l.elapsed() < SCENARIO_EVERY) {
+        return Err(ErrorDetail::new(
+            ErrorCode::RateLimited,
+            format!(
+                "the scenario changed less than {} ms ago; try again shortly",
+                SCENARIO_EVERY.as_millis()
+            ),
+            None,
+        ));
+    }
+    let id = st.next_id;
+    let new = scenario_run(id, preset, trajectory).map_err(|e| {
+        let mut d = e.body().error;
+        if let Some(f) = d.field.take() {
+            d.field = Some(if f.starts_with("trajectory") || f == "preset" {
+                f
+            } else {
+                format!("trajectory.{f}")
+            });
+        }
+        d
+    })?;
+    st.next_id += 1;
+    st.last_change = Some(Instant::now());
+    st.clock.seek(new.start_s, wall);
+    st.scenario = Arc::new(new);
+    st.follow_now = false;
+    Ok(())
 }
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
@@ -194,7 +237,27 @@ impl Engine {
             token,
             token_required,
             origin: Instant::now(),
+            startup: (preset.to_string(), trajectory.cloned()),
+            startup_best_source: false.into(),
         }))
+    }
+
+    /// Says that the startup run tracks the catalogue source best placed at the time: the
+    /// `startup` op chooses it again.
+    pub fn startup_tracks_best_source(&self) {
+        self.startup_best_source.store(true, Ordering::Relaxed);
+    }
+
+    /// The startup run's preset and trajectory as of now.
+    fn startup_scenario(&self) -> (String, Option<TrajectoryJson>) {
+        let (preset, trajectory) = &self.startup;
+        if self.startup_best_source.load(Ordering::Relaxed) {
+            let now = feedtrack_solver::sky::Utc::from_unix_ms(wall_ms());
+            if let Some((_, t)) = feedtrack_api::ops::best_track(preset, now, 4.0 * 3600.0, 1.0) {
+                return (preset.clone(), Some(t));
+            }
+        }
+        (preset.clone(), trajectory.clone())
     }
 
     /// Seconds on the engine's monotonic clock.
@@ -494,34 +557,10 @@ impl Engine {
             }
             ControlJson::Scenario {
                 preset, trajectory, ..
-            } => {
-                let id = st.next_id;
-                let new = scenario_run(id, preset, trajectory.as_ref()).map_err(|e| {
-                    let mut d = e.body().error;
-                    if let Some(f) = d.field.take() {
-                        d.field = Some(if f.starts_with("trajectory") || f == "preset" {
-                            f
-                        } else {
-                            format!("trajectory.{f}")
-                        });
-                    }
-                    d
-                })?;
-                if st.last_change.is_some_and(|l| l.elapsed() < SCENARIO_EVERY) {
-                    return Err(ErrorDetail::new(
-                        ErrorCode::RateLimited,
-                        format!(
-                            "the scenario changed less than {} ms ago; try again shortly",
-                            SCENARIO_EVERY.as_millis()
-                        ),
-                        None,
-                    ));
-                }
-                st.next_id += 1;
-                st.last_change = Some(Instant::now());
-                st.clock.seek(new.start_s, wall);
-                st.scenario = Arc::new(new);
-                st.follow_now = false;
+            } => change_scenario(&mut st, preset, trajectory.as_ref(), wall)?,
+            ControlJson::Startup { .. } => {
+                let (preset, trajectory) = self.startup_scenario();
+                change_scenario(&mut st, &preset, trajectory.as_ref(), wall)?
             }
         }
         Ok(self.clock_json(&st, f64::from_bits(rate_hz.load(Ordering::Relaxed))))
