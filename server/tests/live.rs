@@ -204,3 +204,74 @@ async fn beyond_loopback_changes_need_the_token() {
         "unauthorized"
     );
 }
+
+#[tokio::test]
+async fn a_track_of_a_source_that_is_not_up_is_refused_with_its_next_window_and_startup_restores() {
+    use feedtrack_solver::sky::{Source, Utc, sky_pass};
+    let s = Server::start(&[], &[]);
+    let mut a = connect(&s.ws_url("")).await;
+    let first = next_of(&mut a, "scenario").await;
+    let start = "2026-12-12T22:00:00Z";
+    let site = feedtrack_solver::presets::fast_like().system.site.unwrap();
+    let from = Utc::parse(start, "t").unwrap();
+    // A right ascension below the limit at `start`, up some hours later.
+    let ra = (0..360)
+        .map(f64::from)
+        .find(|&ra| {
+            let p = sky_pass(
+                &site,
+                from,
+                Source {
+                    ra_deg: ra,
+                    dec_deg: 25.0,
+                },
+                40.0,
+                300.0,
+                86_400.0,
+            );
+            p.windows.first().is_some_and(|w| w.0 > 3600.0)
+        })
+        .unwrap();
+    let track = |ra: f64, dec: f64| {
+        json!({"op": "scenario", "preset": "fast-like", "trajectory": {"type": "track",
+            "source": {"ra_deg": ra, "dec_deg": dec, "name": "X"}, "start_utc": start,
+            "duration_s": 3600, "step_s": 1}})
+    };
+    let e = send(&mut a, track(ra, 25.0)).await;
+    assert_eq!(e["type"], "error", "{e}");
+    assert_eq!(e["error"]["code"], "not_observable");
+    assert_eq!(e["error"]["field"], "trajectory.start_utc");
+    let w = &e["error"]["next_window"];
+    assert!(w["start_utc"].as_str().unwrap() > start, "{e}");
+    assert!(
+        w["end_utc"].as_str().unwrap() > w["start_utc"].as_str().unwrap(),
+        "{e}"
+    );
+    // Never within the limit (Dec −80° at latitude 25.6°): refused, no window to offer.
+    let e = send(&mut a, track(ra, -80.0)).await;
+    assert_eq!(e["error"]["code"], "not_observable", "{e}");
+    assert!(e["error"].get("next_window").is_none(), "{e}");
+    assert!(
+        e["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("next 24 h"),
+        "{e}"
+    );
+    // Started in its window: run, with the source and its pass in the scenario message.
+    let mut ok = track(ra, 25.0);
+    ok["trajectory"]["start_utc"] = w["start_utc"].clone();
+    let ack = send(&mut a, ok).await;
+    assert_eq!(ack["type"], "ack", "{ack}");
+    let sc = next_of(&mut a, "scenario").await;
+    assert_eq!(sc["source"]["name"], "X");
+    assert_eq!(sc["source"]["pass"].as_array().unwrap().len(), 289);
+    // Back to the startup run (its scenario is the server's first, rebuilt).
+    tokio::time::sleep(Duration::from_millis(600)).await;
+    let ack = send(&mut a, json!({"op": "startup"})).await;
+    assert_eq!(ack["type"], "ack", "{ack}");
+    let sc = next_of(&mut a, "scenario").await;
+    assert_eq!(sc["preset"], first["preset"]);
+    assert_eq!(sc["trajectory"]["type"], first["trajectory"]["type"]);
+    assert_eq!(sc["source"].is_null(), first["source"].is_null());
+}

@@ -156,9 +156,13 @@ struct SkyContext {
     /// The whole minute it was computed for.
     grid: Utc,
     astrom: sofars::astro::IauAstrom,
-    /// The last question and its answer (a track asks twice per sample: pose and verdict).
-    last: Option<(Utc, Source, EarthOrientation, (f64, f64))>,
+    /// The last question (with the context's grid, s) and its answer (a track asks twice per
+    /// sample: pose and verdict).
+    last: Option<LastQuestion>,
 }
+
+/// A question to [`observe`] (instant, source, Earth orientation, context grid) and its answer.
+type LastQuestion = (Utc, Source, EarthOrientation, f64, (f64, f64));
 
 thread_local! {
     static SKY: std::cell::RefCell<Option<SkyContext>> = const { std::cell::RefCell::new(None) };
@@ -173,10 +177,17 @@ thread_local! {
 /// the Earth orientation.
 pub const SKY_CONTEXT_S: f64 = 60.0;
 
-/// The start of `utc`'s minute (on the quasi-JD scale SOFA uses).
-fn minute_of(utc: Utc) -> Utc {
+/// For a source's pass ([`sky_pass`]: where it is over a day, when it is within a zenith
+/// limit) the context is computed once an hour: what that leaves behind is the diurnal
+/// aberration's turn, ≤ 0.32″ · 2π · 3600 s / 1 sidereal day ≈ 0.09″, and the annual
+/// aberration's drift, ≈ 20.5″ · 2π / 8766 h ≈ 0.015″ — a few milliseconds of time at the
+/// sidereal rate, far inside the windows' 1 s resolution.
+pub const PASS_CONTEXT_S: f64 = 3600.0;
+
+/// The start of `utc`'s `grid_s` interval (on the quasi-JD scale SOFA uses).
+fn minute_of(utc: Utc, grid_s: f64) -> Utc {
     let days = (utc.jd1 - 2_451_545.0) + utc.jd2;
-    let per_day = 86_400.0 / SKY_CONTEXT_S;
+    let per_day = 86_400.0 / grid_s;
     Utc {
         jd1: 2_451_545.0,
         jd2: (days * per_day).floor() / per_day,
@@ -191,6 +202,17 @@ fn minute_of(utc: Utc) -> Utc {
 /// orientation, so a track sampled every second computes the full precession-nutation once a
 /// minute.
 pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> Result<(f64, f64)> {
+    observe_on_grid(site, utc, source, eop, SKY_CONTEXT_S)
+}
+
+/// [`observe`] with the astrometry context computed once every `grid_s`.
+fn observe_on_grid(
+    site: &Site,
+    utc: Utc,
+    source: Source,
+    eop: EarthOrientation,
+    grid_s: f64,
+) -> Result<(f64, f64)> {
     if !utc.in_sofa_range() {
         return Err(SolverError::invalid(
             "start_utc",
@@ -202,11 +224,11 @@ pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> 
     }
     let das2r = std::f64::consts::PI / (180.0 * 3600.0);
     let key_site = (site.longitude_deg, site.latitude_deg, site.height_m);
-    let grid = minute_of(utc);
+    let grid = minute_of(utc, grid_s);
     let repeat = SKY.with(|c| {
         c.borrow().as_ref().and_then(|k| match k.last {
-            Some((u, src, e, ans))
-                if k.site == key_site && u == utc && src == source && e == eop =>
+            Some((u, src, e, g, ans))
+                if k.site == key_site && u == utc && src == source && e == eop && g == grid_s =>
             {
                 Some(ans)
             }
@@ -288,7 +310,7 @@ pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> 
         if let Some(k) = c.borrow_mut().as_mut()
             && k.site == key_site
         {
-            k.last = Some((utc, source, eop, ans));
+            k.last = Some((utc, source, eop, grid_s, ans));
         }
     });
     Ok(ans)
@@ -329,8 +351,9 @@ pub fn best_source(
         .min_by(|a, b| a.2.total_cmp(&b.2))
 }
 
-/// Seconds from `utc` until `source` is beyond `max_zenith_deg` (checked every `step_s` up to
-/// `horizon_s`; `horizon_s` if it stays observable).
+/// Seconds from `utc` until `source` is beyond `max_zenith_deg` (to 1 s, from its pass
+/// sampled every `step_s` up to `horizon_s`; `horizon_s` if it stays observable, 0 if it is not
+/// observable at `utc`).
 pub fn observable_for(
     site: &Site,
     utc: Utc,
@@ -339,15 +362,11 @@ pub fn observable_for(
     step_s: f64,
     horizon_s: f64,
 ) -> f64 {
-    let mut t = 0.0;
-    while t <= horizon_s {
-        let at = utc.plus_seconds(t);
-        match observe(site, at, source, crate::iers::EopChoice::TABLE.at(at).0) {
-            Ok((_, el)) if 90.0 - el.to_degrees() <= max_zenith_deg => t += step_s,
-            _ => return (t - step_s).max(0.0),
-        }
-    }
-    horizon_s
+    sky_pass(site, utc, source, max_zenith_deg, step_s, horizon_s)
+        .windows
+        .first()
+        .filter(|w| w.0 == 0.0)
+        .map_or(0.0, |w| w.1)
 }
 
 /// Where `source` stands over `site` from `from` on: `n` az/el points (rad) `step_s` apart, and
@@ -374,7 +393,12 @@ pub fn sky_pass(
     let n = (horizon_s.max(0.0) / step).floor() as usize + 1;
     let at = |t: f64| {
         let u = from.plus_seconds(t);
-        observe(site, u, source, crate::iers::EopChoice::TABLE.at(u).0).ok()
+        // The Earth orientation of the hour's start, as its context (UT1−UTC changes by
+        // about a millisecond a day: nothing here).
+        let eop = crate::iers::EopChoice::TABLE
+            .at(minute_of(u, PASS_CONTEXT_S))
+            .0;
+        observe_on_grid(site, u, source, eop, PASS_CONTEXT_S).ok()
     };
     let up =
         |p: Option<(f64, f64)>| p.is_some_and(|(_, el)| 90.0 - el.to_degrees() <= max_zenith_deg);

@@ -154,17 +154,6 @@ fn change_scenario(
     trajectory: Option<&TrajectoryJson>,
     wall: f64,
 ) -> Result<(), ErrorDetail> {
-    // Refused early when too soon: the build (a day's sky pass for a track) is not free.
-    if st.last_change.is_some_and(|l| l.elapsed() < SCENARIO_EVERY) {
-        return Err(ErrorDetail::new(
-            ErrorCode::RateLimited,
-            format!(
-                "the scenario changed less than {} ms ago; try again shortly",
-                SCENARIO_EVERY.as_millis()
-            ),
-            None,
-        ));
-    }
     let id = st.next_id;
     let new = scenario_run(id, preset, trajectory).map_err(|e| {
         let mut d = e.body().error;
@@ -177,6 +166,16 @@ fn change_scenario(
         }
         d
     })?;
+    if st.last_change.is_some_and(|l| l.elapsed() < SCENARIO_EVERY) {
+        return Err(ErrorDetail::new(
+            ErrorCode::RateLimited,
+            format!(
+                "the scenario changed less than {} ms ago; try again shortly",
+                SCENARIO_EVERY.as_millis()
+            ),
+            None,
+        ));
+    }
     st.next_id += 1;
     st.last_change = Some(Instant::now());
     st.clock.seek(new.start_s, wall);
@@ -463,6 +462,8 @@ impl Engine {
             ));
         }
         let wall = self.wall_s();
+        // The startup run's source is chosen before the lock (it looks at the sky).
+        let startup = matches!(msg, ControlJson::Startup { .. }).then(|| self.startup_scenario());
         let mut st = lock(&self.state);
         let run = st.scenario.clone();
         if st.in_now().is_some()
@@ -559,7 +560,7 @@ impl Engine {
                 preset, trajectory, ..
             } => change_scenario(&mut st, preset, trajectory.as_ref(), wall)?,
             ControlJson::Startup { .. } => {
-                let (preset, trajectory) = self.startup_scenario();
+                let (preset, trajectory) = startup.unwrap_or_else(|| self.startup_scenario());
                 change_scenario(&mut st, &preset, trajectory.as_ref(), wall)?
             }
         }
