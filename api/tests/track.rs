@@ -200,3 +200,37 @@ fn a_live_track_ends_where_its_source_passes_the_zenith_limit_and_says_so() {
     assert_eq!(scn.duration_s, 600.0);
     assert!(scn.notices.is_empty());
 }
+
+#[test]
+fn the_startup_track_follows_the_catalogue_source_that_stays_up_longest() {
+    use feedtrack_solver::sky::{CATALOGUE, Source, Utc, observable_for};
+    let site = fast_like().system.site.unwrap();
+    for start in [START, "2026-12-15T03:40:00Z", "2027-06-01T12:00:00Z"] {
+        let now = Utc::parse(start, "t").unwrap();
+        let (name, t) =
+            api::best_track("fast-like", now, 4.0 * 3600.0, 1.0).expect("a source is up");
+        let (scn, _, _) = api::scenario(1, "fast-like", Some(&t)).unwrap();
+        assert!(
+            scn.notices.is_empty(),
+            "{start}: the startup track ends early: {:?}",
+            scn.notices
+        );
+        assert_eq!(scn.source.as_ref().unwrap().name, name);
+        // No other catalogue source up now stays up longer.
+        for &(other, ra_deg, dec_deg) in &CATALOGUE {
+            let d = observable_for(
+                &site,
+                now,
+                Source { ra_deg, dec_deg },
+                39.5,
+                300.0,
+                4.0 * 3600.0,
+            );
+            assert!(
+                d <= scn.duration_s + 1.0,
+                "{start}: {other} stays up {d} s, {name} {}",
+                scn.duration_s
+            );
+        }
+    }
+}

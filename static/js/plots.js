@@ -27,6 +27,8 @@ function makePlot(el, title, unit, n, fmt, lines) {
       draw: [(u) => {
         const ctx = u.ctx;
         ctx.save();
+        ctx.textAlign = 'left';
+        ctx.textBaseline = 'alphabetic';
         // Limit lines (dashed red) with their values.
         for (const [v, label] of lines()) {
           const y = u.valToPos(v, 'y', true);

@@ -113,12 +113,13 @@ export function showFrame(f) {
   const [, x, y] = f.quaternion_wxyz;
   const tilt = Math.acos(Math.max(-1, Math.min(1, 1 - 2 * (x * x + y * y)))) * 180 / Math.PI;
   const p = f.position_m;
-  const sky = f.sky ? [['source', `az ${f.sky.azimuth_deg.toFixed(2)}° · el ${f.sky.elevation_deg.toFixed(2)}° · zenith ${f.sky.zenith_deg.toFixed(2)}°`],
-    ['tilt split', `cable robot ${f.sky.robot_tilt_deg.toFixed(2)}° · rotator ${f.sky.rotator_tilt_deg.toFixed(2)}°`]] : [];
+  const sky = f.sky ? [['source', `az ${f.sky.azimuth_deg.toFixed(2)}° el ${f.sky.elevation_deg.toFixed(2)}°`],
+    ['zenith', `${f.sky.zenith_deg.toFixed(2)}°`],
+    ['tilt split', `robot ${f.sky.robot_tilt_deg.toFixed(2)}° · rotator ${f.sky.rotator_tilt_deg.toFixed(2)}°`]] : [];
   const pose = isParked
     ? [['cabin', `PARKED at the home pose — ${STATUS_WORDS[f.status] || f.status}; the requested pose is not drawn`]]
     : [['x, y, z', p.map((q) => q.toFixed(3)).join(', ') + ' m'], ['tilt', tilt.toFixed(2) + '°']];
-  const items = [['t', f.t_s.toFixed(1) + ' s' + (f.utc ? ' · ' + f.utc : '')], ...sky, ...pose,
+  const items = [['t', f.t_s.toFixed(1) + ' s'], ...(f.utc ? [['utc', f.utc.slice(0, 19).replace('T', ' ')]] : []), ...sky, ...pose,
     ['status', f.status + (f.error ? ': ' + f.error : '')]];
   $('pose').replaceChildren(...items.flatMap(([k, v]) => {
     const dt = document.createElement('dt'); dt.textContent = k;

@@ -34,8 +34,15 @@ export function drawSky(scn, f) {
     ctx.fillText(`${limit}°`, cx + R * limit / 90 * 0.72 + 2, cy - R * limit / 90 * 0.72);
   }
   const note = $('sky-note');
+  const nowPoint = () => {
+    if (!(f && f.sky)) return;
+    const [x, y] = at(f.sky.azimuth_deg, f.sky.elevation_deg);
+    ctx.fillStyle = '#ff4d4d';
+    ctx.beginPath(); ctx.arc(x, y, 5, 0, 2 * Math.PI); ctx.fill();
+  };
   if (!src) {
-    note.textContent = f && f.mode === 'now' ? 'the schedule\'s source: see the timeline' : 'no source tracked (the preset\'s trajectory)';
+    nowPoint();
+    note.textContent = f && f.mode === 'now' ? 'red: where the schedule\'s source is now; its items: the timeline' : 'no source tracked (the preset\'s trajectory)';
     return;
   }
   // The pass: dim below the limit's circle, bright within it.
@@ -59,11 +66,7 @@ export function drawSky(scn, f) {
     ctx.fillRect(x - 1.5, y - 1.5, 3, 3);
     if (new Date(t).getUTCHours() % 2 === 0) ctx.fillText(new Date(t).toISOString().slice(11, 13) + 'h', x + 4, y + 3);
   }
-  if (f && f.sky) {
-    const [x, y] = at(f.sky.azimuth_deg, f.sky.elevation_deg);
-    ctx.fillStyle = '#ff4d4d';
-    ctx.beginPath(); ctx.arc(x, y, 5, 0, 2 * Math.PI); ctx.fill();
-  }
+  nowPoint();
   const now = f && f.utc ? Date.parse(f.utc) : Date.now();
   const w0 = src.windows.find((x) => Date.parse(x.end_utc) >= now);
   note.textContent = `${src.name}: ` + (w0

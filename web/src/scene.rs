@@ -456,12 +456,18 @@ pub fn build_dynamic(
                 if alert { 7.0 } else { 4.0 },
             ));
         }
-        cube(
-            &mut d.mesh,
-            f3(&p),
-            0.006 * stat.radius.max(10.0),
-            [0.95, 0.95, 0.95, 1.0],
-        );
+        // The attachment: small beside the cabin (it must not hide the cabin when zoomed in).
+        let ring = system
+            .cables
+            .iter()
+            .map(|c| c.attachment_m.xy().norm())
+            .fold(0.0, f64::max);
+        let size = if ring > 0.5 {
+            (0.08 * ring as f32).min(0.006 * stat.radius.max(10.0))
+        } else {
+            0.006 * stat.radius.max(10.0)
+        };
+        cube(&mut d.mesh, f3(&p), size, [0.95, 0.95, 0.95, 1.0]);
     }
     // The cabin: a cylinder through the attachment ring (or a small box for a point mass).
     let pos = Vector3::new(

@@ -345,8 +345,8 @@ pub(crate) fn frame_json(
     }
 }
 
-/// A track of the catalogue source best placed at `now` (nearest the zenith) for a preset with a
-/// site and a reflector, for as long as it stays observable (at most `max_s`). `None` when the
+/// A track of the catalogue source best placed at `now` (up now, and for longest) for a preset
+/// with a site and a reflector, for as long as it stays observable (at most `max_s`). `None` when the
 /// preset has no site, or no catalogue source is up.
 pub fn best_track(
     preset_name: &str,
@@ -356,8 +356,21 @@ pub fn best_track(
 ) -> Option<(String, TrajectoryJson)> {
     let p = presets::preset(preset_name).ok()?;
     let (site, refl) = (p.system.site.as_ref()?, p.system.reflector.as_ref()?);
-    let (name, src, _) = sky::best_source(site, now, refl.max_zenith_deg - 0.5)?;
-    let dur = sky::observable_for(site, now, src, refl.max_zenith_deg, 60.0, max_s);
+    // Of the catalogue sources up now, the one that stays up longest (nearest the zenith on a
+    // tie): the startup run should not end minutes after it starts.
+    let limit = refl.max_zenith_deg - 0.5;
+    let (name, src, dur) = sky::CATALOGUE
+        .iter()
+        .filter_map(|&(name, ra_deg, dec_deg)| {
+            let src = sky::Source { ra_deg, dec_deg };
+            let d = sky::observable_for(site, now, src, limit, 300.0, max_s);
+            (d > 0.0).then_some((name, src, d))
+        })
+        .max_by(|a, b| a.2.total_cmp(&b.2))
+        .or_else(|| {
+            let (name, src, _) = sky::best_source(site, now, limit)?;
+            Some((name, src, step_s))
+        })?;
     let dur = (dur / step_s).floor() * step_s;
     Some((
         name.to_string(),
