@@ -184,8 +184,15 @@ pub fn scenario(
     let mut notices = Vec::new();
     let (traj, source) = match trajectory {
         Some(t) => {
-            let (t, source) = checked_track(&p.system, t, &mut notices)?;
-            (t.to_trajectory(&p.system)?, source)
+            // Validated first (every field in range, naming it), then checked against the sky.
+            let asked = t.to_trajectory(&p.system)?;
+            let (checked, source) = checked_track(&p.system, t, &mut notices)?;
+            let traj = if notices.is_empty() {
+                asked
+            } else {
+                checked.to_trajectory(&p.system)?
+            };
+            (traj, source)
         }
         None => (p.default_trajectory.clone(), None),
     };
