@@ -113,7 +113,7 @@ pub async fn plan_checks(c: &Client, label: &str) {
             "{label}: the default plan holds an unobservable item: {k}"
         );
     }
-    let v = js(c, "const p = window.feedtrack.plan; return [document.querySelectorAll('#plan-timeline .now-marker').length, document.querySelectorAll('#plan-warnings > li').length, p.items.filter(i => i.warnings.length).length, [...document.querySelectorAll('#plan-warnings li')].map(l => l.textContent).join('|'), (() => { const cv = document.getElementById('plan-axis'); const d = cv.getContext('2d').getImageData(0, 0, cv.width, cv.height).data; let n = 0; for (let i = 3; i < d.length; i += 4) n += d[i] > 0; return n; })()]").await;
+    let v = js(c, "const p = window.feedtrack.plan; return [document.querySelectorAll('#plan-timeline .now-marker').length, document.querySelectorAll('#plan-warnings > li:not(.ok)').length, p.items.filter(i => i.warnings.length).length, [...document.querySelectorAll('#plan-warnings li')].map(l => l.textContent).join('|'), (() => { const cv = document.getElementById('plan-axis'); const d = cv.getContext('2d').getImageData(0, 0, cv.width, cv.height).data; let n = 0; for (let i = 3; i < d.length; i += 4) n += d[i] > 0; return n; })()]").await;
     assert_eq!(v[0], 1, "{label}: the plan timeline's now-marker");
     assert_eq!(v[1], v[2], "{label}: one group per item with warnings");
     assert!(
@@ -194,13 +194,30 @@ pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
     }
     let head = js(c, "return [document.getElementById('source-head').dataset.source, document.getElementById('source-head').textContent, window.feedtrack.scenario.source ? window.feedtrack.scenario.source.name : '']").await;
     if mode == "live" {
-        // The server's startup run tracks a catalogue source: named in the header.
-        assert!(!head[0].as_str().unwrap().is_empty(), "{label}: {head}");
-        assert_eq!(head[0], head[2], "{label}: {head}");
-        assert!(
-            head[1].as_str().unwrap().contains("zenith"),
-            "{label}: {head}"
-        );
+        if head[2] != "" {
+            // The server's startup run tracks a catalogue source: named in the header and
+            // in the Track menu.
+            assert_eq!(head[0], head[2], "{label}: {head}");
+            assert!(
+                head[1].as_str().unwrap().contains("zenith"),
+                "{label}: {head}"
+            );
+            let menu = js(
+                c,
+                "return document.getElementById('source').selectedOptions[0].dataset.name",
+            )
+            .await;
+            assert_eq!(
+                menu, head[0],
+                "{label}: the Track menu disagrees with the run"
+            );
+        } else {
+            // No catalogue source up for long enough now: the preset's trajectory, said so.
+            assert!(
+                head[1].as_str().unwrap().contains("preset's trajectory"),
+                "{label}: {head}"
+            );
+        }
     }
     let (up_src, down_src) = up_and_down_sources();
     let (up, down) = (typed_name(up_src), typed_name(down_src));
@@ -367,7 +384,7 @@ pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
         js(c, "window.feedtrack.transport.scenario('fast-like', {type: 'waypoints', step_s: 1, waypoints: [{t_s: 0, position_m: [0, 0, 900]}, {t_s: 600, position_m: [0, 10, 900]}]}); return true").await;
         wait_for(
             c,
-            "return !!window.feedtrack.frame && window.feedtrack.frame.cables.length === 0 && document.getElementById('cabin-marker').dataset.parked === 'true'",
+            "return !!window.feedtrack.frame && window.feedtrack.frame.cables.length === 0 && document.getElementById('cabin-marker').dataset.parked === 'true' && document.getElementById('pose').textContent.includes('PARKED')",
             "the parked cabin",
         )
         .await;
@@ -399,10 +416,11 @@ pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
         let _ = ws.close(None).await;
         // Back to the server's startup run, from the Scenario menu.
         gap().await;
+        let before = js(c, "return window.feedtrack.scenario.scenario_id").await;
         js(c, "const s = document.getElementById('preset'); s.value = ''; s.dispatchEvent(new Event('change')); return true").await;
         wait_for(
             c,
-            "return document.getElementById('preset').value === 'fast-like' && document.getElementById('source-head').dataset.source !== ''",
+            &format!("return window.feedtrack.scenario.scenario_id !== {before} && document.getElementById('preset').value === 'fast-like'"),
             "the startup run back",
         )
         .await;

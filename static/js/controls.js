@@ -105,6 +105,11 @@ export function setupControls(presets, transport) {
     if (e.ctrlKey || e.metaKey || e.altKey) return;
     if (t && (t.tagName === 'INPUT' || t.tagName === 'TEXTAREA' || t.tagName === 'SELECT')) return;
     const now = state.frame && state.frame.mode === 'now';
+    if (now && (e.key === ' ' || e.key === 'ArrowLeft' || e.key === 'ArrowRight')) {
+      e.preventDefault();
+      notice('In now mode the clock is the wall clock: press Replay to pause or seek.', 'info');
+      return;
+    }
     if (e.key === ' ' && !now) {
       e.preventDefault();
       togglePlay();
@@ -130,7 +135,8 @@ export function showScenario(m) {
   ts.min = '0';
   ts.max = String(m.duration_s);
   syncMenus(m);
-  if (m.notices && m.notices.length) notice(m.notices.join(' · '), 'info');
+  // A new scenario: the notices of the last one go (they would describe another run).
+  notice(m.notices && m.notices.length ? m.notices.join(' · ') : '', 'info');
 }
 
 /** The Scenario and Track menus as scenario `m` runs: they always say what runs (also after a
@@ -139,7 +145,7 @@ export function syncMenus(m) {
   const sel = $('preset');
   sel.value = m.preset;   // "startup run" is an action, not a state
   const src = $('source');
-  for (const o of [...src.options]) if (o.dataset.custom) o.remove();
+  for (const o of [...src.options]) if (o.dataset.custom || o.dataset.schedule) o.remove();
   if (!m.source) {
     src.value = '';
   } else {

@@ -35,6 +35,49 @@ function gradientStops() {
   }).filter(Boolean);
 }
 
+/** The page's overlay (tower and cable numbers, north arrow, scale bar) onto the image, so
+ * that the picture can be oriented. */
+function drawOverlayOn(g) {
+  g.font = '600 11px ui-monospace, monospace';
+  g.textAlign = 'center';
+  g.textBaseline = 'middle';
+  for (const el of document.querySelectorAll('#overlay .label3d')) {
+    if (el.style.display === 'none') continue;
+    const x = parseFloat(el.style.left), y = parseFloat(el.style.top);
+    if (!isFinite(x) || !isFinite(y)) continue;
+    const wdt = g.measureText(el.textContent).width + 6;
+    g.fillStyle = el.classList.contains('cable') ? el.style.background : 'rgba(15, 23, 34, 0.8)';
+    g.fillRect(x - wdt / 2, y - 7, wdt, 14);
+    g.fillStyle = el.classList.contains('cable') ? '#0f1722' : '#dfe7f1';
+    g.fillText(el.textContent, x, y);
+  }
+  const view = $('view').getBoundingClientRect();
+  const c = $('compass').getBoundingClientRect();
+  const ang = Number($('compass').dataset.angle || 0) * Math.PI / 180;
+  const cx = c.left - view.left + c.width / 2, cy = c.top - view.top + c.height / 2;
+  g.save();
+  g.translate(cx, cy);
+  g.fillStyle = 'rgba(15, 23, 34, 0.7)';
+  g.beginPath(); g.arc(0, 0, 20, 0, 2 * Math.PI); g.fill();
+  g.rotate(ang);
+  g.fillStyle = '#ff6b6b';
+  g.beginPath(); g.moveTo(0, -16); g.lineTo(6, -2); g.lineTo(-6, -2); g.closePath(); g.fill();
+  g.restore();
+  g.fillStyle = '#dfe7f1';
+  g.fillText('N', cx, cy + 8);
+  const bar = $('scale-bar');
+  if (!bar.hidden) {
+    const b = $('scale-line').getBoundingClientRect();
+    const x0 = b.left - view.left, y0 = b.top - view.top;
+    g.strokeStyle = '#ffffff';
+    g.lineWidth = 2;
+    g.beginPath(); g.moveTo(x0, y0); g.lineTo(x0, y0 + 6); g.lineTo(x0 + b.width, y0 + 6); g.lineTo(x0 + b.width, y0); g.stroke();
+    g.fillText($('scale-text').textContent, x0 + b.width / 2, y0 + 16);
+  }
+  g.textAlign = 'left';
+  g.textBaseline = 'alphabetic';
+}
+
 /** The view with its legend, time, source and values below it, on one 2-D canvas. */
 export function composite(canvas) {
   const dpr = window.devicePixelRatio || 1;
@@ -47,6 +90,7 @@ export function composite(canvas) {
   g.fillStyle = '#0f1722';
   g.fillRect(0, canvas.height, out.width, strip);
   g.scale(dpr, dpr);
+  drawOverlayOn(g);
   const top = canvas.height / dpr;
   const f = state.frame;
   const scn = state.scenario;
@@ -55,7 +99,7 @@ export function composite(canvas) {
   const src = $('source-head').textContent || '';
   g.fillText(`feedtrack · ${$('mode-badge').textContent || state.mode} · ${src}`.slice(0, 160), 10, top + 20);
   g.font = '12px ui-monospace, monospace';
-  g.fillText($('clock').textContent + (state.stale ? ' · ' + $('age').textContent : ''), 10, top + 38);
+  g.fillText($('clock').textContent + ' · ' + $('wall').textContent + (state.stale ? ' · ' + $('age').textContent : ''), 10, top + 38);
   // Tension legend (the viewer's colour scale) with the limits.
   const [lo, hi] = state.view.viewer.tension_range();
   const x0 = 10, y0 = top + 50, bw = 220;

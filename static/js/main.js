@@ -91,6 +91,10 @@ function loop() {
     if (state.frame && now - lastDom > 200) {
       lastDom = now;
       readouts.showAge(now);
+      if (transport.retryAt) {
+        const s = Math.max(0, (transport.retryAt - now) / 1000);
+        readouts.setConn(s > 0 ? `disconnected — retrying in ${s.toFixed(0)} s` : 'connecting…', false);
+      }
       if (!state.stale) {
         readouts.showFrame(state.frame);
         controls.showFrame(state.frame, transport.startS());

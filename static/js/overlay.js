@@ -5,7 +5,7 @@
 import { $, cableColor } from './state.js';
 
 const labels = { towers: [], cables: [] };
-const NICE_M = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000];
+const NICE_M = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000, 20000];
 /** The cabin marker's least radius on screen, CSS px. */
 export const MIN_CABIN_PX = 7;
 
@@ -21,6 +21,16 @@ function ensure(list, n, cls, text, color) {
     list.push(d);
   }
   while (list.length > n) list.pop().remove();
+}
+
+/** Where the line from the view's centre toward `p` (or, behind the camera, away from it)
+ * leaves the view, inset by 20 px. */
+function edgePoint(p, w, h) {
+  const cx = w / 2, cy = h / 2;
+  let [dx, dy] = p ? [p[0] - cx, p[1] - cy] : [0, 1];
+  if (!p) dy = 1;
+  const k = Math.min((cx - 20) / Math.max(Math.abs(dx), 1e-6), (cy - 20) / Math.max(Math.abs(dy), 1e-6));
+  return [cx + dx * k, cy + dy * k];
 }
 
 function place(el, p) {
@@ -53,18 +63,22 @@ export function drawOverlay(viewer, w, h, parkedWhy) {
   } else {
     bar.hidden = true;
   }
-  // The cabin: a ring of at least MIN_CABIN_PX around it, so it can always be found.
+  // The cabin: a ring of at least MIN_CABIN_PX around it, so it can always be found; when it
+  // is off the view (or behind the camera), a marker at the edge points to it.
   const mk = $('cabin-marker');
   const r = Math.max(MIN_CABIN_PX, (o.cabin_px || 0) + 3);
-  const show = o.cabin && (o.cabin_px < 14 || parkedWhy);
+  const on = o.cabin && o.cabin[0] >= 0 && o.cabin[0] <= w && o.cabin[1] >= 0 && o.cabin[1] <= h;
+  const show = !on || o.cabin_px < 14 || parkedWhy;
   mk.style.display = show ? 'block' : 'none';
-  mk.className = parkedWhy ? 'parked' : '';
+  mk.className = parkedWhy ? 'parked' : (on ? '' : 'offscreen');
   mk.dataset.parked = parkedWhy ? 'true' : 'false';
+  mk.dataset.offscreen = on ? 'false' : 'true';
   if (show) {
-    mk.style.left = o.cabin[0] + 'px';
-    mk.style.top = o.cabin[1] + 'px';
-    mk.style.width = mk.style.height = (2 * r) + 'px';
-    const text = parkedWhy ? 'PARKED — ' + parkedWhy : '';
+    const [x, y] = on ? o.cabin : edgePoint(o.cabin, w, h);
+    mk.style.left = x + 'px';
+    mk.style.top = y + 'px';
+    mk.style.width = mk.style.height = (2 * (on ? r : MIN_CABIN_PX)) + 'px';
+    const text = parkedWhy ? 'PARKED — ' + parkedWhy : (on ? '' : 'cabin this way (r: reset view)');
     if (mk.textContent !== text) mk.replaceChildren(...(text ? [Object.assign(document.createElement('span'), { textContent: text })] : []));
   }
 }

@@ -89,7 +89,12 @@ async function runPlan(transport) {
   try {
     answer = await transport.plan(text);
   } catch (e) {
-    $('plan-warnings').replaceChildren(Object.assign(document.createElement('li'), { textContent: String(e.message || e) }));
+    // The last plan's timeline goes: it is not this request's.
+    state.plan = null;
+    $('plan-timeline').replaceChildren();
+    const cv = $('plan-axis');
+    cv.getContext('2d').clearRect(0, 0, cv.width, cv.height);
+    $('plan-warnings').replaceChildren(Object.assign(document.createElement('li'), { textContent: 'refused: ' + String(e.message || e) }));
     return;
   }
   state.plan = answer;
@@ -134,7 +139,12 @@ function drawPlan(p) {
   line.replaceChildren(...items);
   drawAxis(t0, t1, now);
   // Warnings grouped per item.
-  $('plan-warnings').replaceChildren(...p.items.filter((it) => it.warnings.length).map((it) => {
+  const withWarnings = p.items.filter((it) => it.warnings.length);
+  if (!withWarnings.length) {
+    $('plan-warnings').replaceChildren(Object.assign(document.createElement('li'), { className: 'ok', textContent: `no warnings: ${p.items.length} items within every limit` }));
+    return;
+  }
+  $('plan-warnings').replaceChildren(...withWarnings.map((it) => {
     const li = document.createElement('li');
     const b = document.createElement('b');
     b.textContent = `${label(it)} (${hhmmss(it.start_utc)} UTC): ${it.warnings.length} warning${it.warnings.length > 1 ? 's' : ''}`;

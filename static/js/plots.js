@@ -10,10 +10,17 @@ const maxPoints = 600;
 
 const utcLabel = (v) => new Date(v * 1000).toISOString().slice(11, 19);
 
-function makePlot(el, title, unit, n, fmt, lines) {
+function makePlot(el, title, unit, n, fmt, lines, minSpan) {
   // The y range fits the data (so that the cables can be told apart), widened to a limit
   // that is near; a limit out of range is written at the edge it lies beyond.
   const range = (u, lo, hi) => {
+    if (lo == null || hi == null) return [0, 1];
+    // At least `minSpan` tall, so that the axis keeps readable ticks.
+    if (hi - lo < minSpan) {
+      const mid = 0.5 * (lo + hi);
+      lo = mid - 0.5 * minSpan;
+      hi = mid + 0.5 * minSpan;
+    }
     const span = hi - lo || Math.abs(hi) || 1;
     for (const [v] of lines()) {
       if (v < lo && lo - v < 0.5 * span) lo = v;
@@ -34,12 +41,15 @@ function makePlot(el, title, unit, n, fmt, lines) {
           const y = u.valToPos(v, 'y', true);
           ctx.fillStyle = '#ff8080';
           ctx.font = `${10 * devicePixelRatio}px sans-serif`;
-          if (y < u.bbox.top) {
-            ctx.fillText(`↑ ${label} (above)`, u.bbox.left + 4, u.bbox.top + 11 * devicePixelRatio);
-            continue;
-          }
-          if (y > u.bbox.top + u.bbox.height) {
-            ctx.fillText(`↓ ${label} (below)`, u.bbox.left + 4, u.bbox.top + u.bbox.height - 3 * devicePixelRatio);
+          // A limit beyond the range: said in a box at the right, off the data lines.
+          const out = y < u.bbox.top ? `↑ ${label}: above the plot` : y > u.bbox.top + u.bbox.height ? `↓ ${label}: below the plot` : '';
+          if (out) {
+            const tw = ctx.measureText(out).width + 6 * devicePixelRatio;
+            const bx = u.bbox.left + u.bbox.width - tw - 2, by = y < u.bbox.top ? u.bbox.top + 1 : u.bbox.top + u.bbox.height - 14 * devicePixelRatio;
+            ctx.fillStyle = 'rgba(22, 32, 46, 0.9)';
+            ctx.fillRect(bx, by, tw, 13 * devicePixelRatio);
+            ctx.fillStyle = '#ff8080';
+            ctx.fillText(out, bx + 3 * devicePixelRatio, by + 10 * devicePixelRatio);
             continue;
           }
           ctx.strokeStyle = '#ff5c5c';
@@ -70,7 +80,11 @@ function makePlot(el, title, unit, n, fmt, lines) {
   };
   return new uPlot({
     width: Math.max(200, el.parentElement.clientWidth - 8), height: 160, title,
-    scales: { x: { time: false }, y: { range } },
+    scales: {
+      // No data or one point: a short span around it (never an empty six-hour axis).
+      x: { time: false, range: (u, lo, hi) => (lo == null ? [0, 1] : hi - lo < 1 ? [lo - 1, lo + 1] : [lo, hi]) },
+      y: { range },
+    },
     axes: [
       { stroke: '#8fa1b6', label: plot.utc ? 'UTC' : 't (s)', size: 34, labelSize: 14,
         values: plot.utc ? (u, splits) => splits.map(utcLabel) : undefined },
@@ -103,9 +117,9 @@ export function resetPlots(n, limits, utc) {
   for (const u of plot.u) u.destroy();
   const lim = () => (plot.limits ? [[plot.limits[0] / 1000, `min ${plot.limits[0] / 1000} kN`], [plot.limits[1] / 1000, `max ${plot.limits[1] / 1000} kN`]] : []);
   plot.u = [
-    makePlot($('plot-tension'), 'tension at the anchor', 'kN', n, (v) => v.toFixed(1), lim),
-    makePlot($('plot-length'), 'unstretched length', 'm', n, (v) => v.toFixed(2), () => []),
-    makePlot($('plot-rate'), 'winch speed dL0/dt', 'mm/s', n, (v) => v.toFixed(2), () => []),
+    makePlot($('plot-tension'), 'tension at the anchor', 'kN', n, (v) => v.toFixed(1), lim, 10),
+    makePlot($('plot-length'), 'unstretched length', 'm', n, (v) => v.toFixed(2), () => [], 1),
+    makePlot($('plot-rate'), 'winch speed dL0/dt', 'mm/s', n, (v) => v.toFixed(2), () => [], 2),
   ];
   state.plotColors = Array.from({ length: n }, (_, i) => cableColor(i));
 }

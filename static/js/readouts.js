@@ -127,9 +127,15 @@ export function showFrame(f) {
     if (k === 'cabin') dd.className = 'bad';
     return [dt, dd];
   }));
-  const utc = f.utc ? f.utc : new Date(f.wall_ms || Date.now()).toISOString();
-  $('clock').textContent = utc.slice(0, 19).replace('T', ' ') + ' UTC';
-  $('clock').title = 't = ' + f.t_s.toFixed(1) + ' s since the trajectory\'s start';
+  // The instant shown, never confusable with the wall clock: a replay says so.
+  const clock = $('clock');
+  const replay = f.mode !== 'now';
+  const when = f.utc ? f.utc.slice(0, 19).replace('T', ' ') + ' UTC' : `t = ${f.t_s.toFixed(1)} s`;
+  const tag = Object.assign(document.createElement('span'), { className: 'tag', textContent: replay ? 'replay instant ' : 'now ' });
+  clock.replaceChildren(tag, when);
+  clock.dataset.replay = String(replay);
+  clock.title = replay ? 'the instant of the replayed scenario (not the wall clock); t = ' + f.t_s.toFixed(1) + ' s'
+    : 'the wall clock: the live run follows the active schedule';
   const dbg = $('debug-out');
   dbg.hidden = !$('debug').checked;
   if (!dbg.hidden) {
@@ -166,6 +172,7 @@ export function showSourceHead(scn, f) {
       } else {
         where += ` · beyond ${src.zenith_limit_deg}°`;
       }
+      where += ' (replay time)';
     }
   }
   el.dataset.source = name;
@@ -178,6 +185,7 @@ export function showAge(now) {
   const age = state.last_frame_at === null ? null : now - state.last_frame_at;
   const stale = state.mode === 'live' && (age === null ? state.frames > 0 : age > STALE_MS);
   if (stale && !state.stale) state.stale_since = state.last_frame_wall || Date.now();
+  $('wall').textContent = 'wall clock ' + new Date().toISOString().slice(11, 19) + ' UTC';
   state.stale = stale;
   document.body.classList.toggle('stale', stale);
   const el = $('age');

@@ -32,10 +32,28 @@ export function showMode(f) {
   b.title = now ? 'the live run follows the active schedule at the wall clock (UTC, ×1)'
     : 'a scenario replayed on its own clock: not the telescope now';
   document.body.classList.toggle('now-mode', now);
-  for (const id of ['play', 'speed', 'time']) $(id).disabled = now;
+  for (const id of ['play', 'speed', 'time', 'preset', 'source', 'ra', 'dec', 'track']) {
+    const el = $(id);
+    if (el.dataset.title0 === undefined) el.dataset.title0 = el.title || '';
+    el.disabled = now;
+    el.title = now ? 'in now mode the live run follows the schedule: press Replay first' : el.dataset.title0;
+  }
   $('now-panel').hidden = !now;
   if (!now) return;
   const s = f.schedule || {};
+  // The Track menu names what the schedule follows.
+  const src = $('source');
+  const name = s.source_name || '';
+  let o = [...src.options].find((x) => x.dataset.schedule);
+  if (!o) {
+    o = document.createElement('option');
+    o.dataset.schedule = 'true';
+    src.appendChild(o);
+  }
+  o.dataset.name = name;
+  o.value = '__schedule';
+  o.textContent = name ? `${name} (schedule)` : 'schedule: idle';
+  src.value = '__schedule';
   const kind = { track: 'tracking', slew: 'slewing to', idle: 'idle — holding; next' }[s.item_kind] || '';
   $('now-source').textContent = `${kind} ${s.source_name || '—'}`.trim();
   $('now-source').dataset.source = s.source_name || '';

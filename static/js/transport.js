@@ -64,6 +64,7 @@ class LiveTransport {
     this.ws = ws;
     ws.onopen = () => {
       this.reconnect.attempts = 0;
+      this.retryAt = null;
       this.on.onStatus('live', true);
     };
     ws.onmessage = (ev) => {
@@ -83,6 +84,7 @@ class LiveTransport {
       // Exponential backoff with jitter: 0.5 s, 1 s, 2 s … up to 30 s, ×(0.5…1).
       const base = Math.min(30000, 500 * 2 ** this.reconnect.attempts++);
       const delay = base * (0.5 + Math.random() / 2);
+      this.retryAt = performance.now() + delay;
       this.on.onStatus('disconnected — retrying in ' + (delay / 1000).toFixed(1) + ' s', false);
       clearTimeout(this.reconnect.timer);
       this.reconnect.timer = setTimeout(() => this.connect(), delay);

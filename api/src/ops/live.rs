@@ -352,8 +352,12 @@ pub(crate) fn frame_json(
     }
 }
 
-/// A track of the catalogue source best placed at `now` (up now, and for longest) for a preset
-/// with a site and a reflector, for as long as it stays observable (at most `max_s`). `None` when the
+/// The least time a startup track must have before its source passes the zenith limit, s.
+pub const MIN_STARTUP_TRACK_S: f64 = 600.0;
+
+/// A track of the catalogue source best placed at `now` (up now, and for longest, at least
+/// [`MIN_STARTUP_TRACK_S`]) for a preset with a site and a reflector, for as long as it stays
+/// observable (at most `max_s`). `None` when the
 /// preset has no site, or no catalogue source is up.
 pub fn best_track(
     preset_name: &str,
@@ -363,21 +367,17 @@ pub fn best_track(
 ) -> Option<(String, TrajectoryJson)> {
     let p = presets::preset(preset_name).ok()?;
     let (site, refl) = (p.system.site.as_ref()?, p.system.reflector.as_ref()?);
-    // Of the catalogue sources up now, the one that stays up longest (nearest the zenith on a
-    // tie): the startup run should not end minutes after it starts.
+    // Of the catalogue sources up now, the one that stays up longest (at least
+    // MIN_STARTUP_TRACK_S: a run that ends within minutes would loop a source about to set).
     let limit = refl.max_zenith_deg - 0.5;
     let (name, src, dur) = sky::CATALOGUE
         .iter()
         .filter_map(|&(name, ra_deg, dec_deg)| {
             let src = sky::Source { ra_deg, dec_deg };
             let d = sky::observable_for(site, now, src, limit, 300.0, max_s);
-            (d > 0.0).then_some((name, src, d))
+            (d >= MIN_STARTUP_TRACK_S.min(max_s)).then_some((name, src, d))
         })
-        .max_by(|a, b| a.2.total_cmp(&b.2))
-        .or_else(|| {
-            let (name, src, _) = sky::best_source(site, now, limit)?;
-            Some((name, src, step_s))
-        })?;
+        .max_by(|a, b| a.2.total_cmp(&b.2))?;
     let dur = (dur / step_s).floor() * step_s;
     Some((
         name.to_string(),

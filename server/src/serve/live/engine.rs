@@ -251,10 +251,11 @@ impl Engine {
     fn startup_scenario(&self) -> (String, Option<TrajectoryJson>) {
         let (preset, trajectory) = &self.startup;
         if self.startup_best_source.load(Ordering::Relaxed) {
+            // The source best placed now, or (none up long enough) the preset's own
+            // trajectory: never the startup's track replayed after its source has set.
             let now = feedtrack_solver::sky::Utc::from_unix_ms(wall_ms());
-            if let Some((_, t)) = feedtrack_api::ops::best_track(preset, now, 4.0 * 3600.0, 1.0) {
-                return (preset.clone(), Some(t));
-            }
+            let best = feedtrack_api::ops::best_track(preset, now, 4.0 * 3600.0, 1.0);
+            return (preset.clone(), best.map(|(_, t)| t));
         }
         (preset.clone(), trajectory.clone())
     }
