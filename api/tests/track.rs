@@ -205,10 +205,34 @@ fn a_live_track_ends_where_its_source_passes_the_zenith_limit_and_says_so() {
 fn the_startup_track_follows_the_catalogue_source_that_stays_up_longest() {
     use feedtrack_solver::sky::{CATALOGUE, Source, Utc, observable_for};
     let site = fast_like().system.site.unwrap();
-    for start in [START, "2026-12-15T03:40:00Z", "2027-06-01T12:00:00Z"] {
+    for start in [
+        START,
+        "2026-12-15T03:40:00Z",
+        "2026-12-15T03:55:00Z",
+        "2027-06-01T12:00:00Z",
+    ] {
         let now = Utc::parse(start, "t").unwrap();
-        let (name, t) =
-            api::best_track("fast-like", now, 4.0 * 3600.0, 1.0).expect("a source is up");
+        let up = |ra_deg, dec_deg| {
+            observable_for(
+                &site,
+                now,
+                Source { ra_deg, dec_deg },
+                39.5,
+                300.0,
+                4.0 * 3600.0,
+            )
+        };
+        let Some((name, t)) = api::best_track("fast-like", now, 4.0 * 3600.0, 1.0) else {
+            // None: no catalogue source stays up for MIN_STARTUP_TRACK_S (the preset's own
+            // trajectory runs instead).
+            for &(other, ra, dec) in &CATALOGUE {
+                assert!(
+                    up(ra, dec) < api::MIN_STARTUP_TRACK_S,
+                    "{start}: {other} is up"
+                );
+            }
+            continue;
+        };
         let (scn, _, _) = api::scenario(1, "fast-like", Some(&t)).unwrap();
         assert!(
             scn.notices.is_empty(),
@@ -216,16 +240,14 @@ fn the_startup_track_follows_the_catalogue_source_that_stays_up_longest() {
             scn.notices
         );
         assert_eq!(scn.source.as_ref().unwrap().name, name);
+        assert!(
+            scn.duration_s >= api::MIN_STARTUP_TRACK_S - 1.0,
+            "{start}: {}",
+            scn.duration_s
+        );
         // No other catalogue source up now stays up longer.
-        for &(other, ra_deg, dec_deg) in &CATALOGUE {
-            let d = observable_for(
-                &site,
-                now,
-                Source { ra_deg, dec_deg },
-                39.5,
-                300.0,
-                4.0 * 3600.0,
-            );
+        for &(other, ra, dec) in &CATALOGUE {
+            let d = up(ra, dec);
             assert!(
                 d <= scn.duration_s + 1.0,
                 "{start}: {other} stays up {d} s, {name} {}",
@@ -233,4 +255,47 @@ fn the_startup_track_follows_the_catalogue_source_that_stays_up_longest() {
             );
         }
     }
+}
+
+/// Attacks on a live track from an independent probe, each kept.
+#[test]
+fn a_live_track_near_the_end_of_the_dates_or_with_absurd_steps_is_said_so() {
+    let track = |ra: f64, dec: f64, start: &str, dur: f64, step: f64| {
+        let t: feedtrack_api::wire::TrajectoryJson =
+            serde_json::from_value(json!({"type": "track",
+            "source": {"ra_deg": ra, "dec_deg": dec, "name": "X"}, "start_utc": start,
+            "duration_s": dur, "step_s": step}))
+            .unwrap();
+        api::scenario(1, "fast-like", Some(&t))
+    };
+    // 3C 286 high in the sky half an hour before the models end: the end of the dates, not
+    // the zenith limit, ends the track.
+    let (scn, _, _) = track(202.7845, 30.5092, "2099-12-31T23:30:00Z", 3600.0, 1.0).unwrap();
+    assert_eq!(scn.notices.len(), 1);
+    assert!(
+        scn.notices[0].contains("end of the dates"),
+        "{:?}",
+        scn.notices
+    );
+    assert!(
+        !scn.notices[0].contains("zenith limit"),
+        "{:?}",
+        scn.notices
+    );
+    // Less than one step within the window: refused, not a track of one sample.
+    let e = track(202.7845, 30.5092, "2099-12-31T23:59:59Z", 10.0, 1.0).unwrap_err();
+    assert!(e.to_string().contains("less than one step"), "{e}");
+    let e = track(202.7845, 30.5092, "2099-12-31T23:30:00Z", 1e308, 1e307).unwrap_err();
+    assert!(e.to_string().contains("less than one step"), "{e}");
+    // An absurd duration is said in scientific notation, never in 300 digits.
+    let up = transiting_ra(25.6);
+    let (scn, _, _) = track(up, 25.6, START, 1e308, 1.0).unwrap();
+    assert!(scn.notices[0].len() < 200, "{:?}", scn.notices);
+    assert!(scn.notices[0].contains("e306 min"), "{:?}", scn.notices);
+    // Not up before the dates end: said so, not "in the next 24 h".
+    let e = track(up + 180.0, 25.6, "2099-12-31T20:00:00Z", 600.0, 1.0).unwrap_err();
+    assert!(e.to_string().contains("end of the dates"), "{e}");
+    // A 60th second on a day without a leap second is refused, naming the field.
+    let e = track(up, 25.6, "2026-12-15T23:59:60Z", 600.0, 1.0).unwrap_err();
+    assert_eq!(e.field().as_deref(), Some("trajectory.start_utc"), "{e}");
 }

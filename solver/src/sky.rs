@@ -79,6 +79,26 @@ impl Utc {
         if !sec.is_finite() {
             return Err(bad());
         }
+        // A 60th second only in the last minute of a day that ends with a leap second (SOFA
+        // `dtf2d` only warns, and would carry it into the next day).
+        if sec >= 60.0 {
+            let (y, m, dd) = (int(d[0])?, int(d[1])?, int(d[2])?);
+            let leap = (|| {
+                let (a, b) = sofars::cal::cal2jd(y, m, dd).ok()?;
+                let (y2, m2, d2, _) = sofars::cal::jd2cal(a, b + 1.0).ok()?;
+                Some(sofars::ts::dat(y2, m2, d2, 0.0).ok()? - sofars::ts::dat(y, m, dd, 0.0).ok()?)
+            })()
+            .unwrap_or(0.0);
+            if !(int(h[0])? == 23 && int(h[1])? == 59 && sec < 60.0 + leap) {
+                return Err(SolverError::invalid(
+                    field,
+                    format!(
+                        "'{text}': seconds must be below 60 (a 60th second exists only at 23:59 \
+                         of a day that ends with a leap second)"
+                    ),
+                ));
+            }
+        }
         let (jd1, jd2) = sofars::ts::dtf2d(
             "UTC",
             int(d[0])?,

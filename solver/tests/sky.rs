@@ -111,6 +111,19 @@ fn default_earth_orientation_agrees_with_astropy_and_its_iers_tables() {
 
 #[test]
 fn utc_parsing_rejects_nonsense_naming_the_field() {
+    // A leap second only where there is one (2016-12-31), never carried into the next day.
+    assert!(Utc::parse("2016-12-31T23:59:60Z", "t").is_ok());
+    assert!(Utc::parse("2016-12-31T23:59:60.5Z", "t").is_ok());
+    for bad in [
+        "2026-12-15T23:59:60Z",
+        "2016-12-31T23:58:60Z",
+        "2016-12-31T23:59:61Z",
+        "2026-12-15T03:00:75Z",
+    ] {
+        let e = Utc::parse(bad, "start_utc").unwrap_err();
+        assert_eq!(e.field().as_deref(), Some("start_utc"), "{bad}");
+        assert!(e.to_string().contains("below 60"), "{bad}: {e}");
+    }
     for bad in [
         "",
         "2026-13-01T00:00:00Z",

@@ -23,6 +23,27 @@ fn hhmmss(u: &Utc) -> String {
     u.to_iso().get(11..19).unwrap_or("").to_string()
 }
 
+/// Minutes in words, in full up to a year and in scientific notation beyond (never a
+/// 300-digit echo of an absurd request).
+fn minutes(s: f64) -> String {
+    let m = s / 60.0;
+    if m.abs() < 525_600.0 {
+        format!("{m:.0} min")
+    } else {
+        format!("{m:.3e} min")
+    }
+}
+
+/// Why a window ends at `t` (s after `start`): the zenith limit, or the end of the dates the
+/// Earth-orientation models cover.
+fn window_end_reason(start: &Utc, t: f64, limit: f64) -> String {
+    if start.plus_seconds(t + 1.0).in_sofa_range() {
+        format!("passes the {limit}° zenith limit")
+    } else {
+        "reaches the end of the dates the Earth-orientation models cover (2099-12-31)".into()
+    }
+}
+
 fn pass_json(
     site: &feedtrack_solver::Site,
     limit: f64,
@@ -146,6 +167,11 @@ fn checked_track(
                     hhmmss(&start.plus_seconds(a)),
                     hhmmss(&start.plus_seconds(b))
                 ),
+                None if !start.plus_seconds(PASS_HORIZON_S).in_sofa_range() => {
+                    "it does not come within the limit before the end of the dates the \
+                 Earth-orientation models cover (2099-12-31)"
+                        .into()
+                }
                 None => "it does not come within the limit in the next 24 h".into(),
             }
         );
@@ -156,13 +182,24 @@ fn checked_track(
     };
     let step = step_s.max(1e-3);
     if end < *duration_s {
-        let kept = ((end / step).floor() * step).max(step.min(end));
+        let kept = (end / step).floor() * step;
+        let why = window_end_reason(&start, end, limit);
+        if kept < step {
+            // Not even one step of the track within the limit: nothing to run.
+            return Err(ApiError::NotUp {
+                message: format!(
+                    "{name} {why} at {} UTC, less than one step ({step} s) after the track's \
+                     start",
+                    hhmmss(&start.plus_seconds(end))
+                ),
+                next_window: None,
+            });
+        }
         notices.push(format!(
-            "{name} passes the {limit}° zenith limit at {} UTC: the track ends there ({:.0} min \
-             of the {:.0} min asked)",
+            "{name} {why} at {} UTC: the track ends there ({} of the {} asked)",
             hhmmss(&start.plus_seconds(end)),
-            kept / 60.0,
-            duration_s / 60.0
+            minutes(kept),
+            minutes(*duration_s)
         ));
         let mut trimmed = t.clone();
         if let TrajectoryJson::Track { duration_s, .. } = &mut trimmed {

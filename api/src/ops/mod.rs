@@ -6,7 +6,7 @@ mod plan;
 mod schedule;
 mod trajectory;
 
-pub use live::{LiveRun, best_track, scenario, source_pass};
+pub use live::{LiveRun, MIN_STARTUP_TRACK_S, best_track, scenario, source_pass};
 pub use plan::{MAX_KEPT_SAMPLES, plan, plan_sample_count, plan_until};
 pub use schedule::{
     CheckedSchedule, MAX_AHEAD_S, MAX_LENGTH_M, MAX_OBSERVATIONS, MAX_TENSION_N, Measurement,

@@ -90,6 +90,9 @@ struct Latest {
     utc: Utc,
 }
 
+/// How long the startup run's choice of source is kept.
+const STARTUP_MEMO: Duration = Duration::from_secs(60);
+
 /// Least time between two scenario changes (each one sends the scenario to every watcher).
 pub const SCENARIO_EVERY: Duration = Duration::from_millis(500);
 
@@ -114,6 +117,9 @@ pub struct Engine {
     /// The startup run tracks the catalogue source best placed at the time (chosen again by
     /// the `startup` op); false: the configured trajectory.
     startup_best_source: std::sync::atomic::AtomicBool,
+    /// The last choice of the startup run's source, kept a minute (choosing looks at the whole
+    /// catalogue's sky: a flood of `startup` ops must not repeat it).
+    startup_memo: Mutex<Option<(Instant, Option<TrajectoryJson>)>>,
 }
 
 fn scenario_run(
@@ -147,6 +153,22 @@ fn scenario_run(
     })
 }
 
+/// The refusal of a scenario change less than [`SCENARIO_EVERY`] after the last one.
+fn too_soon(st: &State) -> Option<ErrorDetail> {
+    st.last_change
+        .is_some_and(|l| l.elapsed() < SCENARIO_EVERY)
+        .then(|| {
+            ErrorDetail::new(
+                ErrorCode::RateLimited,
+                format!(
+                    "the scenario changed less than {} ms ago; try again shortly",
+                    SCENARIO_EVERY.as_millis()
+                ),
+                None,
+            )
+        })
+}
+
 /// Runs `preset` along `trajectory` from now on (the `scenario` and `startup` ops).
 fn change_scenario(
     st: &mut State,
@@ -166,15 +188,8 @@ fn change_scenario(
         }
         d
     })?;
-    if st.last_change.is_some_and(|l| l.elapsed() < SCENARIO_EVERY) {
-        return Err(ErrorDetail::new(
-            ErrorCode::RateLimited,
-            format!(
-                "the scenario changed less than {} ms ago; try again shortly",
-                SCENARIO_EVERY.as_millis()
-            ),
-            None,
-        ));
+    if let Some(e) = too_soon(st) {
+        return Err(e);
     }
     st.next_id += 1;
     st.last_change = Some(Instant::now());
@@ -238,6 +253,7 @@ impl Engine {
             origin: Instant::now(),
             startup: (preset.to_string(), trajectory.cloned()),
             startup_best_source: false.into(),
+            startup_memo: Mutex::new(None),
         }))
     }
 
@@ -253,9 +269,17 @@ impl Engine {
         if self.startup_best_source.load(Ordering::Relaxed) {
             // The source best placed now, or (none up long enough) the preset's own
             // trajectory: never the startup's track replayed after its source has set.
+            let mut memo = lock(&self.startup_memo);
+            if let Some((at, t)) = memo.as_ref()
+                && at.elapsed() < STARTUP_MEMO
+            {
+                return (preset.clone(), t.clone());
+            }
             let now = feedtrack_solver::sky::Utc::from_unix_ms(wall_ms());
-            let best = feedtrack_api::ops::best_track(preset, now, 4.0 * 3600.0, 1.0);
-            return (preset.clone(), best.map(|(_, t)| t));
+            let best =
+                feedtrack_api::ops::best_track(preset, now, 4.0 * 3600.0, 1.0).map(|(_, t)| t);
+            *memo = Some((Instant::now(), best.clone()));
+            return (preset.clone(), best);
         }
         (preset.clone(), trajectory.clone())
     }
@@ -463,8 +487,16 @@ impl Engine {
             ));
         }
         let wall = self.wall_s();
-        // The startup run's source is chosen before the lock (it looks at the sky).
-        let startup = matches!(msg, ControlJson::Startup { .. }).then(|| self.startup_scenario());
+        // The startup run's source is chosen before the lock (it looks at the sky), and only
+        // when the change would be allowed: a flood of `startup` ops costs nothing.
+        let startup = if matches!(msg, ControlJson::Startup { .. }) {
+            if let Some(e) = too_soon(&lock(&self.state)) {
+                return Err(e);
+            }
+            Some(self.startup_scenario())
+        } else {
+            None
+        };
         let mut st = lock(&self.state);
         let run = st.scenario.clone();
         if st.in_now().is_some()
