@@ -86,9 +86,11 @@ function makePlot(el, title, unit, n, fmt, lines, minSpan) {
       y: { range },
     },
     axes: [
+      // Whole seconds, minutes and hours only, so that no two ticks read the same.
       { stroke: '#8fa1b6', label: plot.utc ? 'UTC' : 't (s)', size: 34, labelSize: 14,
+        incrs: [1, 2, 5, 10, 15, 30, 60, 120, 300, 600, 900, 1800, 3600, 7200, 10800, 21600, 43200, 86400],
         values: plot.utc ? (u, splits) => splits.map(utcLabel) : undefined },
-      { stroke: '#8fa1b6', label: unit, size: 58, labelSize: 14 },
+      { stroke: '#8fa1b6', label: unit, size: 58, labelSize: 14, space: 18 },
     ],
     series: [
       { label: plot.utc ? 'UTC' : 't', value: (u, v) => (v == null ? '—' : plot.utc ? utcLabel(v) : v.toFixed(1) + ' s') },
