@@ -3,6 +3,7 @@
 // its fixed colour (as the table's swatches and the 3-D labels), the cables after the third
 // dashed so that symmetric pairs stay visible, the tension limits as lines, a UTC axis when the
 // frames have one, a legend with the values under the cursor and a line at the shown frame.
+import { default_max_winch_speed_m_s } from '../pkg/feedtrack_web.js';
 import { $, state, cableColor } from './state.js';
 
 const plot = { x: [], tension: [], length: [], rate: [], u: [], cables: 0, utc: false, limits: null };
@@ -106,6 +107,12 @@ function makePlot(el, title, unit, n, fmt, lines, minSpan) {
   }, [[], ...Array.from({ length: n }, () => [])], el);
 }
 
+/** The plans' winch-speed limit (POST /plan's default max_winch_speed_m_s, an assumption). */
+const winchLimits = () => {
+  const v = 1000 * default_max_winch_speed_m_s();
+  return [[v, `+${v} mm/s (plan limit, assumed)`], [-v, `−${v} mm/s`]];
+};
+
 /** Empty plots for `n` cables; `limits` [min, max] N draws the tension limits ([] none,
  * undefined: as before); `utc` sets the time axis (undefined: as before). */
 export function resetPlots(n, limits, utc) {
@@ -121,7 +128,7 @@ export function resetPlots(n, limits, utc) {
   plot.u = [
     makePlot($('plot-tension'), 'tension at the anchor', 'kN', n, (v) => v.toFixed(1), lim, 10),
     makePlot($('plot-length'), 'unstretched length', 'm', n, (v) => v.toFixed(2), () => [], 1),
-    makePlot($('plot-rate'), 'winch speed dL0/dt', 'mm/s', n, (v) => v.toFixed(2), () => [], 2),
+    makePlot($('plot-rate'), 'winch speed dL0/dt', 'mm/s', n, (v) => v.toFixed(2), winchLimits, 2),
   ];
   state.plotColors = Array.from({ length: n }, (_, i) => cableColor(i));
 }

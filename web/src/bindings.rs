@@ -325,6 +325,12 @@ pub fn legend_gradient() -> String {
     crate::colormap::css_gradient(12)
 }
 
+/// The plan's default largest winch speed, m/s (assumed; the winch-speed plot's limit lines).
+#[wasm_bindgen]
+pub fn default_max_winch_speed_m_s() -> f64 {
+    feedtrack_api::wire::plan::default_winch()
+}
+
 /// The CSS gradient of the margin colormap (the focal cap's own legend).
 #[wasm_bindgen]
 pub fn margin_gradient() -> String {

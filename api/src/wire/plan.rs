@@ -155,7 +155,8 @@ pub struct PlanRequest {
 fn default_plan_step() -> f64 {
     10.0
 }
-fn default_winch() -> f64 {
+/// The default largest winch speed of a plan, m/s (an assumption: FAST's is not published).
+pub fn default_winch() -> f64 {
     0.5
 }
 
