@@ -144,17 +144,23 @@ async fn wait_frames(c: &Client, n: f64) -> Value {
     }
 }
 
-/// Pixel checks of the canvas: not black or empty, the background, and cable colours.
-fn check_pixels(png_bytes: &[u8], label: &str) {
-    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
+/// A PNG's width, height and RGB pixels.
+pub(crate) fn decode_png(bytes: &[u8]) -> (u32, u32, Vec<[u8; 3]>) {
+    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
     let info = reader.next_frame(&mut buf).unwrap();
     let ch = info.color_type.samples();
-    let px: Vec<[u8; 3]> = buf[..info.buffer_size()]
+    let px = buf[..info.buffer_size()]
         .chunks(ch)
         .map(|p| [p[0], p[1], p[2]])
         .collect();
+    (info.width, info.height, px)
+}
+
+/// Pixel checks of the canvas: not black or empty, the background, and cable colours.
+fn check_pixels(png_bytes: &[u8], label: &str) {
+    let (_, _, px) = decode_png(png_bytes);
     let n = px.len() as f64;
     let black = px.iter().filter(|p| p.iter().all(|&c| c < 8)).count() as f64 / n;
     let background = px
@@ -471,12 +477,9 @@ async fn viewer_in_headless_chromium() {
 
 /// Pixels of the ghost cabin's colour (scene::GHOST, sRGB ≈ (255, 115, 191)).
 fn ghost_pixels(png_bytes: &[u8]) -> usize {
-    let decoder = png::Decoder::new(std::io::Cursor::new(png_bytes));
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-    let info = reader.next_frame(&mut buf).unwrap();
-    buf[..info.buffer_size()]
-        .chunks(info.color_type.samples())
+    decode_png(png_bytes)
+        .2
+        .iter()
         .filter(|p| p[0] > 225 && (80..160).contains(&p[1]) && (150..225).contains(&p[2]))
         .count()
 }

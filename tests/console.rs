@@ -9,7 +9,7 @@ use feedtrack::serve::{self, config};
 use feedtrack_solver::sky::{self, Source, Utc};
 use serde_json::json;
 
-use super::{Driver, js, root, session, wait_for, wait_frames};
+use super::{Driver, decode_png, js, root, session, wait_for, wait_frames};
 
 fn now_utc() -> Utc {
     let ms = std::time::SystemTime::now()
@@ -58,19 +58,6 @@ async fn track_typed(c: &Client, (ra, dec): (f64, f64)) {
         "document.getElementById('ra').value = '{ra}'; document.getElementById('dec').value = '{dec}'; document.getElementById('track').click(); return true"
     );
     js(c, &script).await;
-}
-
-fn decode_png(bytes: &[u8]) -> (u32, u32, Vec<[u8; 3]>) {
-    let decoder = png::Decoder::new(std::io::Cursor::new(bytes));
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-    let info = reader.next_frame(&mut buf).unwrap();
-    let ch = info.color_type.samples();
-    let px = buf[..info.buffer_size()]
-        .chunks(ch)
-        .map(|p| [p[0], p[1], p[2]])
-        .collect();
-    (info.width, info.height, px)
 }
 
 async fn element_png(c: &Client, id: &str) -> (u32, u32, Vec<[u8; 3]>) {

@@ -275,3 +275,41 @@ async fn a_track_of_a_source_that_is_not_up_is_refused_with_its_next_window_and_
     assert_eq!(sc["trajectory"]["type"], first["trajectory"]["type"]);
     assert_eq!(sc["source"].is_null(), first["source"].is_null());
 }
+
+#[tokio::test]
+async fn a_flood_of_startup_ops_changes_the_run_once_and_frames_go_on() {
+    // An attacker's flood (kept): startup ops from several sockets, as fast as the budget
+    // allows. One change per 0.5 s; the rest are refused before any sky is looked at, and a
+    // passive client keeps getting frames.
+    let s = Server::start(&[], &[]);
+    let mut passive = connect(&s.ws_url("")).await;
+    let mut socks = Vec::new();
+    for _ in 0..4 {
+        socks.push(connect(&s.ws_url("")).await);
+    }
+    let t0 = Instant::now();
+    let (mut acks, mut limited) = (0, 0);
+    for _ in 0..10 {
+        for ws in socks.iter_mut() {
+            let r = send(ws, json!({"op": "startup"})).await;
+            match r["type"].as_str() {
+                Some("ack") => acks += 1,
+                _ if r["error"]["code"] == "rate_limited" => limited += 1,
+                _ => panic!("{r}"),
+            }
+        }
+    }
+    let spent = t0.elapsed().as_secs_f64();
+    assert!(
+        acks >= 1 && acks as f64 <= 1.0 + spent / 0.5,
+        "{acks} changes in {spent} s"
+    );
+    assert_eq!(acks + limited, 40);
+    // Frames still flow to the passive client, each within a second of the last.
+    let mut last = Instant::now();
+    for _ in 0..30 {
+        next_of(&mut passive, "frame").await;
+        assert!(last.elapsed() < Duration::from_secs(1), "frames stalled");
+        last = Instant::now();
+    }
+}

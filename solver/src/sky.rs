@@ -353,24 +353,6 @@ pub const CATALOGUE: [(&str, f64, f64); 11] = [
     ("Sgr A*", 266.416_8, -29.007_8),
 ];
 
-/// The catalogue source nearest the zenith of `site` at `utc`, if any is within
-/// `max_zenith_deg`: `(name, source, zenith angle in deg)`.
-pub fn best_source(
-    site: &Site,
-    utc: Utc,
-    max_zenith_deg: f64,
-) -> Option<(&'static str, Source, f64)> {
-    CATALOGUE
-        .iter()
-        .filter_map(|&(name, ra_deg, dec_deg)| {
-            let src = Source { ra_deg, dec_deg };
-            let (_, el) = observe(site, utc, src, crate::iers::EopChoice::TABLE.at(utc).0).ok()?;
-            let zen = 90.0 - el.to_degrees();
-            (zen <= max_zenith_deg).then_some((name, src, zen))
-        })
-        .min_by(|a, b| a.2.total_cmp(&b.2))
-}
-
 /// Seconds from `utc` until `source` is beyond `max_zenith_deg` (to 1 s, from its pass
 /// sampled every `step_s` up to `horizon_s`; `horizon_s` if it stays observable, 0 if it is not
 /// observable at `utc`).

@@ -14,7 +14,7 @@
 //   sky.js        the source's pass and the zenith limit (az/el)
 //   state.js      window.feedtrack, what the page shows (read by the browser tests)
 import init, { presets_json, run_bench } from '../pkg/feedtrack_web.js';
-import { params, state } from './state.js';
+import { params, state, NO_SOLUTION_WORDS } from './state.js';
 import { probeLive, createTransport } from './transport.js';
 import { View } from './viewer.js';
 import * as readouts from './readouts.js';
@@ -49,7 +49,7 @@ function onScenario(text) {
   readouts.buildTable(m.system.cables.length);
 }
 
-const PARKED_WHY = { not_observable: 'source beyond the zenith limit', infeasible: 'no taut equilibrium', error: 'no solution' };
+
 
 const mean = (m, x) => (m ? 0.95 * m + 0.05 * x : x);
 
@@ -80,7 +80,7 @@ function loop() {
     if (state.frame) {
       const f = state.frame;
       drawOverlay(viewer, view.canvas.clientWidth, view.canvas.clientHeight,
-        f.cables.length ? '' : (PARKED_WHY[f.status] || f.status));
+        f.cables.length ? '' : (NO_SOLUTION_WORDS[f.status] || f.status));
     }
     if (frameMs > 0) state.frame_cpu_ms = mean(state.frame_cpu_ms, frameMs);
     state.draw_cpu_ms = mean(state.draw_cpu_ms, drawMs);

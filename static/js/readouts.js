@@ -1,7 +1,7 @@
 // What the page shows as text: the status line (with its data-* attributes for the tests), the
 // connection line, the header's source and data age, the cabin's pose, the per-cable table,
 // the clock, the assumptions and the notices.
-import { $, state, cableColor, hhmmss, duration, STALE_MS } from './state.js';
+import { $, state, cableColor, hhmmss, duration, STALE_MS, NO_SOLUTION_WORDS } from './state.js';
 
 const status = $('status');
 
@@ -84,12 +84,6 @@ const kN = (x) => (x / 1000).toFixed(2);
 /** Whether frame `f` holds no solution (the cabin is drawn parked). */
 export const parked = (f) => !f.cables.length;
 
-const STATUS_WORDS = {
-  not_observable: 'source beyond the zenith limit',
-  infeasible: 'no equilibrium with all cables taut',
-  error: 'no solution',
-};
-
 /** The cable table, the pose panel and the clock for frame `f`. */
 export function showFrame(f) {
   const rows = $('cables').tBodies[0].rows;
@@ -117,7 +111,7 @@ export function showFrame(f) {
     ['zenith', `${f.sky.zenith_deg.toFixed(2)}°`],
     ['tilt split', `robot ${f.sky.robot_tilt_deg.toFixed(2)}° · rotator ${f.sky.rotator_tilt_deg.toFixed(2)}°`]] : [];
   const pose = isParked
-    ? [['cabin', `PARKED at the home pose — ${STATUS_WORDS[f.status] || f.status}; the requested pose is not drawn`]]
+    ? [['cabin', `PARKED at the home pose — ${NO_SOLUTION_WORDS[f.status] || f.status}; the requested pose is not drawn`]]
     : [['x, y, z', p.map((q) => q.toFixed(3)).join(', ') + ' m'], ['tilt', tilt.toFixed(2) + '°']];
   const items = [['t', f.t_s.toFixed(1) + ' s'], ...(f.utc ? [['utc', f.utc.slice(0, 19).replace('T', ' ')]] : []), ...sky, ...pose,
     ['status', f.status + (f.error ? ': ' + f.error : '')]];

@@ -1,12 +1,10 @@
 // The live run's mode and the active schedule: the NOW / REPLAY ×N badge, the source being
 // followed and the time to the next item, the schedule's timeline (UTC axis, now-marker), and
 // the measured cabin (telemetry) with its deviation and age.
-import { $, state } from './state.js';
+import { $, state, hhmmss, duration } from './state.js';
 
 /** After this many seconds without a measurement the telemetry readout says so. */
 export const TELEMETRY_STALE_S = 3;
-
-const hhmmss = (iso) => iso.slice(11, 19);
 
 function span(s) {
   const t = (x) => Date.parse(x);
@@ -15,12 +13,7 @@ function span(s) {
   return [Math.min(...items.map((i) => t(i.start_utc))), Math.max(...items.map((i) => t(i.end_utc)))];
 }
 
-function countdown(ms) {
-  if (!(ms > 0)) return 'now';
-  const s = Math.round(ms / 1000);
-  const h = Math.floor(s / 3600), m = Math.floor((s % 3600) / 60), r = s % 60;
-  return (h ? h + ' h ' : '') + String(m).padStart(h ? 2 : 1, '0') + ' min ' + String(r).padStart(2, '0') + ' s';
-}
+const countdown = (ms) => (ms > 0 ? duration(ms) : 'now');
 
 /** The badge, the now panel and the replay controls for frame `f`. */
 export function showMode(f) {

@@ -24,6 +24,13 @@ window.feedtrack = state;
 
 export const hhmmss = (iso) => (iso || '').slice(11, 19);
 
+/** Why a frame has no solution (its `status`), in words: the cabin is shown parked. */
+export const NO_SOLUTION_WORDS = {
+  not_observable: 'source beyond the zenith limit',
+  infeasible: 'no equilibrium with all cables taut',
+  error: 'no solution',
+};
+
 /** "1 h 05 min" / "12 min 30 s" for a duration in ms. */
 export function duration(ms) {
   const s = Math.max(0, Math.round(ms / 1000));

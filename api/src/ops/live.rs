@@ -148,10 +148,6 @@ fn checked_track(
         .unwrap_or_else(|| format!("RA {:.3}° Dec {:.3}°", source.ra_deg, source.dec_deg));
     let limit = refl.max_zenith_deg;
     let (json, pass) = pass_json(site, limit, start, src, &name, PASS_HORIZON_S);
-    let window = |&(a, b): &(f64, f64)| WindowJson {
-        start_utc: start.plus_seconds(a).to_iso(),
-        end_utc: start.plus_seconds(b).to_iso(),
-    };
     let up_now = pass.windows.first().filter(|w| w.0 == 0.0);
     let Some(&(_, end)) = up_now else {
         let zen = pass.points[0].map(|(_, el)| 90.0 - el.to_degrees());
@@ -177,7 +173,7 @@ fn checked_track(
         );
         return Err(ApiError::NotUp {
             message,
-            next_window: next.map(window).map(Box::new),
+            next_window: json.windows.first().cloned().map(Box::new),
         });
     };
     let step = step_s.max(1e-3);
