@@ -230,7 +230,10 @@ pub async fn serve(
     engine.metrics.live_subscribers.inc();
     let ended = Arc::new(Mutex::new(Ended::Gone));
     let (sink, stream) = socket.split();
-    let (reply_tx, mut reply_rx) = mpsc::channel::<Utf8Bytes>(16);
+    // Room for a second's budget of answers (20) and the refusals after it: a flood within
+    // the budget cannot fill the queue and silence the rate_limited replies (bounded: a client
+    // that never reads holds at most 64 small messages).
+    let (reply_tx, mut reply_rx) = mpsc::channel::<Utf8Bytes>(64);
     let rate = Arc::new(AtomicU64::new(DEFAULT_RATE_HZ.to_bits()));
     let last_pong = Arc::new(Mutex::new(Instant::now()));
     let done = CancellationToken::new();
