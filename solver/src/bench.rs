@@ -157,8 +157,7 @@ pub fn run_case(name: &str, budget_s: f64, clock: &mut dyn FnMut() -> f64) -> Re
                 for _ in 0..batch {
                     let s = &sols[k % sols.len()];
                     k += 1;
-                    let kk = crate::stiffness::stiffness6(&sys, black_box(s));
-                    let m = crate::stiffness::mass6(&sys, s);
+                    let (kk, m) = crate::stiffness::stiffness_mass6(&sys, black_box(s));
                     black_box(crate::stiffness::modes6(&kk, &m));
                 }
                 Ok(0)

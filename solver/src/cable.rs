@@ -112,73 +112,96 @@ struct Shape {
     z: f64,
     t0: f64,
     t1: f64,
-    tsum: f64,
     v1: f64,
     d: f64,
     c: f64,
+    /// `T0·T1`.
+    t01: f64,
+    /// `1 / (T0·T1·(T0 + T1))`: the one division the closure's terms share.
+    inv: f64,
 }
 
-#[inline]
-fn shape(params: &CableParams, h_n: f64, v_n: f64, l0_m: f64) -> Shape {
+#[inline(always)]
+fn shape(params: &CableParams, h_n: f64, v_n: f64, t0: f64, l0_m: f64) -> Shape {
     let w = params.weight_n_per_m;
     let c = params.compliance();
     let wl = w * l0_m;
     let v1 = v_n + wl;
-    let t0 = hyp(h_n, v_n);
     let t1 = hyp(h_n, v1);
-    let tsum = t0 + t1;
+    let t01 = t0 * t1;
+    let inv = 1.0 / ((t0 + t1) * t01);
+    // (V + V1) / (T0 + T1)
+    let mean_slope = (v_n + v1) * t01 * inv;
     // asinh(V1/H) − asinh(V/H), reusing T0 = H·sqrt(1 + (V/H)²) and T1 (see `asinh_diff`).
+    // The reciprocals of quantities fixed along a cable are written as such, so that the
+    // points of one cable share them.
     let d = if v_n >= 0.0 {
-        (wl * (1.0 + (v_n + v1) / tsum) / (v_n + t0)).ln_1p()
+        (wl * (1.0 + mean_slope) * (1.0 / (v_n + t0))).ln_1p()
     } else if v1 <= 0.0 {
-        (wl * (1.0 - (v_n + v1) / tsum) / (t1 - v1)).ln_1p()
+        (wl * (1.0 - mean_slope) / (t1 - v1)).ln_1p()
     } else {
         ((v1 + t1) / h_n).ln() + ((t0 - v_n) / h_n).ln()
     };
     let x = h_n * l0_m * c + h_n / w * d;
-    let z = (v_n * l0_m + 0.5 * w * l0_m * l0_m) * c + l0_m * (v_n + v1) / tsum;
+    let z = (v_n * l0_m + 0.5 * w * l0_m * l0_m) * c + l0_m * mean_slope;
     Shape {
         x,
         z,
         t0,
         t1,
-        tsum,
         v1,
         d,
         c,
+        t01,
+        inv,
     }
 }
 
 /// Evaluates the closure at `(H, V, L0)` with its analytic Jacobian. `H` must be > 0.
 #[inline]
 pub fn closure(params: &CableParams, h_n: f64, v_n: f64, l0_m: f64) -> Closure {
+    closure_from(params, h_n, v_n, hyp(h_n, v_n), l0_m)
+}
+
+/// [`closure`] with the tension at `P`, `T0 = √(H² + V²)`, given: it does not depend on `L0`,
+/// so one value serves every point along a cable (the quasi-static mass integrates over them).
+#[inline(always)]
+pub(crate) fn closure_from(
+    params: &CableParams,
+    h_n: f64,
+    v_n: f64,
+    t0: f64,
+    l0_m: f64,
+) -> Closure {
     let w = params.weight_n_per_m;
     let Shape {
         x,
         z,
         t0,
         t1,
-        tsum,
         v1,
         d,
         c,
-    } = shape(params, h_n, v_n, l0_m);
+        t01,
+        inv,
+    } = shape(params, h_n, v_n, t0, l0_m);
     // T0·T1 − V·V1 without cancellation.
     let vv = v_n * v1;
     let q = if vv > 0.0 {
         let h2 = h_n * h_n;
-        h2 * (v_n * v_n + v1 * v1 + h2) / (t0 * t1 + vv)
+        h2 * (v_n * v_n + v1 * v1 + h2) / (t01 + vv)
     } else {
-        t0 * t1 - vv
+        t01 - vv
     };
-    let t01 = t0 * t1;
     // (1/w)(V1/T1 − V/T0)
-    let dslope = l0_m * (h_n * h_n + q) / (tsum * t01);
-    let x_v = -h_n * l0_m * (v_n + v1) / (t01 * tsum);
+    let dslope = l0_m * (h_n * h_n + q) * inv;
+    let x_v = -h_n * l0_m * (v_n + v1) * inv;
     let z_v = l0_m * c + dslope;
-    let x_h = l0_m * c + d / w - dslope;
-    let x_l = h_n * c + h_n / t1;
-    let z_l = v1 * c + v1 / t1;
+    let x_h = l0_m * c + d * (1.0 / w) - dslope;
+    // 1/T1 = T0·(T0 + T1)·inv
+    let inv_t1 = t0 * (t0 + t1) * inv;
+    let x_l = h_n * c + h_n * inv_t1;
+    let z_l = v1 * c + v1 * inv_t1;
     Closure {
         x,
         z,
@@ -196,7 +219,7 @@ pub fn point_at(params: &CableParams, h_n: f64, v_n: f64, s_m: f64) -> (f64, f64
     if h_n <= 0.0 {
         return (0.0, vertical_z(params, v_n, s_m));
     }
-    let c = shape(params, h_n, v_n, s_m);
+    let c = shape(params, h_n, v_n, hyp(h_n, v_n), s_m);
     (c.x, c.z)
 }
 

@@ -27,32 +27,35 @@ const MAX_SWEEPS: usize = 60;
 pub fn sym_eigen<const N: usize>(a: &[[f64; N]; N], vectors: bool) -> SymEigen<N> {
     // Scaled to entries of at most 1, so `sqrt(p² + q²)` stands in for the slow `hypot`
     // without overflow; the eigenvalues are scaled back at the end.
-    let mut scale = 0.0f64;
-    for i in 0..N {
-        for j in 0..=i {
-            scale = scale.max(a[i][j].abs());
-        }
-    }
+    // The largest entry, row by row first (short dependency chains).
+    let row_max: [f64; N] =
+        std::array::from_fn(|i| (0..=i).fold(0.0f64, |m, j| m.max(a[i][j].abs())));
+    let mut scale = row_max.iter().fold(0.0f64, |m, x| m.max(*x));
     if !(scale > 0.0 && scale.is_finite()) {
         scale = 1.0;
-    }
-    let mut v = *a;
-    for i in 0..N {
-        for j in 0..=i {
-            v[i][j] = a[i][j] / scale;
-            v[j][i] = v[i][j];
-        }
     }
     let mut d = [0.0; N];
     let mut e = [0.0; N];
     if N == 0 {
         return SymEigen {
             values: d,
-            vectors: v,
+            vectors: [[0.0; N]; N],
         };
     }
-    tridiagonalise(&mut v, &mut d, &mut e);
-    ql(&mut v, &mut d, &mut e, vectors);
+    // Scaled, and index-reversed for the reduction (see `tridiagonalise`).
+    let inv_scale = 1.0 / scale;
+    let mut ar = [[0.0; N]; N];
+    for i in 0..N {
+        for j in 0..=i {
+            let x = a[i][j] * inv_scale;
+            ar[N - 1 - i][N - 1 - j] = x;
+            ar[N - 1 - j][N - 1 - i] = x;
+        }
+    }
+    // The rotations of QL act on columns of `Q`: held as rows, they are contiguous.
+    let mut vt = [[0.0; N]; N];
+    tridiagonalise(ar, &mut d, &mut e, &mut vt, vectors);
+    ql(&mut vt, &mut d, &mut e, vectors);
     // Sort ascending (selection sort: N ≤ 6), carrying the vectors (columns of v).
     let mut out = SymEigen {
         values: d,
@@ -63,111 +66,109 @@ pub fn sym_eigen<const N: usize>(a: &[[f64; N]; N], vectors: bool) -> SymEigen<N
     for (k, &i) in order.iter().enumerate() {
         out.values[k] = d[i] * scale;
         if vectors {
-            for (r, row) in v.iter().enumerate() {
-                out.vectors[k][r] = row[i];
-            }
+            out.vectors[k] = vt[i];
         }
     }
     out
 }
 
-/// Householder reduction: on return `d` is the diagonal, `e[1..]` the sub-diagonal and `v` the
-/// orthogonal transformation.
-fn tridiagonalise<const N: usize>(v: &mut [[f64; N]; N], d: &mut [f64; N], e: &mut [f64; N]) {
-    let n = N;
-    d.copy_from_slice(&v[n - 1]);
-    for i in (1..n).rev() {
-        let mut scale = 0.0;
-        let mut h = 0.0;
-        for dk in d.iter().take(i) {
-            scale += dk.abs();
+/// Householder reduction of a symmetric `A`, given index-reversed (`ar[i][j] = A[N−1−i][N−1−j]`,
+/// both triangles filled): on return `d` is the diagonal and `e[1..]` the sub-diagonal of
+/// `T = Qᵀ A Q`, and, with `vectors`, `qt[j]` is column `j` of `Q`. Like EISPACK's `tred2` it
+/// reduces `A` from the last row up (here: `ar` from the first row down): QL (which deflates
+/// from the top) then needs about a third of the sweeps it needs on the reduction from the
+/// first row.
+fn tridiagonalise<const N: usize>(
+    ar: [[f64; N]; N],
+    d: &mut [f64; N],
+    e: &mut [f64; N],
+    qt: &mut [[f64; N]; N],
+    vectors: bool,
+) {
+    let mut a = ar;
+    // Reflection `k` is `I − τ_k v_k v_kᵀ`, `v_k` non-zero at indices k+1.. only.
+    let mut hv = [[0.0; N]; N];
+    let mut tau = [0.0; N];
+    for k in 0..N.saturating_sub(2) {
+        let mut sigma = 0.0;
+        for row in a.iter().skip(k + 2) {
+            sigma += row[k] * row[k];
         }
-        if scale == 0.0 {
-            e[i] = d[i - 1];
-            for j in 0..i {
-                d[j] = v[i - 1][j];
-                v[i][j] = 0.0;
-                v[j][i] = 0.0;
-            }
-        } else {
-            for dk in d.iter_mut().take(i) {
-                *dk /= scale;
-                h += *dk * *dk;
-            }
-            let f = d[i - 1];
-            let mut g = h.sqrt();
-            if f > 0.0 {
-                g = -g;
-            }
-            e[i] = scale * g;
-            h -= f * g;
-            d[i - 1] = f - g;
-            for ej in e.iter_mut().take(i) {
-                *ej = 0.0;
-            }
-            for j in 0..i {
-                let f = d[j];
-                v[j][i] = f;
-                let mut g = e[j] + v[j][j] * f;
-                for k in j + 1..i {
-                    g += v[k][j] * d[k];
-                    e[k] += v[k][j] * f;
-                }
-                e[j] = g;
-            }
-            let mut f = 0.0;
-            for j in 0..i {
-                e[j] /= h;
-                f += e[j] * d[j];
-            }
-            let hh = f / (h + h);
-            for j in 0..i {
-                e[j] -= hh * d[j];
-            }
-            for j in 0..i {
-                let (f, g) = (d[j], e[j]);
-                for k in j..i {
-                    v[k][j] -= f * e[k] + g * d[k];
-                }
-                d[j] = v[i - 1][j];
-                v[i][j] = 0.0;
-            }
+        let x0 = a[k + 1][k];
+        if sigma == 0.0 {
+            continue;
         }
-        d[i] = h;
-    }
-    // Accumulate the transformations.
-    for i in 0..n - 1 {
-        v[n - 1][i] = v[i][i];
-        v[i][i] = 1.0;
-        let h = d[i + 1];
-        if h != 0.0 {
-            for k in 0..=i {
-                d[k] = v[k][i + 1] / h;
-            }
-            for j in 0..=i {
-                let mut g = 0.0;
-                for row in v.iter().take(i + 1) {
-                    g += row[i + 1] * row[j];
-                }
-                for k in 0..=i {
-                    v[k][j] -= g * d[k];
-                }
-            }
+        let norm = (x0 * x0 + sigma).sqrt();
+        let alpha = if x0 > 0.0 { -norm } else { norm };
+        let v = &mut hv[k];
+        v[k + 1] = x0 - alpha;
+        for i in k + 2..N {
+            v[i] = a[i][k];
         }
-        for row in v.iter_mut().take(i + 1) {
-            row[i + 1] = 0.0;
+        let t = 2.0 / (v[k + 1] * v[k + 1] + sigma);
+        tau[k] = t;
+        a[k + 1][k] = alpha;
+        // A ← H A H on the trailing block: p = τ A v, q = p − (τ/2)(vᵀp) v, A −= v qᵀ + q vᵀ.
+        let mut p = [0.0; N];
+        let mut vp = 0.0;
+        for i in k + 1..N {
+            let mut s = 0.0;
+            for j in k + 1..N {
+                s += a[i][j] * v[j];
+            }
+            p[i] = t * s;
+            vp += v[i] * p[i];
+        }
+        let half = 0.5 * t * vp;
+        for i in k + 1..N {
+            p[i] -= half * v[i];
+        }
+        for i in k + 1..N {
+            for j in k + 1..N {
+                a[i][j] -= v[i] * p[j] + p[i] * v[j];
+            }
         }
     }
-    for j in 0..n {
-        d[j] = v[n - 1][j];
-        v[n - 1][j] = 0.0;
+    // Back to the original order: T[i][i] = Tr[N−1−i][N−1−i], T[i][i−1] = Tr[N−i][N−1−i].
+    for i in 0..N {
+        d[i] = a[N - 1 - i][N - 1 - i];
+        e[i] = if i > 0 { a[N - i][N - 1 - i] } else { 0.0 };
     }
-    v[n - 1][n - 1] = 1.0;
-    e[0] = 0.0;
+    if vectors {
+        // Q = H_0 H_1 … applied to I from the last reflection back (only rows and columns
+        // past k change at step k), held transposed.
+        for (j, row) in qt.iter_mut().enumerate() {
+            *row = [0.0; N];
+            row[j] = 1.0;
+        }
+        for k in (0..N.saturating_sub(2)).rev() {
+            let t = tau[k];
+            if t == 0.0 {
+                continue;
+            }
+            let v = &hv[k];
+            for row in qt.iter_mut().skip(k + 1) {
+                let mut s = 0.0;
+                for r in k + 1..N {
+                    s += v[r] * row[r];
+                }
+                s *= t;
+                for i in k + 1..N {
+                    row[i] -= s * v[i];
+                }
+            }
+        }
+        // Q[i][j] = Qr[N−1−i][N−1−j]: reverse both indices of the rows.
+        qt.reverse();
+        for row in qt.iter_mut() {
+            row.reverse();
+        }
+    }
 }
 
-/// Implicit QL with shifts on the tridiagonal `(d, e)`, rotating `v` when `vectors`.
-fn ql<const N: usize>(v: &mut [[f64; N]; N], d: &mut [f64; N], e: &mut [f64; N], vectors: bool) {
+/// Implicit QL with shifts on the tridiagonal `(d, e)`, rotating the columns of the
+/// transformation when `vectors` (`vt[j]` is its column `j`).
+fn ql<const N: usize>(vt: &mut [[f64; N]; N], d: &mut [f64; N], e: &mut [f64; N], vectors: bool) {
     let n = N;
     for i in 1..n {
         e[i - 1] = e[i];
@@ -184,21 +185,26 @@ fn ql<const N: usize>(v: &mut [[f64; N]; N], d: &mut [f64; N], e: &mut [f64; N],
         }
         if m > l {
             for _ in 0..MAX_SWEEPS {
+                // Wilkinson's shift: with δ = (d[l+1] − d[l])/2 and ρ = √(δ² + e²), the
+                // eigenvalue of the leading 2×2 nearer d[l] is d[l] − e²/(δ ± ρ) (JAMA writes
+                // it with p = δ/e, one division more on the critical path).
                 let g = d[l];
-                let mut p = (d[l + 1] - g) / (2.0 * e[l]);
-                let mut r = (p * p + 1.0).sqrt();
-                if p < 0.0 {
-                    r = -r;
-                }
-                d[l] = e[l] / (p + r);
-                d[l + 1] = e[l] * (p + r);
-                let dl1 = d[l + 1];
+                let delta = 0.5 * (d[l + 1] - g);
+                let rho = (delta * delta + e[l] * e[l]).sqrt();
+                let t = if delta < 0.0 {
+                    delta - rho
+                } else {
+                    delta + rho
+                };
+                d[l] = e[l] * e[l] / t;
+                d[l + 1] = t;
+                let dl1 = t;
                 let h = g - d[l];
                 for di in d.iter_mut().skip(l + 2) {
                     *di -= h;
                 }
                 f += h;
-                p = d[m];
+                let mut p = d[m];
                 let (mut c, mut c2, mut c3) = (1.0, 1.0, 1.0);
                 let el1 = e[l + 1];
                 let (mut s, mut s2) = (0.0, 0.0);
@@ -208,17 +214,21 @@ fn ql<const N: usize>(v: &mut [[f64; N]; N], d: &mut [f64; N], e: &mut [f64; N],
                     s2 = s;
                     let g = c * e[i];
                     let h = c * p;
-                    r = (p * p + e[i] * e[i]).sqrt();
+                    let r = (p * p + e[i] * e[i]).sqrt();
                     e[i + 1] = s * r;
+                    // c·d − s·g with c = p/r, s = e/r: the numerator is formed while the
+                    // square root is, so only one division follows it on the critical path.
+                    let num = p * d[i] - e[i] * g;
                     s = e[i] / r;
                     c = p / r;
-                    p = c * d[i] - s * g;
+                    p = num / r;
                     d[i + 1] = h + s * (c * g + s * d[i]);
                     if vectors {
-                        for row in v.iter_mut() {
-                            let h = row[i + 1];
-                            row[i + 1] = s * row[i] + c * h;
-                            row[i] = c * row[i] - s * h;
+                        let (lo, hi) = vt.split_at_mut(i + 1);
+                        for (a, b) in lo[i].iter_mut().zip(hi[0].iter_mut()) {
+                            let h = *b;
+                            *b = s * *a + c * h;
+                            *a = c * *a - s * h;
                         }
                     }
                 }

@@ -26,71 +26,186 @@
 //! share). It ignores the cables' own transverse dynamics, so it is an estimate of the lowest
 //! coupled mode, not of the cable modes above it.
 
-use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, SMatrix, SymmetricEigen, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, SMatrix, Vector3};
 
-use crate::cable::closure;
+use crate::cable::{Closure, closure, closure_from, hyp};
 use crate::eigen::sym_eigen;
-use crate::solution::Solution;
-use crate::system::System;
+use crate::solution::{CableResult, Solution};
+use crate::system::{CableSpec, System};
 
-/// The 3×3 stiffness of one cable's end, N/m: `δf_on_body = −k δP`.
-pub fn cable_end_stiffness(system: &System, index: usize, solution: &Solution) -> Matrix3<f64> {
-    let c = &solution.cables[index];
-    let spec = &system.cables[index];
+/// The closure of a solved cable at its end (`s = L0`): the flexibility `F` both its stiffness
+/// and its quasi-static mass start from.
+fn end_closure(c: &CableResult) -> Closure {
+    let cs = &c.cable;
+    closure(
+        &cs.params,
+        cs.horizontal_tension_n,
+        cs.vertical_force_body_n,
+        cs.unstretched_length_m,
+    )
+}
+
+/// [`cable_end_stiffness`] from the cable's end closure.
+#[inline]
+fn end_stiffness(spec: &CableSpec, c: &CableResult, end: &Closure) -> Matrix3<f64> {
     let cs = &c.cable;
     let (h, v, l0) = (
         cs.horizontal_tension_n,
         cs.vertical_force_body_n,
         cs.unstretched_length_m,
     );
-    let cl = closure(&cs.params, h, v, l0);
-    let mut flex = Matrix2::new(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]);
+    // The flexibility F = ∂(x, z)/∂(H, V), symmetric: [[a, b], [b, cc]].
+    let (mut a, mut b, mut cc) = (end.dx[0], end.dx[1], end.dz[1]);
     if let (Some(ea), Some(lb)) = (cs.params.ea_n, spec.backstay_length_m) {
+        // F += γ g gᵀ, g = (H, V1)/T_anchor: the backstay's stretch under the anchor tension.
         let w = cs.params.weight_n_per_m;
         let v1 = v + w * l0;
-        let ta = h.hypot(v1);
-        let cb = lb / ea;
-        let g = nalgebra::Vector2::new(h / ta, v1 / ta);
-        let denom = 1.0 - cb * w * v1 / ta;
-        flex += g * g.transpose() * ((1.0 + ta / ea) * cb / denom);
+        let ta = hyp(h, v1);
+        let (ita, iea) = (1.0 / ta, 1.0 / ea);
+        let cb = lb * iea;
+        let (gh, gv) = (h * ita, v1 * ita);
+        let gamma = (1.0 + ta * iea) * cb / (1.0 - cb * w * v1 * ita);
+        a += gamma * gh * gh;
+        b += gamma * gh * gv;
+        cc += gamma * gv * gv;
     }
-    let kp = flex
-        .try_inverse()
-        .unwrap_or_else(|| Matrix2::from_diagonal_element(0.0));
-    let u = c.direction;
-    let ez = Vector3::z();
-    let basis = SMatrix::<f64, 3, 2>::from_columns(&[u, ez]);
-    let normal = Matrix3::identity() - u * u.transpose() - ez * ez.transpose();
-    basis * kp * basis.transpose() + normal * (h / cs.span_m)
+    // k in the plane is F⁻¹ (0 if F is singular).
+    let det = a * cc - b * b;
+    let idet = if det != 0.0 && det.is_finite() {
+        1.0 / det
+    } else {
+        0.0
+    };
+    in_cable_frame(c.direction, cc * idet, -b * idet, a * idet, h / cs.span_m)
+}
+
+/// The 3×3 `[u e_z] P [u e_z]ᵀ + q n nᵀ` of a cable whose plane holds the horizontal unit `u`
+/// and `e_z`, `n = e_z × u`, `P = [[p00, p01], [p01, p11]]`.
+#[inline(always)]
+fn in_cable_frame(u: Vector3<f64>, p00: f64, p01: f64, p11: f64, q: f64) -> Matrix3<f64> {
+    let (ux, uy) = (u.x, u.y);
+    let xy = (p00 - q) * ux * uy;
+    Matrix3::new(
+        p00 * ux * ux + q * uy * uy,
+        xy,
+        p01 * ux,
+        xy,
+        p00 * uy * uy + q * ux * ux,
+        p01 * uy,
+        p01 * ux,
+        p01 * uy,
+        p11,
+    )
+}
+
+/// The 3×3 stiffness of one cable's end, N/m: `δf_on_body = −k δP`.
+pub fn cable_end_stiffness(system: &System, index: usize, solution: &Solution) -> Matrix3<f64> {
+    let c = &solution.cables[index];
+    end_stiffness(&system.cables[index], c, &end_closure(c))
 }
 
 /// 6×6 matrices of the stiffness and mass (a point mass fills the 3×3 translation block).
 pub type M6 = SMatrix<f64, 6, 6>;
 
+/// A body's 6×6 summed over its cables by 3×3 blocks: `tt`, `tr` (the lower-left block is its
+/// transpose) and `rr`.
+#[derive(Clone, Copy)]
+struct Blocks {
+    tt: Matrix3<f64>,
+    tr: Matrix3<f64>,
+    rr: Matrix3<f64>,
+}
+
+impl Blocks {
+    fn new(tt: Matrix3<f64>, rr: Matrix3<f64>) -> Self {
+        Blocks {
+            tt,
+            tr: Matrix3::zeros(),
+            rr,
+        }
+    }
+
+    /// Adds a cable end's symmetric 3×3 `k` at its attachment (offset `r` from the reference
+    /// point): `Tᵀ k T` with `T = [I  −[r]×]` for a rigid body (`r` given), plus `extra` in
+    /// the rotation block; the translation block alone for a point mass.
+    ///
+    /// With `C = k [r]×` (row `i` of it is `kᵢ × r`, `kᵢ` the rows of `k`) and `k` symmetric,
+    /// `[r]× k = −Cᵀ`, so the blocks are `k`, `−C`, `−Cᵀ` and `Cᵀ [r]×` (row `i`: column `i`
+    /// of `C` crossed with `r`).
+    #[inline(always)]
+    fn add(&mut self, k: &Matrix3<f64>, r: Option<Vector3<f64>>, extra: Option<Matrix3<f64>>) {
+        self.tt += k;
+        let Some(r) = r else { return };
+        let c = Matrix3::from_rows(&[
+            k.row(0).transpose().cross(&r).transpose(),
+            k.row(1).transpose().cross(&r).transpose(),
+            k.row(2).transpose().cross(&r).transpose(),
+        ]);
+        self.tr -= c;
+        self.rr += Matrix3::from_rows(&[
+            c.column(0).cross(&r).transpose(),
+            c.column(1).cross(&r).transpose(),
+            c.column(2).cross(&r).transpose(),
+        ]);
+        if let Some(x) = extra {
+            self.rr += x;
+        }
+    }
+
+    /// The symmetric 6×6 (the rotation block symmetrised: the geometric terms are symmetric
+    /// only summed at a static equilibrium).
+    fn finish(&self) -> M6 {
+        let mut out = M6::zeros();
+        out.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.tt);
+        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&self.tr);
+        out.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&self.tr.transpose());
+        out.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&((self.rr + self.rr.transpose()) * 0.5));
+        out
+    }
+}
+
+/// The offset of cable `c`'s attachment from the reference point, for a rigid body.
+fn offset(system: &System, solution: &Solution, c: &CableResult) -> Option<Vector3<f64>> {
+    (system.body.dof() == 6).then(|| c.attachment_world_m - solution.pose.position_m)
+}
+
+/// The geometric term of a cable's force `f` turning with the body: `−[f]×[r]×`.
+fn geometric(c: &CableResult, r: &Vector3<f64>) -> Matrix3<f64> {
+    let f =
+        c.direction * c.cable.horizontal_tension_n + Vector3::z() * c.cable.vertical_force_body_n;
+    -(f.cross_matrix() * r.cross_matrix())
+}
+
 /// Stiffness of the body at a solved pose as a 6×6 (for a point mass only the translation
 /// block is filled); see the module's documentation for the order and units.
 pub fn stiffness6(system: &System, solution: &Solution) -> M6 {
-    let rigid = system.body.dof() == 6;
-    let mut k = M6::zeros();
-    for (i, c) in solution.cables.iter().enumerate() {
-        let ki = cable_end_stiffness(system, i, solution);
-        let mut kv = k.fixed_view_mut::<3, 3>(0, 0);
-        kv += ki;
-        if rigid {
-            let r = c.attachment_world_m - solution.pose.position_m;
-            let rx = r.cross_matrix();
-            let f = c.direction * c.cable.horizontal_tension_n
-                + Vector3::z() * c.cable.vertical_force_body_n;
-            let rk = rx * ki;
-            let mut b = k.fixed_view_mut::<3, 3>(0, 3);
-            b -= ki * rx;
-            let mut b = k.fixed_view_mut::<3, 3>(3, 0);
-            b += rk;
-            let mut b = k.fixed_view_mut::<3, 3>(3, 3);
-            b -= rk * rx + f.cross_matrix() * rx;
-        }
+    let mut k = Blocks::new(Matrix3::zeros(), Matrix3::zeros());
+    for (spec, c) in system.cables.iter().zip(&solution.cables) {
+        let r = offset(system, solution, c);
+        let ki = end_stiffness(spec, c, &end_closure(c));
+        k.add(&ki, r, r.map(|r| geometric(c, &r)));
     }
-    (k + k.transpose()) * 0.5
+    k.finish()
+}
+
+/// [`stiffness6`] and [`mass6`] together, each cable's end closure computed once (what the
+/// modes need).
+pub fn stiffness_mass6(system: &System, solution: &Solution) -> (M6, M6) {
+    let mut k = Blocks::new(Matrix3::zeros(), Matrix3::zeros());
+    let mut m = body_mass(system, solution);
+    for (spec, c) in system.cables.iter().zip(&solution.cables) {
+        let r = offset(system, solution, c);
+        let end = end_closure(c);
+        k.add(
+            &end_stiffness(spec, c, &end),
+            r,
+            r.map(|r| geometric(c, &r)),
+        );
+        m.add(&end_mass(system.gravity_m_s2, c, &end), r, None);
+    }
+    (k.finish(), m.finish())
 }
 
 /// [`stiffness6`] as a `dof × dof` matrix (6×6 for a rigid body, 3×3 for a point mass).
@@ -99,14 +214,54 @@ pub fn body_stiffness(system: &System, solution: &Solution) -> DMatrix<f64> {
     DMatrix::from_fn(d, d, |i, j| solution.stiffness[(i, j)])
 }
 
-/// Gauss–Legendre nodes and weights on [−1, 1] (4 points: exact for degree 7; the cable's
-/// shape derivative is smooth, and a test checks the integral against 400 trapezoids).
-const GAUSS: [(f64, f64); 4] = [
-    (-0.861_136_311_594_052_6, 0.347_854_845_137_453_57),
-    (-0.339_981_043_584_856_26, 0.652_145_154_862_546_4),
-    (0.339_981_043_584_856_26, 0.652_145_154_862_546_4),
-    (0.861_136_311_594_052_6, 0.347_854_845_137_453_57),
+/// Gauss–Lobatto nodes and weights on [−1, 1], the two ends apart (5 points: exact for degree
+/// 7, as 4-point Gauss is, but the ends are known without a closure: `G(0) = I`, `G(L0) = 0`;
+/// a test checks the integral against 400 trapezoids).
+const LOBATTO_END_WEIGHT: f64 = 0.1;
+const LOBATTO: [(f64, f64); 3] = [
+    (-0.654_653_670_707_977_2, 49.0 / 90.0),
+    (0.0, 32.0 / 45.0),
+    (0.654_653_670_707_977_2, 49.0 / 90.0),
 ];
+
+/// [`cable_mass`] from the cable's end closure.
+#[inline]
+fn end_mass(gravity_m_s2: f64, c: &CableResult, end: &Closure) -> Matrix3<f64> {
+    let cs = &c.cable;
+    let (h, v, l0) = (
+        cs.horizontal_tension_n,
+        cs.vertical_force_body_n,
+        cs.unstretched_length_m,
+    );
+    let rho = cs.params.weight_n_per_m / gravity_m_s2;
+    let Some(finv) = Matrix2::new(end.dx[0], end.dx[1], end.dz[0], end.dz[1]).try_inverse() else {
+        return Matrix3::identity() * (rho * l0 / 3.0);
+    };
+    // In the cable's frame (u, e_z | n): G = [I₂ − J(s) F⁻¹, 0; 0, 1 − x(s)/span], so
+    // ∫ Gᵀ G ds is a 2×2 block in the cable's plane and a scalar across it. At s = 0 both are
+    // 1 (the end's own move); at s = L0, 0 (the anchor).
+    let half = 0.5 * l0;
+    let mut plane = Matrix2::identity() * (LOBATTO_END_WEIGHT * half);
+    let mut across = LOBATTO_END_WEIGHT * half;
+    let t0 = hyp(h, v);
+    let inv_span = 1.0 / cs.span_m;
+    for (xi, wt) in LOBATTO {
+        let cl = closure_from(&cs.params, h, v, t0, half * (xi + 1.0));
+        let j = Matrix2::new(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]);
+        let g = Matrix2::identity() - j * finv;
+        let w = wt * half;
+        plane += g.transpose() * g * w;
+        let t = 1.0 - cl.x * inv_span;
+        across += t * t * w;
+    }
+    in_cable_frame(
+        c.direction,
+        plane[(0, 0)] * rho,
+        0.5 * (plane[(0, 1)] + plane[(1, 0)]) * rho,
+        plane[(1, 1)] * rho,
+        across * rho,
+    )
+}
 
 /// The 3×3 mass a cable adds at its attachment when it follows its static shape as the end
 /// moves (Rayleigh's quasi-static estimate): `∫ ρ G(s)ᵀ G(s) ds`, where `G(s) = ∂X(s)/∂P` maps
@@ -114,68 +269,31 @@ const GAUSS: [(f64, f64); 4] = [
 /// it), `G(0) = I`, `G(L0) = 0`.
 pub fn cable_mass(system: &System, index: usize, solution: &Solution) -> Matrix3<f64> {
     let c = &solution.cables[index];
-    let cs = &c.cable;
-    let (h, v, l0) = (
-        cs.horizontal_tension_n,
-        cs.vertical_force_body_n,
-        cs.unstretched_length_m,
-    );
-    let rho = cs.params.weight_n_per_m / system.gravity_m_s2;
-    let end = closure(&cs.params, h, v, l0);
-    let Some(finv) = Matrix2::new(end.dx[0], end.dx[1], end.dz[0], end.dz[1]).try_inverse() else {
-        return Matrix3::identity() * (rho * l0 / 3.0);
+    end_mass(system.gravity_m_s2, c, &end_closure(c))
+}
+
+/// The body's own mass matrix: its mass in the translation block, its world inertia in the
+/// rotation block.
+fn body_mass(system: &System, solution: &Solution) -> Blocks {
+    let inertia = match &system.body.inertia_kg_m2 {
+        Some(ib) => {
+            let r = solution.pose.orientation.to_rotation_matrix();
+            r.matrix() * ib * r.matrix().transpose()
+        }
+        None => Matrix3::zeros(),
     };
-    // In the cable's frame (u, e_z | n): G = [I₂ − J(s) F⁻¹, 0; 0, 1 − x(s)/span], so
-    // ∫ Gᵀ G ds is a 2×2 block in the cable's plane and a scalar across it.
-    let mut plane = Matrix2::zeros();
-    let mut across = 0.0;
-    for (xi, wt) in GAUSS {
-        let sarc = 0.5 * l0 * (xi + 1.0);
-        let cl = closure(&cs.params, h, v, sarc);
-        let j = Matrix2::new(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]);
-        let g = Matrix2::identity() - j * finv;
-        let w = wt * 0.5 * l0;
-        plane += g.transpose() * g * w;
-        let t = 1.0 - cl.x / cs.span_m;
-        across += t * t * w;
-    }
-    let u = c.direction;
-    let n = Vector3::new(-u.y, u.x, 0.0);
-    let basis = SMatrix::<f64, 3, 2>::from_columns(&[u, Vector3::z()]);
-    (basis * plane * basis.transpose() + n * n.transpose() * across) * rho
+    Blocks::new(Matrix3::identity() * system.body.mass_kg, inertia)
 }
 
 /// The body's mass matrix as a 6×6 (a point mass fills the translation block), with every
 /// cable's quasi-static mass ([`cable_mass`]) at its attachment.
 pub fn mass6(system: &System, solution: &Solution) -> M6 {
-    let rigid = system.body.dof() == 6;
-    let mut m = M6::zeros();
-    let mass = system.body.mass_kg;
-    for i in 0..3 {
-        m[(i, i)] = mass;
+    let mut m = body_mass(system, solution);
+    for c in &solution.cables {
+        let r = offset(system, solution, c);
+        m.add(&end_mass(system.gravity_m_s2, c, &end_closure(c)), r, None);
     }
-    if let Some(ib) = &system.body.inertia_kg_m2 {
-        let r = solution.pose.orientation.to_rotation_matrix();
-        let iw = r.matrix() * ib * r.matrix().transpose();
-        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&iw);
-    }
-    for (i, c) in solution.cables.iter().enumerate() {
-        let mc = cable_mass(system, i, solution);
-        let mut t = m.fixed_view_mut::<3, 3>(0, 0);
-        t += mc;
-        if rigid {
-            let rx = (c.attachment_world_m - solution.pose.position_m).cross_matrix();
-            // Tᵀ mc T with T = [I  −[r]×].
-            let rm = rx * mc;
-            let mut b = m.fixed_view_mut::<3, 3>(0, 3);
-            b -= mc * rx;
-            let mut b = m.fixed_view_mut::<3, 3>(3, 0);
-            b += rm;
-            let mut b = m.fixed_view_mut::<3, 3>(3, 3);
-            b -= rm * rx;
-        }
-    }
-    m
+    m.finish()
 }
 
 /// [`mass6`] as a `dof × dof` matrix.
@@ -245,9 +363,9 @@ pub fn is_stable(k: &M6, l: f64, dof: usize) -> bool {
 pub fn stability_scaled(k: &M6, l: f64, dof: usize) -> Stability {
     let ks = scaled(k, l);
     let (min, max) = if dof == 6 {
-        eigen_range(ks)
+        eigen_range(&to_rows(&ks))
     } else {
-        eigen_range(ks.fixed_view::<3, 3>(0, 0).into_owned())
+        eigen_range(&to_rows(&ks.fixed_view::<3, 3>(0, 0).into_owned()))
     };
     Stability {
         stable: min.is_finite() && min > 1e-12 * max,
@@ -265,9 +383,9 @@ fn positive_definite<const D: usize>(a: SMatrix<f64, D, D>) -> bool {
     })
 }
 
-/// Smallest eigenvalue and largest |eigenvalue| of a symmetric matrix.
-fn eigen_range<const D: usize>(a: SMatrix<f64, D, D>) -> (f64, f64) {
-    let eig = sym_eigen(&to_rows(&a), false).values;
+/// Smallest eigenvalue and largest |eigenvalue| of a symmetric matrix (its lower triangle).
+fn eigen_range<const D: usize>(a: &[[f64; D]; D]) -> (f64, f64) {
+    let eig = sym_eigen(a, false).values;
     (
         eig.iter().copied().fold(f64::INFINITY, f64::min),
         eig.iter().copied().fold(0.0f64, |m, x| m.max(x.abs())),
@@ -279,16 +397,66 @@ fn to_rows<const D: usize>(a: &SMatrix<f64, D, D>) -> [[f64; D]; D] {
     std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)]))
 }
 
-/// `L⁻¹ K L⁻ᵀ` with `M = L Lᵀ` (symmetrised): the symmetric form of `K φ = ω² M φ`; `None`
-/// when `M` is not positive definite.
-fn reduce<const D: usize>(
-    k: SMatrix<f64, D, D>,
-    m: SMatrix<f64, D, D>,
-) -> Option<SMatrix<f64, D, D>> {
-    let l = m.cholesky()?.l();
-    let x = l.solve_lower_triangular(&k)?;
-    let a = l.solve_lower_triangular(&x.transpose())?;
-    Some((a + a.transpose()) * 0.5)
+/// `L⁻¹` of the Cholesky factor `M = L Lᵀ` (lower triangular); `None` unless every pivot is
+/// positive (`M` positive definite; NaN fails too).
+fn cholesky_inverse<const D: usize>(m: &[[f64; D]; D]) -> Option<[[f64; D]; D]> {
+    let mut l = [[0.0; D]; D];
+    let mut inv = [0.0; D];
+    for j in 0..D {
+        let mut s = m[j][j];
+        for p in 0..j {
+            s -= l[j][p] * l[j][p];
+        }
+        if !(s > 0.0 && s.is_finite()) {
+            return None;
+        }
+        inv[j] = 1.0 / s.sqrt();
+        for i in j + 1..D {
+            let mut s = m[i][j];
+            for p in 0..j {
+                s -= l[i][p] * l[j][p];
+            }
+            l[i][j] = s * inv[j];
+        }
+    }
+    // Forward substitution on the columns of I.
+    let mut li = [[0.0; D]; D];
+    for j in 0..D {
+        li[j][j] = inv[j];
+        for i in j + 1..D {
+            let mut s = 0.0;
+            for p in j..i {
+                s += l[i][p] * li[p][j];
+            }
+            li[i][j] = -s * inv[i];
+        }
+    }
+    Some(li)
+}
+
+/// The lower triangle of `A = L⁻¹ K L⁻ᵀ` (what [`sym_eigen`] reads): the symmetric form of
+/// `K φ = ω² M φ`, `A y = ω² y` with `φ = L⁻ᵀ y`.
+fn reduce<const D: usize>(k: &[[f64; D]; D], li: &[[f64; D]; D]) -> [[f64; D]; D] {
+    // B = L⁻¹ K, then A[i][j] = Σ_p B[i][p] L⁻¹[j][p] for j ≤ i.
+    let mut b = [[0.0; D]; D];
+    for i in 0..D {
+        for p in 0..=i {
+            for j in 0..D {
+                b[i][j] += li[i][p] * k[p][j];
+            }
+        }
+    }
+    let mut a = [[0.0; D]; D];
+    for i in 0..D {
+        for j in 0..=i {
+            let mut s = 0.0;
+            for p in 0..=j {
+                s += b[i][p] * li[j][p];
+            }
+            a[i][j] = s;
+        }
+    }
+    a
 }
 
 /// Degree of freedom names in the stiffness's order.
@@ -307,123 +475,138 @@ pub struct Mode {
     pub dominant: usize,
 }
 
+/// All `D` natural modes on fixed-size arrays (no allocation; [`Mode`] one by one from
+/// [`ModeSet::to_modes`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModeSet<const D: usize> {
+    /// `ω²` ascending, 1/s² (negative for an unstable direction).
+    pub eigenvalues_s2: [f64; D],
+    /// `shapes[k]`: the shape of mode `k` (m and rad), unit length, its largest component
+    /// positive.
+    pub shapes: [[f64; D]; D],
+    /// `dominant[k]`: the degree of freedom with the largest share of mode `k`'s kinetic
+    /// energy.
+    pub dominant: [usize; D],
+}
+
+/// `f = √(ω²)/2π`, 0 for a non-positive `ω²`.
+fn frequency_of(lam: f64) -> f64 {
+    if lam > 0.0 {
+        lam.sqrt() / (2.0 * std::f64::consts::PI)
+    } else {
+        0.0
+    }
+}
+
+impl<const D: usize> ModeSet<D> {
+    /// The modes one by one, in ascending order.
+    pub fn to_modes(&self) -> Vec<Mode> {
+        (0..D)
+            .map(|k| Mode {
+                frequency_hz: frequency_of(self.eigenvalues_s2[k]),
+                eigenvalue_s2: self.eigenvalues_s2[k],
+                shape: self.shapes[k].to_vec(),
+                dominant: self.dominant[k],
+            })
+            .collect()
+    }
+}
+
 /// Natural modes in ascending order of `ω²` (`K φ = ω² M φ`, by Cholesky reduction to a
-/// symmetric eigenproblem). `None` if the mass matrix is not positive definite.
+/// symmetric eigenproblem), for a rigid body (6×6) or a point mass (3×3). `None` if the mass
+/// matrix is not positive definite or the matrices are of another size.
 pub fn modes(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Option<Vec<Mode>> {
-    if k.nrows() == 6 && k.ncols() == 6 && m.nrows() == 6 && m.ncols() == 6 {
-        return modes6(
-            &M6::from_fn(|i, j| k[(i, j)]),
-            &M6::from_fn(|i, j| m[(i, j)]),
-        );
+    fn fixed<const D: usize>(a: &DMatrix<f64>) -> SMatrix<f64, D, D> {
+        SMatrix::from_fn(|i, j| a[(i, j)])
     }
-    let chol = m.clone().cholesky()?;
-    let l = chol.l();
-    let x = l.solve_lower_triangular(k)?;
-    let a = l.solve_lower_triangular(&x.transpose())?;
-    let a = (&a + a.transpose()) * 0.5;
-    let eig = SymmetricEigen::new(a);
-    let n = k.nrows();
-    let pairs: Vec<(f64, DVector<f64>)> = (0..n)
-        .map(|i| {
-            let y: DVector<f64> = eig.eigenvectors.column(i).into_owned();
-            let phi = l.transpose().solve_upper_triangular(&y).unwrap_or(y);
-            (eig.eigenvalues[i], phi)
-        })
-        .collect();
-    Some(finish_modes(pairs, |phi| m * phi))
+    match (k.shape(), m.shape()) {
+        ((6, 6), (6, 6)) => Some(mode_set(&fixed::<6>(k), &fixed::<6>(m))?.to_modes()),
+        ((3, 3), (3, 3)) => Some(mode_set(&fixed::<3>(k), &fixed::<3>(m))?.to_modes()),
+        _ => None,
+    }
 }
 
-/// [`modes`] on fixed-size 6×6 matrices (the fast path of a rigid body).
-pub fn modes6(k: &M6, m: &M6) -> Option<Vec<Mode>> {
-    type V6 = nalgebra::SVector<f64, 6>;
-    let chol = m.cholesky()?;
-    let l = chol.l();
-    let x = l.solve_lower_triangular(k)?;
-    let a = l.solve_lower_triangular(&x.transpose())?;
-    let a = (a + a.transpose()) * 0.5;
-    let eig = sym_eigen(&to_rows(&a), true);
-    let lt = l.transpose();
-    let mut out = Vec::with_capacity(6);
-    for (lam, y) in eig.values.into_iter().zip(eig.vectors) {
-        let y = V6::from(y);
-        let mut phi = lt.solve_upper_triangular(&y).unwrap_or(y);
-        let norm = phi.norm();
-        if norm > 0.0 {
-            phi /= norm;
-        }
-        if phi[phi.iamax()] < 0.0 {
-            phi = -phi;
-        }
-        let mphi = m * phi;
-        let dominant = (0..6)
-            .max_by(|&a, &b| (phi[a] * mphi[a]).total_cmp(&(phi[b] * mphi[b])))
-            .unwrap_or(0);
-        out.push(Mode {
-            frequency_hz: if lam > 0.0 {
-                lam.sqrt() / (2.0 * std::f64::consts::PI)
-            } else {
-                0.0
-            },
-            eigenvalue_s2: lam,
-            shape: phi.as_slice().to_vec(),
-            dominant,
-        });
-    }
-    Some(out)
+/// [`modes`] of a rigid body on fixed-size 6×6 matrices (the fast path).
+pub fn modes6(k: &M6, m: &M6) -> Option<ModeSet<6>> {
+    mode_set(k, m)
 }
 
-fn finish_modes(
-    mut pairs: Vec<(f64, DVector<f64>)>,
-    mass_times: impl Fn(&DVector<f64>) -> DVector<f64>,
-) -> Vec<Mode> {
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let n = pairs.len();
-    pairs
-        .into_iter()
-        .map(|(lam, mut phi)| {
-            let norm = phi.norm();
-            if norm > 0.0 {
-                phi /= norm;
+/// [`modes`] on fixed-size matrices.
+pub fn mode_set<const D: usize>(
+    k: &SMatrix<f64, D, D>,
+    m: &SMatrix<f64, D, D>,
+) -> Option<ModeSet<D>> {
+    let m = to_rows(m);
+    let li = cholesky_inverse(&m)?;
+    let eig = sym_eigen(&reduce(&to_rows(k), &li), true);
+    let mut set = ModeSet {
+        eigenvalues_s2: eig.values,
+        shapes: [[0.0; D]; D],
+        dominant: [0; D],
+    };
+    for (kk, y) in eig.vectors.iter().enumerate() {
+        // φ = L⁻ᵀ y.
+        let mut phi = [0.0; D];
+        for (i, x) in phi.iter_mut().enumerate() {
+            for p in i..D {
+                *x += li[p][i] * y[p];
             }
-            let big = phi.iamax();
-            if phi[big] < 0.0 {
-                phi = -phi;
+        }
+        // The degree of freedom with the largest share φ_i (M φ)_i of the kinetic energy
+        // (the same for φ scaled), the largest component, the length.
+        let (mut dominant, mut best_share) = (0, f64::NEG_INFINITY);
+        let (mut big, mut big_abs) = (0, -1.0);
+        let mut norm2 = 0.0;
+        for i in 0..D {
+            let mut mphi = 0.0;
+            for j in 0..D {
+                mphi += m[i][j] * phi[j];
             }
-            let mphi = mass_times(&phi);
-            let dominant = (0..n)
-                .max_by(|&a, &b| (phi[a] * mphi[a]).total_cmp(&(phi[b] * mphi[b])))
-                .unwrap_or(0);
-            Mode {
-                frequency_hz: if lam > 0.0 {
-                    lam.sqrt() / (2.0 * std::f64::consts::PI)
-                } else {
-                    0.0
-                },
-                eigenvalue_s2: lam,
-                shape: phi.iter().copied().collect(),
-                dominant,
-            }
-        })
-        .collect()
+            let share = phi[i] * mphi;
+            let better = share > best_share;
+            dominant = if better { i } else { dominant };
+            best_share = if better { share } else { best_share };
+            let bigger = phi[i].abs() > big_abs;
+            big = if bigger { i } else { big };
+            big_abs = if bigger { phi[i].abs() } else { big_abs };
+            norm2 += phi[i] * phi[i];
+        }
+        // Unit length, the largest component positive.
+        let sign = if phi[big] < 0.0 { -1.0 } else { 1.0 };
+        let scale = if norm2 > 0.0 {
+            sign / norm2.sqrt()
+        } else {
+            sign
+        };
+        for x in &mut phi {
+            *x *= scale;
+        }
+        set.dominant[kk] = dominant;
+        set.shapes[kk] = phi;
+    }
+    Some(set)
 }
 
 /// Lowest natural frequency at a solved pose, Hz (0 when unstable or undetermined): the
 /// smallest eigenvalue of `L⁻¹ K L⁻ᵀ`, `M = L Lᵀ`, on fixed-size matrices.
 pub fn lowest_frequency_hz(system: &System, solution: &Solution) -> f64 {
+    fn lowest<const D: usize>(k: &SMatrix<f64, D, D>, m: &SMatrix<f64, D, D>) -> Option<f64> {
+        let li = cholesky_inverse(&to_rows(m))?;
+        Some(eigen_range(&reduce(&to_rows(k), &li)).0)
+    }
     let k = solution.stiffness;
     let m = mass6(system, solution);
     // The smallest ω² of K φ = ω² M φ.
     let lam = if system.body.dof() == 6 {
-        reduce(k, m).map(|a| eigen_range(a).0)
+        lowest(&k, &m)
     } else {
-        reduce(
-            k.fixed_view::<3, 3>(0, 0).into_owned(),
-            m.fixed_view::<3, 3>(0, 0).into_owned(),
+        lowest(
+            &k.fixed_view::<3, 3>(0, 0).into_owned(),
+            &m.fixed_view::<3, 3>(0, 0).into_owned(),
         )
-        .map(|a| eigen_range(a).0)
     };
     match lam {
-        Some(lam) if lam.is_finite() && lam > 0.0 => lam.sqrt() / (2.0 * std::f64::consts::PI),
+        Some(lam) if lam.is_finite() => frequency_of(lam),
         _ => 0.0,
     }
 }
