@@ -35,6 +35,7 @@ use crate::system::{CableSpec, System};
 
 /// The closure of a solved cable at its end (`s = L0`): the flexibility `F` both its stiffness
 /// and its quasi-static mass start from.
+#[inline(always)]
 fn end_closure(c: &CableResult) -> Closure {
     let cs = &c.cable;
     closure(
@@ -166,9 +167,26 @@ impl Blocks {
     }
 }
 
-/// The offset of cable `c`'s attachment from the reference point, for a rigid body.
-fn offset(system: &System, solution: &Solution, c: &CableResult) -> Option<Vector3<f64>> {
-    (system.body.dof() == 6).then(|| c.attachment_world_m - solution.pose.position_m)
+/// Calls `f` with every cable's spec, result, end closure and attachment offset from the
+/// reference point (for a rigid body). The closures are evaluated six cables at a time before
+/// `f` sees them: independent, their square roots and logarithms overlap.
+#[inline(always)]
+fn for_each_end(
+    system: &System,
+    solution: &Solution,
+    mut f: impl FnMut(&CableSpec, &CableResult, &Closure, Option<Vector3<f64>>),
+) {
+    let rigid = system.body.dof() == 6;
+    for (specs, cables) in system.cables.chunks(6).zip(solution.cables.chunks(6)) {
+        let mut ends = [None; 6];
+        for (e, c) in ends.iter_mut().zip(cables) {
+            *e = Some(end_closure(c));
+        }
+        for ((spec, c), end) in specs.iter().zip(cables).zip(ends.iter().flatten()) {
+            let r = rigid.then(|| c.attachment_world_m - solution.pose.position_m);
+            f(spec, c, end, r);
+        }
+    }
 }
 
 /// The geometric term of a cable's force `f` turning with the body: `−[f]×[r]×`.
@@ -182,11 +200,9 @@ fn geometric(c: &CableResult, r: &Vector3<f64>) -> Matrix3<f64> {
 /// block is filled); see the module's documentation for the order and units.
 pub fn stiffness6(system: &System, solution: &Solution) -> M6 {
     let mut k = Blocks::new(Matrix3::zeros(), Matrix3::zeros());
-    for (spec, c) in system.cables.iter().zip(&solution.cables) {
-        let r = offset(system, solution, c);
-        let ki = end_stiffness(spec, c, &end_closure(c));
-        k.add(&ki, r, r.map(|r| geometric(c, &r)));
-    }
+    for_each_end(system, solution, |spec, c, end, r| {
+        k.add(&end_stiffness(spec, c, end), r, r.map(|r| geometric(c, &r)));
+    });
     k.finish()
 }
 
@@ -195,16 +211,10 @@ pub fn stiffness6(system: &System, solution: &Solution) -> M6 {
 pub fn stiffness_mass6(system: &System, solution: &Solution) -> (M6, M6) {
     let mut k = Blocks::new(Matrix3::zeros(), Matrix3::zeros());
     let mut m = body_mass(system, solution);
-    for (spec, c) in system.cables.iter().zip(&solution.cables) {
-        let r = offset(system, solution, c);
-        let end = end_closure(c);
-        k.add(
-            &end_stiffness(spec, c, &end),
-            r,
-            r.map(|r| geometric(c, &r)),
-        );
-        m.add(&end_mass(system.gravity_m_s2, c, &end), r, None);
-    }
+    for_each_end(system, solution, |spec, c, end, r| {
+        k.add(&end_stiffness(spec, c, end), r, r.map(|r| geometric(c, &r)));
+        m.add(&end_mass(system.gravity_m_s2, c, end), r, None);
+    });
     (k.finish(), m.finish())
 }
 
@@ -245,8 +255,10 @@ fn end_mass(gravity_m_s2: f64, c: &CableResult, end: &Closure) -> Matrix3<f64> {
     let mut across = LOBATTO_END_WEIGHT * half;
     let t0 = hyp(h, v);
     let inv_span = 1.0 / cs.span_m;
-    for (xi, wt) in LOBATTO {
-        let cl = closure_from(&cs.params, h, v, t0, half * (xi + 1.0));
+    // The three closures first (independent: their square roots and logarithms overlap).
+    let points: [Closure; 3] =
+        std::array::from_fn(|k| closure_from(&cs.params, h, v, t0, half * (LOBATTO[k].0 + 1.0)));
+    for (cl, (_, wt)) in points.iter().zip(LOBATTO) {
         let j = Matrix2::new(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]);
         let g = Matrix2::identity() - j * finv;
         let w = wt * half;
@@ -289,10 +301,9 @@ fn body_mass(system: &System, solution: &Solution) -> Blocks {
 /// cable's quasi-static mass ([`cable_mass`]) at its attachment.
 pub fn mass6(system: &System, solution: &Solution) -> M6 {
     let mut m = body_mass(system, solution);
-    for c in &solution.cables {
-        let r = offset(system, solution, c);
-        m.add(&end_mass(system.gravity_m_s2, c, &end_closure(c)), r, None);
-    }
+    for_each_end(system, solution, |_, c, end, r| {
+        m.add(&end_mass(system.gravity_m_s2, c, end), r, None);
+    });
     m.finish()
 }
 
