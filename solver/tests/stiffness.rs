@@ -383,3 +383,58 @@ fn the_fast_like_cabin_vibrates_like_fast() {
         }
     }
 }
+
+/// Mode shapes are M-orthogonal (φᵢᵀ M φⱼ = 0 for i ≠ j, also within the nearly equal x/y
+/// pairs of a symmetric layout), unit length, and solve K φ = ω² M φ; the fixed-size paths give
+/// what the general one does, for a rigid body and for a point mass.
+#[test]
+fn mode_shapes_are_mass_orthogonal_and_the_fast_paths_agree() {
+    use feedtrack_solver::presets::paper_3_cable;
+    use feedtrack_solver::stiffness::{mass6, modes6, stiffness_mass6, stiffness6};
+    let sys = fast_like().system;
+    let reflector = sys.reflector.clone().unwrap();
+    for pose in [
+        sys.home_pose.clone().unwrap(),
+        reflector.focal_pose(1.1, 25f64.to_radians()),
+    ] {
+        let sol = solve_inverse(&sys, &pose, &Default::default()).unwrap();
+        let (k6, m6) = stiffness_mass6(&sys, &sol);
+        assert_eq!(k6, stiffness6(&sys, &sol));
+        assert_eq!(m6, mass6(&sys, &sol));
+        let set = modes6(&k6, &m6).unwrap();
+        let listed = modes(&body_stiffness(&sys, &sol), &mass_matrix(&sys, &sol)).unwrap();
+        for (k, mode) in listed.iter().enumerate() {
+            assert_eq!(mode.shape, set.shapes[k].to_vec());
+            assert_eq!(mode.dominant, set.dominant[k]);
+        }
+        let m = mass_matrix(&sys, &sol);
+        for (i, a) in listed.iter().enumerate() {
+            let pa = nalgebra::DVector::from_column_slice(&a.shape);
+            assert!((pa.norm() - 1.0).abs() < 1e-12);
+            for b in &listed[..i] {
+                let pb = nalgebra::DVector::from_column_slice(&b.shape);
+                let cross = pa.dot(&(&m * &pb));
+                let scale = (pa.dot(&(&m * &pa)) * pb.dot(&(&m * &pb))).sqrt();
+                assert!(
+                    cross.abs() < 1e-9 * scale,
+                    "φ{i}ᵀ M φ = {cross:e} (scale {scale:e})"
+                );
+            }
+        }
+    }
+    // A point mass: three modes of the 3×3 problem.
+    let p = paper_3_cable();
+    let (_, pose, _) = p.default_trajectory.sample(0);
+    let sol = solve_inverse(&p.system, &pose, &Default::default()).unwrap();
+    let k = body_stiffness(&p.system, &sol);
+    let m = mass_matrix(&p.system, &sol);
+    assert_eq!((k.nrows(), m.nrows()), (3, 3));
+    let ms = modes(&k, &m).unwrap();
+    assert_eq!(ms.len(), 3);
+    for mode in &ms {
+        let phi = nalgebra::DVector::from_column_slice(&mode.shape);
+        let r = &k * &phi - (&m * &phi) * mode.eigenvalue_s2;
+        assert!(r.norm() < 1e-9 * (&k * &phi).norm().max(1.0), "{r}");
+        assert!(mode.eigenvalue_s2 > 0.0 && mode.frequency_hz > 0.0);
+    }
+}
