@@ -158,7 +158,7 @@ pub fn run_case(name: &str, budget_s: f64, clock: &mut dyn FnMut() -> f64) -> Re
                     let s = &sols[k % sols.len()];
                     k += 1;
                     let (kk, m) = crate::stiffness::stiffness_mass6(&sys, black_box(s));
-                    black_box(crate::stiffness::modes6(&kk, &m));
+                    black_box(crate::stiffness::mode_set(&kk, &m));
                 }
                 Ok(0)
             })

@@ -11,7 +11,8 @@
 //! z(s) = (V s + w s²/2) / EA + (1 / w) [hypot(H, V + w s) − hypot(H, V)]
 //! ```
 //!
-//! evaluated here in forms that neither overflow nor cancel:
+//! evaluated here in forms that do not cancel and do not overflow for tensions up to about
+//! 1e100 N (the closure's shared reciprocal `1/((T0 + T1) T0 T1)` sets that bound):
 //! `asinh(b) − asinh(a)` by [`asinh_diff`] and
 //! `hypot(H, V + wL) − hypot(H, V) = wL (2V + wL) / (T0 + T1)`.
 //! No `cosh(x0/a)` is ever formed, so long light spans (the paper's overflow-prone form) are safe.

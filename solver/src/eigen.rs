@@ -2,10 +2,11 @@
 //! reduced mass problems), on plain arrays.
 //!
 //! Householder reduction to tridiagonal form, then the implicit QL iteration with Wilkinson
-//! shifts (EISPACK's `tred2`/`tql2`, in the form of the public-domain JAMA library). nalgebra's
-//! `SymmetricEigen` does the same; this one exists because the modes are asked for at every
-//! point of a workspace map and along trajectories, and on fixed-size arrays it is about four
-//! times faster (`feedtrack bench fast-like-modes`). A test checks it against nalgebra and
+//! shifts (EISPACK's `tred2`/`tql2`; the QL loop after the public-domain JAMA library, with a
+//! shorter chain of dependent divisions). nalgebra's `SymmetricEigen` does the same; this one
+//! exists because the modes are asked for at every point of a workspace map and along
+//! trajectories, and on fixed-size arrays it is about 2.3 times faster on the modes' 6×6
+//! matrices (0.7 µs against 1.6 µs; README, "Speed"). A test checks it against nalgebra and
 //! against `A v = λ v` on random, degenerate and badly scaled matrices.
 
 /// Eigen-decomposition of a symmetric matrix: eigenvalues ascending, `vectors[k]` the unit
@@ -43,11 +44,17 @@ pub fn sym_eigen<const N: usize>(a: &[[f64; N]; N], vectors: bool) -> SymEigen<N
         };
     }
     // Scaled, and index-reversed for the reduction (see `tridiagonalise`).
+    // (A multiplication unless the largest entry is so small that its reciprocal overflows.)
     let inv_scale = 1.0 / scale;
+    let exact = inv_scale.is_finite();
     let mut ar = [[0.0; N]; N];
     for i in 0..N {
         for j in 0..=i {
-            let x = a[i][j] * inv_scale;
+            let x = if exact {
+                a[i][j] * inv_scale
+            } else {
+                a[i][j] / scale
+            };
             ar[N - 1 - i][N - 1 - j] = x;
             ar[N - 1 - j][N - 1 - i] = x;
         }
@@ -56,7 +63,7 @@ pub fn sym_eigen<const N: usize>(a: &[[f64; N]; N], vectors: bool) -> SymEigen<N
     let mut vt = [[0.0; N]; N];
     tridiagonalise(ar, &mut d, &mut e, &mut vt, vectors);
     ql(&mut vt, &mut d, &mut e, vectors);
-    // Sort ascending (selection sort: N ≤ 6), carrying the vectors (columns of v).
+    // Sort ascending, carrying the vectors (the rows of `vt`).
     let mut out = SymEigen {
         values: d,
         vectors: [[0.0; N]; N],
@@ -76,8 +83,8 @@ pub fn sym_eigen<const N: usize>(a: &[[f64; N]; N], vectors: bool) -> SymEigen<N
 /// both triangles filled): on return `d` is the diagonal and `e[1..]` the sub-diagonal of
 /// `T = Qᵀ A Q`, and, with `vectors`, `qt[j]` is column `j` of `Q`. Like EISPACK's `tred2` it
 /// reduces `A` from the last row up (here: `ar` from the first row down): QL (which deflates
-/// from the top) then needs about a third of the sweeps it needs on the reduction from the
-/// first row.
+/// from the top) then needs 8 sweeps on the modes' matrices, where it needs 22 after a
+/// reduction from the first row.
 fn tridiagonalise<const N: usize>(
     ar: [[f64; N]; N],
     d: &mut [f64; N],
@@ -196,7 +203,9 @@ fn ql<const N: usize>(vt: &mut [[f64; N]; N], d: &mut [f64; N], e: &mut [f64; N]
                 } else {
                     delta + rho
                 };
-                d[l] = e[l] * e[l] / t;
+                // ρ = |e| when δ = 0; it is 0 only if e² underflowed. e·(e/t): no e² formed.
+                let t = if t == 0.0 { e[l].abs() } else { t };
+                d[l] = e[l] * (e[l] / t);
                 d[l + 1] = t;
                 let dl1 = t;
                 let h = g - d[l];
@@ -329,6 +338,15 @@ mod tests {
             }
         }
         check(k);
+        // A largest entry whose reciprocal overflows (subnormal), and a Wilkinson shift whose
+        // δ is 0 with e² underflowing: both once gave inf or NaN.
+        let sub = sym_eigen(&[[2e-310, 1e-310], [1e-310, 3e-310]], true);
+        assert!(
+            sub.values.iter().all(|v| v.is_finite() && *v > 0.0),
+            "{sub:?}"
+        );
+        let t = 1e-170;
+        check([[t, t, 0.0], [t, t, 0.5], [0.0, 0.5, 1.0]]);
         let single = sym_eigen(&[[4.0]], true);
         assert_eq!((single.values, single.vectors), ([4.0], [[1.0]]));
         let nan = sym_eigen(&[[f64::NAN, 1.0], [1.0, 0.0]], true);

@@ -72,11 +72,8 @@ fn end_stiffness(spec: &CableSpec, c: &CableResult, end: &Closure) -> Matrix3<f6
     }
     // k in the plane is F⁻¹ (0 if F is singular).
     let det = a * cc - b * b;
-    let idet = if det != 0.0 && det.is_finite() {
-        1.0 / det
-    } else {
-        0.0
-    };
+    // (NaN propagates, as before: no zero stiffness hides a state without a finite flexibility.)
+    let idet = if det != 0.0 { 1.0 / det } else { 0.0 };
     in_cable_frame(c.direction, cc * idet, -b * idet, a * idet, h / cs.span_m)
 }
 
@@ -224,14 +221,16 @@ pub fn body_stiffness(system: &System, solution: &Solution) -> DMatrix<f64> {
     DMatrix::from_fn(d, d, |i, j| solution.stiffness[(i, j)])
 }
 
-/// Gauss–Lobatto nodes and weights on [−1, 1], the two ends apart (5 points: exact for degree
-/// 7, as 4-point Gauss is, but the ends are known without a closure: `G(0) = I`, `G(L0) = 0`;
-/// a test checks the integral against 400 trapezoids).
-const LOBATTO_END_WEIGHT: f64 = 0.1;
-const LOBATTO: [(f64, f64); 3] = [
-    (-0.654_653_670_707_977_2, 49.0 / 90.0),
-    (0.0, 32.0 / 45.0),
-    (0.654_653_670_707_977_2, 49.0 / 90.0),
+/// 6-point Gauss–Lobatto nodes and weights on [−1, 1], the two ends apart: exact for
+/// polynomials of degree 9, and the ends are known without a closure (`G(0) = I`,
+/// `G(L0) = 0`), so a cable costs four. Nodes `±√(1/3 ± 2√7/21)`, weights `(14 ∓ √7)/30`, ends
+/// `1/15`. A test checks the integral against 400 trapezoids.
+const LOBATTO_END_WEIGHT: f64 = 1.0 / 15.0;
+const LOBATTO: [(f64, f64); 4] = [
+    (-0.765_055_323_929_464_7, 0.378_474_956_297_847),
+    (-0.285_231_516_480_645_1, 0.554_858_377_035_486_4),
+    (0.285_231_516_480_645_1, 0.554_858_377_035_486_4),
+    (0.765_055_323_929_464_7, 0.378_474_956_297_847),
 ];
 
 /// [`cable_mass`] from the cable's end closure.
@@ -255,8 +254,8 @@ fn end_mass(gravity_m_s2: f64, c: &CableResult, end: &Closure) -> Matrix3<f64> {
     let mut across = LOBATTO_END_WEIGHT * half;
     let t0 = hyp(h, v);
     let inv_span = 1.0 / cs.span_m;
-    // The three closures first (independent: their square roots and logarithms overlap).
-    let points: [Closure; 3] =
+    // The four closures first (independent: their square roots and logarithms overlap).
+    let points: [Closure; 4] =
         std::array::from_fn(|k| closure_from(&cs.params, h, v, t0, half * (LOBATTO[k].0 + 1.0)));
     for (cl, (_, wt)) in points.iter().zip(LOBATTO) {
         let j = Matrix2::new(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]);
@@ -524,8 +523,10 @@ impl<const D: usize> ModeSet<D> {
 }
 
 /// Natural modes in ascending order of `ω²` (`K φ = ω² M φ`, by Cholesky reduction to a
-/// symmetric eigenproblem), for a rigid body (6×6) or a point mass (3×3). `None` if the mass
-/// matrix is not positive definite or the matrices are of another size.
+/// symmetric eigenproblem), for a rigid body (6×6) or a point mass (3×3). `K` and `M` must be
+/// symmetric (as [`stiffness6`] and [`mass6`] are): the reduction keeps the lower triangle of
+/// `L⁻¹ K L⁻ᵀ`. `None` if the mass matrix is not positive definite or the matrices are of
+/// another size.
 pub fn modes(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Option<Vec<Mode>> {
     fn fixed<const D: usize>(a: &DMatrix<f64>) -> SMatrix<f64, D, D> {
         SMatrix::from_fn(|i, j| a[(i, j)])
@@ -537,12 +538,7 @@ pub fn modes(k: &DMatrix<f64>, m: &DMatrix<f64>) -> Option<Vec<Mode>> {
     }
 }
 
-/// [`modes`] of a rigid body on fixed-size 6×6 matrices (the fast path).
-pub fn modes6(k: &M6, m: &M6) -> Option<ModeSet<6>> {
-    mode_set(k, m)
-}
-
-/// [`modes`] on fixed-size matrices.
+/// [`modes`] on fixed-size matrices (the fast path; [`M6`] for a rigid body).
 pub fn mode_set<const D: usize>(
     k: &SMatrix<f64, D, D>,
     m: &SMatrix<f64, D, D>,
@@ -574,7 +570,8 @@ pub fn mode_set<const D: usize>(
                 mphi += m[i][j] * phi[j];
             }
             let share = phi[i] * mphi;
-            let better = share > best_share;
+            // The last of equal shares (as the old `max_by`), the first of equal components.
+            let better = share >= best_share;
             dominant = if better { i } else { dominant };
             best_share = if better { share } else { best_share };
             let bigger = phi[i].abs() > big_abs;

@@ -390,7 +390,7 @@ fn the_fast_like_cabin_vibrates_like_fast() {
 #[test]
 fn mode_shapes_are_mass_orthogonal_and_the_fast_paths_agree() {
     use feedtrack_solver::presets::paper_3_cable;
-    use feedtrack_solver::stiffness::{mass6, modes6, stiffness_mass6, stiffness6};
+    use feedtrack_solver::stiffness::{mass6, mode_set, stiffness_mass6, stiffness6};
     let sys = fast_like().system;
     let reflector = sys.reflector.clone().unwrap();
     for pose in [
@@ -401,13 +401,31 @@ fn mode_shapes_are_mass_orthogonal_and_the_fast_paths_agree() {
         let (k6, m6) = stiffness_mass6(&sys, &sol);
         assert_eq!(k6, stiffness6(&sys, &sol));
         assert_eq!(m6, mass6(&sys, &sol));
-        let set = modes6(&k6, &m6).unwrap();
+        let set = mode_set(&k6, &m6).unwrap();
         let listed = modes(&body_stiffness(&sys, &sol), &mass_matrix(&sys, &sol)).unwrap();
         for (k, mode) in listed.iter().enumerate() {
             assert_eq!(mode.shape, set.shapes[k].to_vec());
             assert_eq!(mode.dominant, set.dominant[k]);
         }
         let m = mass_matrix(&sys, &sol);
+        // The eigenvalues against nalgebra's own Cholesky and SymmetricEigen.
+        let l = m.clone().cholesky().unwrap().l();
+        let li = l.clone().try_inverse().unwrap();
+        let a = &li * body_stiffness(&sys, &sol) * li.transpose();
+        let mut reference: Vec<f64> = nalgebra::SymmetricEigen::new((&a + a.transpose()) * 0.5)
+            .eigenvalues
+            .iter()
+            .copied()
+            .collect();
+        reference.sort_by(f64::total_cmp);
+        let top = reference.iter().fold(0.0f64, |t, x| t.max(x.abs()));
+        for (mode, r) in listed.iter().zip(&reference) {
+            assert!(
+                (mode.eigenvalue_s2 - r).abs() < 1e-10 * top,
+                "ω² {} against nalgebra {r}",
+                mode.eigenvalue_s2
+            );
+        }
         for (i, a) in listed.iter().enumerate() {
             let pa = nalgebra::DVector::from_column_slice(&a.shape);
             assert!((pa.norm() - 1.0).abs() < 1e-12);
