@@ -23,6 +23,11 @@ pub struct SymEigen<const N: usize> {
 /// non-finite entries from looping).
 const MAX_SWEEPS: usize = 60;
 
+/// Off-diagonals at most this (in the matrix scaled to entries of at most 1) count as zero
+/// whatever their neighbours: their squares stay normal numbers, so no rotation or shift in
+/// QL divides by an underflowed zero, and the eigenvalues move by less than this.
+const TINY: f64 = 1e-150;
+
 /// Eigenvalues (and, with `vectors`, eigenvectors) of the symmetric matrix `a` (only its lower
 /// triangle is read). Non-finite input gives non-finite values, never a hang.
 pub fn sym_eigen<const N: usize>(a: &[[f64; N]; N], vectors: bool) -> SymEigen<N> {
@@ -44,17 +49,14 @@ pub fn sym_eigen<const N: usize>(a: &[[f64; N]; N], vectors: bool) -> SymEigen<N
         };
     }
     // Scaled, and index-reversed for the reduction (see `tridiagonalise`).
-    // (A multiplication unless the largest entry is so small that its reciprocal overflows.)
+    // (A subnormal largest entry is replaced by the smallest normal number, whose reciprocal
+    // does not overflow: the entries still come out at most 1.)
+    let scale = scale.max(f64::MIN_POSITIVE);
     let inv_scale = 1.0 / scale;
-    let exact = inv_scale.is_finite();
     let mut ar = [[0.0; N]; N];
     for i in 0..N {
         for j in 0..=i {
-            let x = if exact {
-                a[i][j] * inv_scale
-            } else {
-                a[i][j] / scale
-            };
+            let x = a[i][j] * inv_scale;
             ar[N - 1 - i][N - 1 - j] = x;
             ar[N - 1 - j][N - 1 - i] = x;
         }
@@ -187,7 +189,8 @@ fn ql<const N: usize>(vt: &mut [[f64; N]; N], d: &mut [f64; N], e: &mut [f64; N]
     for l in 0..n {
         tst1 = tst1.max(d[l].abs() + e[l].abs());
         let mut m = l;
-        while m < n - 1 && e[m].abs() > eps * tst1 {
+        let tol = (eps * tst1).max(TINY);
+        while m < n - 1 && e[m].abs() > tol {
             m += 1;
         }
         if m > l {
@@ -203,9 +206,8 @@ fn ql<const N: usize>(vt: &mut [[f64; N]; N], d: &mut [f64; N], e: &mut [f64; N]
                 } else {
                     delta + rho
                 };
-                // ρ = |e| when δ = 0; it is 0 only if e² underflowed. e·(e/t): no e² formed.
-                let t = if t == 0.0 { e[l].abs() } else { t };
-                d[l] = e[l] * (e[l] / t);
+                // (t ≠ 0: |e| > TINY, so ρ ≥ |e| > 0.)
+                d[l] = e[l] * e[l] / t;
                 d[l + 1] = t;
                 let dl1 = t;
                 let h = g - d[l];
@@ -244,7 +246,7 @@ fn ql<const N: usize>(vt: &mut [[f64; N]; N], d: &mut [f64; N], e: &mut [f64; N]
                 p = -s * s2 * c3 * el1 * e[l] / dl1;
                 e[l] = s * p;
                 d[l] = c * p;
-                if e[l].abs() <= eps * tst1 || e[l].is_nan() {
+                if e[l].abs() <= tol || e[l].is_nan() {
                     break;
                 }
             }
@@ -341,12 +343,16 @@ mod tests {
         // A largest entry whose reciprocal overflows (subnormal), and a Wilkinson shift whose
         // δ is 0 with e² underflowing: both once gave inf or NaN.
         let sub = sym_eigen(&[[2e-310, 1e-310], [1e-310, 3e-310]], true);
-        assert!(
-            sub.values.iter().all(|v| v.is_finite() && *v > 0.0),
-            "{sub:?}"
-        );
+        let exact = [
+            (5.0 - 5f64.sqrt()) / 2.0 * 1e-310,
+            (5.0 + 5f64.sqrt()) / 2.0 * 1e-310,
+        ];
+        for (v, x) in sub.values.iter().zip(exact) {
+            assert!((v - x).abs() < 1e-9 * x, "{sub:?}");
+        }
         let t = 1e-170;
         check([[t, t, 0.0], [t, t, 0.5], [0.0, 0.5, 1.0]]);
+        check([[t, t, 0.0], [t, t, 0.0], [0.0, 0.0, 1.0]]);
         let single = sym_eigen(&[[4.0]], true);
         assert_eq!((single.values, single.vectors), ([4.0], [[1.0]]));
         let nan = sym_eigen(&[[f64::NAN, 1.0], [1.0, 0.0]], true);

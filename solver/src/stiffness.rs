@@ -221,16 +221,18 @@ pub fn body_stiffness(system: &System, solution: &Solution) -> DMatrix<f64> {
     DMatrix::from_fn(d, d, |i, j| solution.stiffness[(i, j)])
 }
 
-/// 6-point Gauss–Lobatto nodes and weights on [−1, 1], the two ends apart: exact for
-/// polynomials of degree 9, and the ends are known without a closure (`G(0) = I`,
-/// `G(L0) = 0`), so a cable costs four. Nodes `±√(1/3 ± 2√7/21)`, weights `(14 ∓ √7)/30`, ends
-/// `1/15`. A test checks the integral against 400 trapezoids.
-const LOBATTO_END_WEIGHT: f64 = 1.0 / 15.0;
-const LOBATTO: [(f64, f64); 4] = [
-    (-0.765_055_323_929_464_7, 0.378_474_956_297_847),
-    (-0.285_231_516_480_645_1, 0.554_858_377_035_486_4),
-    (0.285_231_516_480_645_1, 0.554_858_377_035_486_4),
-    (0.765_055_323_929_464_7, 0.378_474_956_297_847),
+/// A Lobatto rule with end slopes on [−1, 1], exact for polynomials of degree 9 (as 6-point
+/// Gauss–Lobatto is) with three interior nodes:
+/// `∫ f ≈ a (f(−1) + f(1)) + b (f′(−1) − f′(1)) + c₀ f(0) + c₁ (f(−τ) + f(τ))`, `τ = 1/√3`,
+/// `a = 19/105`, `b = 1/105`, `c₀ = 64/105`, `c₁ = 18/35` (from exactness on 1, ξ², …, ξ⁸).
+/// The cable's mass integrand and its slope are known at both ends without a closure, so a
+/// cable costs three. A test checks the integral against 400 trapezoids.
+const END_WEIGHT: f64 = 19.0 / 105.0;
+const END_SLOPE_WEIGHT: f64 = 1.0 / 105.0;
+const INNER: [(f64, f64); 3] = [
+    (-0.577_350_269_189_625_8, 18.0 / 35.0),
+    (0.0, 64.0 / 105.0),
+    (0.577_350_269_189_625_8, 18.0 / 35.0),
 ];
 
 /// [`cable_mass`] from the cable's end closure.
@@ -248,16 +250,30 @@ fn end_mass(gravity_m_s2: f64, c: &CableResult, end: &Closure) -> Matrix3<f64> {
     };
     // In the cable's frame (u, e_z | n): G = [I₂ − J(s) F⁻¹, 0; 0, 1 − x(s)/span], so
     // ∫ Gᵀ G ds is a 2×2 block in the cable's plane and a scalar across it. At s = 0 both are
-    // 1 (the end's own move); at s = L0, 0 (the anchor).
+    // 1 (the end's own move), at s = L0 both 0 with a zero slope (G(L0) = 0). Their slopes at
+    // s = 0 come from J′(0) = ∂J/∂s (J(0) = 0): with c = 1/EA,
+    //   ∂x_H/∂s = c + V²/T0³,  ∂x_V/∂s = −H V/T0³,  ∂z_V/∂s = c + H²/T0³,
+    // (GᵀG)′(0) = −(F⁻¹ J′(0) + J′(0) F⁻¹) and (t²)′(0) = −2 x′(0)/span, x′(0) = H c + H/T0.
     let half = 0.5 * l0;
-    let mut plane = Matrix2::identity() * (LOBATTO_END_WEIGHT * half);
-    let mut across = LOBATTO_END_WEIGHT * half;
     let t0 = hyp(h, v);
     let inv_span = 1.0 / cs.span_m;
-    // The four closures first (independent: their square roots and logarithms overlap).
-    let points: [Closure; 4] =
-        std::array::from_fn(|k| closure_from(&cs.params, h, v, t0, half * (LOBATTO[k].0 + 1.0)));
-    for (cl, (_, wt)) in points.iter().zip(LOBATTO) {
+    // The interior closures first (independent: their square roots and logarithms overlap).
+    let points: [Closure; 3] =
+        INNER.map(|(xi, _)| closure_from(&cs.params, h, v, t0, half * (xi + 1.0)));
+    let cc = cs.params.compliance();
+    let it0 = 1.0 / t0;
+    let it03 = it0 * it0 * it0;
+    let jp = Matrix2::new(
+        cc + v * v * it03,
+        -h * v * it03,
+        -h * v * it03,
+        cc + h * h * it03,
+    );
+    // f′(ξ) = (L0/2) g′(s): the slope term is b (L0/2)² g′(0) (g′(L0) = 0).
+    let ds = END_SLOPE_WEIGHT * half * half;
+    let mut plane = Matrix2::identity() * (END_WEIGHT * half) - (finv * jp + jp * finv) * ds;
+    let mut across = END_WEIGHT * half - 2.0 * (h * cc + h * it0) * inv_span * ds;
+    for (cl, (_, wt)) in points.iter().zip(INNER) {
         let j = Matrix2::new(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]);
         let g = Matrix2::identity() - j * finv;
         let w = wt * half;
