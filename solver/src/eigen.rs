@@ -32,14 +32,17 @@ const TINY: f64 = 1e-150;
 /// triangle is read). Non-finite input gives non-finite values, never a hang.
 pub fn sym_eigen<const N: usize>(a: &[[f64; N]; N], vectors: bool) -> SymEigen<N> {
     // Scaled to entries of at most 1, so `sqrt(p² + q²)` stands in for the slow `hypot`
-    // without overflow; the eigenvalues are scaled back at the end.
-    // The largest entry, row by row first (short dependency chains).
+    // without overflow; the eigenvalues are scaled back at the end. The largest entry is found
+    // row by row first (short dependency chains); a subnormal one is replaced by the smallest
+    // normal number, whose reciprocal does not overflow.
     let row_max: [f64; N] =
         std::array::from_fn(|i| (0..=i).fold(0.0f64, |m, j| m.max(a[i][j].abs())));
-    let mut scale = row_max.iter().fold(0.0f64, |m, x| m.max(*x));
-    if !(scale > 0.0 && scale.is_finite()) {
-        scale = 1.0;
-    }
+    let largest = row_max.iter().fold(0.0f64, |m, x| m.max(*x));
+    let scale = if largest > 0.0 && largest.is_finite() {
+        largest.max(f64::MIN_POSITIVE)
+    } else {
+        1.0
+    };
     let mut d = [0.0; N];
     let mut e = [0.0; N];
     if N == 0 {
@@ -49,9 +52,6 @@ pub fn sym_eigen<const N: usize>(a: &[[f64; N]; N], vectors: bool) -> SymEigen<N
         };
     }
     // Scaled, and index-reversed for the reduction (see `tridiagonalise`).
-    // (A subnormal largest entry is replaced by the smallest normal number, whose reciprocal
-    // does not overflow: the entries still come out at most 1.)
-    let scale = scale.max(f64::MIN_POSITIVE);
     let inv_scale = 1.0 / scale;
     let mut ar = [[0.0; N]; N];
     for i in 0..N {
@@ -81,20 +81,19 @@ pub fn sym_eigen<const N: usize>(a: &[[f64; N]; N], vectors: bool) -> SymEigen<N
     out
 }
 
-/// Householder reduction of a symmetric `A`, given index-reversed (`ar[i][j] = A[N−1−i][N−1−j]`,
+/// Householder reduction of a symmetric `A`, given index-reversed (`a[i][j] = A[N−1−i][N−1−j]`,
 /// both triangles filled): on return `d` is the diagonal and `e[1..]` the sub-diagonal of
 /// `T = Qᵀ A Q`, and, with `vectors`, `qt[j]` is column `j` of `Q`. Like EISPACK's `tred2` it
-/// reduces `A` from the last row up (here: `ar` from the first row down): QL (which deflates
+/// reduces `A` from the last row up (here: the reversed `a` from the first row down): QL (which deflates
 /// from the top) then needs 8 sweeps on the modes' matrices, where it needs 22 after a
 /// reduction from the first row.
 fn tridiagonalise<const N: usize>(
-    ar: [[f64; N]; N],
+    mut a: [[f64; N]; N],
     d: &mut [f64; N],
     e: &mut [f64; N],
     qt: &mut [[f64; N]; N],
     vectors: bool,
 ) {
-    let mut a = ar;
     // Reflection `k` is `I − τ_k v_k v_kᵀ`, `v_k` non-zero at indices k+1.. only.
     let mut hv = [[0.0; N]; N];
     let mut tau = [0.0; N];

@@ -115,6 +115,10 @@ struct Blocks {
 }
 
 impl Blocks {
+    fn zeros() -> Self {
+        Self::new(Matrix3::zeros(), Matrix3::zeros())
+    }
+
     fn new(tt: Matrix3<f64>, rr: Matrix3<f64>) -> Self {
         Blocks {
             tt,
@@ -196,7 +200,7 @@ fn geometric(c: &CableResult, r: &Vector3<f64>) -> Matrix3<f64> {
 /// Stiffness of the body at a solved pose as a 6×6 (for a point mass only the translation
 /// block is filled); see the module's documentation for the order and units.
 pub fn stiffness6(system: &System, solution: &Solution) -> M6 {
-    let mut k = Blocks::new(Matrix3::zeros(), Matrix3::zeros());
+    let mut k = Blocks::zeros();
     for_each_end(system, solution, |spec, c, end, r| {
         k.add(&end_stiffness(spec, c, end), r, r.map(|r| geometric(c, &r)));
     });
@@ -206,7 +210,7 @@ pub fn stiffness6(system: &System, solution: &Solution) -> M6 {
 /// [`stiffness6`] and [`mass6`] together, each cable's end closure computed once (what the
 /// modes need).
 pub fn stiffness_mass6(system: &System, solution: &Solution) -> (M6, M6) {
-    let mut k = Blocks::new(Matrix3::zeros(), Matrix3::zeros());
+    let mut k = Blocks::zeros();
     let mut m = body_mass(system, solution);
     for_each_end(system, solution, |spec, c, end, r| {
         k.add(&end_stiffness(spec, c, end), r, r.map(|r| geometric(c, &r)));

@@ -49,8 +49,6 @@ function onScenario(text) {
   readouts.buildTable(m.system.cables.length);
 }
 
-
-
 const mean = (m, x) => (m ? 0.95 * m + 0.05 * x : x);
 
 function loop() {
