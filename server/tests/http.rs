@@ -3,6 +3,8 @@
 
 mod common;
 
+use std::time::Duration;
+
 use common::{Server, metrics};
 use serde_json::{Value, json};
 
@@ -401,6 +403,45 @@ async fn sigterm_lets_a_streaming_request_finish() {
         .await
         .unwrap();
     assert!(status.success(), "{status:?}");
+}
+
+#[tokio::test]
+async fn sigterm_stops_long_solves_before_the_shutdown_deadline() {
+    // Two year-long plans (about a minute of solving each) when SIGTERM comes: the solves
+    // are told to stop at 80 % of the deadline, and the process exits within it.
+    let dir = std::env::temp_dir().join(format!("feedtrack-sigterm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = dir.join("deadline.toml");
+    std::fs::write(&cfg, "shutdown_deadline_s = 4\n").unwrap();
+    let mut s = Server::start(&["--config", cfg.to_str().unwrap()], &[]);
+    let year = json!({"preset": "fast-like", "step_s": 60, "observations": [
+        {"source": {"ra_deg": 83.633, "dec_deg": 22.0145},
+         "start_utc": "2027-01-01T00:00:00Z", "duration_s": 31_536_000}]});
+    let solves: Vec<_> = (0..2)
+        .map(|_| {
+            let (url, body) = (s.url("/api/v1/plan"), year.clone());
+            tokio::spawn(async move { client().post(url).json(&body).send().await })
+        })
+        .collect();
+    // Let both reach the solver (a year takes about a minute: they are still solving).
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    let signalled = std::time::Instant::now();
+    s.terminate();
+    let status = tokio::task::spawn_blocking(move || s.child.wait().unwrap())
+        .await
+        .unwrap();
+    let took = signalled.elapsed();
+    assert!(status.success(), "{status:?}");
+    assert!(
+        took < Duration::from_secs(4),
+        "exited {took:?} after SIGTERM"
+    );
+    for h in solves {
+        // Answered with an error, or cut: never a whole year's plan.
+        if let Ok(r) = h.await.unwrap() {
+            assert_ne!(r.status(), 200);
+        }
+    }
 }
 
 #[tokio::test]

@@ -1,7 +1,10 @@
 //! The live run on the wire: a scenario description and its frames, shared by the server's
 //! live stream and the viewer's offline mode (so both produce the same frames).
 
-use feedtrack_solver::live::{LiveFrame, LiveRun as SolverRun};
+use std::time::Duration;
+
+use feedtrack_solver::Pose;
+use feedtrack_solver::live::{LiveClock, LiveFrame, LiveRun as SolverRun, wrap};
 use feedtrack_solver::sky::{self, Utc};
 use feedtrack_solver::trajectory::Trajectory;
 use feedtrack_solver::{System, presets};
@@ -284,16 +287,117 @@ impl LiveRun {
 
     /// Solves the scenario at time `t` (folded) and builds the frame.
     pub fn frame(&mut self, t: f64, wall_ms: f64, speed: f64, paused: bool) -> FrameJson {
+        self.frame_posed(t, wall_ms, speed, paused).0
+    }
+
+    /// [`LiveRun::frame`] with the pose it shows (the command a measurement is compared
+    /// with), so that nobody turns the wire frame back into a pose.
+    pub fn frame_posed(
+        &mut self,
+        t: f64,
+        wall_ms: f64,
+        speed: f64,
+        paused: bool,
+    ) -> (FrameJson, Pose) {
         let f = self.run.frame(t);
         self.seq += 1;
-        frame_json(
+        let json = frame_json(
             &f,
             self.seq,
             self.scenario.scenario_id,
             wall_ms,
             speed,
             paused,
+        );
+        (json, f.pose)
+    }
+
+    /// Scenario duration, s (the run loops over `[start_s, start_s + duration_s)`).
+    pub fn duration_s(&self) -> f64 {
+        self.scenario.duration_s
+    }
+}
+
+/// The live run's one looping clock: scenario time from a monotonic instant (`Duration` since
+/// any fixed origin), with a speed factor, pause and seek, folded into the scenario's span
+/// `[start_s, start_s + duration_s)` (the run loops).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopClock {
+    clock: LiveClock,
+    start_s: f64,
+    duration_s: f64,
+}
+
+impl LoopClock {
+    /// A running clock at `start_s` at monotonic instant `at`.
+    pub fn new(start_s: f64, duration_s: f64, speed: f64, at: Duration) -> Self {
+        Self {
+            clock: LiveClock::new(start_s, at.as_secs_f64(), speed),
+            start_s,
+            duration_s,
+        }
+    }
+
+    /// Scenario time at `at`, folded into the span.
+    pub fn t_s(&self, at: Duration) -> f64 {
+        wrap(
+            self.clock.now(at.as_secs_f64()),
+            self.start_s,
+            self.duration_s,
         )
+    }
+
+    /// A new span (another scenario), from its start at `at`; speed and pause are kept.
+    pub fn restart(&mut self, start_s: f64, duration_s: f64, at: Duration) {
+        self.start_s = start_s;
+        self.duration_s = duration_s;
+        self.clock.seek(start_s, at.as_secs_f64());
+    }
+
+    /// Back to the span's start at `at`.
+    pub fn rewind(&mut self, at: Duration) {
+        self.clock.seek(self.start_s, at.as_secs_f64());
+    }
+
+    /// Shows `t_s` from `at` on; `t_s` must be within the span (the caller checks it with
+    /// [`LoopClock::contains`]).
+    pub fn seek(&mut self, t_s: f64, at: Duration) {
+        self.clock
+            .seek(wrap(t_s, self.start_s, self.duration_s), at.as_secs_f64());
+    }
+
+    /// True when `t_s` is within `[start_s, start_s + duration_s]`.
+    pub fn contains(&self, t_s: f64) -> bool {
+        t_s.is_finite() && t_s >= self.start_s && t_s <= self.start_s + self.duration_s
+    }
+
+    /// Stops or restarts the clock at `at`, keeping the time shown.
+    pub fn set_paused(&mut self, paused: bool, at: Duration) {
+        let (s, d) = (self.start_s, self.duration_s);
+        self.clock
+            .set_paused(paused, at.as_secs_f64(), |t| wrap(t, s, d));
+    }
+
+    /// Changes the speed factor at `at`, keeping the time shown.
+    pub fn set_speed(&mut self, speed: f64, at: Duration) {
+        let (s, d) = (self.start_s, self.duration_s);
+        self.clock
+            .set_speed(speed, at.as_secs_f64(), |t| wrap(t, s, d));
+    }
+
+    /// Speed factor.
+    pub fn speed(&self) -> f64 {
+        self.clock.speed
+    }
+
+    /// Paused?
+    pub fn paused(&self) -> bool {
+        self.clock.paused
+    }
+
+    /// The span `(start_s, end_s)`.
+    pub fn span(&self) -> (f64, f64) {
+        (self.start_s, self.start_s + self.duration_s)
     }
 }
 

@@ -6,11 +6,11 @@ mod plan;
 mod schedule;
 mod trajectory;
 
-pub use live::{LiveRun, MIN_STARTUP_TRACK_S, best_track, scenario, source_pass};
+pub use live::{LiveRun, LoopClock, MIN_STARTUP_TRACK_S, best_track, scenario, source_pass};
 pub use plan::{MAX_KEPT_SAMPLES, plan, plan_sample_count, plan_until};
 pub use schedule::{
-    CheckedSchedule, MAX_AHEAD_S, MAX_LENGTH_M, MAX_OBSERVATIONS, MAX_TENSION_N, Measurement,
-    ScheduleLive, Telemetry, check_schedule, frame_pose,
+    CheckedSchedule, Commander, MAX_AHEAD_S, MAX_LENGTH_M, MAX_OBSERVATIONS, MAX_TENSION_N,
+    Measurement, ScheduleLive, Telemetry, check_schedule,
 };
 
 /// The budgets of one request that a front end may set (the defaults are the constants).

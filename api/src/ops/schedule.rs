@@ -4,7 +4,6 @@
 use feedtrack_solver::schedule::{self, Activity, ScheduleItem, ScheduleRun};
 use feedtrack_solver::sky::Utc;
 use feedtrack_solver::{ForwardSolver, Pose, SolverError, presets};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use super::Budget;
 use super::live::frame_json;
@@ -254,6 +253,11 @@ impl ScheduleLive {
 
     /// The frame at wall-clock instant `utc` (`t_s`: seconds since the schedule's start).
     pub fn frame(&mut self, utc: Utc, wall_ms: f64) -> FrameJson {
+        self.frame_posed(utc, wall_ms).0
+    }
+
+    /// [`ScheduleLive::frame`] with the pose it shows.
+    pub fn frame_posed(&mut self, utc: Utc, wall_ms: f64) -> (FrameJson, Pose) {
         let (f, pos) = self.run.frame(&utc);
         self.seq += 1;
         let mut fj = frame_json(&f, self.seq, self.scenario.scenario_id, wall_ms, 1.0, false);
@@ -267,21 +271,50 @@ impl ScheduleLive {
             source_name: pos.source_name,
             next_item_utc: pos.next_item.map(|u| u.to_iso()),
         }));
-        fj
+        (fj, f.pose)
     }
 
     /// The pose commanded at `utc` (without solving).
     pub fn commanded(&self, utc: &Utc) -> Option<Pose> {
         schedule::commanded_pose(self.run.items(), utc)
     }
+
+    /// The schedule's items without its solver: the commanded pose at any instant, for
+    /// telemetry (shared, cheap to ask, never solves).
+    pub fn commander(&self) -> Commander {
+        Commander {
+            items: self.run.items().to_vec(),
+            start: self.start,
+        }
+    }
+
+    /// Start of the first item.
+    pub fn start(&self) -> Utc {
+        self.start
+    }
+
+    /// End of the last item.
+    pub fn end(&self) -> Utc {
+        self.start.plus_seconds(self.scenario.duration_s)
+    }
 }
 
-/// The pose a frame shows.
-pub fn frame_pose(f: &FrameJson) -> Pose {
-    let [w, x, y, z] = f.quaternion_wxyz;
-    Pose {
-        position_m: Vector3::from(f.position_m),
-        orientation: UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
+/// A schedule's commanded pose at any instant (its items, not solved).
+#[derive(Debug, Clone)]
+pub struct Commander {
+    items: Vec<ScheduleItem>,
+    start: Utc,
+}
+
+impl Commander {
+    /// The pose commanded at `utc`.
+    pub fn commanded(&self, utc: &Utc) -> Option<Pose> {
+        schedule::commanded_pose(&self.items, utc)
+    }
+
+    /// Start of the first item.
+    pub fn start(&self) -> Utc {
+        self.start
     }
 }
 

@@ -39,6 +39,10 @@ pub struct ScheduleSummaryJson {
     pub start_utc: String,
     /// End of its last item.
     pub end_utc: String,
+    /// In the answer of an activation: seconds until its first item starts, when it starts
+    /// later (until then the cabin holds the first item's starting pose).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub starts_in_s: Option<f64>,
 }
 
 /// A stored schedule with the plan report made when it was stored.

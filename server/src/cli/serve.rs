@@ -56,7 +56,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         .enable_all()
         .build()
         .context("cannot start the runtime")?;
-    rt.block_on(serve::run(config))
-        .map_err(anyhow::Error::msg)?;
+    let r = rt.block_on(serve::run(config));
+    // Solves still on the blocking pool were told to stop (their cancellation): the process
+    // does not wait for a straggler beyond this.
+    rt.shutdown_timeout(std::time::Duration::from_secs(2));
+    r.map_err(anyhow::Error::msg)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -33,6 +33,7 @@ use super::transport::Limits;
 /// [live]
 /// preset = "fast-like"
 /// speed = 60.0
+/// change_every_s = 0.5             # least time between two changes of the live run
 /// trajectory = { type = "circle", radius_m = 30, angular_velocity_rad_s = 0.2618, duration_s = 24, step_s = 0.1 }
 /// ```
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -88,6 +89,8 @@ pub struct LiveConfig {
     pub trajectory: Option<TrajectoryJson>,
     /// Clock speed factor at start.
     pub speed: Option<f64>,
+    /// Least time between two changes of the live run, s.
+    pub change_every_s: Option<f64>,
 }
 
 /// Effective settings.
@@ -109,6 +112,9 @@ pub struct Config {
     pub live_trajectory: Option<TrajectoryJson>,
     /// Live clock speed at start.
     pub live_speed: f64,
+    /// Least time between two changes of the live run (scenario, startup, activation,
+    /// now/replay).
+    pub live_change_every: Duration,
     /// Connection limits and timeouts.
     pub transport: Limits,
     /// Trajectory answers being written at once.
@@ -231,6 +237,7 @@ pub fn load(
         live_preset: file.live.preset.unwrap_or_else(|| "fast-like".into()),
         live_trajectory: file.live.trajectory,
         live_speed: speed,
+        live_change_every: seconds("live.change_every_s", file.live.change_every_s, 0.5, 60.0)?,
         transport,
         max_streams: count("max_streams", file.max_streams, 16, 4096)?,
         max_solves: count("max_solves", file.max_solves, 8, 4096)?,

@@ -1,8 +1,6 @@
 //! REST handlers: each takes its request through [`ApiJson`], calls `feedtrack_api::ops` (the
 //! same functions as the command line) and answers JSON, or an [`HttpError`].
 
-use std::time::Instant;
-
 use axum::Json;
 use axum::body::{Body, Bytes};
 use axum::extract::{Path, Query, State};
@@ -20,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::{IntoParams, ToSchema};
 
 use super::AppState;
-use super::error::{HttpError, blocking, slot};
+use super::error::HttpError;
 use super::extract::ApiJson;
 
 /// `GET /health`.
@@ -43,7 +41,7 @@ pub async fn health(State(app): State<AppState>) -> Json<Health> {
         status: "ok",
         version: env!("CARGO_PKG_VERSION"),
         uptime_s: app.started.elapsed().as_secs_f64(),
-        live_preset: app.live.scenario_info().0,
+        live_preset: app.live.engine.status().preset,
     })
 }
 
@@ -95,21 +93,17 @@ pub async fn workspace(
 ) -> Result<Json<WorkspaceJson>, HttpError> {
     let Path(name) = name.map_err(path_error)?;
     let Query(q) = query.map_err(|e| HttpError::new(ErrorCode::InvalidRequest, e.body_text()))?;
-    let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
-    let t = Instant::now();
-    let w = blocking(move || {
-        // The slot lives as long as the work (a client that leaves does not free it early).
-        let _permit = permit;
-        ops::workspace(
-            &name,
-            q.azimuth_step_deg.unwrap_or(10.0),
-            q.zenith_step_deg.unwrap_or(5.0),
-        )
-    })
-    .await;
-    app.metrics
-        .observe_solve("workspace", t.elapsed().as_secs_f64());
-    Ok(Json(w?))
+    let w = app
+        .pool
+        .solve("workspace", move |_| {
+            ops::workspace(
+                &name,
+                q.azimuth_step_deg.unwrap_or(10.0),
+                q.zenith_step_deg.unwrap_or(5.0),
+            )
+        })
+        .await?;
+    Ok(Json(w))
 }
 
 #[utoipa::path(get, path = "/catalogue", tag = "presets",
@@ -119,17 +113,19 @@ pub async fn catalogue() -> Json<Vec<CatalogueEntry>> {
     Json(ops::catalogue())
 }
 
-/// Solves on the request's thread (fast, bounded work), timed into the metrics.
-fn timed<Req, Resp>(
+/// Solves `req` with `f` on the pool (a cold solve can take milliseconds: never on an async
+/// worker), timed as `kind`.
+async fn pooled<Req, Resp>(
     app: &AppState,
-    kind: &str,
-    req: &Req,
+    kind: &'static str,
+    req: Req,
     f: fn(&Req) -> Result<Resp, ApiError>,
-) -> Result<Json<Resp>, HttpError> {
-    let t = Instant::now();
-    let answer = f(req);
-    app.metrics.observe_solve(kind, t.elapsed().as_secs_f64());
-    Ok(Json(answer?))
+) -> Result<Json<Resp>, HttpError>
+where
+    Req: Send + 'static,
+    Resp: Send + 'static,
+{
+    Ok(Json(app.pool.solve(kind, move |_| f(&req)).await?))
 }
 
 #[utoipa::path(post, path = "/cable", tag = "solve", request_body = CableRequest,
@@ -141,7 +137,7 @@ pub async fn cable(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<CableRequest>,
 ) -> Result<Json<CableAnswer>, HttpError> {
-    timed(&app, "cable", &req, ops::cable)
+    pooled(&app, "cable", req, ops::cable).await
 }
 
 #[utoipa::path(post, path = "/inverse", tag = "solve", request_body = InverseRequest,
@@ -157,7 +153,7 @@ pub async fn inverse(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<InverseRequest>,
 ) -> Result<Json<SolveAnswer>, HttpError> {
-    timed(&app, "inverse", &req, ops::inverse)
+    pooled(&app, "inverse", req, ops::inverse).await
 }
 
 #[utoipa::path(post, path = "/forward", tag = "solve", request_body = ForwardRequest,
@@ -172,17 +168,7 @@ pub async fn forward(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<ForwardRequest>,
 ) -> Result<Json<SolveAnswer>, HttpError> {
-    // Cold forward solves can take milliseconds: keep them off the async workers.
-    let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
-    let t = Instant::now();
-    let answer = blocking(move || {
-        let _permit = permit;
-        ops::forward(&req)
-    })
-    .await;
-    app.metrics
-        .observe_solve("forward", t.elapsed().as_secs_f64());
-    Ok(Json(answer?))
+    pooled(&app, "forward", req, ops::forward).await
 }
 
 #[utoipa::path(post, path = "/modes", tag = "solve", request_body = ModesRequest,
@@ -198,7 +184,7 @@ pub async fn modes(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<ModesRequest>,
 ) -> Result<Json<ModesAnswer>, HttpError> {
-    timed(&app, "modes", &req, ops::modes)
+    pooled(&app, "modes", req, ops::modes).await
 }
 
 /// The JSON answer of `POST /trajectory` (written as the samples are solved).
@@ -250,14 +236,17 @@ pub async fn trajectory(
         feedtrack_api::wire::Detail::Full if req.curve_points > 0 => 1,
         _ => 128,
     };
-    let permit = slot(&app.streams, "trajectory stream", || app.metrics.busy.inc()).await?;
+    let permit = app.pool.slot(&app.streams, "trajectory stream").await?;
     let (format, mime) = negotiate(&headers);
     let (tx, rx) = tokio::sync::mpsc::channel::<Result<Bytes, std::io::Error>>(4);
-    let metrics = app.metrics.clone();
     let handle = tokio::runtime::Handle::current();
-    tokio::task::spawn_blocking(move || {
-        let t = Instant::now();
+    let pool = app.pool.clone();
+    let solve = move |cancel: &super::pool::Cancel| {
         let send = |b: Bytes| -> bool {
+            // Shutdown ends the answer where it is (the client sees a cut stream).
+            if cancel.stopping() {
+                return false;
+            }
             // A reader that takes more than STREAM_SEND_TIMEOUT for one piece is dropped.
             // (The timer is made inside the future: the encoder thread has no runtime context.)
             let sent = handle.block_on(async {
@@ -265,9 +254,10 @@ pub async fn trajectory(
             });
             matches!(sent, Ok(Ok(())))
         };
-        encode_pipelined(stream, format, batch, &send);
-        metrics.observe_solve("trajectory", t.elapsed().as_secs_f64());
-        drop(permit);
+        encode_pipelined(stream, format, batch, &send, cancel);
+    };
+    tokio::spawn(async move {
+        let _ = pool.blocking("trajectory", permit, solve).await;
     });
     let body = futures_util::stream::unfold(rx, |mut rx| async move {
         rx.recv().await.map(|item| (item, rx))
@@ -288,6 +278,7 @@ fn encode_pipelined(
     format: TrajectoryFormat,
     batch_len: usize,
     send: &(dyn Fn(Bytes) -> bool + Sync),
+    cancel: &super::pool::Cancel,
 ) {
     const CHUNK: usize = 256 * 1024;
     let queue = if batch_len == 1 { 2 } else { 8 };
@@ -312,6 +303,9 @@ fn encode_pipelined(
         });
         let mut batch = Vec::with_capacity(batch_len);
         for s in stream.by_ref() {
+            if cancel.stopping() {
+                break;
+            }
             batch.push(s);
             if batch.len() == batch_len
                 && samples_tx
@@ -326,6 +320,10 @@ fn encode_pipelined(
         }
         drop(samples_tx);
         if let Ok(Some((mut enc, mut buf))) = encoder.join() {
+            // Cut short by a shutdown: no summary, so the answer cannot pass for whole.
+            if cancel.stopping() {
+                return;
+            }
             enc.finish(&mut buf, &stream.summary());
             let _ = send(Bytes::from(buf));
         }
@@ -347,17 +345,13 @@ pub async fn plan(
     headers: HeaderMap,
     ApiJson(req): ApiJson<PlanRequest>,
 ) -> Result<Response, HttpError> {
-    let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
-    let t = Instant::now();
-    let deadline = std::time::Instant::now() + app.config.max_solve;
     let budget = app.config.budget;
-    let p = blocking(move || {
-        let _permit = permit;
-        ops::plan_until(&req, &budget, &|| std::time::Instant::now() < deadline)
-    })
-    .await;
-    app.metrics.observe_solve("plan", t.elapsed().as_secs_f64());
-    let p = p?;
+    let p = app
+        .pool
+        .solve("plan", move |cancel| {
+            ops::plan_until(&req, &budget, &|| cancel.go_on())
+        })
+        .await?;
     let internal = |e: &dyn std::fmt::Display| HttpError::new(ErrorCode::Internal, e.to_string());
     Ok(match negotiate(&headers) {
         (TrajectoryFormat::Csv, mime) => (

@@ -12,9 +12,11 @@ pub mod config;
 pub mod error;
 pub mod extract;
 pub mod handlers;
+pub mod ingest;
 pub mod live;
 pub mod metrics;
 pub mod openapi;
+pub mod pool;
 pub mod schedules;
 pub mod statics;
 pub mod store;
@@ -40,8 +42,11 @@ use tower_http::trace::{DefaultOnResponse, TraceLayer};
 
 use config::Config;
 use error::HttpError;
-use live::Engine;
+use ingest::Ingest;
+use live::{Clock, Engine, Live, SystemClock};
 use metrics::{Metrics, RequestLabels, SolveLabels};
+use pool::Pool;
+use store::Store;
 
 /// Longest request URI, bytes (longer: 414).
 pub const MAX_URI_BYTES: usize = 8 * 1024;
@@ -55,10 +60,19 @@ pub struct AppState {
     pub config: Arc<Config>,
     /// Metrics registry.
     pub metrics: Arc<Metrics>,
-    /// The live run.
-    pub live: Arc<Engine>,
+    /// The live run (its engine, and the changes to it).
+    pub live: Arc<Live>,
+    /// Telemetry in.
+    pub ingest: Arc<Ingest>,
+    /// The database (schedules, telemetry).
+    pub store: Store,
+    /// Every solving handler's slots, blocking pool, metrics and cancellation.
+    pub pool: Pool,
     /// Cancelled on SIGTERM / Ctrl-C.
     pub shutdown: CancellationToken,
+    /// Cancelled a little before the shutdown deadline: solves still running stop (what
+    /// finishes before it is answered whole).
+    pub stop_work: CancellationToken,
     /// Live client tasks (waited for on shutdown).
     pub tracker: TaskTracker,
     /// Start time.
@@ -67,8 +81,6 @@ pub struct AppState {
     pub openapi: bytes::Bytes,
     /// Permits for trajectory answers being written.
     pub streams: Arc<tokio::sync::Semaphore>,
-    /// Permits for blocking solves.
-    pub solves: Arc<tokio::sync::Semaphore>,
     /// Requests answered (for the periodic summary line).
     pub answered: Arc<std::sync::atomic::AtomicU64>,
 }
@@ -291,19 +303,27 @@ pub struct Running {
 }
 
 impl AppState {
-    /// The state for `config`: metrics, the live engine (not yet running), the OpenAPI
-    /// document. Without a configured live trajectory, the live run tracks the catalogue
-    /// source best placed now.
-    pub fn new(mut config: Config) -> Result<AppState, String> {
+    /// The state for `config` on the system clock: metrics, the store, the live engine (its
+    /// thread started), the OpenAPI document. Without a configured live trajectory, the live
+    /// run tracks the catalogue source best placed now.
+    pub fn new(config: Config) -> Result<AppState, String> {
+        Self::with_clock(config, Arc::new(SystemClock::new()))
+    }
+
+    /// [`AppState::new`] on `clock` (tests drive a [`live::ManualClock`]).
+    pub fn with_clock(mut config: Config, clock: Arc<dyn Clock>) -> Result<AppState, String> {
         let metrics = Arc::new(Metrics::new());
-        let best_source = config.live_trajectory.is_none();
+        let shutdown = CancellationToken::new();
+        let stop_work = CancellationToken::new();
+        let configured = config.live_trajectory.clone();
+        let best_source = configured.is_none();
         if best_source {
-            let now = std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map(|d| d.as_secs_f64() * 1e3)
-                .unwrap_or(0.0);
-            let utc = feedtrack_solver::sky::Utc::from_unix_ms(now);
-            match feedtrack_api::ops::best_track(&config.live_preset, utc, 4.0 * 3600.0, 1.0) {
+            match feedtrack_api::ops::best_track(
+                &config.live_preset,
+                clock.utc(),
+                4.0 * 3600.0,
+                1.0,
+            ) {
                 Some((name, t)) => {
                     tracing::info!(source = %name, "live run: tracking the best-placed catalogue source");
                     config.live_trajectory = Some(t);
@@ -315,34 +335,50 @@ impl AppState {
                 }
             }
         }
-        let store = store::Store::open(&config.data_dir, config.telemetry_retention)
+        let store = Store::open(&config.data_dir, config.telemetry_retention)
             .map_err(|e| format!("database: {e}"))?;
-        let live = Engine::new(
-            &config.live_preset,
-            config.live_trajectory.as_ref(),
-            config.live_speed,
+        let pool = Pool::new(
+            config.max_solves,
             metrics.clone(),
-            config.token.clone(),
-            config.token_required(),
-            store,
-        )
-        .map_err(|e| format!("live scenario: {}", e.body().error.message))?;
-        if best_source {
-            live.startup_tracks_best_source();
-        }
-        let (config_streams, config_solves) = (config.max_streams, config.max_solves);
+            stop_work.clone(),
+            config.max_solve,
+        );
+        let first = live::build::build_run(1, &config.live_preset, config.live_trajectory.as_ref())
+            .map_err(|e| format!("live scenario: {}", e.message))?;
+        let core = live::engine::Core::new(first, config.live_speed, clock, metrics.clone());
+        let engine = Engine::start(core, config.live_change_every, shutdown.clone())?;
+        let startup = live::service::Startup::new(&config.live_preset, configured, best_source);
+        let live = Arc::new(Live::new(engine.clone(), pool.clone(), startup, 1));
+        let ingest = Ingest::new(&config.live_preset, pool.clone(), store.clone(), engine)
+            .map_err(|e| format!("telemetry: {}", e.body().error.message))?;
+        let config_streams = config.max_streams;
         Ok(AppState {
             config: Arc::new(config),
             metrics,
             live,
-            shutdown: CancellationToken::new(),
+            ingest: Arc::new(ingest),
+            store,
+            pool,
+            shutdown,
+            stop_work,
             tracker: TaskTracker::new(),
             started: Instant::now(),
             openapi: bytes::Bytes::from(openapi::document()),
             streams: Arc::new(tokio::sync::Semaphore::new(config_streams)),
-            solves: Arc::new(tokio::sync::Semaphore::new(config_solves)),
             answered: Arc::new(std::sync::atomic::AtomicU64::new(0)),
         })
+    }
+
+    /// True when `token` allows changes (compared in constant time).
+    pub fn token_ok(&self, token: Option<&str>) -> bool {
+        use subtle::ConstantTimeEq;
+        if !self.config.token_required() {
+            return true;
+        }
+        match (&self.config.token, token) {
+            (Some(a), Some(b)) => bool::from(a.as_bytes().ct_eq(b.as_bytes())),
+            _ => false,
+        }
     }
 }
 
@@ -366,7 +402,15 @@ pub async fn start(config: Config) -> Result<Running, String> {
     schedules::restore_active(&app).await?;
     let (shutdown, tracker) = (app.shutdown.clone(), app.tracker.clone());
     let (limits, app_metrics) = (app.config.transport, app.metrics.clone());
-    let engine_task = tokio::spawn(app.live.clone().run(shutdown.clone()));
+    // Work still running at 80 % of the shutdown deadline is told to stop, so that the
+    // connections drain (with an error or a cut stream) before the deadline.
+    let (signalled, stop_work) = (shutdown.clone(), app.stop_work.clone());
+    tokio::spawn(async move {
+        signalled.cancelled().await;
+        tokio::time::sleep(limits.shutdown_deadline.mul_f64(0.8)).await;
+        tracing::warn!("shutdown: stopping the solves still running");
+        stop_work.cancel();
+    });
     let router = router(app);
     let token = shutdown.clone();
     let metrics = app_metrics;
@@ -377,7 +421,6 @@ pub async fn start(config: Config) -> Result<Running, String> {
         .await;
         tracker.close();
         let _ = tokio::time::timeout(Duration::from_secs(2), tracker.wait()).await;
-        let _ = engine_task.await;
         Ok(())
     });
     Ok(Running {

@@ -51,6 +51,7 @@ pub fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(schedules::create, schedules::list))
         .routes(routes!(schedules::get_one, schedules::delete))
         .routes(routes!(schedules::activate))
+        .routes(routes!(schedules::deactivate))
         .routes(routes!(schedules::telemetry, schedules::telemetry_export))
         .route("/live", axum::routing::get(live::socket))
         .route("/openapi.json", axum::routing::get(handlers::openapi));

@@ -2,8 +2,6 @@
 //! the token by the live run's rule ([`Authorized`]); every change is committed to the
 //! database before it is answered.
 
-use std::time::Instant;
-
 use axum::Json;
 use axum::body::Body;
 use axum::extract::{FromRequestParts, Path, Query, State};
@@ -15,13 +13,13 @@ use feedtrack_api::wire::{
     MeasuredJson, PlanRequest, ScheduleJson, ScheduleListJson, ScheduleRequest,
     ScheduleSummaryJson, TelemetryRecordJson, TelemetryRequest,
 };
-use feedtrack_api::{ApiError, ErrorBody, ErrorCode};
+use feedtrack_api::{ApiError, ErrorBody, ErrorCode, ErrorDetail};
 use feedtrack_solver::sky::Utc;
 use serde::Deserialize;
 use utoipa::IntoParams;
 
 use super::AppState;
-use super::error::{HttpError, blocking, slot};
+use super::error::HttpError;
 use super::extract::ApiJson;
 use super::store::{ScheduleRow, StoreError};
 
@@ -38,7 +36,7 @@ impl FromRequestParts<AppState> for Authorized {
         // forgery: a browser sends such a POST without asking first).
         super::live::check_origin(app, &parts.headers, "change the state of")?;
         let token = super::live::bearer(&parts.headers);
-        if app.live.token_ok(token) {
+        if app.token_ok(token) {
             Ok(Authorized)
         } else {
             Err(HttpError::new(
@@ -52,6 +50,15 @@ impl FromRequestParts<AppState> for Authorized {
             ))
         }
     }
+}
+
+/// A refusal of the live run (rate limit, engine) as an HTTP error.
+fn refused(d: ErrorDetail) -> HttpError {
+    HttpError(ApiError::Other {
+        code: d.code,
+        message: d.message,
+        field: d.field,
+    })
 }
 
 fn db(e: StoreError) -> HttpError {
@@ -77,6 +84,7 @@ fn summary(r: &ScheduleRow, following: Option<i64>) -> ScheduleSummaryJson {
         following: following == Some(r.id),
         start_utc: r.start_utc.clone(),
         end_utc: r.end_utc.clone(),
+        starts_in_s: None,
     }
 }
 
@@ -117,25 +125,19 @@ pub async fn create(
     _auth: Authorized,
     ApiJson(req): ApiJson<ScheduleRequest>,
 ) -> Result<Response, HttpError> {
-    let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
-    let t = Instant::now();
-    let deadline = Instant::now() + app.config.max_solve;
     let budget = app.config.budget;
     let plan = req.plan.clone();
-    let checked = blocking(move || {
-        let _permit = permit;
-        ops::check_schedule(&req, &budget, &|| Instant::now() < deadline).map(|c| (req, c))
-    })
-    .await;
-    app.metrics
-        .observe_solve("schedule", t.elapsed().as_secs_f64());
-    let (req, checked) = checked?;
+    let (req, checked) = app
+        .pool
+        .solve("schedule", move |cancel| {
+            ops::check_schedule(&req, &budget, &|| cancel.go_on()).map(|c| (req, c))
+        })
+        .await?;
     let internal = |e: serde_json::Error| HttpError::new(ErrorCode::Internal, e.to_string());
     let plan_json = serde_json::to_string(&plan).map_err(internal)?;
     let report_json = serde_json::to_string(&checked.report).map_err(internal)?;
     let created = now_utc().to_iso();
     let id = app
-        .live
         .store
         .insert_schedule(
             req.name.trim().to_string(),
@@ -171,11 +173,11 @@ pub async fn create(
 #[utoipa::path(get, path = "/schedules", tag = "schedules",
     responses((status = 200, description = "Every stored schedule, newest first", body = ScheduleListJson)))]
 pub async fn list(State(app): State<AppState>) -> Result<Json<ScheduleListJson>, HttpError> {
-    let rows = app.live.store.list_schedules().await.map_err(db)?;
+    let rows = app.store.list_schedules().await.map_err(db)?;
     Ok(Json(ScheduleListJson {
         schedules: rows
             .iter()
-            .map(|r| summary(r, app.live.following()))
+            .map(|r| summary(r, app.live.engine.following()))
             .collect(),
     }))
 }
@@ -189,20 +191,24 @@ pub async fn get_one(
     id: Result<Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Json<ScheduleJson>, HttpError> {
     let id = id_of(id)?;
-    let row = app.live.store.schedule(id).await.map_err(db)?;
+    let row = app.store.schedule(id).await.map_err(db)?;
     Ok(Json(whole(
         &row.ok_or_else(|| not_found(id))?,
-        app.live.following(),
+        app.live.engine.following(),
     )?))
 }
 
 #[utoipa::path(post, path = "/schedules/{id}/activate", tag = "schedules",
     params(("id" = i64, Path, description = "The schedule's id", minimum = 1)),
     responses((status = 200, description = "Active: the live run follows it at the wall clock \
-                (`now` mode); any other schedule is deactivated", body = ScheduleSummaryJson),
+                (`now` mode; `starts_in_s` when its first item starts later); any other schedule \
+                is deactivated", body = ScheduleSummaryJson),
               (status = 401, description = "The token is needed", body = ErrorBody),
               (status = 404, description = "No such schedule", body = ErrorBody),
-              (status = 422, description = "Its preset is not the live run's", body = ErrorBody)))]
+              (status = 422, description = "It has already ended (`field: end_utc`), or its preset \
+                is not the live run's", body = ErrorBody),
+              (status = 429, description = "The live run changed less than 0.5 s ago", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken", body = ErrorBody)))]
 pub async fn activate(
     State(app): State<AppState>,
     _auth: Authorized,
@@ -210,21 +216,56 @@ pub async fn activate(
 ) -> Result<Json<ScheduleSummaryJson>, HttpError> {
     let id = id_of(id)?;
     let row = app
-        .live
         .store
         .schedule(id)
         .await
         .map_err(db)?
         .ok_or_else(|| not_found(id))?;
     let plan = plan_of(&row)?;
-    // The engine takes it first (a schedule it cannot run is refused before it is marked).
-    app.live.activate(row.id, &row.name, &plan)?;
-    if !app.live.store.activate(id).await.map_err(db)? {
-        app.live.deactivate(id);
-        return Err(not_found(id));
+    // The same limit as the socket's changes, checked before anything is built.
+    let ticket = app.live.engine.gate.begin().map_err(refused)?;
+    // Built on the pool (a schedule it cannot run is refused before it is marked).
+    let built = app
+        .live
+        .build_schedule(row.id, row.name.clone(), plan)
+        .await?;
+    let starts_in_s = built.starts_in_s;
+    {
+        // The store and the engine change together, one change at a time.
+        let _one = app.live.changes.lock().await;
+        if !app.store.activate(id).await.map_err(db)? {
+            return Err(not_found(id));
+        }
+        app.live.engine.activate(built).await.map_err(refused)?;
     }
-    let mut s = summary(&row, app.live.following());
+    ticket.commit();
+    let mut s = summary(&row, app.live.engine.following());
     s.active = true;
+    s.starts_in_s = starts_in_s;
+    Ok(Json(s))
+}
+
+#[utoipa::path(post, path = "/schedules/{id}/deactivate", tag = "schedules",
+    params(("id" = i64, Path, description = "The schedule's id", minimum = 1)),
+    responses((status = 200, description = "Not active (also when it was not): the live run \
+                goes back to replay if it followed it", body = ScheduleSummaryJson),
+              (status = 401, description = "The token is needed", body = ErrorBody),
+              (status = 404, description = "No such schedule", body = ErrorBody)))]
+pub async fn deactivate(
+    State(app): State<AppState>,
+    _auth: Authorized,
+    id: Result<Path<String>, axum::extract::rejection::PathRejection>,
+) -> Result<Json<ScheduleSummaryJson>, HttpError> {
+    let id = id_of(id)?;
+    let row = {
+        let _one = app.live.changes.lock().await;
+        let row = app.store.deactivate(id).await.map_err(db)?;
+        let row = row.ok_or_else(|| not_found(id))?;
+        app.live.engine.deactivate(id).await.map_err(refused)?;
+        row
+    };
+    let mut s = summary(&row, app.live.engine.following());
+    s.active = false;
     Ok(Json(s))
 }
 
@@ -245,31 +286,53 @@ pub async fn delete(
     id: Result<Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Json<ScheduleSummaryJson>, HttpError> {
     let id = id_of(id)?;
-    app.live.deactivate(id);
-    let row = app.live.store.delete_schedule(id).await.map_err(db)?;
-    let row = row.ok_or_else(|| not_found(id))?;
+    let row = {
+        let _one = app.live.changes.lock().await;
+        let row = app.store.delete_schedule(id).await.map_err(db)?;
+        let row = row.ok_or_else(|| not_found(id))?;
+        app.live.engine.deactivate(id).await.map_err(refused)?;
+        row
+    };
     let mut s = summary(&row, None);
     s.active = false;
     Ok(Json(s))
 }
 
-/// At start: the schedule that was active when the server stopped is followed again.
+/// At start: the schedule that was active when the server stopped is followed again, unless
+/// it has ended meanwhile (then it is deactivated) or cannot be run (then the replay runs).
 pub async fn restore_active(app: &AppState) -> Result<(), String> {
     let row = app
-        .live
         .store
         .active_schedule()
         .await
         .map_err(|e| format!("database: {e}"))?;
-    if let Some(row) = row {
-        let plan = plan_of(&row).map_err(|e| e.0.to_string())?;
-        match app.live.activate(row.id, &row.name, &plan) {
-            Ok(()) => {
-                tracing::info!(id = row.id, name = %row.name, "live run: following the active schedule")
-            }
-            Err(e) => {
-                tracing::warn!(id = row.id, error = %e, "the active schedule cannot be run; replaying")
-            }
+    let Some(row) = row else {
+        return Ok(());
+    };
+    let built = match plan_of(&row) {
+        Ok(plan) => app
+            .live
+            .build_schedule(row.id, row.name.clone(), plan)
+            .await
+            .map_err(|e| e.to_string()),
+        Err(e) => Err(e.0.to_string()),
+    };
+    match built {
+        Ok(b) => {
+            let _one = app.live.changes.lock().await;
+            app.live
+                .engine
+                .activate(b)
+                .await
+                .map_err(|e| format!("live engine: {}", e.message))?;
+            tracing::info!(id = row.id, name = %row.name, "live run: following the active schedule");
+        }
+        Err(e) => {
+            tracing::warn!(id = row.id, error = %e, "the active schedule cannot be followed; it is deactivated and the replay runs");
+            app.store
+                .deactivate(row.id)
+                .await
+                .map_err(|e| format!("database: {e}"))?;
         }
     }
     Ok(())
@@ -286,11 +349,7 @@ pub async fn telemetry(
     _auth: Authorized,
     ApiJson(req): ApiJson<TelemetryRequest>,
 ) -> Result<Json<MeasuredJson>, HttpError> {
-    let t = Instant::now();
-    let m = app.live.ingest(&req).await.map_err(HttpError::from);
-    app.metrics
-        .observe_solve("telemetry", t.elapsed().as_secs_f64());
-    Ok(Json(m?))
+    Ok(Json(app.ingest.ingest(req).await?))
 }
 
 /// Most measurements one `GET /telemetry` answers.
@@ -379,7 +438,6 @@ pub async fn telemetry_export(
         ),
     };
     let rows = app
-        .live
         .store
         .telemetry(from.unix_ms(), to.unix_ms(), after, limit)
         .await
@@ -387,24 +445,27 @@ pub async fn telemetry_export(
     let next = (rows.len() == limit)
         .then(|| rows.last().map(|r| format!("{}:{}", r.utc_ms, r.id)))
         .flatten();
-    let body = blocking(move || {
-        if csv {
-            feedtrack_api::encode::telemetry::telemetry_csv(
-                &rows
-                    .iter()
-                    .map(|r| (&r.measurement_json[..], &r.measured_json[..]))
-                    .collect::<Vec<_>>(),
-            )
-        } else {
-            feedtrack_api::encode::telemetry::telemetry_ndjson(
-                &rows
-                    .iter()
-                    .map(|r| (&r.measurement_json[..], &r.measured_json[..]))
-                    .collect::<Vec<_>>(),
-            )
-        }
-    })
-    .await?;
+    let permit = app.pool.solve_slot().await?;
+    let body = app
+        .pool
+        .blocking("telemetry_export", permit, move |_| {
+            if csv {
+                feedtrack_api::encode::telemetry::telemetry_csv(
+                    &rows
+                        .iter()
+                        .map(|r| (&r.measurement_json[..], &r.measured_json[..]))
+                        .collect::<Vec<_>>(),
+                )
+            } else {
+                feedtrack_api::encode::telemetry::telemetry_ndjson(
+                    &rows
+                        .iter()
+                        .map(|r| (&r.measurement_json[..], &r.measured_json[..]))
+                        .collect::<Vec<_>>(),
+                )
+            }
+        })
+        .await??;
     let mime = if csv {
         "text/csv; charset=utf-8"
     } else {

@@ -285,6 +285,15 @@ impl Store {
         .await
     }
 
+    /// Makes `id` inactive; its row (as it is now), if it exists.
+    pub async fn deactivate(&self, id: i64) -> Result<Option<ScheduleRow>, StoreError> {
+        self.call(move |t| {
+            t.execute("UPDATE schedules SET active = 0 WHERE id = ?1", [id])?;
+            get_schedule(t, id)
+        })
+        .await
+    }
+
     /// Deletes `id` (deactivated first); the row as it was, if it existed.
     pub async fn delete_schedule(&self, id: i64) -> Result<Option<ScheduleRow>, StoreError> {
         self.call(move |t| {

@@ -6,14 +6,15 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use axum::extract::ws::{CloseFrame, Message, Utf8Bytes, WebSocket};
-use feedtrack_api::wire::{ControlJson, ServerMessage, TelemetryRequest};
+use feedtrack_api::wire::{ClockJson, ControlJson, ServerMessage, TelemetryRequest};
+use feedtrack_api::{ErrorCode, ErrorDetail};
 use futures_util::stream::{SplitSink, SplitStream};
 use futures_util::{SinkExt, StreamExt};
 use tokio::sync::mpsc;
 use tokio_util::sync::CancellationToken;
-use tokio_util::task::TaskTracker;
 
-use super::engine::Engine;
+use super::engine::{ClockOp, ENGINE_HZ, MIN_RATE_HZ};
+use crate::serve::AppState;
 
 /// Default client frame rate.
 pub const DEFAULT_RATE_HZ: f64 = 30.0;
@@ -39,7 +40,7 @@ enum Sent {
 /// The writing half of a client.
 struct Writer {
     sink: SplitSink<WebSocket, Message>,
-    engine: Arc<Engine>,
+    app: AppState,
 }
 
 impl Writer {
@@ -48,7 +49,7 @@ impl Writer {
             Ok(Ok(())) => Sent::Ok,
             Ok(Err(_)) => Sent::Stop,
             Err(_) => {
-                self.engine.metrics.live_dropped.inc();
+                self.app.metrics.live_dropped.inc();
                 Sent::Stop
             }
         }
@@ -104,19 +105,123 @@ enum Ended {
     TooBig,
 }
 
+/// What the reader shares with the writer.
+struct Shared {
+    /// This client's frame rate, Hz (f64 bits).
+    rate: AtomicU64,
+    /// When the last pong came.
+    last_pong: Mutex<Instant>,
+    /// Why the reader stopped.
+    ended: Mutex<Ended>,
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    // Plain values: a panic while holding the lock cannot leave them inconsistent.
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The refusal of a change without the token.
+fn unauthorized(app: &AppState, what: &str) -> ErrorDetail {
+    ErrorDetail::new(
+        ErrorCode::Unauthorized,
+        if app.config.token.is_some() {
+            format!(
+                "{what} needs the server's token (Authorization: Bearer …, ?token=… on the \
+                 socket URL, or \"token\" in the message)"
+            )
+        } else {
+            format!(
+                "{what} is disabled on this server: it listens beyond loopback and no \
+                 FEEDTRACK_TOKEN is configured"
+            )
+        },
+        Some("token"),
+    )
+}
+
+/// Carries out one control message; its reply.
+async fn control(
+    app: &AppState,
+    c: ControlJson,
+    authorized: bool,
+    shared: &Shared,
+) -> ServerMessage {
+    let op = c.op();
+    let with_rate = |mut clock: ClockJson| {
+        clock.rate_hz = f64::from_bits(shared.rate.load(Ordering::Relaxed));
+        ServerMessage::Ack {
+            op: op.into(),
+            clock,
+        }
+    };
+    let error = |error: ErrorDetail| ServerMessage::Error {
+        op: Some(op.into()),
+        error,
+    };
+    if !matches!(c, ControlJson::Subscribe { .. }) && !authorized && !app.token_ok(c.token()) {
+        let what = if matches!(c, ControlJson::Telemetry { .. }) {
+            "telemetry"
+        } else {
+            "changing the live run"
+        };
+        return error(unauthorized(app, what));
+    }
+    let engine = &app.live.engine;
+    let r = match c {
+        ControlJson::Telemetry {
+            utc,
+            unstretched_lengths_m,
+            tensions_n,
+            ..
+        } => {
+            let req = TelemetryRequest {
+                utc,
+                unstretched_lengths_m,
+                tensions_n,
+            };
+            return match app.ingest.ingest(req).await {
+                Ok(measured) => ServerMessage::Measured { measured },
+                Err(e) => error(e.body().error),
+            };
+        }
+        ControlJson::Subscribe { rate_hz: r } => {
+            if !(r.is_finite() && (MIN_RATE_HZ..=ENGINE_HZ).contains(&r)) {
+                return error(ErrorDetail::new(
+                    ErrorCode::InvalidInput,
+                    format!("rate_hz must be in [{MIN_RATE_HZ}, {ENGINE_HZ}], got {r}"),
+                    Some("rate_hz"),
+                ));
+            }
+            shared.rate.store(r.to_bits(), Ordering::Relaxed);
+            engine.clock_op(ClockOp::Query).await
+        }
+        ControlJson::Pause { .. } => engine.clock_op(ClockOp::Pause).await,
+        ControlJson::Resume { .. } => engine.clock_op(ClockOp::Resume).await,
+        ControlJson::Speed { factor, .. } => engine.clock_op(ClockOp::Speed(factor)).await,
+        ControlJson::Seek { t_s, .. } => engine.clock_op(ClockOp::Seek(t_s)).await,
+        ControlJson::Now { .. } => engine.clock_op(ClockOp::Now).await,
+        ControlJson::Replay { .. } => engine.clock_op(ClockOp::Replay).await,
+        ControlJson::Scenario {
+            preset, trajectory, ..
+        } => app.live.scenario(preset, trajectory).await,
+        ControlJson::Startup { .. } => app.live.startup().await,
+    };
+    match r {
+        Ok(clock) => with_rate(clock),
+        Err(e) => error(e),
+    }
+}
+
 /// Reads control messages and pongs until the client leaves or `done` is cancelled.
-#[allow(clippy::too_many_arguments)]
 async fn read(
     mut stream: SplitStream<WebSocket>,
-    engine: Arc<Engine>,
+    app: AppState,
     authorized: bool,
-    per_s: f64,
-    rate: Arc<AtomicU64>,
-    last_pong: Arc<Mutex<Instant>>,
+    shared: Arc<Shared>,
     replies: mpsc::Sender<Utf8Bytes>,
     done: CancellationToken,
-    ended: Arc<Mutex<Ended>>,
 ) {
+    let per_s = app.config.control_messages_per_s;
     let mut bucket = Bucket::new(per_s);
     loop {
         let msg = tokio::select! {
@@ -126,7 +231,7 @@ async fn read(
                 Some(Err(e)) => {
                     let text = e.to_string().to_lowercase();
                     if text.contains("too long") || text.contains("space limit") || text.contains("capacity") {
-                        *ended.lock().unwrap_or_else(|p| p.into_inner()) = Ended::TooBig;
+                        *lock(&shared.ended) = Ended::TooBig;
                     }
                     break;
                 }
@@ -136,8 +241,8 @@ async fn read(
         if matches!(msg, Message::Text(_) | Message::Binary(_)) && !bucket.take() {
             let reply = ServerMessage::Error {
                 op: None,
-                error: feedtrack_api::ErrorDetail::new(
-                    feedtrack_api::ErrorCode::RateLimited,
+                error: ErrorDetail::new(
+                    ErrorCode::RateLimited,
                     format!("at most {per_s} control messages a second; this one was dropped"),
                     None,
                 ),
@@ -149,46 +254,7 @@ async fn read(
         }
         let reply = match msg {
             Message::Text(t) => Some(match feedtrack_api::parse::<ControlJson>(t.as_bytes()) {
-                Ok(ControlJson::Telemetry {
-                    utc,
-                    unstretched_lengths_m,
-                    tensions_n,
-                    token,
-                }) => {
-                    let req = TelemetryRequest {
-                        utc,
-                        unstretched_lengths_m,
-                        tensions_n,
-                    };
-                    if !authorized && !engine.token_ok(token.as_deref()) {
-                        ServerMessage::Error {
-                            op: Some("telemetry".into()),
-                            error: feedtrack_api::ErrorDetail::new(
-                                feedtrack_api::ErrorCode::Unauthorized,
-                                "telemetry needs the server's token",
-                                Some("token"),
-                            ),
-                        }
-                    } else {
-                        match engine.ingest(&req).await {
-                            Ok(measured) => ServerMessage::Measured { measured },
-                            Err(e) => ServerMessage::Error {
-                                op: Some("telemetry".into()),
-                                error: e.body().error,
-                            },
-                        }
-                    }
-                }
-                Ok(c) => match engine.apply(&c, authorized, &rate) {
-                    Ok(clock) => ServerMessage::Ack {
-                        op: c.op().into(),
-                        clock,
-                    },
-                    Err(error) => ServerMessage::Error {
-                        op: Some(c.op().into()),
-                        error,
-                    },
-                },
+                Ok(c) => control(&app, c, authorized, &shared).await,
                 Err(e) => ServerMessage::Error {
                     op: None,
                     error: e.body().error,
@@ -196,14 +262,14 @@ async fn read(
             }),
             Message::Binary(_) => Some(ServerMessage::Error {
                 op: None,
-                error: feedtrack_api::ErrorDetail::new(
-                    feedtrack_api::ErrorCode::BadBody,
+                error: ErrorDetail::new(
+                    ErrorCode::BadBody,
                     "control messages are JSON text frames, not binary",
                     None,
                 ),
             }),
             Message::Pong(_) => {
-                *last_pong.lock().unwrap_or_else(|p| p.into_inner()) = Instant::now();
+                *lock(&shared.last_pong) = Instant::now();
                 None
             }
             Message::Close(_) => break,
@@ -219,41 +285,34 @@ async fn read(
 }
 
 /// Serves one WebSocket client until it leaves, stops reading, or the server shuts down.
-pub async fn serve(
-    socket: WebSocket,
-    engine: Arc<Engine>,
-    authorized: bool,
-    control_per_s: f64,
-    shutdown: CancellationToken,
-    tracker: TaskTracker,
-) {
-    engine.metrics.live_subscribers.inc();
-    let ended = Arc::new(Mutex::new(Ended::Gone));
+pub async fn serve(socket: WebSocket, app: AppState, authorized: bool) {
+    app.metrics.live_subscribers.inc();
     let (sink, stream) = socket.split();
     // Room for a second's budget of answers (20) and the refusals after it: a flood within
     // the budget cannot fill the queue and silence the rate_limited replies (bounded: a client
     // that never reads holds at most 64 small messages).
     let (reply_tx, mut reply_rx) = mpsc::channel::<Utf8Bytes>(64);
-    let rate = Arc::new(AtomicU64::new(DEFAULT_RATE_HZ.to_bits()));
-    let last_pong = Arc::new(Mutex::new(Instant::now()));
+    let shared = Arc::new(Shared {
+        rate: AtomicU64::new(DEFAULT_RATE_HZ.to_bits()),
+        last_pong: Mutex::new(Instant::now()),
+        ended: Mutex::new(Ended::Gone),
+    });
     let done = CancellationToken::new();
-    tracker.spawn(read(
+    let shutdown = app.shutdown.clone();
+    app.tracker.spawn(read(
         stream,
-        engine.clone(),
+        app.clone(),
         authorized,
-        control_per_s,
-        rate.clone(),
-        last_pong.clone(),
+        shared.clone(),
         reply_tx,
         done.clone(),
-        ended.clone(),
     ));
 
+    let mut frames = app.live.engine.subscribe();
     let mut w = Writer {
         sink,
-        engine: engine.clone(),
+        app: app.clone(),
     };
-    let mut frames = engine.subscribe();
     let mut scenario_sent = 0u64;
     let mut next_send = tokio::time::Instant::now();
     let mut ping = tokio::time::interval(PING_EVERY);
@@ -265,16 +324,16 @@ pub async fn serve(
                 break;
             }
             _ = done.cancelled() => {
-                if *ended.lock().unwrap_or_else(|p| p.into_inner()) == Ended::TooBig {
+                if *lock(&shared.ended) == Ended::TooBig {
                     w.close(1009, "message too big (64 KiB at most)", Duration::from_millis(500)).await;
                 }
                 break;
             }
             Some(reply) = reply_rx.recv() => w.send(Message::Text(reply)).await,
             _ = ping.tick() => {
-                let late = last_pong.lock().unwrap_or_else(|p| p.into_inner()).elapsed();
+                let late = lock(&shared.last_pong).elapsed();
                 if late > PONG_TIMEOUT {
-                    engine.metrics.live_dropped.inc();
+                    app.metrics.live_dropped.inc();
                     w.close(1008, "not reading", Duration::from_millis(200)).await;
                     break;
                 }
@@ -291,12 +350,12 @@ pub async fn serve(
                 let mut sent = Sent::Ok;
                 if latest.scenario.id != scenario_sent {
                     scenario_sent = latest.scenario.id;
-                    sent = w.send(Message::Text(latest.scenario.message.clone())).await;
+                    sent = w.send(Message::Text(latest.scenario.text.clone())).await;
                 }
-                if matches!(sent, Sent::Ok) && latest.text.as_str() != "{}" {
-                    sent = w.send(Message::Text(latest.text.clone())).await;
+                if let (Sent::Ok, Some(f)) = (&sent, &latest.frame) {
+                    sent = w.send(Message::Text(f.text.clone())).await;
                 }
-                let period = Duration::from_secs_f64(1.0 / f64::from_bits(rate.load(Ordering::Relaxed)));
+                let period = Duration::from_secs_f64(1.0 / f64::from_bits(shared.rate.load(Ordering::Relaxed)));
                 let now = tokio::time::Instant::now();
                 next_send += period;
                 if next_send + period < now {
@@ -310,5 +369,5 @@ pub async fn serve(
         }
     }
     done.cancel();
-    engine.metrics.live_subscribers.dec();
+    app.metrics.live_subscribers.dec();
 }

@@ -1,15 +1,23 @@
 //! The live run and its WebSocket stream (`GET /api/v1/live`).
 //!
-//! One [`Engine`] ([`engine`]) runs the scenario on a clock with a speed factor and solves it at
-//! 60 Hz; each frame is serialised once and published through a `tokio::sync::watch` channel
-//! ("latest value wins"). Every client ([`client`]) has a reader task for its control messages
+//! One [`Engine`] ([`engine`]) owns the live run on its own thread: the scenario on a looping
+//! clock, or the active schedule at the wall clock, solved at 60 Hz; each frame is serialised
+//! once and published through a `tokio::sync::watch` channel ("latest value wins"). Changes
+//! reach it as typed commands, each built beforehand on the blocking pool ([`build`]) by the
+//! [`Live`] service ([`service`]) after its rate limit was checked. Time comes from a
+//! [`Clock`] ([`clock`]). Every client ([`client`]) has a reader task for its control messages
 //! and a writer loop that sends the latest frame at the client's rate, so a slow client skips
 //! frames and never holds up the others or grows memory; a client that stops reading is
 //! dropped. Message shapes: `feedtrack_api::wire::{ServerMessage, ControlJson}`, documented in
 //! `docs/live.md`.
 
+pub mod build;
 pub mod client;
+pub mod clock;
 pub mod engine;
+pub mod service;
+#[cfg(test)]
+mod tests;
 
 use std::collections::HashMap;
 
@@ -19,7 +27,9 @@ use axum::http::{HeaderMap, header};
 use axum::response::{IntoResponse, Response};
 use feedtrack_api::{ErrorBody, ErrorCode};
 
+pub use clock::{Clock, ManualClock, SystemClock};
 pub use engine::Engine;
+pub use service::Live;
 
 use super::AppState;
 use super::error::HttpError;
@@ -90,19 +100,16 @@ pub async fn socket(
         return e.into_response();
     }
     let token = bearer(&headers).or(query.get("token").map(String::as_str));
-    let authorized = app.live.token_ok(token);
-    let (engine, shutdown, tracker) = (app.live.clone(), app.shutdown.clone(), app.tracker.clone());
-    let rate = app.config.control_messages_per_s;
+    let authorized = app.token_ok(token);
     ws.read_buffer_size(4096)
         .write_buffer_size(0)
         .max_message_size(MAX_MESSAGE_BYTES)
         .on_upgrade(move |socket| {
-            let t2 = tracker.clone();
+            let tracker = app.tracker.clone();
             async move {
-                t2.track_future(client::serve(
-                    socket, engine, authorized, rate, shutdown, tracker,
-                ))
-                .await
+                tracker
+                    .track_future(client::serve(socket, app, authorized))
+                    .await
             }
         })
 }

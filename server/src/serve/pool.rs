@@ -1,0 +1,127 @@
+//! The one way a handler solves: [`Pool::solve`] takes a slot (waiting at most [`SLOT_WAIT`],
+//! else `503 busy`), runs the work on the blocking pool (never on an async worker, so no
+//! client's solve can delay another's answer or the live stream), turns a panic into an
+//! `internal` error, times it into the metrics, and hands the work a [`Cancel`] that says
+//! when to stop: at its deadline, or when the server shuts down.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use feedtrack_api::{ApiError, ErrorCode};
+use tokio::sync::{OwnedSemaphorePermit, Semaphore};
+use tokio_util::sync::CancellationToken;
+
+use super::metrics::Metrics;
+
+/// How long a request waits for a free slot before it is answered `503 busy`.
+pub const SLOT_WAIT: Duration = Duration::from_secs(2);
+
+/// When a solve should stop.
+#[derive(Clone)]
+pub struct Cancel {
+    deadline: Instant,
+    shutdown: CancellationToken,
+}
+
+impl Cancel {
+    /// True while the work may go on (before its deadline, and the server is not stopping).
+    pub fn go_on(&self) -> bool {
+        !self.shutdown.is_cancelled() && Instant::now() < self.deadline
+    }
+
+    /// True once the server is stopping.
+    pub fn stopping(&self) -> bool {
+        self.shutdown.is_cancelled()
+    }
+}
+
+/// Slots, the blocking pool, metrics and cancellation, for every solving handler.
+#[derive(Clone)]
+pub struct Pool {
+    solves: Arc<Semaphore>,
+    metrics: Arc<Metrics>,
+    shutdown: CancellationToken,
+    max_solve: Duration,
+}
+
+impl Pool {
+    /// `slots` solves at once, each stopped after `max_solve` or at `shutdown`.
+    pub fn new(
+        slots: usize,
+        metrics: Arc<Metrics>,
+        shutdown: CancellationToken,
+        max_solve: Duration,
+    ) -> Self {
+        Self {
+            solves: Arc::new(Semaphore::new(slots)),
+            metrics,
+            shutdown,
+            max_solve,
+        }
+    }
+
+    /// A permit of `slots` (`what` names them in the refusal), waiting at most [`SLOT_WAIT`].
+    pub async fn slot(
+        &self,
+        slots: &Arc<Semaphore>,
+        what: &str,
+    ) -> Result<OwnedSemaphorePermit, ApiError> {
+        match tokio::time::timeout(SLOT_WAIT, slots.clone().acquire_owned()).await {
+            Ok(Ok(p)) => Ok(p),
+            _ => {
+                self.metrics.busy.inc();
+                Err(ApiError::new(
+                    ErrorCode::Busy,
+                    format!("every {what} slot is taken; try again shortly"),
+                ))
+            }
+        }
+    }
+
+    /// A [`Cancel`] for work started now.
+    pub fn cancel(&self) -> Cancel {
+        Cancel {
+            deadline: Instant::now() + self.max_solve,
+            shutdown: self.shutdown.clone(),
+        }
+    }
+
+    /// Runs `f` on the blocking pool in one of the solve slots, timed as `kind`.
+    pub async fn solve<T, F>(&self, kind: &'static str, f: F) -> Result<T, ApiError>
+    where
+        F: FnOnce(&Cancel) -> Result<T, ApiError> + Send + 'static,
+        T: Send + 'static,
+    {
+        let permit = self.slot(&self.solves, "solve").await?;
+        self.blocking(kind, permit, f).await?
+    }
+
+    /// A solve slot (for work that [`Pool::blocking`] runs later, e.g. a stream).
+    pub async fn solve_slot(&self) -> Result<OwnedSemaphorePermit, ApiError> {
+        self.slot(&self.solves, "solve").await
+    }
+
+    /// Runs `f` on the blocking pool holding `permit` (a slot of the caller's kind), timed as
+    /// `kind`; `Err` only when the work panicked.
+    pub async fn blocking<R, F>(
+        &self,
+        kind: &'static str,
+        permit: OwnedSemaphorePermit,
+        f: F,
+    ) -> Result<R, ApiError>
+    where
+        F: FnOnce(&Cancel) -> R + Send + 'static,
+        R: Send + 'static,
+    {
+        let cancel = self.cancel();
+        let t = Instant::now();
+        let r = tokio::task::spawn_blocking(move || {
+            // The slot lives as long as the work (a client that leaves does not free it).
+            let _permit = permit;
+            f(&cancel)
+        })
+        .await;
+        self.metrics.observe_solve(kind, t.elapsed().as_secs_f64());
+        r.map_err(|_| ApiError::new(ErrorCode::Internal, "the solve was interrupted"))
+    }
+}

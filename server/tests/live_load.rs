@@ -1,0 +1,106 @@
+//! One client cannot stall the live stream: fifty sockets, each within its control-message
+//! budget, sending telemetry with no equilibrium or tracks to be built, while a passive viewer
+//! keeps its frame rate. (A load property, measured on the frames' arrival: no sleeping to
+//! wait for a limit.)
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::{Server, Ws, connect};
+use futures_util::{SinkExt, StreamExt};
+use serde_json::{Value, json};
+use tokio_tungstenite::tungstenite::Message;
+
+/// Frame arrival instants of `ws` during `secs`.
+async fn arrivals(ws: &mut Ws, secs: f64) -> Vec<Instant> {
+    let end = Instant::now() + Duration::from_secs_f64(secs);
+    let mut out = vec![];
+    while Instant::now() < end {
+        let left = end.saturating_duration_since(Instant::now());
+        match tokio::time::timeout(left, ws.next()).await {
+            Ok(Some(Ok(Message::Text(t)))) if t.contains("\"type\":\"frame\"") => {
+                out.push(Instant::now())
+            }
+            Ok(Some(Ok(_))) => {}
+            _ => break,
+        }
+    }
+    out
+}
+
+/// Starts `n` sockets that each send `msg(k)` 20 times a second (the default budget) and
+/// read whatever comes back, until the returned handles are aborted.
+async fn flood(
+    s: &Server,
+    n: usize,
+    msg: impl Fn(usize) -> Value + Send + Sync + Clone + 'static,
+) -> Vec<tokio::task::JoinHandle<()>> {
+    let mut handles = vec![];
+    for k in 0..n {
+        let ws = connect(&s.ws_url("")).await;
+        let msg = msg.clone();
+        handles.push(tokio::spawn(async move {
+            let (mut tx, mut rx) = ws.split();
+            let reader = tokio::spawn(async move { while let Some(Ok(_)) = rx.next().await {} });
+            let mut tick = tokio::time::interval(Duration::from_millis(50));
+            for i in 0.. {
+                tick.tick().await;
+                let m = msg(k * 100_000 + i);
+                if tx.send(Message::Text(m.to_string().into())).await.is_err() {
+                    break;
+                }
+            }
+            reader.abort();
+        }));
+    }
+    handles
+}
+
+fn assert_smooth(what: &str, t: &[Instant], secs: f64) {
+    let fps = t.len() as f64 / secs;
+    let gap = t
+        .windows(2)
+        .map(|w| w[1].duration_since(w[0]).as_secs_f64())
+        .fold(0.0, f64::max);
+    eprintln!("{what}: {fps:.1} fps, largest gap {gap:.3} s");
+    assert!(fps >= 25.0, "{what}: the viewer got {fps:.1} fps");
+    assert!(gap <= 0.5, "{what}: a {gap:.3} s gap between frames");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn fifty_sockets_of_unsolvable_telemetry_or_tracks_do_not_slow_a_viewer() {
+    let s = Server::start(&[], &[]);
+    let mut viewer = connect(&s.ws_url("")).await;
+    arrivals(&mut viewer, 0.5).await;
+
+    // Lengths that hold no equilibrium: each is a cold forward solve that fails.
+    let telemetry = flood(&s, 50, |i| {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_secs_f64();
+        let l = 150.0 + (i % 97) as f64;
+        json!({"op": "telemetry", "utc": feedtrack_solver::sky::Utc::from_unix_ms(now * 1e3 - 1000.0).to_iso(),
+               "unstretched_lengths_m": [l, 900.0, l, 900.0, l, 900.0]})
+    })
+    .await;
+    let t = arrivals(&mut viewer, 4.0).await;
+    for h in telemetry {
+        h.abort();
+    }
+    assert_smooth("telemetry flood", &t, 4.0);
+
+    // Tracks to be built: each looks at its source's sky before it can be refused or run.
+    let tracks = flood(&s, 50, |i| {
+        json!({"op": "scenario", "preset": "fast-like", "trajectory": {
+            "type": "track", "source": {"ra_deg": (i % 360) as f64, "dec_deg": 25.0},
+            "start_utc": "2026-06-01T12:00:00Z", "duration_s": 600, "step_s": 1}})
+    })
+    .await;
+    let t = arrivals(&mut viewer, 4.0).await;
+    for h in tracks {
+        h.abort();
+    }
+    assert_smooth("track flood", &t, 4.0);
+}
