@@ -47,21 +47,132 @@ pub async fn health(State(app): State<AppState>) -> Json<Health> {
     })
 }
 
+/// An answer fixed for the build (presets, catalogue, the OpenAPI document): its JSON,
+/// serialised once, with a strong `ETag` (a 128-bit hash of the body).
+///
+/// `Cache-Control: no-cache` (store, but ask again each time): the answer is fixed for one
+/// build but changes with an upgrade, and the viewer, a script and the OpenAPI document must
+/// agree with the server they talk to at once, not 5 minutes later; revalidation costs a
+/// round trip and a bodiless 304, and the body is sent only when it changed.
+pub struct Fixed {
+    body: Bytes,
+    etag: HeaderValue,
+}
+
+/// `Cache-Control` of [`Fixed`] answers.
+pub const FIXED_CACHE_CONTROL: &str = "no-cache";
+
+impl Fixed {
+    /// `body` with its ETag.
+    pub fn new(body: impl Into<Bytes>) -> Fixed {
+        use std::hash::{Hash, Hasher};
+        let body = body.into();
+        let hash = |seed: u8| {
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            seed.hash(&mut h);
+            body.hash(&mut h);
+            h.finish()
+        };
+        let tag = format!("\"{:016x}{:016x}\"", hash(1), hash(2));
+        Fixed {
+            etag: HeaderValue::from_str(&tag).unwrap_or(HeaderValue::from_static("\"0\"")),
+            body,
+        }
+    }
+
+    /// The JSON of `v`.
+    fn json<T: Serialize>(v: &T) -> Result<Fixed, HttpError> {
+        serde_json::to_vec(v)
+            .map(Fixed::new)
+            .map_err(|e| HttpError::new(ErrorCode::Internal, e.to_string()))
+    }
+
+    /// 304 when `If-None-Match` names this ETag (or is `*`), else 200 with the body; both with
+    /// the ETag and `Cache-Control`.
+    pub fn answer(&self, headers: &HeaderMap) -> Response {
+        let matched = headers
+            .get_all(header::IF_NONE_MATCH)
+            .iter()
+            .filter_map(|v| v.to_str().ok())
+            .any(|v| etag_matches(v, self.etag.to_str().unwrap_or("")));
+        let cache = [
+            (header::ETAG, self.etag.clone()),
+            (
+                header::CACHE_CONTROL,
+                HeaderValue::from_static(FIXED_CACHE_CONTROL),
+            ),
+        ];
+        if matched {
+            return (axum::http::StatusCode::NOT_MODIFIED, cache).into_response();
+        }
+        (
+            cache,
+            [(
+                header::CONTENT_TYPE,
+                HeaderValue::from_static("application/json"),
+            )],
+            self.body.clone(),
+        )
+            .into_response()
+    }
+}
+
+/// The value of `cell`, made by `make` the first time it succeeds.
+fn once(
+    cell: &'static std::sync::OnceLock<Fixed>,
+    make: impl FnOnce() -> Result<Fixed, HttpError>,
+) -> Result<&'static Fixed, HttpError> {
+    if let Some(f) = cell.get() {
+        return Ok(f);
+    }
+    let f = make()?;
+    Ok(cell.get_or_init(|| f))
+}
+
+/// Whether an `If-None-Match` value (`*`, or a list of entity tags) matches `etag`, by the weak
+/// comparison RFC 9110 prescribes for it (a `W/` prefix is ignored).
+pub fn etag_matches(if_none_match: &str, etag: &str) -> bool {
+    let v = if_none_match.trim();
+    v == "*"
+        || v.split(',').any(|t| {
+            let t = t.trim();
+            t.strip_prefix("W/").unwrap_or(t) == etag.strip_prefix("W/").unwrap_or(etag)
+        })
+}
+
 #[utoipa::path(get, path = "/presets", tag = "presets",
-    responses((status = 200, description = "Every built-in system", body = Vec<PresetJson>)))]
-pub async fn presets() -> Json<Vec<PresetJson>> {
-    Json(ops::presets())
+    params(("If-None-Match" = Option<String>, Header, description = "An ETag of an earlier answer: 304 when it is still current")),
+    responses((status = 200, description = "Every built-in system (with ETag; Cache-Control: no-cache)", body = Vec<PresetJson>),
+              (status = 304, description = "Not modified (If-None-Match matched)")))]
+pub async fn presets(headers: HeaderMap) -> Result<Response, HttpError> {
+    static FIXED: std::sync::OnceLock<Fixed> = std::sync::OnceLock::new();
+    Ok(once(&FIXED, || Fixed::json(&ops::presets()))?.answer(&headers))
 }
 
 #[utoipa::path(get, path = "/presets/{name}", tag = "presets",
-    params(("name" = String, Path, description = "paper-3-cable or fast-like")),
-    responses((status = 200, description = "The preset", body = PresetJson),
+    params(("name" = String, Path, description = "paper-3-cable or fast-like"),
+           ("If-None-Match" = Option<String>, Header, description = "An ETag of an earlier answer: 304 when it is still current")),
+    responses((status = 200, description = "The preset (with ETag; Cache-Control: no-cache)", body = PresetJson),
+              (status = 304, description = "Not modified (If-None-Match matched)"),
               (status = 404, description = "No such preset", body = ErrorBody)))]
 pub async fn preset(
+    headers: HeaderMap,
     name: Result<Path<String>, axum::extract::rejection::PathRejection>,
-) -> Result<Json<PresetJson>, HttpError> {
+) -> Result<Response, HttpError> {
+    static FIXED: std::sync::OnceLock<std::collections::HashMap<String, Fixed>> =
+        std::sync::OnceLock::new();
     let Path(name) = name.map_err(path_error)?;
-    Ok(Json(ops::preset(&name)?))
+    let all = FIXED.get_or_init(|| {
+        ops::presets()
+            .into_iter()
+            .filter_map(|p| Some((p.name.clone(), Fixed::json(&p).ok()?)))
+            .collect()
+    });
+    match all.get(&name) {
+        Some(f) => Ok(f.answer(&headers)),
+        // Any other name the solver knows (an alias), or its 404.
+        None => Ok(Fixed::json(&ops::preset(&name)?)?.answer(&headers)),
+    }
 }
 
 /// A path parameter that cannot be read (not UTF-8): the shared JSON error.
@@ -113,10 +224,13 @@ pub async fn workspace(
 }
 
 #[utoipa::path(get, path = "/catalogue", tag = "presets",
+    params(("If-None-Match" = Option<String>, Header, description = "An ETag of an earlier answer: 304 when it is still current")),
     responses((status = 200, description = "Built-in radio sources (J2000, rounded; check a \
-                catalogue before real pointing)", body = Vec<CatalogueEntry>)))]
-pub async fn catalogue() -> Json<Vec<CatalogueEntry>> {
-    Json(ops::catalogue())
+                catalogue before real pointing), with ETag; Cache-Control: no-cache", body = Vec<CatalogueEntry>),
+              (status = 304, description = "Not modified (If-None-Match matched)")))]
+pub async fn catalogue(headers: HeaderMap) -> Result<Response, HttpError> {
+    static FIXED: std::sync::OnceLock<Fixed> = std::sync::OnceLock::new();
+    Ok(once(&FIXED, || Fixed::json(&ops::catalogue()))?.answer(&headers))
 }
 
 /// Solves on the request's thread (fast, bounded work), timed into the metrics.
@@ -386,13 +500,13 @@ pub async fn metrics(State(app): State<AppState>) -> Response {
         .into_response()
 }
 
-/// `GET /api/v1/openapi.json`: the document, built once at start.
-pub async fn openapi(State(app): State<AppState>) -> Response {
-    (
-        [(header::CONTENT_TYPE, "application/json")],
-        app.openapi.clone(),
-    )
-        .into_response()
+/// `GET /api/v1/openapi.json`: the document, built once at start (with its ETag: 304 for a
+/// matching `If-None-Match`).
+pub async fn openapi(State(app): State<AppState>, headers: HeaderMap) -> Response {
+    static FIXED: std::sync::OnceLock<Fixed> = std::sync::OnceLock::new();
+    FIXED
+        .get_or_init(|| Fixed::new(app.openapi.clone()))
+        .answer(&headers)
 }
 
 /// Any other path under `/api`: a JSON 404.
