@@ -92,6 +92,90 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     rt.block_on(simulate(args))
 }
 
+/// Failures on stderr as they happen, at most one line per distinct failure and second (the
+/// others counted and named with the next line, or at the end).
+struct Failures {
+    seen: std::collections::HashMap<String, (Instant, u64)>,
+    total: u64,
+}
+
+impl Failures {
+    fn new() -> Self {
+        Failures {
+            seen: std::collections::HashMap::new(),
+            total: 0,
+        }
+    }
+
+    /// Reports `line`; `key` says which lines are "the same failure".
+    fn report(&mut self, key: &str, line: &str) {
+        self.total += 1;
+        let now = Instant::now();
+        match self.seen.get_mut(key) {
+            Some((last, held)) if now.duration_since(*last) < Duration::from_secs(1) => {
+                *held += 1;
+            }
+            Some((last, held)) => {
+                let more = std::mem::take(held);
+                *last = now;
+                if more > 0 {
+                    eprintln!("simulate-telemetry: {line} (and {more} more like it)");
+                } else {
+                    eprintln!("simulate-telemetry: {line}");
+                }
+            }
+            None => {
+                self.seen.insert(key.to_string(), (now, 0));
+                eprintln!("simulate-telemetry: {line}");
+            }
+        }
+    }
+
+    /// The failures held back since their last line.
+    fn flush(&mut self) {
+        for (key, (_, held)) in &mut self.seen {
+            if *held > 0 {
+                eprintln!("simulate-telemetry: {held} more: {key}");
+                *held = 0;
+            }
+        }
+    }
+}
+
+/// `code: message` of an error body (`{"error": {"code", "message", "field"?}}`), or the text.
+fn error_text(v: &serde_json::Value) -> String {
+    let e = &v["error"];
+    match (e["code"].as_str(), e["message"].as_str()) {
+        (Some(code), Some(message)) => match e["field"].as_str() {
+            Some(f) => format!("{code}: {message} (field {f})"),
+            None => format!("{code}: {message}"),
+        },
+        _ => v.to_string(),
+    }
+}
+
+/// Why the socket could not be opened, with the server's error code and message.
+fn connect_failure(ws: &str, e: &tokio_tungstenite::tungstenite::Error) -> String {
+    use tokio_tungstenite::tungstenite::Error;
+    match e {
+        Error::Http(resp) => {
+            let body = resp
+                .body()
+                .as_deref()
+                .map(String::from_utf8_lossy)
+                .unwrap_or_default();
+            let why = serde_json::from_str::<serde_json::Value>(&body)
+                .map(|v| error_text(&v))
+                .unwrap_or_else(|_| body.trim().to_string());
+            format!(
+                "the server refused the live stream {ws}: {} {why}",
+                resp.status()
+            )
+        }
+        e => format!("cannot connect to {ws}: {e}"),
+    }
+}
+
 async fn simulate(args: Args) -> anyhow::Result<ExitCode> {
     let base = args.url.trim_end_matches('/');
     let ws = if let Some(rest) = base.strip_prefix("http://") {
@@ -101,9 +185,14 @@ async fn simulate(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         bail!("--url must start with http:// or https://, got {base}");
     };
-    let (socket, _) = tokio_tungstenite::connect_async(&ws)
-        .await
-        .with_context(|| format!("cannot connect to {ws}"))?;
+    let socket = match tokio_tungstenite::connect_async(&ws).await {
+        Ok((s, _)) => s,
+        Err(e) => {
+            eprintln!("simulate-telemetry: {}", connect_failure(&ws, &e));
+            eprintln!("simulate-telemetry: sent 0, answered 0");
+            return Ok(ExitCode::from(1));
+        }
+    };
     let (mut tx, mut rx) = socket.split();
     let mut noise = Noise(args.seed.max(1));
     let signs: Vec<f64> = (0..64)
@@ -111,24 +200,56 @@ async fn simulate(args: Args) -> anyhow::Result<ExitCode> {
         .collect();
     let every = Duration::from_secs_f64(1.0 / args.rate_hz);
     let started = Instant::now();
+    // The end comes from a timer, not from the next message (a silent server ends the run too).
+    let end = async {
+        match args.duration_s {
+            Some(d) => tokio::time::sleep(Duration::from_secs_f64(d)).await,
+            None => std::future::pending().await,
+        }
+    };
+    tokio::pin!(end);
     let mut next = Instant::now();
     let (mut sent, mut answered) = (0u64, 0u64);
+    let mut failures = Failures::new();
     eprintln!(
         "simulate-telemetry: following {ws}, {} Hz, noise {} mm, drift {} mm/min (a demo, not \
          a model of real encoders)",
         args.rate_hz, args.noise_mm, args.drift_mm_per_min
     );
-    while let Some(msg) = rx.next().await {
-        if args
-            .duration_s
-            .is_some_and(|d| started.elapsed().as_secs_f64() > d)
-        {
-            break;
-        }
-        let Message::Text(text) = msg.context("the live stream failed")? else {
-            continue;
+    loop {
+        let msg = tokio::select! {
+            _ = &mut end => break,
+            m = rx.next() => m,
         };
-        let v: serde_json::Value = serde_json::from_str(&text).context("not JSON")?;
+        let text = match msg {
+            None => {
+                failures.report("closed", "the server ended the live stream");
+                break;
+            }
+            Some(Err(e)) => {
+                failures.report("failed", &format!("the live stream failed: {e}"));
+                break;
+            }
+            Some(Ok(Message::Close(frame))) => {
+                let why = frame
+                    .map(|f| format!("{} {}", u16::from(f.code), f.reason))
+                    .unwrap_or_else(|| "no reason given".into());
+                failures.report(
+                    "closed",
+                    &format!("the server closed the live stream: {why}"),
+                );
+                break;
+            }
+            Some(Ok(Message::Text(text))) => text,
+            Some(Ok(_)) => continue,
+        };
+        let v: serde_json::Value = match serde_json::from_str(&text) {
+            Ok(v) => v,
+            Err(e) => {
+                failures.report("not json", &format!("a message that is not JSON: {e}"));
+                continue;
+            }
+        };
         match v["type"].as_str() {
             Some("measured") => {
                 answered += 1;
@@ -140,13 +261,29 @@ async fn simulate(args: Args) -> anyhow::Result<ExitCode> {
                     m["tilt_deviation_deg"].as_f64().unwrap_or(f64::NAN)
                 );
             }
-            Some("error") => eprintln!("refused: {}", v["error"]),
+            Some("error") => {
+                let what = error_text(&v);
+                let op = v["op"].as_str().unwrap_or("a message");
+                failures.report(
+                    &format!("{op}: {what}"),
+                    &format!("the server refused {op}: {what}"),
+                );
+            }
             Some("frame") if Instant::now() >= next => {
                 next += every;
                 if next < Instant::now() {
                     next = Instant::now() + every;
                 }
                 let Some(cables) = v["cables"].as_array().filter(|c| !c.is_empty()) else {
+                    let status = v["status"].as_str().unwrap_or("?");
+                    let why = v["error"].as_str().unwrap_or("no reason given");
+                    failures.report(
+                        &format!("no cables {status}"),
+                        &format!(
+                            "a frame without cable lengths (status {status}: {why}); nothing to \
+                             measure"
+                        ),
+                    );
                     continue;
                 };
                 // In now mode the frame's instant; in replay the frame shows scenario time, so
@@ -183,14 +320,30 @@ async fn simulate(args: Args) -> anyhow::Result<ExitCode> {
                 if let Some(t) = &args.token {
                     op["token"] = serde_json::json!(t);
                 }
-                tx.send(Message::Text(op.to_string().into()))
-                    .await
-                    .context("cannot send")?;
+                if let Err(e) = tx.send(Message::Text(op.to_string().into())).await {
+                    failures.report("send", &format!("cannot send a measurement: {e}"));
+                    break;
+                }
                 sent += 1;
             }
             _ => {}
         }
     }
-    eprintln!("simulate-telemetry: sent {sent}, answered {answered}");
+    failures.flush();
+    eprintln!(
+        "simulate-telemetry: sent {sent}, answered {answered}, {} failure(s)",
+        failures.total
+    );
+    if answered == 0 {
+        eprintln!(
+            "simulate-telemetry: no measurement was answered{}",
+            if sent == 0 {
+                " (none was sent: no frame carried cable lengths)"
+            } else {
+                " (see the refusals above)"
+            }
+        );
+        return Ok(ExitCode::from(1));
+    }
     Ok(ExitCode::SUCCESS)
 }
