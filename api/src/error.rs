@@ -48,6 +48,9 @@ pub enum ErrorCode {
     Unauthorized,
     /// The request's origin (a web page of another site) is not allowed.
     ForbiddenOrigin,
+    /// The request's `Host` is not a name of this server (DNS rebinding, or a request meant
+    /// for another server).
+    MisdirectedHost,
     /// Too many messages or requests in a short time.
     RateLimited,
     /// The server's slots for this kind of work are full: try again shortly.
@@ -81,6 +84,7 @@ impl ErrorCode {
             ErrorCode::UpgradeRequired => "upgrade_required",
             ErrorCode::Unauthorized => "unauthorized",
             ErrorCode::ForbiddenOrigin => "forbidden_origin",
+            ErrorCode::MisdirectedHost => "misdirected_host",
             ErrorCode::RateLimited => "rate_limited",
             ErrorCode::Busy => "busy",
             ErrorCode::Internal => "internal",

@@ -22,7 +22,8 @@ pub struct Args {
     #[arg(long)]
     data_dir: Option<PathBuf>,
     /// TOML config file; flags override it. Keys: bind, static_dir, token, cors_origins,
-    /// body_limit_bytes, max_connections, header_read_timeout_s, idle_timeout_s,
+    /// allowed_hosts, body_limit_bytes, max_connections, max_connections_per_ip,
+    /// header_read_timeout_s, idle_timeout_s,
     /// shutdown_deadline_s, max_streams, max_solves, control_messages_per_s, max_samples,
     /// max_kept_samples, max_solve_s, data_dir, telemetry_retention_days, and a [live] table
     /// with preset, trajectory, speed (README: "Security and limits").
@@ -30,15 +31,36 @@ pub struct Args {
     config: Option<PathBuf>,
 }
 
+/// True for the log lines that would carry WebSocket message contents, which are never
+/// written whatever `RUST_LOG` says (a control message may hold the token): tungstenite and
+/// tokio-tungstenite write every frame and message at `trace` ("received frame …", "Received
+/// message …", "Sending frame …"); at `debug` they write handshake steps and Close frames
+/// (code and reason) only, so they are capped at `debug`.
+pub fn payload_logging(target: &str, level: tracing::Level) -> bool {
+    let ws = ["tungstenite", "tokio_tungstenite"].iter().any(|t| {
+        target
+            .strip_prefix(t)
+            .is_some_and(|rest| rest.is_empty() || rest.starts_with("::"))
+    });
+    ws && level > tracing::Level::DEBUG
+}
+
 /// Runs the server until SIGTERM or Ctrl-C.
 pub fn run(args: Args) -> anyhow::Result<ExitCode> {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    use tracing_subscriber::{EnvFilter, Layer};
+    let env = EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    tracing_subscriber::registry()
+        .with(
+            tracing_subscriber::fmt::layer()
+                .with_writer(std::io::stderr)
+                .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+                .with_filter(env)
+                .with_filter(tracing_subscriber::filter::filter_fn(|m| {
+                    !payload_logging(m.target(), *m.level())
+                })),
         )
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let config = match serve::config::load(
         args.config.as_deref(),

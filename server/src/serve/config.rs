@@ -16,8 +16,10 @@ use super::transport::Limits;
 /// static_dir = "static"
 /// token = "secret"                 # or FEEDTRACK_TOKEN; needed to change the live run off loopback
 /// cors_origins = ["https://ops.example.org"]   # CORS and the live socket's Origin allow-list
+/// allowed_hosts = ["telescope.lan", "ops.example.org:443"]  # Host names besides the bind address
 /// body_limit_bytes = 1048576
 /// max_connections = 4096
+/// max_connections_per_ip = 256     # of max_connections, for one client address
 /// header_read_timeout_s = 10
 /// idle_timeout_s = 60
 /// shutdown_deadline_s = 10
@@ -47,10 +49,16 @@ pub struct FileConfig {
     /// Origins allowed by CORS (default: none, i.e. same-origin only).
     #[serde(default)]
     pub cors_origins: Vec<String>,
+    /// Names (`host` or `host:port`) this server answers to besides its bind address (and
+    /// `localhost` on loopback); other `Host`s are refused on changes and the live socket.
+    #[serde(default)]
+    pub allowed_hosts: Vec<String>,
     /// Largest request body, bytes.
     pub body_limit_bytes: Option<usize>,
     /// Most open connections.
     pub max_connections: Option<usize>,
+    /// Most open connections of one client address.
+    pub max_connections_per_ip: Option<usize>,
     /// Time allowed for a request's headers, s.
     pub header_read_timeout_s: Option<f64>,
     /// A connection idle this long is closed, s.
@@ -101,6 +109,8 @@ pub struct Config {
     pub token: Option<String>,
     /// Origins allowed by CORS.
     pub cors_origins: Vec<String>,
+    /// `Host` names allowed besides the bind address (lower case, `host` or `host:port`).
+    pub allowed_hosts: Vec<String>,
     /// Largest request body, bytes.
     pub body_limit_bytes: usize,
     /// Live run preset.
@@ -184,6 +194,21 @@ pub fn load(
             ));
         }
     }
+    let mut allowed_hosts = Vec::with_capacity(file.allowed_hosts.len());
+    for h in &file.allowed_hosts {
+        let host = h.trim().trim_end_matches('.').to_ascii_lowercase();
+        if host.is_empty()
+            || host.contains("://")
+            || host.contains(['/', '*', '@', ' ', ','])
+            || axum::http::uri::Authority::try_from(host.as_str()).is_err()
+        {
+            return Err(format!(
+                "allowed_hosts: {h:?} is not a host name (host or host:port, e.g. \"telescope.lan\" \
+                 or \"ops.example.org:443\"; no scheme, path or wildcard)"
+            ));
+        }
+        allowed_hosts.push(host);
+    }
     let speed = file.live.speed.unwrap_or(60.0);
     if !(speed.is_finite() && (1e-3..=1e5).contains(&speed)) {
         return Err(format!(
@@ -192,6 +217,12 @@ pub fn load(
     }
     let transport = Limits {
         max_connections: count("max_connections", file.max_connections, 4096, 1_000_000)?,
+        max_connections_per_ip: count(
+            "max_connections_per_ip",
+            file.max_connections_per_ip,
+            256,
+            1_000_000,
+        )?,
         header_read_timeout: seconds(
             "header_read_timeout_s",
             file.header_read_timeout_s,
@@ -227,6 +258,7 @@ pub fn load(
             .unwrap_or_else(|| PathBuf::from("static")),
         token,
         cors_origins: file.cors_origins,
+        allowed_hosts,
         body_limit_bytes: body_limit,
         live_preset: file.live.preset.unwrap_or_else(|| "fast-like".into()),
         live_trajectory: file.live.trajectory,

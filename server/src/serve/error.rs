@@ -35,6 +35,7 @@ pub fn status(code: ErrorCode) -> StatusCode {
         ErrorCode::UpgradeRequired => StatusCode::UPGRADE_REQUIRED,
         ErrorCode::Unauthorized => StatusCode::UNAUTHORIZED,
         ErrorCode::ForbiddenOrigin => StatusCode::FORBIDDEN,
+        ErrorCode::MisdirectedHost => StatusCode::MISDIRECTED_REQUEST,
         ErrorCode::RateLimited => StatusCode::TOO_MANY_REQUESTS,
         ErrorCode::Busy => StatusCode::SERVICE_UNAVAILABLE,
         ErrorCode::Internal | ErrorCode::WriteFailed => StatusCode::INTERNAL_SERVER_ERROR,

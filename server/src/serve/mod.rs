@@ -6,8 +6,12 @@
 //! * [`handlers`] — the REST handlers; [`extract`] — the JSON body extractor;
 //!   [`error`] — the one error → status mapping and the blocking-pool helper;
 //! * [`live`] — the live engine and its WebSocket clients;
+//! * [`auth`] — the access rules: token, `Origin`, `Host`, and the [`auth::Authorized`]
+//!   extractor of every state-changing route;
+//! * [`transport`] — the accept loop: connection caps (all, per client address), timeouts;
 //! * [`config`] — flags over TOML; [`metrics`] — Prometheus.
 
+pub mod auth;
 pub mod config;
 pub mod error;
 pub mod extract;
@@ -25,7 +29,7 @@ use std::time::{Duration, Instant};
 
 use axum::Router;
 use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
-use axum::http::{HeaderName, HeaderValue, Method, header};
+use axum::http::{HeaderName, HeaderValue, Method, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{any, get};
@@ -53,6 +57,8 @@ pub const MAX_HEADER_BYTES: usize = 32 * 1024;
 pub struct AppState {
     /// Effective settings.
     pub config: Arc<Config>,
+    /// The access rules (token, Origin, Host).
+    pub auth: Arc<auth::Auth>,
     /// Metrics registry.
     pub metrics: Arc<Metrics>,
     /// The live run.
@@ -165,6 +171,34 @@ async fn limits(State(app): State<AppState>, req: Request, next: Next) -> Respon
     next.run(req).await
 }
 
+/// `OPTIONS` on an API route (what CORS does not answer: any `OPTIONS` without CORS, or one
+/// that is not a preflight) is a 204 with the route's `Allow`, not a 405: the router's 405
+/// names the route's methods (its `Allow` is set by the router, so this runs outside it), and
+/// `OPTIONS` is always one of them. The other headers (security, request id, CORS) stay.
+async fn options(req: Request, next: Next) -> Response {
+    if req.method() != Method::OPTIONS || !req.uri().path().starts_with("/api/") {
+        return next.run(req).await;
+    }
+    let resp = next.run(req).await;
+    if resp.status() != StatusCode::METHOD_NOT_ALLOWED {
+        return resp;
+    }
+    let Some(allow) = resp
+        .headers()
+        .get(header::ALLOW)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| HeaderValue::from_str(&format!("{v},OPTIONS")).ok())
+    else {
+        return resp;
+    };
+    let (mut parts, _) = resp.into_parts();
+    parts.status = StatusCode::NO_CONTENT;
+    parts.headers.insert(header::ALLOW, allow);
+    parts.headers.remove(header::CONTENT_TYPE);
+    parts.headers.remove(header::CONTENT_LENGTH);
+    Response::from_parts(parts, axum::body::Body::empty())
+}
+
 /// Time allowed for a request's whole body.
 pub const BODY_TIMEOUT: Duration = Duration::from_secs(30);
 
@@ -204,16 +238,32 @@ pub fn router(app: AppState) -> Router {
             .iter()
             .filter_map(|o| HeaderValue::from_str(o).ok())
             .collect();
+        // Every method and request header the API has, and the answer headers a page needs
+        // (paging, request ids, caching, a created schedule's location).
         CorsLayer::new()
             .allow_origin(AllowOrigin::list(origins))
-            .allow_methods([Method::GET, Method::POST])
-            .allow_headers([header::CONTENT_TYPE, header::ACCEPT, header::AUTHORIZATION])
+            .allow_methods([Method::GET, Method::POST, Method::DELETE, Method::OPTIONS])
+            .allow_headers([
+                header::CONTENT_TYPE,
+                header::ACCEPT,
+                header::AUTHORIZATION,
+                HeaderName::from_static("idempotency-key"),
+                header::IF_NONE_MATCH,
+            ])
+            .expose_headers([
+                HeaderName::from_static("x-feedtrack-next-after"),
+                HeaderName::from_static("x-request-id"),
+                header::ETAG,
+                header::LOCATION,
+            ])
     });
     let request_id = HeaderName::from_static("x-request-id");
-    api.route("/metrics", get(handlers::metrics))
+    let inner = api
+        .route("/metrics", get(handlers::metrics))
         .route_layer(middleware::from_fn_with_state(app.clone(), track))
         .fallback_service(static_files)
         .layer(DefaultBodyLimit::max(app.config.body_limit_bytes))
+        .layer(middleware::from_fn_with_state(app.clone(), auth::host_guard))
         .layer(middleware::from_fn_with_state(app.clone(), limits))
         .layer(statics::security_headers())
         .layer(
@@ -248,7 +298,10 @@ pub fn router(app: AppState) -> Router {
                 .layer(PropagateRequestIdLayer::new(request_id))
                 .option_layer(cors),
         )
-        .with_state(app)
+        .with_state(app);
+    Router::new()
+        .fallback_service(inner)
+        .layer(middleware::from_fn(options))
 }
 
 /// Waits for SIGTERM or Ctrl-C (handlers registered by the caller before it announces itself,
@@ -332,6 +385,7 @@ impl AppState {
         }
         let (config_streams, config_solves) = (config.max_streams, config.max_solves);
         Ok(AppState {
+            auth: Arc::new(auth::Auth::new(&config)),
             config: Arc::new(config),
             metrics,
             live,

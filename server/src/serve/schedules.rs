@@ -6,8 +6,7 @@ use std::time::Instant;
 
 use axum::Json;
 use axum::body::Body;
-use axum::extract::{FromRequestParts, Path, Query, State};
-use axum::http::request::Parts;
+use axum::extract::{Path, Query, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use feedtrack_api::ops;
@@ -25,34 +24,8 @@ use super::error::{HttpError, blocking, slot};
 use super::extract::ApiJson;
 use super::store::{ScheduleRow, StoreError};
 
-/// The request may change state: it carries the token (`Authorization: Bearer …`) when the
-/// server requires one (always when one is configured; beyond loopback always), and a browser
-/// sent it from the server's own origin (or one in `cors_origins`).
-pub struct Authorized;
-
-impl FromRequestParts<AppState> for Authorized {
-    type Rejection = HttpError;
-
-    async fn from_request_parts(parts: &mut Parts, app: &AppState) -> Result<Self, HttpError> {
-        // A web page of another site may not change anything here (cross-site request
-        // forgery: a browser sends such a POST without asking first).
-        super::live::check_origin(app, &parts.headers, "change the state of")?;
-        let token = super::live::bearer(&parts.headers);
-        if app.live.token_ok(token) {
-            Ok(Authorized)
-        } else {
-            Err(HttpError::new(
-                ErrorCode::Unauthorized,
-                if app.config.token.is_some() {
-                    "this changes the server's state: send the token (Authorization: Bearer …)"
-                } else {
-                    "changes are disabled on this server: it listens beyond loopback and no \
-                     FEEDTRACK_TOKEN is configured"
-                },
-            ))
-        }
-    }
-}
+/// Moved to [`super::auth`] (host, origin and token); re-exported for the handlers here.
+pub use super::auth::Authorized;
 
 fn db(e: StoreError) -> HttpError {
     tracing::error!(error = %e, "database");

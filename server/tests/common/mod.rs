@@ -13,13 +13,18 @@ pub struct Server {
 
 impl Server {
     pub fn start(args: &[&str], env: &[(&str, &str)]) -> Server {
+        Server::start_with_stderr(args, env, Stdio::null())
+    }
+
+    /// As [`Server::start`], with the server's stderr (its log) sent to `stderr`.
+    pub fn start_with_stderr(args: &[&str], env: &[(&str, &str)], stderr: Stdio) -> Server {
         let mut cmd = Command::new(env!("CARGO_BIN_EXE_feedtrack"));
         cmd.arg("serve")
             .args(args)
             .env("RUST_LOG", "warn")
             .env_remove("FEEDTRACK_TOKEN")
             .stdout(Stdio::piped())
-            .stderr(Stdio::null());
+            .stderr(stderr);
         if !args.contains(&"--bind") {
             cmd.args(["--bind", "127.0.0.1:0"]);
         }

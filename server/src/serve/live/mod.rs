@@ -14,65 +14,40 @@ pub mod engine;
 use std::collections::HashMap;
 
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
-use axum::extract::{Query, State, WebSocketUpgrade};
-use axum::http::{HeaderMap, header};
+use axum::extract::{Extension, Query, State, WebSocketUpgrade};
+use axum::http::{HeaderMap, Uri};
 use axum::response::{IntoResponse, Response};
 use feedtrack_api::{ErrorBody, ErrorCode};
 
 pub use engine::Engine;
 
 use super::AppState;
+use super::auth::bearer;
 use super::error::HttpError;
+use super::transport::ConnectionSlot;
 
 /// Most bytes of one control message.
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
-
-/// A browser page's `Origin` must be the server's own or one listed in `cors_origins`; clients
-/// without an `Origin` (not browsers) pass. `what` completes "a page from … may not …".
-pub fn check_origin(app: &AppState, headers: &HeaderMap, what: &str) -> Result<(), HttpError> {
-    let Some(origin) = headers.get(header::ORIGIN) else {
-        return Ok(());
-    };
-    let host = headers
-        .get(header::HOST)
-        .and_then(|v| v.to_str().ok())
-        .unwrap_or("");
-    let origin = origin.to_str().unwrap_or("");
-    let same = origin
-        .strip_prefix("http://")
-        .or_else(|| origin.strip_prefix("https://"))
-        .is_some_and(|o| o == host);
-    if same || app.config.cors_origins.iter().any(|o| o == origin) {
-        return Ok(());
-    }
-    Err(HttpError::new(
-        ErrorCode::ForbiddenOrigin,
-        format!(
-            "a page from {origin:?} may not {what} {host:?} (same origin only, or list it in \
-             cors_origins)"
-        ),
-    ))
-}
-
-/// The bearer token of `Authorization` (the scheme in any case).
-pub fn bearer(headers: &HeaderMap) -> Option<&str> {
-    let v = headers.get(header::AUTHORIZATION)?.to_str().ok()?.trim();
-    let (scheme, token) = v.split_once(' ')?;
-    scheme.eq_ignore_ascii_case("bearer").then(|| token.trim())
-}
 
 #[utoipa::path(get, path = "/live", tag = "live",
     params(("token" = Option<String>, Query, description = "The server's token, for changing the live run")),
     responses((status = 101, description = "Switching to the WebSocket protocol: frames of the live \
                 run (ServerMessage) out, control messages (ControlJson) in; see docs/live.md"),
               (status = 403, description = "A web page of another origin", body = ErrorBody),
+              (status = 421, description = "The Host is not a name of this server (DNS rebinding; \
+                see allowed_hosts)", body = ErrorBody),
               (status = 426, description = "Not a WebSocket upgrade request", body = ErrorBody)))]
 pub async fn socket(
     State(app): State<AppState>,
     headers: HeaderMap,
+    uri: Uri,
+    slot: Option<Extension<ConnectionSlot>>,
     Query(query): Query<HashMap<String, String>>,
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Response {
+    if let Err(e) = app.auth.check_host(&headers, &uri) {
+        return e.into_response();
+    }
     let ws = match ws {
         Ok(ws) => ws,
         Err(r) => {
@@ -86,11 +61,14 @@ pub async fn socket(
             .into_response();
         }
     };
-    if let Err(e) = check_origin(&app, &headers, "open the live stream of") {
+    if let Err(e) = app
+        .auth
+        .check_origin(&headers, &uri, "open the live stream of")
+    {
         return e.into_response();
     }
     let token = bearer(&headers).or(query.get("token").map(String::as_str));
-    let authorized = app.live.token_ok(token);
+    let authorized = app.auth.token_ok(token);
     let (engine, shutdown, tracker) = (app.live.clone(), app.shutdown.clone(), app.tracker.clone());
     let rate = app.config.control_messages_per_s;
     ws.read_buffer_size(4096)
@@ -102,7 +80,10 @@ pub async fn socket(
                 t2.track_future(client::serve(
                     socket, engine, authorized, rate, shutdown, tracker,
                 ))
-                .await
+                .await;
+                // The connection's slots (max_connections, per IP) are held as long as the
+                // socket: hyper's connection task ended at the upgrade.
+                drop(slot);
             }
         })
 }
