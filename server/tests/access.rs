@@ -204,15 +204,18 @@ fn allowed_hosts_admits_a_configured_name() {
     std::fs::remove_file(&cfg).ok();
 
     // A malformed entry is a clear start-up error.
-    let bad = config("badhost", "allowed_hosts = [\"http://x.example/\"]\n");
-    let out = Command::new(env!("CARGO_BIN_EXE_feedtrack"))
-        .args(["serve", "--bind", "127.0.0.1:0", "--data-dir", ":memory:"])
-        .args(["--config", bad.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("allowed_hosts"));
-    std::fs::remove_file(&bad).ok();
+    for entry in ["http://x.example/", "x.example:99999", "*.example", ""] {
+        let bad = config("badhost", &format!("allowed_hosts = [{entry:?}]\n"));
+        let out = Command::new(env!("CARGO_BIN_EXE_feedtrack"))
+            .args(["serve", "--bind", "127.0.0.1:0", "--data-dir", ":memory:"])
+            .args(["--config", bad.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{entry:?} accepted");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains("allowed_hosts"), "{entry:?}: {stderr}");
+        std::fs::remove_file(&bad).ok();
+    }
 }
 
 /// Opens the live socket, `Err` when the server refuses the connection.

@@ -47,7 +47,7 @@ pub struct Auth {
 
 /// A `Host` split into its name (lower case, no brackets, no trailing dot) and port (80 when
 /// absent: this server speaks plain HTTP).
-fn split_host(host: &str) -> Option<(String, Option<u16>)> {
+pub(crate) fn split_host(host: &str) -> Option<(String, Option<u16>)> {
     let host = host.trim().to_ascii_lowercase();
     let (name, port) = if let Some(rest) = host.strip_prefix('[') {
         let (name, after) = rest.split_once(']')?;

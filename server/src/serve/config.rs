@@ -201,6 +201,7 @@ pub fn load(
             || host.contains("://")
             || host.contains(['/', '*', '@', ' ', ','])
             || axum::http::uri::Authority::try_from(host.as_str()).is_err()
+            || super::auth::split_host(&host).is_none()
         {
             return Err(format!(
                 "allowed_hosts: {h:?} is not a host name (host or host:port, e.g. \"telescope.lan\" \
