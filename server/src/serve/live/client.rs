@@ -158,7 +158,7 @@ async fn control(
         op: Some(op.into()),
         error,
     };
-    if !matches!(c, ControlJson::Subscribe { .. }) && !authorized && !app.token_ok(c.token()) {
+    if !matches!(c, ControlJson::Subscribe { .. }) && !authorized && !app.auth.token_ok(c.token()) {
         let what = if matches!(c, ControlJson::Telemetry { .. }) {
             "telemetry"
         } else {
