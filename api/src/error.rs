@@ -52,6 +52,9 @@ pub enum ErrorCode {
     RateLimited,
     /// The server's slots for this kind of work are full: try again shortly.
     Busy,
+    /// Nothing more can be stored: the database's disk (or its size cap) is full, or a
+    /// configured cap on stored items (`max_schedules`) is reached. Reads still work.
+    StorageFull,
     /// A failure of ours.
     Internal,
     /// The answer could not be written (e.g. stdout closed or full).
@@ -83,6 +86,7 @@ impl ErrorCode {
             ErrorCode::ForbiddenOrigin => "forbidden_origin",
             ErrorCode::RateLimited => "rate_limited",
             ErrorCode::Busy => "busy",
+            ErrorCode::StorageFull => "storage_full",
             ErrorCode::Internal => "internal",
             ErrorCode::WriteFailed => "write_failed",
         }
