@@ -25,15 +25,19 @@ pub fn telemetry_ndjson(rows: &[(&str, &str)]) -> Result<Vec<u8>, ApiError> {
 /// `unstretched_length_k_m`, `tension_k_n` and `tension_residual_k_n` (empty without load
 /// cells).
 pub fn telemetry_csv(rows: &[(&str, &str)]) -> Result<Vec<u8>, ApiError> {
-    let mut w = csv::Writer::from_writer(Vec::new());
     let mut cables = 0usize;
-    let mut parsed = Vec::with_capacity(rows.len());
-    for (m, d) in rows {
+    for (m, _) in rows {
         let m: TelemetryRequest = serde_json::from_str(m).map_err(internal)?;
-        let d: MeasuredJson = serde_json::from_str(d).map_err(internal)?;
         cables = cables.max(m.unstretched_lengths_m.len());
-        parsed.push((m, d));
     }
+    let mut out = telemetry_csv_header(cables)?;
+    out.extend(telemetry_csv_rows(rows, cables)?);
+    Ok(out)
+}
+
+/// The header line of [`telemetry_csv`] for `cables` cables (a streamed export writes it
+/// first, then [`telemetry_csv_rows`] page by page).
+pub fn telemetry_csv_header(cables: usize) -> Result<Vec<u8>, ApiError> {
     let mut header: Vec<String> = [
         "utc",
         "position_x_m",
@@ -54,9 +58,18 @@ pub fn telemetry_csv(rows: &[(&str, &str)]) -> Result<Vec<u8>, ApiError> {
         header.push(format!("tension_{k}_n"));
         header.push(format!("tension_residual_{k}_n"));
     }
+    let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(&header).map_err(internal)?;
+    w.into_inner().map_err(internal)
+}
+
+/// Rows of [`telemetry_csv`] (no header), each with the columns of `cables` cables.
+pub fn telemetry_csv_rows(rows: &[(&str, &str)], cables: usize) -> Result<Vec<u8>, ApiError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
     let opt = |v: Option<&f64>| v.map(|x| x.to_string()).unwrap_or_default();
-    for (m, d) in &parsed {
+    for (m, d) in rows {
+        let m: TelemetryRequest = serde_json::from_str(m).map_err(internal)?;
+        let d: MeasuredJson = serde_json::from_str(d).map_err(internal)?;
         let mut row = vec![m.utc.clone()];
         row.extend(d.position_m.iter().map(f64::to_string));
         row.extend(d.quaternion_wxyz.iter().map(f64::to_string));

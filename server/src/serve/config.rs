@@ -29,6 +29,8 @@ use super::transport::Limits;
 /// max_solve_s = 30                 # time one plan may take
 /// data_dir = "./feedtrack-data"    # schedules and telemetry (SQLite); ":memory:" keeps nothing
 /// telemetry_retention_days = 7     # measurements older than this are deleted
+/// max_schedules = 1000             # stored schedules; creating one more is 507 storage_full
+/// max_exports = 4                  # GET /telemetry answers streamed at once (more: 503 busy)
 ///
 /// [live]
 /// preset = "fast-like"
@@ -73,6 +75,10 @@ pub struct FileConfig {
     pub data_dir: Option<PathBuf>,
     /// Telemetry is kept this many days.
     pub telemetry_retention_days: Option<f64>,
+    /// Most stored schedules.
+    pub max_schedules: Option<usize>,
+    /// Telemetry exports streamed at once.
+    pub max_exports: Option<usize>,
     /// The live run.
     #[serde(default)]
     pub live: LiveConfig,
@@ -125,6 +131,10 @@ pub struct Config {
     pub data_dir: PathBuf,
     /// How long telemetry is kept.
     pub telemetry_retention: Duration,
+    /// Most stored schedules (creating one more is refused: 507 `storage_full`).
+    pub max_schedules: usize,
+    /// Telemetry exports (`GET /telemetry`) streamed at once (one more: 503 `busy`).
+    pub max_exports: usize,
 }
 
 impl Config {
@@ -254,5 +264,7 @@ pub fn load(
             7.0 * 86_400.0,
             3650.0 * 86_400.0,
         )?,
+        max_schedules: count("max_schedules", file.max_schedules, 1000, 1_000_000)?,
+        max_exports: count("max_exports", file.max_exports, 4, 1024)?,
     })
 }

@@ -1,11 +1,14 @@
 //! [`ApiJson`]: the request-body extractor of every `POST` handler. It reads the body within
 //! the configured limit and parses it with `feedtrack_api::parse`, so errors keep the path of
-//! the offending field and every rejection is the shared JSON error.
+//! the offending field and every rejection is the shared JSON error. [`ApiQuery`]: the same for
+//! a query string (every query type denies unknown fields: an unknown parameter is a 422
+//! naming it, as a wrong value is).
 
 use axum::body::Bytes;
-use axum::extract::{FromRequest, Request};
+use axum::extract::{FromRequest, FromRequestParts, Request};
 use axum::http::StatusCode;
-use feedtrack_api::ErrorCode;
+use axum::http::request::Parts;
+use feedtrack_api::{ApiError, ErrorCode};
 use serde::de::DeserializeOwned;
 
 use super::error::HttpError;
@@ -29,5 +32,45 @@ where
             }
         })?;
         Ok(ApiJson(feedtrack_api::parse(&bytes)?))
+    }
+}
+
+/// A query string of type `T` (declare it `#[serde(deny_unknown_fields)]`). A parameter that is
+/// unknown, repeated or of the wrong type is `422 invalid_request` with `field` the parameter's
+/// name.
+pub struct ApiQuery<T>(pub T);
+
+impl<T, S> FromRequestParts<S> for ApiQuery<T>
+where
+    T: DeserializeOwned,
+    S: Send + Sync,
+{
+    type Rejection = HttpError;
+
+    async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<Self, Self::Rejection> {
+        let query = parts.uri.query().unwrap_or("");
+        // No query type takes a list: a repeated parameter is refused by name (serde's
+        // "duplicate field" comes without one).
+        let mut seen = std::collections::HashSet::new();
+        for (k, _) in form_urlencoded::parse(query.as_bytes()) {
+            if !seen.insert(k.clone()) {
+                return Err(HttpError(ApiError::Shape {
+                    message: format!("query parameter `{k}` is given more than once"),
+                    field: Some(k.into_owned()),
+                }));
+            }
+        }
+        let de = serde_urlencoded::Deserializer::new(form_urlencoded::parse(query.as_bytes()));
+        serde_path_to_error::deserialize(de)
+            .map(ApiQuery)
+            .map_err(|e| {
+                let path = e.path().to_string();
+                let field = (path != ".").then_some(path);
+                let message = match &field {
+                    Some(f) => format!("query parameter `{f}`: {}", e.inner()),
+                    None => format!("query: {}", e.inner()),
+                };
+                HttpError(ApiError::Shape { field, message })
+            })
     }
 }

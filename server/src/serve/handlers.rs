@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use axum::Json;
 use axum::body::{Body, Bytes};
-use axum::extract::{Path, Query, State};
+use axum::extract::{Path, State};
 use axum::http::{HeaderMap, HeaderValue, header};
 use axum::response::{IntoResponse, Response};
 use feedtrack_api::encode::{TrajectoryEncoder, TrajectoryFormat, plan as plan_encode};
@@ -21,7 +21,7 @@ use utoipa::{IntoParams, ToSchema};
 
 use super::AppState;
 use super::error::{HttpError, blocking, slot};
-use super::extract::ApiJson;
+use super::extract::{ApiJson, ApiQuery};
 
 /// `GET /health`.
 #[derive(Serialize, ToSchema)]
@@ -34,16 +34,21 @@ pub struct Health {
     uptime_s: f64,
     /// Preset of the live run.
     live_preset: String,
+    /// The database: whether writes are committed, where it is, what it holds.
+    store: super::store::StoreHealth,
 }
 
 #[utoipa::path(get, path = "/health", tag = "meta",
-    responses((status = 200, description = "Alive", body = Health)))]
+    responses((status = 200, description = "Alive (`status` is always `ok` while the server \
+                answers); `store.state` says whether writes are committed (`full`: the disk or \
+                the size cap is full, reads still work)", body = Health)))]
 pub async fn health(State(app): State<AppState>) -> Json<Health> {
     Json(Health {
         status: "ok",
         version: env!("CARGO_PKG_VERSION"),
         uptime_s: app.started.elapsed().as_secs_f64(),
         live_preset: app.live.scenario_info().0,
+        store: app.live.store.health(),
     })
 }
 
@@ -87,14 +92,14 @@ pub struct WorkspaceQuery {
     responses((status = 200, description = "Feasibility and tension margin over the focal cap \
                 (azimuth × zenith angle, cabin tilted as when tracking)", body = WorkspaceJson),
               (status = 404, description = "No such preset", body = ErrorBody),
-              (status = 422, description = "Bad steps, or a preset without a reflector", body = ErrorBody)))]
+              (status = 422, description = "Bad steps, an unknown query parameter (named in \
+                `field`), or a preset without a reflector", body = ErrorBody)))]
 pub async fn workspace(
     State(app): State<AppState>,
     name: Result<Path<String>, axum::extract::rejection::PathRejection>,
-    query: Result<Query<WorkspaceQuery>, axum::extract::rejection::QueryRejection>,
+    ApiQuery(q): ApiQuery<WorkspaceQuery>,
 ) -> Result<Json<WorkspaceJson>, HttpError> {
     let Path(name) = name.map_err(path_error)?;
-    let Query(q) = query.map_err(|e| HttpError::new(ErrorCode::InvalidRequest, e.body_text()))?;
     let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
     let t = Instant::now();
     let w = blocking(move || {

@@ -315,7 +315,7 @@ impl AppState {
                 }
             }
         }
-        let store = store::Store::open(&config.data_dir, config.telemetry_retention)
+        let store = store::Store::open(&store::StoreOptions::of(&config))
             .map_err(|e| format!("database: {e}"))?;
         let live = Engine::new(
             &config.live_preset,

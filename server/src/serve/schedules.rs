@@ -5,10 +5,10 @@
 use std::time::Instant;
 
 use axum::Json;
-use axum::body::Body;
-use axum::extract::{FromRequestParts, Path, Query, State};
+use axum::body::{Body, Bytes};
+use axum::extract::{FromRequestParts, Path, State};
 use axum::http::request::Parts;
-use axum::http::{StatusCode, header};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use feedtrack_api::ops;
 use feedtrack_api::wire::{
@@ -22,8 +22,9 @@ use utoipa::IntoParams;
 
 use super::AppState;
 use super::error::{HttpError, blocking, slot};
-use super::extract::ApiJson;
-use super::store::{ScheduleRow, StoreError};
+use super::extract::{ApiJson, ApiQuery};
+use super::handlers::STREAM_SEND_TIMEOUT;
+use super::store::{EXPORT_PAGE_ROWS, Inserted, KeyState, NewSchedule, ScheduleRow, StoreError};
 
 /// The request may change state: it carries the token (`Authorization: Bearer …`) when the
 /// server requires one (always when one is configured; beyond loopback always), and a browser
@@ -54,18 +55,28 @@ impl FromRequestParts<AppState> for Authorized {
     }
 }
 
+/// A store error as an answer: a full database or the schedule cap is 507 `storage_full`, a
+/// reused `Idempotency-Key` 422 naming it, anything else 500.
 fn db(e: StoreError) -> HttpError {
-    tracing::error!(error = %e, "database");
-    HttpError::new(ErrorCode::Internal, e.to_string())
+    match &e {
+        StoreError::Full(_) | StoreError::TooManySchedules { .. } => {
+            tracing::warn!(error = %e, "database: nothing more can be stored")
+        }
+        StoreError::KeyReused { .. } => {}
+        _ => tracing::error!(error = %e, "database"),
+    }
+    HttpError(ApiError::from(e))
+}
+
+fn now_ms() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64() * 1e3)
+        .unwrap_or(0.0)
 }
 
 fn now_utc() -> Utc {
-    Utc::from_unix_ms(
-        std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs_f64() * 1e3)
-            .unwrap_or(0.0),
-    )
+    Utc::from_unix_ms(now_ms())
 }
 
 fn summary(r: &ScheduleRow, following: Option<i64>) -> ScheduleSummaryJson {
@@ -103,55 +114,146 @@ fn id_of(
         .ok_or_else(|| HttpError::new(ErrorCode::NotFound, format!("no schedule {text:?}")))
 }
 
+/// Longest `Idempotency-Key`, bytes.
+pub const MAX_IDEMPOTENCY_KEY_BYTES: usize = 255;
+
+/// The request's `Idempotency-Key`, if it has one: once, 1 to 255 printable ASCII characters.
+fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, HttpError> {
+    let bad = |why: String| {
+        HttpError(ApiError::Other {
+            code: ErrorCode::InvalidInput,
+            message: format!("Idempotency-Key {why}"),
+            field: Some("Idempotency-Key".into()),
+        })
+    };
+    let mut values = headers.get_all("idempotency-key").iter();
+    let Some(v) = values.next() else {
+        return Ok(None);
+    };
+    if values.next().is_some() {
+        return Err(bad("is given more than once; send one".into()));
+    }
+    let b = v.as_bytes();
+    let printable = b.iter().all(|c| (0x20..0x7f).contains(c)) && b.iter().any(|c| *c != b' ');
+    if b.is_empty() || b.len() > MAX_IDEMPOTENCY_KEY_BYTES || !printable {
+        return Err(bad(format!(
+            "must be 1 to {MAX_IDEMPOTENCY_KEY_BYTES} printable ASCII characters (e.g. a \
+             UUID), got {} bytes{}",
+            b.len(),
+            if printable { "" } else { " with others" }
+        )));
+    }
+    Ok(Some(String::from_utf8_lossy(b).into_owned()))
+}
+
+/// The answer to a request whose `Idempotency-Key` made `row` already: the schedule as it is
+/// now, `201` again, with `Idempotent-Replayed: true`.
+fn replayed(app: &AppState, row: &ScheduleRow) -> Result<Response, HttpError> {
+    let mut resp = created(row.id, whole(row, app.live.following())?);
+    resp.headers_mut().insert(
+        header::HeaderName::from_static("idempotent-replayed"),
+        HeaderValue::from_static("true"),
+    );
+    Ok(resp)
+}
+
+fn created(id: i64, body: ScheduleJson) -> Response {
+    (
+        StatusCode::CREATED,
+        [(header::LOCATION, format!("/api/v1/schedules/{id}"))],
+        Json(body),
+    )
+        .into_response()
+}
+
 #[utoipa::path(post, path = "/schedules", tag = "schedules", request_body = ScheduleRequest,
+    params(("Idempotency-Key" = Option<String>, Header, min_length = 1, max_length = 255,
+            pattern = "^[ -~]*[!-~][ -~]*$", description = "Makes a retry safe: \
+            within 24 h, the same key with the same request (same name, same plan) answers the \
+            schedule it made (201 again, header `Idempotent-Replayed: true`, nothing new stored \
+            or solved); the same key with another request is 422 naming `Idempotency-Key`. \
+            1–255 printable ASCII characters, e.g. a UUID. Deleting the schedule frees its key")),
     responses((status = 201, description = "Validated, solved and stored (inactive); a plan with \
-                warnings is stored with them in its report", body = ScheduleJson),
+                warnings is stored with them in its report. Also the answer to a replay of an \
+                `Idempotency-Key` (with `Idempotent-Replayed: true`)", body = ScheduleJson,
+                headers(("location" = String, description = "The schedule's URL"),
+                        ("idempotent-replayed" = String, description = "`true` on a replay"))),
               (status = 400, description = "Malformed JSON", body = ErrorBody),
               (status = 401, description = "The token is needed", body = ErrorBody),
               (status = 404, description = "Unknown preset", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
-              (status = 422, description = "Invalid name or plan (fields under `plan.`)", body = ErrorBody),
-              (status = 503, description = "Every solve slot is taken", body = ErrorBody)))]
+              (status = 422, description = "Invalid name or plan (fields under `plan.`), or an \
+                `Idempotency-Key` that is malformed or was used for another request (field \
+                `Idempotency-Key`)", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken", body = ErrorBody),
+              (status = 507, description = "Nothing more can be stored (code `storage_full`): \
+                `max_schedules` schedules are stored (the message names the cap), or the \
+                database's disk is full", body = ErrorBody)))]
 pub async fn create(
     State(app): State<AppState>,
     _auth: Authorized,
+    headers: HeaderMap,
     ApiJson(req): ApiJson<ScheduleRequest>,
 ) -> Result<Response, HttpError> {
+    let key = idempotency_key(&headers)?;
+    let internal = |e: serde_json::Error| HttpError::new(ErrorCode::Internal, e.to_string());
+    let name = req.name.trim().to_string();
+    let plan_json = serde_json::to_string(&req.plan).map_err(internal)?;
+    // A replay is answered before any solve; another request with the key is refused.
+    if let Some(k) = &key {
+        match app
+            .live
+            .store
+            .key_state(k.clone(), name.clone(), plan_json.clone(), now_ms())
+            .await
+            .map_err(db)?
+        {
+            KeyState::Same(row) => return replayed(&app, &row),
+            KeyState::Different(id) => {
+                return Err(db(StoreError::KeyReused { key: k.clone(), id }));
+            }
+            KeyState::Unused => {}
+        }
+    }
     let permit = slot(&app.solves, "solve", || app.metrics.busy.inc()).await?;
     let t = Instant::now();
     let deadline = Instant::now() + app.config.max_solve;
     let budget = app.config.budget;
-    let plan = req.plan.clone();
     let checked = blocking(move || {
         let _permit = permit;
-        ops::check_schedule(&req, &budget, &|| Instant::now() < deadline).map(|c| (req, c))
+        ops::check_schedule(&req, &budget, &|| Instant::now() < deadline)
     })
     .await;
     app.metrics
         .observe_solve("schedule", t.elapsed().as_secs_f64());
-    let (req, checked) = checked?;
-    let internal = |e: serde_json::Error| HttpError::new(ErrorCode::Internal, e.to_string());
-    let plan_json = serde_json::to_string(&plan).map_err(internal)?;
+    let checked = checked?;
     let report_json = serde_json::to_string(&checked.report).map_err(internal)?;
-    let created = now_utc().to_iso();
-    let id = app
+    let created_utc = now_utc().to_iso();
+    let new = NewSchedule {
+        name: name.clone(),
+        created_utc: created_utc.clone(),
+        start_utc: checked.start_utc.clone(),
+        end_utc: checked.end_utc.clone(),
+        plan_json,
+        report_json: report_json.clone(),
+    };
+    // (The key is looked at again in the insert's transaction: two concurrent requests with
+    // one key store one schedule.)
+    let id = match app
         .live
         .store
-        .insert_schedule(
-            req.name.trim().to_string(),
-            created.clone(),
-            checked.start_utc.clone(),
-            checked.end_utc.clone(),
-            plan_json,
-            report_json.clone(),
-        )
+        .insert_schedule(new, key, now_ms())
         .await
-        .map_err(db)?;
+        .map_err(db)?
+    {
+        Inserted::New(id) => id,
+        Inserted::Replayed(row) => return replayed(&app, &row),
+    };
     let body = whole(
         &ScheduleRow {
             id,
-            name: req.name.trim().to_string(),
-            created_utc: created,
+            name,
+            created_utc,
             active: false,
             start_utc: checked.start_utc,
             end_utc: checked.end_utc,
@@ -160,24 +262,82 @@ pub async fn create(
         },
         None,
     )?;
-    Ok((
-        StatusCode::CREATED,
-        [(header::LOCATION, format!("/api/v1/schedules/{id}"))],
-        Json(body),
-    )
-        .into_response())
+    Ok(created(id, body))
 }
 
-#[utoipa::path(get, path = "/schedules", tag = "schedules",
-    responses((status = 200, description = "Every stored schedule, newest first", body = ScheduleListJson)))]
-pub async fn list(State(app): State<AppState>) -> Result<Json<ScheduleListJson>, HttpError> {
-    let rows = app.live.store.list_schedules().await.map_err(db)?;
-    Ok(Json(ScheduleListJson {
-        schedules: rows
-            .iter()
-            .map(|r| summary(r, app.live.following()))
-            .collect(),
-    }))
+/// The header of a cut page: the `after` of the next one.
+pub const NEXT_AFTER: &str = "x-feedtrack-next-after";
+/// Default `limit` of `GET /schedules`.
+pub const DEFAULT_SCHEDULES_PAGE: usize = 100;
+/// Most schedules one `GET /schedules` answers.
+pub const MAX_SCHEDULES_PAGE: usize = 1000;
+
+/// Query of `GET /schedules`.
+#[derive(Deserialize, IntoParams)]
+#[into_params(parameter_in = Query)]
+#[serde(deny_unknown_fields)]
+pub struct SchedulesQuery {
+    /// Most schedules (default 100, at most 1000); when more follow, the header
+    /// `x-feedtrack-next-after` gives the `after` of the next page.
+    #[param(minimum = 1, maximum = 1000)]
+    limit: Option<usize>,
+    /// Continue after this schedule id (`x-feedtrack-next-after` of the previous page): the
+    /// older ones, newest first.
+    #[param(minimum = 1)]
+    after: Option<i64>,
+}
+
+/// An invalid query value, naming its parameter.
+fn invalid(field: &str, message: String) -> HttpError {
+    HttpError(ApiError::Other {
+        code: ErrorCode::InvalidInput,
+        message,
+        field: Some(field.into()),
+    })
+}
+
+#[utoipa::path(get, path = "/schedules", tag = "schedules", params(SchedulesQuery),
+    responses((status = 200, description = "Stored schedules, newest first, at most `limit`",
+                body = ScheduleListJson,
+                headers(("x-feedtrack-next-after" = String, description = "Only when more \
+                    schedules follow: the `after` of the next page"))),
+              (status = 422, description = "Invalid or unknown query parameter (named in \
+                `field`)", body = ErrorBody)))]
+pub async fn list(
+    State(app): State<AppState>,
+    ApiQuery(q): ApiQuery<SchedulesQuery>,
+) -> Result<Response, HttpError> {
+    let limit = q.limit.unwrap_or(DEFAULT_SCHEDULES_PAGE);
+    if !(1..=MAX_SCHEDULES_PAGE).contains(&limit) {
+        return Err(invalid(
+            "limit",
+            format!("limit must be in [1, {MAX_SCHEDULES_PAGE}], got {limit}"),
+        ));
+    }
+    if let Some(a) = q.after
+        && a < 1
+    {
+        return Err(invalid(
+            "after",
+            format!("after is a schedule id (x-feedtrack-next-after of a previous page), got {a}"),
+        ));
+    }
+    let (rows, more) = app
+        .live
+        .store
+        .list_schedules(q.after, limit)
+        .await
+        .map_err(db)?;
+    let following = app.live.following();
+    let mut resp = Json(ScheduleListJson {
+        schedules: rows.iter().map(|r| summary(r, following)).collect(),
+    })
+    .into_response();
+    if more && let Some(last) = rows.last() {
+        resp.headers_mut()
+            .insert(NEXT_AFTER, HeaderValue::from(last.id));
+    }
+    Ok(resp)
 }
 
 #[utoipa::path(get, path = "/schedules/{id}", tag = "schedules",
@@ -253,23 +413,34 @@ pub async fn delete(
     Ok(Json(s))
 }
 
-/// At start: the schedule that was active when the server stopped is followed again.
+/// At start: the schedule that was active when the server stopped is followed again. (Rows
+/// that cannot be read were quarantined when the store opened; one that still cannot be run is
+/// logged, and the live run replays: never a refused start.)
 pub async fn restore_active(app: &AppState) -> Result<(), String> {
-    let row = app
-        .live
-        .store
-        .active_schedule()
-        .await
-        .map_err(|e| format!("database: {e}"))?;
-    if let Some(row) = row {
-        let plan = plan_of(&row).map_err(|e| e.0.to_string())?;
-        match app.live.activate(row.id, &row.name, &plan) {
-            Ok(()) => {
-                tracing::info!(id = row.id, name = %row.name, "live run: following the active schedule")
-            }
-            Err(e) => {
-                tracing::warn!(id = row.id, error = %e, "the active schedule cannot be run; replaying")
-            }
+    let row = match app.live.store.active_schedule().await {
+        Ok(row) => row,
+        Err(StoreError::Gone) => return Err("database: its thread has stopped".into()),
+        Err(e) => {
+            tracing::warn!(error = %e, "the active schedule cannot be read; replaying");
+            return Ok(());
+        }
+    };
+    let Some(row) = row else {
+        return Ok(());
+    };
+    let plan = match plan_of(&row) {
+        Ok(plan) => plan,
+        Err(e) => {
+            tracing::warn!(id = row.id, error = %e.0, "the active schedule cannot be read; replaying");
+            return Ok(());
+        }
+    };
+    match app.live.activate(row.id, &row.name, &plan) {
+        Ok(()) => {
+            tracing::info!(id = row.id, name = %row.name, "live run: following the active schedule")
+        }
+        Err(e) => {
+            tracing::warn!(id = row.id, error = %e, "the active schedule cannot be run; replaying")
         }
     }
     Ok(())
@@ -330,19 +501,19 @@ pub struct TelemetryQuery {
 
 #[utoipa::path(get, path = "/telemetry", tag = "schedules", params(TelemetryQuery),
     responses((status = 200, description = "Stored measurements with their solutions, oldest first: \
-                NDJSON (one TelemetryRecordJson a line) or CSV",
-                content((TelemetryRecordJson = "application/x-ndjson"), (String = "text/csv"))),
-              (status = 422, description = "Invalid query", body = ErrorBody)))]
+                NDJSON (one TelemetryRecordJson a line) or CSV, streamed (a failure while \
+                streaming cuts the transfer)",
+                content((TelemetryRecordJson = "application/x-ndjson"), (String = "text/csv")),
+                headers(("x-feedtrack-next-after" = String, description = "Only when more \
+                    measurements follow: the `after` of the next page"))),
+              (status = 422, description = "Invalid or unknown query parameter (named in \
+                `field`)", body = ErrorBody),
+              (status = 503, description = "Every export slot is taken (`max_exports` at \
+                once; code `busy`)", body = ErrorBody)))]
 pub async fn telemetry_export(
     State(app): State<AppState>,
-    q: Result<Query<TelemetryQuery>, axum::extract::rejection::QueryRejection>,
+    ApiQuery(q): ApiQuery<TelemetryQuery>,
 ) -> Result<Response, HttpError> {
-    let Query(q) = q.map_err(|e| {
-        HttpError(ApiError::Shape {
-            field: None,
-            message: e.body_text(),
-        })
-    })?;
     let now = now_utc();
     let parse = |v: &Option<String>, field: &str, default: Utc| -> Result<Utc, HttpError> {
         match v {
@@ -354,11 +525,10 @@ pub async fn telemetry_export(
     let to = parse(&q.to, "to", now.plus_seconds(1.0))?;
     let limit = q.limit.unwrap_or(MAX_TELEMETRY_ROWS);
     if !(1..=MAX_TELEMETRY_ROWS).contains(&limit) {
-        return Err(HttpError(ApiError::Other {
-            code: ErrorCode::InvalidInput,
-            message: format!("limit must be in [1, {MAX_TELEMETRY_ROWS}], got {limit}"),
-            field: Some("limit".into()),
-        }));
+        return Err(invalid(
+            "limit",
+            format!("limit must be in [1, {MAX_TELEMETRY_ROWS}], got {limit}"),
+        ));
     }
     let csv = q.format == Some(ExportFormat::Csv);
     let after = match &q.after {
@@ -368,51 +538,118 @@ pub async fn telemetry_export(
                 .and_then(|(a, b)| Some((a.parse::<f64>().ok()?, b.parse::<i64>().ok()?)))
                 .filter(|(a, _)| a.is_finite())
                 .ok_or_else(|| {
-                    HttpError(ApiError::Other {
-                        code: ErrorCode::InvalidInput,
-                        message: format!(
+                    invalid(
+                        "after",
+                        format!(
                             "after is the x-feedtrack-next-after of a previous page (ms:id), got {c:?}"
                         ),
-                        field: Some("after".into()),
-                    })
+                    )
                 })?,
         ),
     };
-    let rows = app
-        .live
-        .store
-        .telemetry(from.unix_ms(), to.unix_ms(), after, limit)
+    let store = app.live.store.clone();
+    let Some(permit) = store.try_export() else {
+        app.metrics.busy.inc();
+        return Err(HttpError::new(
+            ErrorCode::Busy,
+            format!(
+                "every telemetry export slot is taken ({} at once, max_exports); try again shortly",
+                store.max_exports()
+            ),
+        ));
+    };
+    // The page is fixed before the first byte (its end, so the header is known; the newest
+    // row, so it holds what one query would have answered now); then it is read in pages of
+    // EXPORT_PAGE_ROWS, each one job of the database thread, into a channel of two pieces.
+    let export = store
+        .export(from.unix_ms(), to.unix_ms(), after, limit)
         .await
         .map_err(db)?;
-    let next = (rows.len() == limit)
-        .then(|| rows.last().map(|r| format!("{}:{}", r.utc_ms, r.id)))
-        .flatten();
-    let body = blocking(move || {
-        if csv {
-            feedtrack_api::encode::telemetry::telemetry_csv(
-                &rows
-                    .iter()
-                    .map(|r| (&r.measurement_json[..], &r.measured_json[..]))
-                    .collect::<Vec<_>>(),
-            )
-        } else {
-            feedtrack_api::encode::telemetry::telemetry_ndjson(
-                &rows
-                    .iter()
-                    .map(|r| (&r.measurement_json[..], &r.measured_json[..]))
-                    .collect::<Vec<_>>(),
-            )
-        }
-    })
-    .await?;
+    let cables = match csv {
+        true => Some(store.export_cables(&export).await.map_err(db)?),
+        false => None,
+    };
+    let (tx, rx) = tokio::sync::mpsc::channel::<Result<Bytes, std::io::Error>>(2);
+    let handle = tokio::runtime::Handle::current();
+    tokio::task::spawn_blocking(move || {
+        // The slot is held until the last piece is taken (or the client has gone).
+        let _permit = permit;
+        let send = |item: Result<Bytes, std::io::Error>| -> bool {
+            // A reader that takes more than STREAM_SEND_TIMEOUT for one piece is dropped.
+            let sent = handle
+                .block_on(async { tokio::time::timeout(STREAM_SEND_TIMEOUT, tx.send(item)).await });
+            matches!(sent, Ok(Ok(())))
+        };
+        stream_export(&store, &export, cables, &send);
+    });
+    let body = futures_util::stream::unfold(rx, |mut rx| async move {
+        rx.recv().await.map(|item| (item, rx))
+    });
     let mime = if csv {
         "text/csv; charset=utf-8"
     } else {
         "application/x-ndjson"
     };
-    let mut resp = ([(header::CONTENT_TYPE, mime)], Body::from(body)).into_response();
-    if let Some(n) = next.and_then(|n| header::HeaderValue::from_str(&n).ok()) {
-        resp.headers_mut().insert("x-feedtrack-next-after", n);
+    let mut resp = ([(header::CONTENT_TYPE, mime)], Body::from_stream(body)).into_response();
+    if let Some(n) = export
+        .next
+        .and_then(|(ms, id)| HeaderValue::from_str(&format!("{ms}:{id}")).ok())
+    {
+        resp.headers_mut().insert(NEXT_AFTER, n);
     }
     Ok(resp)
+}
+
+/// Sends export `e` page by page (the CSV header first when `cables` is given). A failure
+/// ends the body with an error: the client sees a cut transfer, never a short success.
+fn stream_export(
+    store: &super::store::Store,
+    e: &super::store::Export,
+    cables: Option<usize>,
+    send: &dyn Fn(Result<Bytes, std::io::Error>) -> bool,
+) {
+    let fail = |what: String| {
+        tracing::error!(error = %what, "telemetry export cut");
+        let _ = send(Err(std::io::Error::other(what)));
+    };
+    if let Some(c) = cables {
+        match feedtrack_api::encode::telemetry::telemetry_csv_header(c) {
+            Ok(h) => {
+                if !send(Ok(Bytes::from(h))) {
+                    return;
+                }
+            }
+            Err(err) => return fail(err.to_string()),
+        }
+    }
+    let mut after = e.after;
+    loop {
+        let rows = match store.export_page_blocking(e, after, EXPORT_PAGE_ROWS) {
+            Ok(rows) => rows,
+            Err(err) => return fail(err.to_string()),
+        };
+        let Some(last) = rows.last() else {
+            return;
+        };
+        after = (last.utc_ms, last.id);
+        let pairs: Vec<(&str, &str)> = rows
+            .iter()
+            .map(|r| (&r.measurement_json[..], &r.measured_json[..]))
+            .collect();
+        let piece = match cables {
+            Some(c) => feedtrack_api::encode::telemetry::telemetry_csv_rows(&pairs, c),
+            None => feedtrack_api::encode::telemetry::telemetry_ndjson(&pairs),
+        };
+        match piece {
+            Ok(b) => {
+                if !send(Ok(Bytes::from(b))) {
+                    return;
+                }
+            }
+            Err(err) => return fail(err.to_string()),
+        }
+        if rows.len() < EXPORT_PAGE_ROWS {
+            return;
+        }
+    }
 }

@@ -712,10 +712,11 @@ impl Engine {
             serde_json::to_string(&measured)
                 .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?,
         );
+        // (A full database is 507 storage_full, not 500: the store's own mapping.)
         self.store
             .insert_telemetry(m.utc.unix_ms(), a, b)
             .await
-            .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
+            .map_err(ApiError::from)?;
         let mut latest = lock(&self.latest);
         if latest
             .as_ref()
