@@ -299,11 +299,16 @@ async fn server_frame(addr: &str) -> Value {
     }
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn viewer_in_headless_chromium() {
+/// One browser at a time: the tests of this file run one after the other (two Chromium
+/// processes on two cores would make each one's timings meaningless).
+static ONE_BROWSER: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
+/// The browser tests' server (in process, on the built site) and a ChromeDriver; `None`
+/// when FEEDTRACK_SKIP_BROWSER=1.
+async fn browser_env() -> Option<(serve::Running, String, Driver)> {
     if std::env::var("FEEDTRACK_SKIP_BROWSER").is_ok_and(|v| v == "1") {
         eprintln!("FEEDTRACK_SKIP_BROWSER=1: browser tests skipped");
-        return;
+        return None;
     }
     let static_dir = root().join("static");
     assert!(
@@ -319,160 +324,216 @@ async fn viewer_in_headless_chromium() {
     .unwrap();
     let server = serve::start(cfg).await.unwrap();
     let base = format!("http://{}", server.addr);
-    let driver = chromedriver();
+    Some((server, base, chromedriver()))
+}
 
-    for backend in ["webgl", "webgpu"] {
-        for mode in ["offline", "live"] {
-            let label = format!("{backend}/{mode}");
-            let c = session(&driver, backend).await;
-            let before = api_requests(&base).await;
-            let t0 = Instant::now();
-            c.goto(&format!("{base}/?backend={backend}&mode={mode}"))
-                .await
-                .unwrap();
-            let s = wait_frames(&c, 30.0).await;
-            let first = js(&c, "return window.feedtrack.first_frame_ms")
-                .await
-                .as_f64()
-                .unwrap();
-            eprintln!(
-                "{label}: first frame {first:.0} ms after navigation start; 30 frames after {:.1} s",
-                t0.elapsed().as_secs_f64()
-            );
-            // 2 s is the target (0.5–1.5 s measured here); allow for a loaded CI machine.
-            assert!(first < 4000.0, "{label}: first frame after {first} ms");
-            assert_eq!(
-                s["backend"],
-                if backend == "webgpu" {
-                    "webgpu"
-                } else {
-                    "webgl2"
-                },
-                "{label}"
-            );
-            assert_eq!(s["mode"], mode, "{label}");
-            // Let the first frames settle, then look at the pixels of the canvas.
-            tokio::time::sleep(Duration::from_millis(500)).await;
-            let shot = c
-                .find(Locator::Id("canvas"))
-                .await
-                .unwrap()
-                .screenshot()
-                .await
-                .unwrap();
-            if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS") {
-                let page = c.screenshot().await.unwrap();
-                std::fs::write(Path::new(&dir).join(format!("{backend}-{mode}.png")), page)
-                    .unwrap();
-            }
-            check_pixels(&shot, &label);
-            pause_and_play(&c, &label).await;
-            // The plan timeline: the default plan's observations (sources up now, each checked
-            // before running) and the slews between them, warnings marked.
-            js(&c, "document.getElementById('plan-box').open = true; document.getElementById('plan-run').click(); return true").await;
-            wait_for(&c, "return !!(window.feedtrack.plan && document.querySelectorAll('#plan-timeline .item').length === window.feedtrack.plan.items.length)", "the plan timeline").await;
-            console::plan_checks(&c, &label).await;
-            let marks = js(&c, "return [document.querySelectorAll('#plan-timeline .mark').length, window.feedtrack.plan.items.reduce((n, it) => n + it.warnings.length, 0)]").await;
-            assert_eq!(
-                marks[0], marks[1],
-                "{label}: every warning marked on the timeline"
-            );
-            let cpu = js(
+/// The viewer in one backend and mode: first frame, pixels, pause/play, the plan timeline,
+/// the offline page's independence from the API (and its bench) or the live page's agreement
+/// with the server's frame, and the console's checks.
+async fn viewer(backend: &str, mode: &str) {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, base, driver)) = browser_env().await else {
+        return;
+    };
+    let label = format!("{backend}/{mode}");
+    let c = session(&driver, backend).await;
+    let before = api_requests(&base).await;
+    let t0 = Instant::now();
+    c.goto(&format!("{base}/?backend={backend}&mode={mode}"))
+        .await
+        .unwrap();
+    let s = wait_frames(&c, 30.0).await;
+    let first = js(&c, "return window.feedtrack.first_frame_ms")
+        .await
+        .as_f64()
+        .unwrap();
+    eprintln!(
+        "{label}: first frame {first:.0} ms after navigation start; 30 frames after {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+    // 2 s is the target (0.5–1.5 s measured here); allow for a loaded CI machine.
+    assert!(first < 4000.0, "{label}: first frame after {first} ms");
+    assert_eq!(
+        s["backend"],
+        if backend == "webgpu" {
+            "webgpu"
+        } else {
+            "webgl2"
+        },
+        "{label}"
+    );
+    assert_eq!(s["mode"], mode, "{label}");
+    // Let the first frames settle, then look at the pixels of the canvas.
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let shot = c
+        .find(Locator::Id("canvas"))
+        .await
+        .unwrap()
+        .screenshot()
+        .await
+        .unwrap();
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS") {
+        let page = c.screenshot().await.unwrap();
+        std::fs::write(Path::new(&dir).join(format!("{backend}-{mode}.png")), page).unwrap();
+    }
+    check_pixels(&shot, &label);
+    pause_and_play(&c, &label).await;
+    // The plan timeline: the default plan's observations (sources up now, each checked
+    // before running) and the slews between them, warnings marked.
+    js(&c, "document.getElementById('plan-box').open = true; document.getElementById('plan-run').click(); return true").await;
+    wait_for(&c, "return !!(window.feedtrack.plan && document.querySelectorAll('#plan-timeline .item').length === window.feedtrack.plan.items.length)", "the plan timeline").await;
+    console::plan_checks(&c, &label).await;
+    let marks = js(&c, "return [document.querySelectorAll('#plan-timeline .mark').length, window.feedtrack.plan.items.reduce((n, it) => n + it.warnings.length, 0)]").await;
+    assert_eq!(
+        marks[0], marks[1],
+        "{label}: every warning marked on the timeline"
+    );
+    let cpu = js(
+        &c,
+        "return [window.feedtrack.frame_cpu_ms, window.feedtrack.draw_cpu_ms]",
+    )
+    .await;
+    eprintln!(
+        "{label}: CPU per frame: solve + curves + upload {:.3} ms, draw call {:.3} ms (software GPU)",
+        cpu[0].as_f64().unwrap(),
+        cpu[1].as_f64().unwrap()
+    );
+    if mode == "offline" {
+        // No request of the page reached the API.
+        let names = js(
+            &c,
+            "return performance.getEntriesByType('resource').map(e => e.name)",
+        )
+        .await;
+        let hits: Vec<&Value> = names
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|n| n.as_str().unwrap().contains("/api/v1"))
+            .collect();
+        assert!(hits.is_empty(), "{label}: {hits:?}");
+        assert_eq!(
+            api_requests(&base).await,
+            before,
+            "{label}: the server saw API requests"
+        );
+        if backend == "webgl" {
+            // The solver bench in the page, beside the native one (same case).
+            let wasm = js(
                 &c,
-                "return [window.feedtrack.frame_cpu_ms, window.feedtrack.draw_cpu_ms]",
+                "return window.feedtrack.runBench('fast-like-inverse', 2.0)",
             )
             .await;
+            let origin = Instant::now();
+            let mut clock = move || origin.elapsed().as_secs_f64();
+            let native =
+                feedtrack_solver::bench::run_case("fast-like-inverse", 2.0, &mut clock).unwrap();
+            let w = wasm["solves_per_s"].as_f64().unwrap_or(0.0);
             eprintln!(
-                "{label}: CPU per frame: solve + curves + upload {:.3} ms, draw call {:.3} ms (software GPU)",
-                cpu[0].as_f64().unwrap(),
-                cpu[1].as_f64().unwrap()
+                "bench fast-like-inverse: wasm {w:.0} solves/s, native {:.0} solves/s, wasm/native {:.2}",
+                native.solves_per_s,
+                w / native.solves_per_s
             );
-            if mode == "offline" {
-                // No request of the page reached the API.
-                let names = js(
-                    &c,
-                    "return performance.getEntriesByType('resource').map(e => e.name)",
-                )
-                .await;
-                let hits: Vec<&Value> = names
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .filter(|n| n.as_str().unwrap().contains("/api/v1"))
-                    .collect();
-                assert!(hits.is_empty(), "{label}: {hits:?}");
-                assert_eq!(
-                    api_requests(&base).await,
-                    before,
-                    "{label}: the server saw API requests"
-                );
-                if backend == "webgl" {
-                    // The solver bench in the page, beside the native one (same case).
-                    let wasm = js(
-                        &c,
-                        "return window.feedtrack.runBench('fast-like-inverse', 2.0)",
-                    )
-                    .await;
-                    let origin = Instant::now();
-                    let mut clock = move || origin.elapsed().as_secs_f64();
-                    let native =
-                        feedtrack_solver::bench::run_case("fast-like-inverse", 2.0, &mut clock)
-                            .unwrap();
-                    let w = wasm["solves_per_s"].as_f64().unwrap_or(0.0);
-                    eprintln!(
-                        "bench fast-like-inverse: wasm {w:.0} solves/s, native {:.0} solves/s, wasm/native {:.2}",
-                        native.solves_per_s,
-                        w / native.solves_per_s
-                    );
-                    assert!(w > 0.0);
-                }
-            } else {
-                // Pause the run so the page and our own client see the same frame, then compare.
-                js(&c, "document.getElementById('play').click(); return true").await;
-                wait_for(&c, "return window.feedtrack.paused === true", "the pause").await;
-                tokio::time::sleep(Duration::from_millis(500)).await;
-                let page = js(&c, "return window.feedtrack.frame").await;
-                let ours = server_frame(&server.addr.to_string()).await;
-                assert_eq!(
-                    page["t_s"], ours["t_s"],
-                    "{label}: page and server at different times"
-                );
-                assert!(
-                    same_numbers(&page["cables"], &ours["cables"]),
-                    "{label}: page frame differs from the server's:\n{}\n{}",
-                    page["cables"],
-                    ours["cables"]
-                );
-                let row = js(&c, "return [...document.querySelectorAll('#cable-1 td')].map(td => td.textContent)").await;
-                let c1 = &ours["cables"][0];
-                assert_eq!(
-                    row[1],
-                    format!("{:.3}", c1["unstretched_length_m"].as_f64().unwrap()),
-                    "{label}: L0 readout"
-                );
-                assert_eq!(
-                    row[4],
-                    format!("{:.2}", c1["tension_anchor_n"].as_f64().unwrap() / 1000.0),
-                    "{label}: tension readout"
-                );
-                assert_eq!(
-                    row[7],
-                    format!("{:.2}", c1["anchor_azimuth_deg"].as_f64().unwrap()),
-                    "{label}: azimuth readout"
-                );
-                js(&c, "document.getElementById('play').click(); return true").await;
-                tokio::time::sleep(Duration::from_millis(300)).await;
-            }
-            console::console_checks(&c, &label, mode, &base).await;
-            c.close().await.unwrap();
+            assert!(w > 0.0);
         }
+    } else {
+        // Pause the run so the page and our own client see the same frame, then compare.
+        js(&c, "document.getElementById('play').click(); return true").await;
+        wait_for(&c, "return window.feedtrack.paused === true", "the pause").await;
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        let page = js(&c, "return window.feedtrack.frame").await;
+        let ours = server_frame(&server.addr.to_string()).await;
+        assert_eq!(
+            page["t_s"], ours["t_s"],
+            "{label}: page and server at different times"
+        );
+        assert!(
+            same_numbers(&page["cables"], &ours["cables"]),
+            "{label}: page frame differs from the server's:\n{}\n{}",
+            page["cables"],
+            ours["cables"]
+        );
+        let row = js(
+            &c,
+            "return [...document.querySelectorAll('#cable-1 td')].map(td => td.textContent)",
+        )
+        .await;
+        let c1 = &ours["cables"][0];
+        assert_eq!(
+            row[1],
+            format!("{:.3}", c1["unstretched_length_m"].as_f64().unwrap()),
+            "{label}: L0 readout"
+        );
+        assert_eq!(
+            row[4],
+            format!("{:.2}", c1["tension_anchor_n"].as_f64().unwrap() / 1000.0),
+            "{label}: tension readout"
+        );
+        assert_eq!(
+            row[7],
+            format!("{:.2}", c1["anchor_azimuth_deg"].as_f64().unwrap()),
+            "{label}: azimuth readout"
+        );
+        js(&c, "document.getElementById('play').click(); return true").await;
+        tokio::time::sleep(Duration::from_millis(300)).await;
     }
+    console::console_checks(&c, &label, mode, &base).await;
+    c.close().await.unwrap();
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn viewer_webgl_offline() {
+    viewer("webgl", "offline").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn viewer_webgl_live() {
+    viewer("webgl", "live").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn viewer_webgpu_offline() {
+    viewer("webgpu", "offline").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn viewer_webgpu_live() {
+    viewer("webgpu", "live").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn now_mode_in_the_live_page() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, base, driver)) = browser_env().await else {
+        return;
+    };
     now_mode_in_the_page(&driver, &base, &server.addr.to_string()).await;
     server.shutdown.cancel();
     let _ = server.task.await;
-    for backend in ["webgl", "webgpu"] {
-        console::stale_and_reconnect(&driver, backend).await;
-    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn stale_and_reconnect_webgl() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, _, driver)) = browser_env().await else {
+        return;
+    };
+    server.shutdown.cancel();
+    let _ = server.task.await;
+    console::stale_and_reconnect(&driver, "webgl").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn stale_and_reconnect_webgpu() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, _, driver)) = browser_env().await else {
+        return;
+    };
+    server.shutdown.cancel();
+    let _ = server.task.await;
+    console::stale_and_reconnect(&driver, "webgpu").await;
 }
 
 /// Pixels of the ghost cabin's colour (scene::GHOST, sRGB ≈ (255, 115, 191)).

@@ -165,13 +165,20 @@ async fn concurrent_changes_leave_the_store_and_the_followed_schedule_agreeing()
     }
     assert!(accepted > 25, "only {accepted} changes went through");
     // Deleting the followed one goes back to replay, in the store and the engine alike.
-    let (st, _) = post(
-        &s,
-        &format!("/api/v1/schedules/{}/activate", ids[0]),
-        &json!({}),
-    )
-    .await;
-    assert_eq!(st, 200);
+    // (Retried while the 1 ms change limit of this server refuses it.)
+    let mut answer = (429, Value::Null);
+    for _ in 0..1000 {
+        answer = post(
+            &s,
+            &format!("/api/v1/schedules/{}/activate", ids[0]),
+            &json!({}),
+        )
+        .await;
+        if answer.0 != 429 {
+            break;
+        }
+    }
+    assert_eq!(answer.0, 200, "{}", answer.1);
     let r = reqwest::Client::new()
         .delete(s.url(&format!("/api/v1/schedules/{}", ids[0])))
         .send()

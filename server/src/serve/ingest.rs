@@ -58,10 +58,11 @@ impl Ingest {
         let stored = serde_json::to_string(&measured)
             .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
         let (utc, text) = m;
+        // (A full database is 507 storage_full, not 500: the store's own mapping.)
         self.store
             .insert_telemetry(utc.unix_ms(), text, stored)
             .await
-            .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
+            .map_err(ApiError::from)?;
         self.engine.measured(measured.clone(), utc);
         Ok(measured)
     }

@@ -388,8 +388,8 @@ impl AppState {
                 }
             }
         }
-        let store = Store::open(&config.data_dir, config.telemetry_retention)
-            .map_err(|e| format!("database: {e}"))?;
+        let store =
+            Store::open(&store::StoreOptions::of(&config)).map_err(|e| format!("database: {e}"))?;
         let pool = Pool::new(
             config.max_solves,
             metrics.clone(),
