@@ -74,15 +74,24 @@ async fn fifty_sockets_of_unsolvable_telemetry_or_tracks_do_not_slow_a_viewer() 
     let mut viewer = connect(&s.ws_url("")).await;
     arrivals(&mut viewer, 0.5).await;
 
-    // Lengths that hold no equilibrium: each is a cold forward solve that fails.
+    // Lengths that hold no equilibrium (found by a random search of `feedtrack solve
+    // forward`): each is a cold forward solve that runs to its iteration limit, then again
+    // from the commanded pose.
+    const NONE: [[f64; 6]; 6] = [
+        [1.263, 165.277, 97402.775, 3.115, 1.03, 39615.603],
+        [265.082, 1.825, 183.155, 0.063, 19604.099, 2.106],
+        [233.518, 371.028, 2.191, 0.597, 38505.722, 0.021],
+        [141.429, 1.549, 191.649, 1.608, 0.278, 53324.557],
+        [118.241, 54103.545, 0.351, 1.259, 4.273, 4.562],
+        [4.078, 257.114, 310.875, 339.073, 2.323, 0.146],
+    ];
     let telemetry = flood(&s, 50, |i| {
         let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap()
             .as_secs_f64();
-        let l = 150.0 + (i % 97) as f64;
         json!({"op": "telemetry", "utc": feedtrack_solver::sky::Utc::from_unix_ms(now * 1e3 - 1000.0).to_iso(),
-               "unstretched_lengths_m": [l, 900.0, l, 900.0, l, 900.0]})
+               "unstretched_lengths_m": NONE[i % NONE.len()]})
     })
     .await;
     let t = arrivals(&mut viewer, 4.0).await;
