@@ -208,7 +208,11 @@ async fn beyond_loopback_changes_need_the_token() {
 #[tokio::test]
 async fn a_track_of_a_source_that_is_not_up_is_refused_with_its_next_window_and_startup_restores() {
     use feedtrack_solver::sky::{Source, Utc, sky_pass};
-    let s = Server::start(&[], &[]);
+    // Changes 1 ms apart at the least (the 0.5 s limit itself is the engine's unit test).
+    let cfg =
+        std::env::temp_dir().join(format!("feedtrack-live-quick-{}.toml", std::process::id()));
+    std::fs::write(&cfg, "[live]\nchange_every_s = 0.001\n").unwrap();
+    let s = Server::start(&["--config", cfg.to_str().unwrap()], &[]);
     let mut a = connect(&s.ws_url("")).await;
     let first = next_of(&mut a, "scenario").await;
     let start = "2026-12-12T22:00:00Z";
@@ -267,7 +271,6 @@ async fn a_track_of_a_source_that_is_not_up_is_refused_with_its_next_window_and_
     assert_eq!(sc["source"]["name"], "X");
     assert_eq!(sc["source"]["pass"].as_array().unwrap().len(), 289);
     // Back to the startup run (its scenario is the server's first, rebuilt).
-    tokio::time::sleep(Duration::from_millis(600)).await;
     let ack = send(&mut a, json!({"op": "startup"})).await;
     assert_eq!(ack["type"], "ack", "{ack}");
     let sc = next_of(&mut a, "scenario").await;

@@ -74,7 +74,11 @@ fn temp_dir(tag: &str) -> String {
 #[tokio::test]
 async fn a_schedule_runs_at_the_wall_clock_and_survives_sigkill() {
     let dir = temp_dir("sigkill");
-    let mut s = Server::start(&["--data-dir", &dir], &[]);
+    // Changes of the live run 1 ms apart at the least (the limit itself is tested in the
+    // engine's unit tests and tests/activation.rs): no waiting for it here.
+    let cfg = format!("{dir}.toml");
+    std::fs::write(&cfg, "[live]\nchange_every_s = 0.001\n").unwrap();
+    let mut s = Server::start(&["--data-dir", &dir, "--config", &cfg], &[]);
     let (st, created) = post(
         &s.url("/api/v1/schedules"),
         &json!({"name": "tonight", "plan": plan_now()}),
@@ -132,12 +136,8 @@ async fn a_schedule_runs_at_the_wall_clock_and_survives_sigkill() {
         e["error"]["message"].as_str().unwrap().contains("now mode"),
         "{e}"
     );
-    // (Mode changes go to every viewer: at most one per 0.5 s, activation included.)
-    tokio::time::sleep(Duration::from_millis(600)).await;
-    let a = send(&mut ws, json!({"op": "replay"})).await;
+    let a = change(&mut ws, json!({"op": "replay"})).await;
     assert_eq!(a["clock"]["mode"], "replay", "{a}");
-    let e = send(&mut ws, json!({"op": "now"})).await;
-    assert_eq!(e["error"]["code"], "rate_limited", "{e}");
     // Still the active schedule, but not followed while replaying: the list says both.
     let (_, one) = get(&s.url(&format!("/api/v1/schedules/{id}"))).await;
     let one: Value = serde_json::from_str(&one).unwrap();
@@ -145,8 +145,7 @@ async fn a_schedule_runs_at_the_wall_clock_and_survives_sigkill() {
         (&one["active"], &one["following"]),
         (&json!(true), &json!(false))
     );
-    tokio::time::sleep(Duration::from_millis(600)).await;
-    let a = send(&mut ws, json!({"op": "now"})).await;
+    let a = change(&mut ws, json!({"op": "now"})).await;
     assert_eq!(a["clock"]["mode"], "now", "{a}");
     // Telemetry of the commanded lengths: acknowledged, then shown in frames.
     let f = loop {
@@ -223,6 +222,21 @@ async fn a_schedule_runs_at_the_wall_clock_and_survives_sigkill() {
     let (st, _) = get(&s.url(&format!("/api/v1/schedules/{id}"))).await;
     assert_eq!(st, 404);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Sends a change of the live run, again while the server's (1 ms) change limit refuses it.
+async fn change(ws: &mut common::Ws, v: Value) -> Value {
+    for _ in 0..15 {
+        let r = send(ws, v.clone()).await;
+        let limited = r["error"]["code"] == "rate_limited"
+            && r["error"]["message"]
+                .as_str()
+                .is_some_and(|m| m.contains("changed less than"));
+        if !limited {
+            return r;
+        }
+    }
+    panic!("the change limit never let {v} through")
 }
 
 fn f_utc_of(rec: &Value) -> Value {

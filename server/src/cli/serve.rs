@@ -26,8 +26,8 @@ pub struct Args {
     /// header_read_timeout_s, idle_timeout_s,
     /// shutdown_deadline_s, max_streams, max_solves, control_messages_per_s, max_samples,
     /// max_kept_samples, max_solve_s, data_dir, telemetry_retention_days, max_schedules,
-    /// max_exports, and a [live] table with preset, trajectory, speed (README: "Security and
-    /// limits").
+    /// max_exports, and a [live] table with preset, trajectory, speed, change_every_s
+    /// (README: "Security and limits").
     #[arg(long)]
     config: Option<PathBuf>,
 }
