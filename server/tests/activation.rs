@@ -239,3 +239,36 @@ async fn an_active_schedule_that_ended_while_the_server_was_down_is_not_followed
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[tokio::test]
+async fn unknown_query_parameters_are_refused_everywhere_alike() {
+    let s = Server::start(&[], &[]);
+    for (path, field) in [
+        ("/api/v1/presets?x=1", "x"),
+        ("/api/v1/health?verbose=1", "verbose"),
+        ("/api/v1/schedules?limit=1&offset=1", "offset"),
+        ("/api/v1/schedules/1?full=1", "full"),
+        ("/api/v1/telemetry?bogus=1", "bogus"),
+        ("/api/v1/presets/fast-like/workspace?step=1", "step"),
+        ("/api/v1/live?token=x&debug=1", "debug"),
+    ] {
+        let r = reqwest::get(s.url(path)).await.unwrap();
+        assert_eq!(r.status(), 422, "{path}");
+        let v: Value = r.json().await.unwrap();
+        assert_eq!(
+            (v["error"]["code"].as_str(), v["error"]["field"].as_str()),
+            (Some("invalid_request"), Some(field)),
+            "{path}: {v}"
+        );
+    }
+    let r = reqwest::Client::new()
+        .post(s.url("/api/v1/inverse?fast=1"))
+        .json(&json!({"preset": "fast-like", "pose": {"position_m": [0, 0, -140]}}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status(), 422);
+    // What a route documents still passes.
+    let r = reqwest::get(s.url("/api/v1/schedules?limit=5")).await.unwrap();
+    assert_eq!(r.status(), 200);
+}

@@ -74,3 +74,36 @@ where
             })
     }
 }
+
+/// The routes that take a query string (each checks its own with [`ApiQuery`]).
+const WITH_QUERY: [&str; 4] = [
+    "/api/v1/schedules",
+    "/api/v1/telemetry",
+    "/api/v1/presets/{name}/workspace",
+    "/api/v1/live",
+];
+
+/// Every other API route refuses a query parameter the way [`ApiQuery`] refuses an unknown
+/// one: `422 invalid_request` naming it (so `?limit=1` is never silently ignored).
+pub async fn no_query(
+    matched: Option<axum::extract::MatchedPath>,
+    req: Request,
+    next: axum::middleware::Next,
+) -> axum::response::Response {
+    use axum::response::IntoResponse;
+    let takes = matched.is_some_and(|m| WITH_QUERY.contains(&m.as_str()));
+    if !takes
+        && let Some((k, _)) =
+            form_urlencoded::parse(req.uri().query().unwrap_or("").as_bytes()).next()
+    {
+        return HttpError(ApiError::Shape {
+            message: format!(
+                "query parameter `{k}`: {} takes no query parameters",
+                req.uri().path()
+            ),
+            field: Some(k.into_owned()),
+        })
+        .into_response();
+    }
+    next.run(req).await
+}

@@ -272,6 +272,7 @@ pub fn router(app: AppState) -> Router {
     let request_id = HeaderName::from_static("x-request-id");
     let inner = api
         .route("/metrics", get(handlers::metrics))
+        .route_layer(middleware::from_fn(extract::no_query))
         .route_layer(middleware::from_fn_with_state(app.clone(), track))
         .fallback_service(static_files)
         .layer(DefaultBodyLimit::max(app.config.body_limit_bytes))

@@ -19,10 +19,9 @@ pub mod service;
 #[cfg(test)]
 mod tests;
 
-use std::collections::HashMap;
 
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
-use axum::extract::{Extension, Query, State, WebSocketUpgrade};
+use axum::extract::{Extension, State, WebSocketUpgrade};
 use axum::http::{HeaderMap, Uri};
 use axum::response::{IntoResponse, Response};
 use feedtrack_api::{ErrorBody, ErrorCode};
@@ -34,7 +33,17 @@ pub use service::Live;
 use super::AppState;
 use super::auth::bearer;
 use super::error::HttpError;
+use super::extract::ApiQuery;
 use super::transport::ConnectionSlot;
+
+/// The socket URL's query: only the token (anything else is refused, naming it).
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LiveQuery {
+    /// The server's token, for changing the live run (browsers cannot set headers on a
+    /// WebSocket).
+    token: Option<String>,
+}
 
 /// Most bytes of one control message.
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
@@ -52,12 +61,16 @@ pub async fn socket(
     headers: HeaderMap,
     uri: Uri,
     slot: Option<Extension<ConnectionSlot>>,
-    Query(query): Query<HashMap<String, String>>,
+    query: Result<ApiQuery<LiveQuery>, HttpError>,
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Response {
     if let Err(e) = app.auth.check_host(&headers, &uri) {
         return e.into_response();
     }
+    let query = match query {
+        Ok(ApiQuery(q)) => q,
+        Err(e) => return e.into_response(),
+    };
     let ws = match ws {
         Ok(ws) => ws,
         Err(r) => {
@@ -77,7 +90,7 @@ pub async fn socket(
     {
         return e.into_response();
     }
-    let token = bearer(&headers).or(query.get("token").map(String::as_str));
+    let token = bearer(&headers).or(query.token.as_deref());
     let authorized = app.auth.token_ok(token);
     ws.read_buffer_size(4096)
         .write_buffer_size(0)
