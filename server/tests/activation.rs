@@ -269,6 +269,8 @@ async fn unknown_query_parameters_are_refused_everywhere_alike() {
         .unwrap();
     assert_eq!(r.status(), 422);
     // What a route documents still passes.
-    let r = reqwest::get(s.url("/api/v1/schedules?limit=5")).await.unwrap();
+    let r = reqwest::get(s.url("/api/v1/schedules?limit=5"))
+        .await
+        .unwrap();
     assert_eq!(r.status(), 200);
 }

@@ -2,7 +2,7 @@
 //! same functions as the command line) and answers JSON, or an [`HttpError`].
 
 use axum::Json;
-use axum::body::{Body, Bytes};
+use axum::body::Bytes;
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, HeaderValue, header};
 use axum::response::{IntoResponse, Response};
@@ -357,31 +357,12 @@ pub async fn trajectory(
     };
     let permit = app.pool.slot(&app.streams, "trajectory stream").await?;
     let (format, mime) = negotiate(&headers);
-    let (tx, rx) = tokio::sync::mpsc::channel::<Result<Bytes, std::io::Error>>(4);
-    let handle = tokio::runtime::Handle::current();
-    let pool = app.pool.clone();
-    let solve = move |cancel: &super::pool::Cancel| {
-        let send = |b: Bytes| -> bool {
-            // Shutdown ends the answer where it is (the client sees a cut stream).
-            if cancel.stopping() {
-                return false;
-            }
-            // A reader that takes more than STREAM_SEND_TIMEOUT for one piece is dropped.
-            // (The timer is made inside the future: the encoder thread has no runtime context.)
-            let sent = handle.block_on(async {
-                tokio::time::timeout(STREAM_SEND_TIMEOUT, tx.send(Ok(b))).await
-            });
-            matches!(sent, Ok(Ok(())))
-        };
-        encode_pipelined(stream, format, batch, &send, cancel);
-    };
-    tokio::spawn(async move {
-        let _ = pool.blocking("trajectory", permit, solve).await;
-    });
-    let body = futures_util::stream::unfold(rx, |mut rx| async move {
-        rx.recv().await.map(|item| (item, rx))
-    });
-    let mut resp = Response::new(Body::from_stream(body));
+    let body = app
+        .pool
+        .stream("trajectory", permit, 4, move |cancel, send| {
+            encode_pipelined(stream, format, batch, &|b| send(Ok(b)), cancel);
+        });
+    let mut resp = Response::new(body);
     resp.headers_mut()
         .insert(header::CONTENT_TYPE, HeaderValue::from_static(mime));
     Ok(resp)
@@ -389,9 +370,6 @@ pub async fn trajectory(
 
 /// Solves on this thread and encodes on a second one (encoding costs more than solving), handing
 /// pieces of about 256 KiB to the response body. A client that goes away ends both.
-/// A trajectory answer's piece waits at most this long for the client to take it.
-pub const STREAM_SEND_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
-
 fn encode_pipelined(
     mut stream: TrajectoryStream,
     format: TrajectoryFormat,

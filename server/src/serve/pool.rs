@@ -15,6 +15,13 @@ use super::metrics::Metrics;
 
 /// How long a request waits for a free slot before it is answered `503 busy`.
 pub const SLOT_WAIT: Duration = Duration::from_secs(2);
+/// A streamed answer's piece waits at most this long for the client to take it (a reader
+/// slower than that is dropped).
+pub const STREAM_SEND_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// What a streaming producer hands its pieces to: `false` when the answer is to stop (the
+/// client left or is too slow, or the server is stopping). An `Err` piece cuts the stream.
+pub type Piece<'a> = dyn Fn(Result<bytes::Bytes, std::io::Error>) -> bool + Sync + 'a;
 
 /// When a solve should stop.
 #[derive(Clone)]
@@ -99,6 +106,44 @@ impl Pool {
     /// A solve slot (for work that [`Pool::blocking`] runs later, e.g. a stream).
     pub async fn solve_slot(&self) -> Result<OwnedSemaphorePermit, ApiError> {
         self.slot(&self.solves, "solve").await
+    }
+
+    /// An answer streamed from the blocking pool: `produce` runs there holding `permit` (a
+    /// slot of the caller's kind, until the last piece is taken or the client has gone) and
+    /// hands its pieces to the body through a channel `depth` pieces deep.
+    pub fn stream<F>(
+        &self,
+        kind: &'static str,
+        permit: OwnedSemaphorePermit,
+        depth: usize,
+        produce: F,
+    ) -> axum::body::Body
+    where
+        F: for<'a> FnOnce(&Cancel, &Piece<'a>) + Send + 'static,
+    {
+        let (tx, rx) = tokio::sync::mpsc::channel::<Result<bytes::Bytes, std::io::Error>>(depth);
+        let handle = tokio::runtime::Handle::current();
+        let pool = self.clone();
+        tokio::spawn(async move {
+            let _ = pool
+                .blocking(kind, permit, move |cancel| {
+                    let send = |piece: Result<bytes::Bytes, std::io::Error>| -> bool {
+                        if cancel.stopping() {
+                            return false;
+                        }
+                        // (The timer is made inside the future: this thread has no runtime.)
+                        let sent = handle.block_on(async {
+                            tokio::time::timeout(STREAM_SEND_TIMEOUT, tx.send(piece)).await
+                        });
+                        matches!(sent, Ok(Ok(())))
+                    };
+                    produce(cancel, &send);
+                })
+                .await;
+        });
+        axum::body::Body::from_stream(futures_util::stream::unfold(rx, |mut rx| async move {
+            rx.recv().await.map(|item| (item, rx))
+        }))
     }
 
     /// Runs `f` on the blocking pool holding `permit` (a slot of the caller's kind), timed as

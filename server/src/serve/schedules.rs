@@ -3,7 +3,7 @@
 //! database before it is answered.
 
 use axum::Json;
-use axum::body::{Body, Bytes};
+use axum::body::Bytes;
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
@@ -20,7 +20,6 @@ use utoipa::IntoParams;
 use super::AppState;
 use super::error::HttpError;
 use super::extract::{ApiJson, ApiQuery};
-use super::handlers::STREAM_SEND_TIMEOUT;
 use super::store::{EXPORT_PAGE_ROWS, Inserted, KeyState, NewSchedule, ScheduleRow, StoreError};
 
 /// Moved to [`super::auth`] (host, origin and token); re-exported for the handlers here.
@@ -587,28 +586,17 @@ pub async fn telemetry_export(
         true => Some(store.export_cables(&export).await.map_err(db)?),
         false => None,
     };
-    let (tx, rx) = tokio::sync::mpsc::channel::<Result<Bytes, std::io::Error>>(2);
-    let handle = tokio::runtime::Handle::current();
-    tokio::task::spawn_blocking(move || {
-        // The slot is held until the last piece is taken (or the client has gone).
-        let _permit = permit;
-        let send = |item: Result<Bytes, std::io::Error>| -> bool {
-            // A reader that takes more than STREAM_SEND_TIMEOUT for one piece is dropped.
-            let sent = handle
-                .block_on(async { tokio::time::timeout(STREAM_SEND_TIMEOUT, tx.send(item)).await });
-            matches!(sent, Ok(Ok(())))
-        };
-        stream_export(&store, &export, cables, &send);
-    });
-    let body = futures_util::stream::unfold(rx, |mut rx| async move {
-        rx.recv().await.map(|item| (item, rx))
-    });
+    let body = app
+        .pool
+        .stream("telemetry_export", permit, 2, move |_, send| {
+            stream_export(&store, &export, cables, send);
+        });
     let mime = if csv {
         "text/csv; charset=utf-8"
     } else {
         "application/x-ndjson"
     };
-    let mut resp = ([(header::CONTENT_TYPE, mime)], Body::from_stream(body)).into_response();
+    let mut resp = ([(header::CONTENT_TYPE, mime)], body).into_response();
     if let Some(n) = export
         .next
         .and_then(|(ms, id)| HeaderValue::from_str(&format!("{ms}:{id}")).ok())

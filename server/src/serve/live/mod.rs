@@ -19,7 +19,6 @@ pub mod service;
 #[cfg(test)]
 mod tests;
 
-
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::{Extension, State, WebSocketUpgrade};
 use axum::http::{HeaderMap, Uri};
