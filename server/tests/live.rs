@@ -31,7 +31,9 @@ async fn frames_for(ws: &mut Ws, secs: f64) -> Vec<Value> {
 
 #[tokio::test]
 async fn frames_at_the_asked_rate_and_the_controls() {
-    let s = Server::start(&[], &[]);
+    // The server's wall clock starts at a fixed instant (test hook): the startup run is the
+    // same track whatever the hour the test runs at.
+    let s = Server::start(&[], &[("FEEDTRACK_TEST_START_UTC", "2026-12-12T22:00:00Z")]);
     let mut ws = connect(&s.ws_url("")).await;
     let hello = next_json(&mut ws).await;
     assert_eq!(hello["type"], "scenario");
@@ -40,13 +42,17 @@ async fn frames_at_the_asked_rate_and_the_controls() {
     let f = next_of(&mut ws, "frame").await;
     assert_eq!(f["cables"].as_array().unwrap().len(), 6);
     assert_eq!(f["status"], "ok");
-    // By default the cabin tracks the catalogue source best placed now (when one is up).
-    let kind = hello["trajectory"]["type"].as_str().unwrap();
-    assert!(kind == "track" || kind == "focal_arc", "{kind}");
-    if kind == "track" {
-        assert!(f["sky"]["zenith_deg"].as_f64().unwrap() <= 40.0, "{f}");
-        assert!(f["utc"].as_str().unwrap().ends_with('Z'));
-    }
+    // By default the cabin tracks the catalogue source best placed now.
+    assert_eq!(hello["trajectory"]["type"], "track", "{hello}");
+    assert_eq!(
+        hello["source"]["name"], "3C 286",
+        "the source best placed then"
+    );
+    assert!(f["sky"]["zenith_deg"].as_f64().unwrap() <= 40.0, "{f}");
+    assert!(
+        f["utc"].as_str().unwrap().starts_with("2026-12-12T22:00:"),
+        "{f}"
+    );
     // Default rate 30 Hz.
     let n = frames_for(&mut ws, 2.0).await.len();
     assert!((50..=66).contains(&n), "{n} frames in 2 s at 30 Hz");

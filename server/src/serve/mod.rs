@@ -361,7 +361,18 @@ impl AppState {
     /// thread started), the OpenAPI document. Without a configured live trajectory, the live
     /// run tracks the catalogue source best placed now.
     pub fn new(config: Config) -> Result<AppState, String> {
-        Self::with_clock(config, Arc::new(SystemClock::new()))
+        // Test hook: the wall clock starts at this instant (what the tests of the sky check
+        // must not depend on the hour they run at). Never set in production.
+        let clock = match std::env::var("FEEDTRACK_TEST_START_UTC") {
+            Ok(t) => {
+                let utc = feedtrack_solver::sky::Utc::parse(&t, "FEEDTRACK_TEST_START_UTC")
+                    .map_err(|e| e.to_string())?;
+                tracing::warn!(start = %t, "test hook: the server's wall clock is shifted");
+                SystemClock::starting_at(utc)
+            }
+            Err(_) => SystemClock::new(),
+        };
+        Self::with_clock(config, Arc::new(clock))
     }
 
     /// [`AppState::new`] on `clock` (tests drive a [`live::ManualClock`]).

@@ -47,16 +47,7 @@ fn db(e: StoreError) -> HttpError {
     HttpError(ApiError::from(e))
 }
 
-fn now_ms() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs_f64() * 1e3)
-        .unwrap_or(0.0)
-}
-
-fn now_utc() -> Utc {
-    Utc::from_unix_ms(now_ms())
-}
+use super::live::clock::system_unix_ms as now_ms;
 
 fn summary(r: &ScheduleRow, following: Option<i64>) -> ScheduleSummaryJson {
     ScheduleSummaryJson {
@@ -202,7 +193,7 @@ pub async fn create(
         })
         .await?;
     let report_json = serde_json::to_string(&checked.report).map_err(internal)?;
-    let created_utc = now_utc().to_iso();
+    let created_utc = app.live.engine.clock.utc().to_iso();
     let new = NewSchedule {
         name: name.clone(),
         created_utc: created_utc.clone(),
@@ -531,7 +522,7 @@ pub async fn telemetry_export(
     State(app): State<AppState>,
     ApiQuery(q): ApiQuery<TelemetryQuery>,
 ) -> Result<Response, HttpError> {
-    let now = now_utc();
+    let now = app.live.engine.clock.utc();
     let parse = |v: &Option<String>, field: &str, default: Utc| -> Result<Utc, HttpError> {
         match v {
             Some(s) => Ok(Utc::parse(s, field).map_err(ApiError::from)?),

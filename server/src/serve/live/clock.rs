@@ -16,9 +16,10 @@ pub trait Clock: Send + Sync + 'static {
     fn utc(&self) -> Utc;
 }
 
-/// The machine's clocks.
+/// The machine's clocks (the wall clock shifted by a fixed offset, zero but in tests).
 pub struct SystemClock {
     origin: std::time::Instant,
+    offset_ms: f64,
 }
 
 impl SystemClock {
@@ -26,6 +27,17 @@ impl SystemClock {
     pub fn new() -> Self {
         Self {
             origin: std::time::Instant::now(),
+            offset_ms: 0.0,
+        }
+    }
+
+    /// A clock whose wall clock shows `utc` now and runs on at the machine's rate (the test
+    /// hook `FEEDTRACK_TEST_START_UTC`: a test whose answers depend on the sky does not
+    /// depend on the hour it runs at).
+    pub fn starting_at(utc: Utc) -> Self {
+        Self {
+            origin: std::time::Instant::now(),
+            offset_ms: utc.unix_ms() - system_unix_ms(),
         }
     }
 }
@@ -49,7 +61,7 @@ impl Clock for SystemClock {
         self.origin.elapsed()
     }
     fn utc(&self) -> Utc {
-        Utc::from_unix_ms(system_unix_ms())
+        Utc::from_unix_ms(system_unix_ms() + self.offset_ms)
     }
 }
 
