@@ -30,6 +30,18 @@ fn to_text(m: &ServerMessage) -> Utf8Bytes {
         .into()
 }
 
+/// When a client's next frame is due after one was sent at the slot `last`: one period later,
+/// on a fixed grid (the asked rate on average, whatever each send took), but never catching up
+/// with a burst after the client fell more than a period behind.
+pub fn next_send_after(
+    last: tokio::time::Instant,
+    period: Duration,
+    now: tokio::time::Instant,
+) -> tokio::time::Instant {
+    let next = last + period;
+    if next + period < now { now } else { next }
+}
+
 /// What the writer does after a send.
 enum Sent {
     Ok,
@@ -356,11 +368,7 @@ pub async fn serve(socket: WebSocket, app: AppState, authorized: bool) {
                     sent = w.send(Message::Text(f.text.clone())).await;
                 }
                 let period = Duration::from_secs_f64(1.0 / f64::from_bits(shared.rate.load(Ordering::Relaxed)));
-                let now = tokio::time::Instant::now();
-                next_send += period;
-                if next_send + period < now {
-                    next_send = now;
-                }
+                next_send = next_send_after(next_send, period, tokio::time::Instant::now());
                 sent
             }
         };
@@ -370,4 +378,29 @@ pub async fn serve(socket: WebSocket, app: AppState, authorized: bool) {
     }
     done.cancel();
     app.metrics.live_subscribers.dec();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The writer's pacing on instants the test chooses: the asked rate exactly, and no burst
+    /// after a stall.
+    #[test]
+    fn frames_are_paced_at_the_asked_rate_and_never_burst() {
+        let t0 = tokio::time::Instant::now();
+        let period = Duration::from_secs_f64(1.0 / 30.0);
+        // Sends that each take 5 ms: 60 in 60 periods all the same.
+        let (mut slot, mut sent) = (t0, 0);
+        while slot < t0 + period * 60 {
+            sent += 1;
+            slot = next_send_after(slot, period, slot + Duration::from_millis(5));
+        }
+        assert_eq!(sent, 60);
+        // A client 1 s behind resumes from now: one frame, then one per period.
+        let late = t0 + Duration::from_secs(1);
+        let next = next_send_after(t0, period, late);
+        assert_eq!(next, late);
+        assert_eq!(next_send_after(next, period, next), next + period);
+    }
 }
