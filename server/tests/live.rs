@@ -218,7 +218,10 @@ async fn a_track_of_a_source_that_is_not_up_is_refused_with_its_next_window_and_
     let cfg =
         std::env::temp_dir().join(format!("feedtrack-live-quick-{}.toml", std::process::id()));
     std::fs::write(&cfg, "[live]\nchange_every_s = 0.001\n").unwrap();
-    let s = Server::start(&["--config", cfg.to_str().unwrap()], &[]);
+    let s = Server::start(
+        &["--config", cfg.to_str().unwrap()],
+        &[("FEEDTRACK_TEST_START_UTC", "2026-12-12T22:00:00Z")],
+    );
     let mut a = connect(&s.ws_url("")).await;
     let first = next_of(&mut a, "scenario").await;
     let start = "2026-12-12T22:00:00Z";
@@ -290,7 +293,9 @@ async fn a_flood_of_startup_ops_changes_the_run_once_and_frames_go_on() {
     // An attacker's flood (kept): startup ops from several sockets, as fast as the budget
     // allows. One change per 0.5 s; the rest are refused before any sky is looked at, and a
     // passive client keeps getting frames.
-    let s = Server::start(&[], &[]);
+    // (A fixed start instant: the startup run's source is looked up in the same sky whatever
+    // the hour.)
+    let s = Server::start(&[], &[("FEEDTRACK_TEST_START_UTC", "2026-12-12T22:00:00Z")]);
     let mut passive = connect(&s.ws_url("")).await;
     let mut socks = Vec::new();
     for _ in 0..4 {
