@@ -181,6 +181,46 @@ impl InverseSolver {
         ))
     }
 
+    /// The first attempt of a cold solve alone: Newton from the straight-chord estimate, when
+    /// that estimate needs no cable to push. `Ok(None)` when it does not converge (then only
+    /// [`InverseSolver::solve`], with its whole search, can say whether the pose holds). Its
+    /// cost is bounded by one Newton loop, so a front end may run it where a longer solve must
+    /// not (the server's request thread).
+    pub fn solve_first_attempt(
+        &mut self,
+        pose: &Pose,
+        motion: &Motion,
+    ) -> Result<Option<Solution>> {
+        pose.validate("pose")?;
+        motion.validate("motion")?;
+        self.reset();
+        self.set_geometry(pose)?;
+        let load = external_load(&self.system, pose, motion);
+        let Some(h) = self.chord_estimate(load) else {
+            return Ok(None);
+        };
+        if h.iter().take(self.geo.len()).any(|x| *x <= 0.0) || self.start_from(&h).is_err() {
+            self.reset();
+            return Ok(None);
+        }
+        match self.newton(load) {
+            Ok(iterations) => {
+                self.remember(pose);
+                Ok(Some(assemble(
+                    &self.system,
+                    pose,
+                    motion,
+                    &self.state,
+                    iterations,
+                )))
+            }
+            Err(_) => {
+                self.reset();
+                Ok(None)
+            }
+        }
+    }
+
     /// Solves and keeps the result only as internal state (the bench's hot path);
     /// returns the iterations. [`InverseSolver::solve`] builds the full [`Solution`].
     pub fn solve_state(&mut self, pose: &Pose, motion: &Motion) -> Result<usize> {

@@ -17,7 +17,7 @@
 //!    (always when configured; beyond loopback always), compared in constant time.
 //!
 //! Reads need no token, but a rebound page could still *read* what only local users can
-//! reach (a loopback server's stored schedules and telemetry), so [`host_guard`] checks the
+//! reach (a loopback server's stored schedules and telemetry), so [`host_refusal`] (in the server's limits layer) checks the
 //! host on every request under `/api/v1/schedules` and `/api/v1/telemetry` too, as the live
 //! socket (which streams the same schedule) does. The other reads stay open: presets, the
 //! catalogue, the OpenAPI document, health, metrics, the viewer's files and the solve
@@ -193,18 +193,11 @@ pub fn host_checked(path: &str) -> bool {
 }
 
 /// Middleware: the host check on [`host_checked`] paths, before any handler runs.
-pub async fn host_guard(
-    axum::extract::State(app): axum::extract::State<AppState>,
-    req: axum::extract::Request,
-    next: axum::middleware::Next,
-) -> axum::response::Response {
-    use axum::response::IntoResponse;
-    if host_checked(req.uri().path())
-        && let Err(e) = app.auth.check_host(req.headers(), req.uri())
-    {
-        return e.into_response();
+pub fn host_refusal(app: &AppState, req: &axum::extract::Request) -> Option<HttpError> {
+    if !host_checked(req.uri().path()) {
+        return None;
     }
-    next.run(req).await
+    app.auth.check_host(req.headers(), req.uri()).err()
 }
 
 /// The bearer token of `Authorization` (the scheme in any case).

@@ -84,26 +84,18 @@ const WITH_QUERY: [&str; 4] = [
 ];
 
 /// Every other API route refuses a query parameter the way [`ApiQuery`] refuses an unknown
-/// one: `422 invalid_request` naming it (so `?limit=1` is never silently ignored).
-pub async fn no_query(
-    matched: Option<axum::extract::MatchedPath>,
-    req: Request,
-    next: axum::middleware::Next,
-) -> axum::response::Response {
-    use axum::response::IntoResponse;
-    let takes = matched.is_some_and(|m| WITH_QUERY.contains(&m.as_str()));
-    if !takes
-        && let Some((k, _)) =
-            form_urlencoded::parse(req.uri().query().unwrap_or("").as_bytes()).next()
-    {
-        return HttpError(ApiError::Shape {
-            message: format!(
-                "query parameter `{k}`: {} takes no query parameters",
-                req.uri().path()
-            ),
-            field: Some(k.into_owned()),
-        })
-        .into_response();
+/// one: `422 invalid_request` naming it (so `?limit=1` is never silently ignored). `matched`
+/// is the request's route (checked in the router's metrics layer, which knows it).
+pub fn query_refusal(matched: Option<&str>, uri: &axum::http::Uri) -> Option<HttpError> {
+    if matched.is_some_and(|m| WITH_QUERY.contains(&m)) {
+        return None;
     }
-    next.run(req).await
+    let (k, _) = form_urlencoded::parse(uri.query().unwrap_or("").as_bytes()).next()?;
+    Some(HttpError(ApiError::Shape {
+        message: format!(
+            "query parameter `{k}`: {} takes no query parameters",
+            uri.path()
+        ),
+        field: Some(k.into_owned()),
+    }))
 }

@@ -95,9 +95,9 @@ pub struct AppState {
 const SUMMARY_EVERY: u64 = 10_000;
 
 async fn track(State(app): State<AppState>, req: Request, next: Next) -> Response {
-    let route = req
-        .extensions()
-        .get::<MatchedPath>()
+    let matched = req.extensions().get::<MatchedPath>();
+    let refused = extract::query_refusal(matched.map(MatchedPath::as_str), req.uri());
+    let route = matched
         .map(|m| m.as_str().to_owned())
         .unwrap_or_else(|| "other".into());
     // Known methods only: any other name would be a new metrics label for ever.
@@ -112,7 +112,10 @@ async fn track(State(app): State<AppState>, req: Request, next: Next) -> Respons
         _ => "other".to_string(),
     };
     let t = Instant::now();
-    let resp = next.run(req).await;
+    let resp = match refused {
+        Some(e) => e.into_response(),
+        None => next.run(req).await,
+    };
     app.metrics
         .requests
         .get_or_create(&RequestLabels {
@@ -146,6 +149,9 @@ async fn track(State(app): State<AppState>, req: Request, next: Next) -> Respons
 /// URIs, headers and declared bodies over the limits get the JSON error before any handler
 /// runs (a body announced over the limit is refused before it is read: no `100 Continue`).
 async fn limits(State(app): State<AppState>, req: Request, next: Next) -> Response {
+    if let Some(e) = auth::host_refusal(&app, &req) {
+        return e.into_response();
+    }
     let limit = app.config.body_limit_bytes;
     if let Some(n) = req
         .headers()
@@ -272,11 +278,9 @@ pub fn router(app: AppState) -> Router {
     let request_id = HeaderName::from_static("x-request-id");
     let inner = api
         .route("/metrics", get(handlers::metrics))
-        .route_layer(middleware::from_fn(extract::no_query))
         .route_layer(middleware::from_fn_with_state(app.clone(), track))
         .fallback_service(static_files)
         .layer(DefaultBodyLimit::max(app.config.body_limit_bytes))
-        .layer(middleware::from_fn_with_state(app.clone(), auth::host_guard))
         .layer(middleware::from_fn_with_state(app.clone(), limits))
         .layer(statics::security_headers())
         .layer(
