@@ -194,3 +194,101 @@ async fn answers_use_one_name_per_quantity() {
         assert!(c["anchor_azimuth_deg"].is_number());
     }
 }
+
+/// A deactivation whose client hangs up after the store committed it (its future dropped,
+/// as hyper drops a handler when the connection closes) still reaches the engine: the store
+/// and the followed schedule never disagree. (From an attacker's probe: 4 of 60 such cuts
+/// left the engine following a schedule the store said was inactive, or had deleted.)
+#[tokio::test]
+async fn a_change_cut_after_its_store_commit_still_reaches_the_engine() {
+    use feedtrack_solver::sky;
+    let file = std::env::temp_dir().join(format!("feedtrack-cut-{}.toml", std::process::id()));
+    std::fs::write(&file, "[live]\nchange_every_s = 0.001\n").unwrap();
+    let cfg = config::load(
+        Some(&file),
+        None,
+        Some(std::env::temp_dir().join("feedtrack-no-static")),
+        Some(":memory:".into()),
+    )
+    .unwrap();
+    let state = AppState::new(cfg).unwrap();
+    let r = router(state.clone());
+    let now = state.live.engine.clock.utc();
+    let site = feedtrack_solver::presets::fast_like().system.site.unwrap();
+    let src = (0..360)
+        .map(|ra| sky::Source {
+            ra_deg: ra as f64,
+            dec_deg: site.latitude_deg,
+        })
+        .max_by(|a, b| {
+            let el = |s: &sky::Source| sky::observe(&site, now, *s, Default::default()).unwrap().1;
+            el(a).total_cmp(&el(b))
+        })
+        .unwrap();
+    let body = json!({"name": "cut", "plan": {"preset": "fast-like", "step_s": 10, "observations": [
+        {"source": {"ra_deg": src.ra_deg, "dec_deg": src.dec_deg},
+         "start_utc": now.plus_seconds(-60.0).to_iso(), "duration_s": 900}]}});
+    for (method, path) in [("POST", "deactivate"), ("DELETE", "")] {
+        let created = r
+            .clone()
+            .oneshot(post("/api/v1/schedules", body.to_string()))
+            .await
+            .unwrap();
+        assert_eq!(created.status(), StatusCode::CREATED);
+        let v: Value = serde_json::from_slice(
+            &axum::body::to_bytes(created.into_body(), 1 << 24)
+                .await
+                .unwrap(),
+        )
+        .unwrap();
+        let id = v["id"].as_i64().unwrap();
+        let on = r
+            .clone()
+            .oneshot(post(&format!("/api/v1/schedules/{id}/activate"), ""))
+            .await
+            .unwrap();
+        assert_eq!(on.status(), StatusCode::OK);
+        assert_eq!(state.live.engine.following(), Some(id));
+        let uri = if path.is_empty() {
+            format!("/api/v1/schedules/{id}")
+        } else {
+            format!("/api/v1/schedules/{id}/{path}")
+        };
+        let req = Request::builder()
+            .method(method)
+            .uri(uri)
+            .body(Body::empty())
+            .unwrap();
+        let mut change = Box::pin(r.clone().oneshot(req));
+        // Polled until the store has committed it (a store read queued after it returns
+        // only then), and dropped there, before it could tell the engine.
+        loop {
+            // Exactly one poll.
+            let done = std::future::poll_fn(|cx| {
+                std::task::Poll::Ready(change.as_mut().poll(cx).is_ready())
+            })
+            .await;
+            assert!(
+                !done,
+                "a change needs the store's thread: never done in one poll"
+            );
+            let row = state.store.schedule(id).await.unwrap();
+            if row.is_none_or(|r| !r.active) {
+                break;
+            }
+        }
+        drop(change);
+        let mut followed = state.live.engine.following();
+        for _ in 0..200 {
+            if followed.is_none() {
+                break;
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+            followed = state.live.engine.following();
+        }
+        assert_eq!(
+            followed, None,
+            "{method} {path}: the engine still follows {id}"
+        );
+    }
+}

@@ -408,7 +408,7 @@ async fn sigterm_lets_a_streaming_request_finish() {
 #[tokio::test]
 async fn sigterm_stops_long_solves_before_the_shutdown_deadline() {
     // Two year-long plans (about a minute of solving each) when SIGTERM comes: the solves
-    // are told to stop at 80 % of the deadline, and the process exits within it.
+    // are told to stop at half the deadline, and the process exits within it.
     let dir = std::env::temp_dir().join(format!("feedtrack-sigterm-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let cfg = dir.join("deadline.toml");
@@ -437,9 +437,9 @@ async fn sigterm_stops_long_solves_before_the_shutdown_deadline() {
         "exited {took:?} after SIGTERM"
     );
     for h in solves {
-        // Answered with an error, or cut: never a whole year's plan.
+        // Answered that the server is stopping (or cut): never a whole year's plan.
         if let Ok(r) = h.await.unwrap() {
-            assert_ne!(r.status(), 200);
+            assert_eq!(r.status(), 503);
         }
     }
 }

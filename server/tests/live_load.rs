@@ -112,4 +112,27 @@ async fn fifty_sockets_of_unsolvable_telemetry_or_tracks_do_not_slow_a_viewer() 
         h.abort();
     }
     assert_smooth("track flood", &t, 4.0);
+
+    // Sixteen clients fetching 0.5° workspace maps (10 MB of JSON each) back to back: solved
+    // and encoded on the pool, written in pieces (an attacker's probe: encoded on the async
+    // workers they gave the viewer 16 fps with 1.2 s gaps).
+    let url = s.url("/api/v1/presets/fast-like/workspace?azimuth_step_deg=0.5&zenith_step_deg=0.5");
+    let maps: Vec<_> = (0..16)
+        .map(|_| {
+            let url = url.clone();
+            tokio::spawn(async move {
+                let c = reqwest::Client::new();
+                loop {
+                    if let Ok(r) = c.get(&url).send().await {
+                        let _ = r.bytes().await;
+                    }
+                }
+            })
+        })
+        .collect();
+    let t = arrivals(&mut viewer, 5.0).await;
+    for h in maps {
+        h.abort();
+    }
+    assert_smooth("workspace maps", &t, 5.0);
 }

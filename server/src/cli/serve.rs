@@ -82,7 +82,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let r = rt.block_on(serve::run(config));
     // Solves still on the blocking pool were told to stop (their cancellation): the process
     // does not wait for a straggler beyond this.
-    rt.shutdown_timeout(std::time::Duration::from_secs(2));
+    rt.shutdown_timeout(std::time::Duration::from_secs(1));
     r.map_err(anyhow::Error::msg)?;
     Ok(ExitCode::SUCCESS)
 }

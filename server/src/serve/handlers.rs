@@ -207,19 +207,19 @@ pub async fn workspace(
     State(app): State<AppState>,
     name: Result<Path<String>, axum::extract::rejection::PathRejection>,
     ApiQuery(q): ApiQuery<WorkspaceQuery>,
-) -> Result<Json<WorkspaceJson>, HttpError> {
+) -> Result<Response, HttpError> {
     let Path(name) = name.map_err(path_error)?;
-    let w = app
+    // (A 0.5° map is a 10 MB answer: encoded on the pool, written in pieces.)
+    Ok(app
         .pool
-        .solve("workspace", move |_| {
+        .solve_json("workspace", &app.streams, move |_| {
             ops::workspace(
                 &name,
                 q.azimuth_step_deg.unwrap_or(10.0),
                 q.zenith_step_deg.unwrap_or(5.0),
             )
         })
-        .await?;
-    Ok(Json(w))
+        .await?)
 }
 
 #[utoipa::path(get, path = "/catalogue", tag = "presets",
@@ -239,12 +239,15 @@ async fn pooled<Req, Resp>(
     kind: &'static str,
     req: Req,
     f: fn(&Req) -> Result<Resp, ApiError>,
-) -> Result<Json<Resp>, HttpError>
+) -> Result<Response, HttpError>
 where
     Req: Send + 'static,
-    Resp: Send + 'static,
+    Resp: Serialize + Send + 'static,
 {
-    Ok(Json(app.pool.solve(kind, move |_| f(&req)).await?))
+    Ok(app
+        .pool
+        .solve_json(kind, &app.streams, move |_| f(&req))
+        .await?)
 }
 
 #[utoipa::path(post, path = "/cable", tag = "solve", request_body = CableRequest,
@@ -255,7 +258,7 @@ where
 pub async fn cable(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<CableRequest>,
-) -> Result<Json<CableAnswer>, HttpError> {
+) -> Result<Response, HttpError> {
     pooled(&app, "cable", req, ops::cable).await
 }
 
@@ -271,7 +274,7 @@ pub async fn cable(
 pub async fn inverse(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<InverseRequest>,
-) -> Result<Json<SolveAnswer>, HttpError> {
+) -> Result<Response, HttpError> {
     // The solver's first attempt is one Newton loop (bounded: microseconds for a preset, at
     // most MAX_CABLES_FIRST_ATTEMPT cables): answered here, since a hand-over to the pool would
     // cost as much as the solve. A pose that needs the whole search goes to the pool.
@@ -279,7 +282,7 @@ pub async fn inverse(
     if let Some(answer) = ops::inverse_first_attempt(&req) {
         app.metrics
             .observe_solve("inverse", t.elapsed().as_secs_f64());
-        return Ok(Json(answer?));
+        return Ok(Json(answer?).into_response());
     }
     pooled(&app, "inverse", req, ops::inverse).await
 }
@@ -295,7 +298,7 @@ pub async fn inverse(
 pub async fn forward(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<ForwardRequest>,
-) -> Result<Json<SolveAnswer>, HttpError> {
+) -> Result<Response, HttpError> {
     pooled(&app, "forward", req, ops::forward).await
 }
 
@@ -311,7 +314,7 @@ pub async fn forward(
 pub async fn modes(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<ModesRequest>,
-) -> Result<Json<ModesAnswer>, HttpError> {
+) -> Result<Response, HttpError> {
     pooled(&app, "modes", req, ops::modes).await
 }
 
@@ -452,26 +455,26 @@ pub async fn plan(
     ApiJson(req): ApiJson<PlanRequest>,
 ) -> Result<Response, HttpError> {
     let budget = app.config.budget;
-    let p = app
+    let (format, mime) = negotiate(&headers);
+    // Solved and encoded on the pool (a plan's answer can be megabytes).
+    let bytes = app
         .pool
         .solve("plan", move |cancel| {
-            ops::plan_until(&req, &budget, &|| cancel.go_on())
+            let p = ops::plan_until(&req, &budget, &|| cancel.go_on())?;
+            let internal =
+                |e: &dyn std::fmt::Display| ApiError::new(ErrorCode::Internal, e.to_string());
+            Ok(Bytes::from(match format {
+                TrajectoryFormat::Csv => plan_encode::plan_csv(&p)
+                    .map_err(|e| internal(&e))?
+                    .into_bytes(),
+                TrajectoryFormat::Ndjson => plan_encode::plan_ndjson(&p)
+                    .map_err(|e| internal(&e))?
+                    .into_bytes(),
+                _ => serde_json::to_vec(&p).map_err(|e| internal(&e))?,
+            }))
         })
         .await?;
-    let internal = |e: &dyn std::fmt::Display| HttpError::new(ErrorCode::Internal, e.to_string());
-    Ok(match negotiate(&headers) {
-        (TrajectoryFormat::Csv, mime) => (
-            [(header::CONTENT_TYPE, mime)],
-            plan_encode::plan_csv(&p).map_err(|e| internal(&e))?,
-        )
-            .into_response(),
-        (TrajectoryFormat::Ndjson, mime) => (
-            [(header::CONTENT_TYPE, mime)],
-            plan_encode::plan_ndjson(&p).map_err(|e| internal(&e))?,
-        )
-            .into_response(),
-        _ => Json(p).into_response(),
-    })
+    Ok(app.pool.answer(mime, bytes, &app.streams).await?)
 }
 
 /// `GET /metrics`.

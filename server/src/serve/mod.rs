@@ -76,8 +76,8 @@ pub struct AppState {
     pub pool: Pool,
     /// Cancelled on SIGTERM / Ctrl-C.
     pub shutdown: CancellationToken,
-    /// Cancelled a little before the shutdown deadline: solves still running stop (what
-    /// finishes before it is answered whole).
+    /// Cancelled at half the shutdown deadline: solves still running stop (what finishes
+    /// before it is answered whole).
     pub stop_work: CancellationToken,
     /// Live client tasks (waited for on shutdown).
     pub tracker: TaskTracker,
@@ -220,7 +220,8 @@ async fn options(req: Request, next: Next) -> Response {
 /// Time allowed for a request's whole body.
 pub const BODY_TIMEOUT: Duration = Duration::from_secs(30);
 
-/// Answers of a known size between 256 B and 8 MiB (streams have no known size).
+/// Answers of a known size between 256 B and 1 MiB (larger ones are written in pieces, streams
+/// have no known size): compressed on the async workers, so a few milliseconds at most.
 #[derive(Clone, Copy)]
 struct Compressible;
 
@@ -233,7 +234,8 @@ impl tower_http::compression::Predicate for Compressible {
                 .and_then(|v| v.to_str().ok())
                 .and_then(|v| v.parse::<u64>().ok())
         });
-        response.status().is_success() && len.is_some_and(|n| (256..=8 * 1024 * 1024).contains(&n))
+        response.status().is_success()
+            && len.is_some_and(|n| (256..=pool::LARGE_ANSWER_BYTES as u64).contains(&n))
     }
 }
 
@@ -460,12 +462,12 @@ pub async fn start(config: Config) -> Result<Running, String> {
     schedules::restore_active(&app).await?;
     let (shutdown, tracker) = (app.shutdown.clone(), app.tracker.clone());
     let (limits, app_metrics) = (app.config.transport, app.metrics.clone());
-    // Work still running at 80 % of the shutdown deadline is told to stop, so that the
-    // connections drain (with an error or a cut stream) before the deadline.
+    // Work still running at half the shutdown deadline is told to stop, so that the
+    // connections drain (with an error or a cut stream) well before the deadline.
     let (signalled, stop_work) = (shutdown.clone(), app.stop_work.clone());
     tokio::spawn(async move {
         signalled.cancelled().await;
-        tokio::time::sleep(limits.shutdown_deadline.mul_f64(0.8)).await;
+        tokio::time::sleep(limits.shutdown_deadline.mul_f64(0.5)).await;
         tracing::warn!("shutdown: stopping the solves still running");
         stop_work.cancel();
     });

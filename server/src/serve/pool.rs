@@ -23,6 +23,29 @@ pub const STREAM_SEND_TIMEOUT: Duration = Duration::from_secs(10);
 /// client left or is too slow, or the server is stopping). An `Err` piece cuts the stream.
 pub type Piece<'a> = dyn Fn(Result<bytes::Bytes, std::io::Error>) -> bool + Sync + 'a;
 
+/// Answers larger than this are written in pieces while holding one of the slots of answers
+/// being written (`max_streams`), so clients that never read cannot pile up built answers.
+pub const LARGE_ANSWER_BYTES: usize = 1024 * 1024;
+/// A large answer's pieces.
+const PIECE_BYTES: usize = 256 * 1024;
+
+/// The body of an answer already built: whole when small; in pieces holding `permit` until
+/// the last piece is taken (or the client has gone) when large.
+pub fn answer_body(bytes: bytes::Bytes, permit: Option<OwnedSemaphorePermit>) -> axum::body::Body {
+    if bytes.len() <= LARGE_ANSWER_BYTES {
+        return axum::body::Body::from(bytes);
+    }
+    let pieces = futures_util::stream::unfold((bytes, permit), |(mut rest, permit)| async move {
+        if rest.is_empty() {
+            // The permit is dropped with the state, after the last piece.
+            return None;
+        }
+        let piece = rest.split_to(rest.len().min(PIECE_BYTES));
+        Some((Ok::<_, std::io::Error>(piece), (rest, permit)))
+    });
+    axum::body::Body::from_stream(pieces)
+}
+
 /// When a solve should stop.
 #[derive(Clone)]
 pub struct Cancel {
@@ -100,7 +123,58 @@ impl Pool {
         T: Send + 'static,
     {
         let permit = self.slot(&self.solves, "solve").await?;
-        self.blocking(kind, permit, f).await?
+        match self.blocking(kind, permit, f).await? {
+            // Stopped by the shutdown, not by its own time limit: say so.
+            Err(_) if self.shutdown.is_cancelled() => Err(ApiError::new(
+                ErrorCode::Busy,
+                "the server is shutting down; this solve was stopped (try again once it is back)",
+            )),
+            r => r,
+        }
+    }
+
+    /// [`Pool::solve`] with the answer serialised as JSON there too (a large answer's encoding
+    /// is CPU work like its solve), and written in pieces holding a slot of `large` when it is
+    /// over [`LARGE_ANSWER_BYTES`].
+    pub async fn solve_json<T, F>(
+        &self,
+        kind: &'static str,
+        large: &Arc<Semaphore>,
+        f: F,
+    ) -> Result<axum::response::Response, ApiError>
+    where
+        F: FnOnce(&Cancel) -> Result<T, ApiError> + Send + 'static,
+        T: serde::Serialize + Send + 'static,
+    {
+        let bytes = self
+            .solve(kind, move |cancel| {
+                let answer = f(cancel)?;
+                serde_json::to_vec(&answer)
+                    .map(bytes::Bytes::from)
+                    .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))
+            })
+            .await?;
+        self.answer("application/json", bytes, large).await
+    }
+
+    /// The response of a built answer of type `mime` (a slot of `large` for a large one).
+    pub async fn answer(
+        &self,
+        mime: &'static str,
+        bytes: bytes::Bytes,
+        large: &Arc<Semaphore>,
+    ) -> Result<axum::response::Response, ApiError> {
+        let permit = if bytes.len() > LARGE_ANSWER_BYTES {
+            Some(self.slot(large, "large answer").await?)
+        } else {
+            None
+        };
+        let mut resp = axum::response::Response::new(answer_body(bytes, permit));
+        resp.headers_mut().insert(
+            axum::http::header::CONTENT_TYPE,
+            axum::http::HeaderValue::from_static(mime),
+        );
+        Ok(resp)
     }
 
     /// A solve slot (for work that [`Pool::blocking`] runs later, e.g. a stream).

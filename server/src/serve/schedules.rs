@@ -347,15 +347,18 @@ pub async fn activate(
         .build_schedule(row.id, row.name.clone(), plan)
         .await?;
     let starts_in_s = built.starts_in_s;
-    {
+    let a = app.clone();
+    to_the_end(async move {
         // The store and the engine change together, one change at a time.
-        let _one = app.live.changes.lock().await;
-        if !app.store.activate(id).await.map_err(db)? {
+        let _one = a.live.changes.lock().await;
+        if !a.store.activate(id).await.map_err(db)? {
             return Err(not_found(id));
         }
-        app.live.engine.activate(built).await.map_err(refused)?;
-    }
-    ticket.commit();
+        a.live.engine.activate(built).await.map_err(refused)?;
+        ticket.commit();
+        Ok(())
+    })
+    .await?;
     let mut s = summary(&row, app.live.engine.following());
     s.active = true;
     s.starts_in_s = starts_in_s;
@@ -374,16 +377,32 @@ pub async fn deactivate(
     id: Result<Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Json<ScheduleSummaryJson>, HttpError> {
     let id = id_of(id)?;
-    let row = {
-        let _one = app.live.changes.lock().await;
-        let row = app.store.deactivate(id).await.map_err(db)?;
+    let a = app.clone();
+    let row = to_the_end(async move {
+        let _one = a.live.changes.lock().await;
+        let row = a.store.deactivate(id).await.map_err(db)?;
         let row = row.ok_or_else(|| not_found(id))?;
-        app.live.engine.deactivate(id).await.map_err(refused)?;
-        row
-    };
+        a.live.engine.deactivate(id).await.map_err(refused)?;
+        Ok(row)
+    })
+    .await?;
     let mut s = summary(&row, app.live.engine.following());
     s.active = false;
     Ok(Json(s))
+}
+
+/// Runs a change of the store and the engine to its end even when the client goes away: hyper
+/// drops a handler's future when its connection closes, and a change cut between its store
+/// commit and its engine command would leave the two disagreeing.
+async fn to_the_end<T: Send + 'static>(
+    change: impl Future<Output = Result<T, HttpError>> + Send + 'static,
+) -> Result<T, HttpError> {
+    tokio::spawn(change).await.unwrap_or_else(|_| {
+        Err(HttpError::new(
+            ErrorCode::Internal,
+            "the change was interrupted",
+        ))
+    })
 }
 
 fn plan_of(row: &ScheduleRow) -> Result<PlanRequest, HttpError> {
@@ -403,13 +422,15 @@ pub async fn delete(
     id: Result<Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Json<ScheduleSummaryJson>, HttpError> {
     let id = id_of(id)?;
-    let row = {
-        let _one = app.live.changes.lock().await;
-        let row = app.store.delete_schedule(id).await.map_err(db)?;
+    let a = app.clone();
+    let row = to_the_end(async move {
+        let _one = a.live.changes.lock().await;
+        let row = a.store.delete_schedule(id).await.map_err(db)?;
         let row = row.ok_or_else(|| not_found(id))?;
-        app.live.engine.deactivate(id).await.map_err(refused)?;
-        row
-    };
+        a.live.engine.deactivate(id).await.map_err(refused)?;
+        Ok(row)
+    })
+    .await?;
     let mut s = summary(&row, None);
     s.active = false;
     Ok(Json(s))
