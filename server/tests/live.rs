@@ -327,3 +327,32 @@ async fn a_flood_of_startup_ops_changes_the_run_once_and_frames_go_on() {
         last = Instant::now();
     }
 }
+
+#[tokio::test]
+async fn a_message_that_does_not_parse_is_answered_as_the_op_it_meant() {
+    // (Noticed in an attacker's probe: `{"op":"speed","factor":"x"}` came back without `op`.)
+    let s = Server::start(&[], &[]);
+    let mut ws = connect(&s.ws_url("")).await;
+    let e = send(&mut ws, json!({"op": "speed", "factor": "x"})).await;
+    assert_eq!(
+        (e["type"].as_str(), e["op"].as_str()),
+        (Some("error"), Some("speed")),
+        "{e}"
+    );
+    assert_eq!(e["error"]["code"], "invalid_request");
+    let e = send(
+        &mut ws,
+        json!({"op": "telemetry", "utc": "2026-12-12T22:00:00Z"}),
+    )
+    .await;
+    assert_eq!(e["op"], "telemetry", "{e}");
+    assert!(
+        e["error"]["message"]
+            .as_str()
+            .unwrap()
+            .contains("unstretched_lengths_m"),
+        "{e}"
+    );
+    let e = send(&mut ws, json!({"nope": 1})).await;
+    assert!(e["op"].is_null(), "{e}");
+}

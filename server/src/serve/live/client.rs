@@ -268,7 +268,11 @@ async fn read(
             Message::Text(t) => Some(match feedtrack_api::parse::<ControlJson>(t.as_bytes()) {
                 Ok(c) => control(&app, c, authorized, &shared).await,
                 Err(e) => ServerMessage::Error {
-                    op: None,
+                    // The op it meant, when the message says one (a refusal of a field of a
+                    // known op is answered as that op's).
+                    op: serde_json::from_slice::<serde_json::Value>(t.as_bytes())
+                        .ok()
+                        .and_then(|v| v.get("op")?.as_str().map(|o| o.chars().take(32).collect())),
                     error: e.body().error,
                 },
             }),

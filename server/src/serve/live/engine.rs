@@ -220,8 +220,17 @@ impl Core {
         }
     }
 
-    /// Applies a command (a swap: everything was built before).
+    /// Applies a command (a swap: everything was built before). A change of what is shown is
+    /// published at once with its first frame: nobody sees the old run's frame after the ack.
     pub fn handle(&mut self, cmd: Command) {
+        let shown = self.scenario().id;
+        self.apply(cmd);
+        if self.scenario().id != shown {
+            self.tick();
+        }
+    }
+
+    fn apply(&mut self, cmd: Command) {
         match cmd {
             Command::Scenario(run, reply) => {
                 let run = *run;

@@ -171,6 +171,9 @@ fn a_schedule_is_followed_at_the_injected_wall_clock_and_deactivated() {
     assert_eq!(built.starts_in_s, None, "it started a minute ago");
     let (tx, _rx) = oneshot::channel();
     core.handle(Command::Activate(Box::new(built), tx));
+    // Published with the change itself: no client sees the replay's frame after the ack.
+    let f = latest_frame(&core);
+    assert_eq!(f["mode"], "now");
     core.tick();
     let f = latest_frame(&core);
     assert_eq!(f["mode"], "now");
