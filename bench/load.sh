@@ -8,9 +8,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 port=${1:-8090}
 cargo build --release -q -p feedtrack --bin feedtrack --example fanout
-RUST_LOG=warn ./target/release/feedtrack serve --bind "127.0.0.1:$port" > /dev/null 2>&1 &
+# Every client here comes from 127.0.0.1: the per-address connection cap (256) is raised.
+cfg=$(mktemp); printf 'max_connections_per_ip = 1024\n' > "$cfg"
+RUST_LOG=warn ./target/release/feedtrack serve --bind "127.0.0.1:$port" --data-dir :memory: --config "$cfg" > /dev/null 2>&1 &
 pid=$!
-trap 'kill $pid 2>/dev/null || true' EXIT
+trap 'kill $pid 2>/dev/null || true; rm -f "$cfg"' EXIT
 sleep 1
 ulimit -n 8192 || true
 

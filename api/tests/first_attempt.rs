@@ -69,3 +69,13 @@ fn what_needs_more_is_left_to_the_full_solve_and_bad_fields_are_named() {
     let e = ops::inverse_first_attempt(&bad).unwrap().unwrap_err();
     assert!(e.field().is_some_and(|f| f.starts_with("pose")), "{e:?}");
 }
+
+#[test]
+fn the_load_benchs_pose_is_answered_by_the_first_attempt() {
+    // bench/inverse.lua's request: the server's hot path.
+    let req = request(
+        json!({"preset":"fast-like","pose":{"position_m":[-27.647,47.886,-151.92],
+        "orientation":{"axis":[0.8660254,0.5,0],"angle_deg":14}}}),
+    );
+    assert!(matches!(ops::inverse_first_attempt(&req), Some(Ok(_))));
+}

@@ -57,9 +57,20 @@ pub const MAX_URI_BYTES: usize = 8 * 1024;
 /// Most bytes of all request headers together (more: 431).
 pub const MAX_HEADER_BYTES: usize = 32 * 1024;
 
-/// Shared by every handler.
+/// Shared by every handler: one pointer, cloned for every extractor and layer of every
+/// request (a struct of a dozen handles cost a measurable share of a request to clone).
 #[derive(Clone)]
-pub struct AppState {
+pub struct AppState(Arc<Services>);
+
+impl std::ops::Deref for AppState {
+    type Target = Services;
+    fn deref(&self) -> &Services {
+        &self.0
+    }
+}
+
+/// What [`AppState`] points to.
+pub struct Services {
     /// Effective settings.
     pub config: Arc<Config>,
     /// The access rules (token, Origin, Host).
@@ -423,7 +434,7 @@ impl AppState {
         let ingest = Ingest::new(&config.live_preset, pool.clone(), store.clone(), engine)
             .map_err(|e| format!("telemetry: {}", e.body().error.message))?;
         let config_streams = config.max_streams;
-        Ok(AppState {
+        Ok(AppState(Arc::new(Services {
             auth: Arc::new(auth::Auth::new(&config)),
             config: Arc::new(config),
             metrics,
@@ -438,7 +449,7 @@ impl AppState {
             openapi: bytes::Bytes::from(openapi::document()),
             streams: Arc::new(tokio::sync::Semaphore::new(config_streams)),
             answered: Arc::new(std::sync::atomic::AtomicU64::new(0)),
-        })
+        })))
     }
 }
 
