@@ -9,8 +9,7 @@ mod common;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use common::Server;
-use feedtrack_solver::presets::fast_like;
-use feedtrack_solver::sky::{self, Utc};
+use feedtrack_solver::sky::Utc;
 use serde_json::{Value, json};
 
 fn now() -> Utc {
@@ -23,25 +22,10 @@ fn now() -> Utc {
     )
 }
 
-/// A source near the zenith of the fast-like site now (the test does not depend on the hour).
-fn zenith_source(at: Utc) -> sky::Source {
-    let site = fast_like().system.site.unwrap();
-    (0..360)
-        .map(|ra| sky::Source {
-            ra_deg: ra as f64,
-            dec_deg: site.latitude_deg,
-        })
-        .max_by(|a, b| {
-            let el = |s: &sky::Source| sky::observe(&site, at, *s, Default::default()).unwrap().1;
-            el(a).total_cmp(&el(b))
-        })
-        .unwrap()
-}
-
 /// A schedule of one observation from `from_s` (from now) for `duration_s`.
 fn schedule(name: &str, from_s: f64, duration_s: f64) -> Value {
     let t = now();
-    let src = zenith_source(t.plus_seconds(from_s + duration_s / 2.0));
+    let src = common::zenith_source(t.plus_seconds(from_s + duration_s / 2.0));
     json!({"name": name, "plan": {"preset": "fast-like", "step_s": 10, "observations": [
         {"source": {"ra_deg": src.ra_deg, "dec_deg": src.dec_deg, "name": name},
          "start_utc": t.plus_seconds(from_s).to_iso(), "duration_s": duration_s}]}})

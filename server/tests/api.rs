@@ -1,6 +1,8 @@
 //! The HTTP contract in-process (the router driven with `oneshot`, no socket): every answer
 //! under `/api` is JSON, errors included, with the status of its code and the field to blame.
 
+mod common;
+
 use axum::Router;
 use axum::body::Body;
 use axum::http::{Request, StatusCode, header};
@@ -201,7 +203,6 @@ async fn answers_use_one_name_per_quantity() {
 /// left the engine following a schedule the store said was inactive, or had deleted.)
 #[tokio::test]
 async fn a_change_cut_after_its_store_commit_still_reaches_the_engine() {
-    use feedtrack_solver::sky;
     let file = std::env::temp_dir().join(format!("feedtrack-cut-{}.toml", std::process::id()));
     std::fs::write(&file, "[live]\nchange_every_s = 0.001\n").unwrap();
     let cfg = config::load(
@@ -214,17 +215,7 @@ async fn a_change_cut_after_its_store_commit_still_reaches_the_engine() {
     let state = AppState::new(cfg).unwrap();
     let r = router(state.clone());
     let now = state.live.engine.clock.utc();
-    let site = feedtrack_solver::presets::fast_like().system.site.unwrap();
-    let src = (0..360)
-        .map(|ra| sky::Source {
-            ra_deg: ra as f64,
-            dec_deg: site.latitude_deg,
-        })
-        .max_by(|a, b| {
-            let el = |s: &sky::Source| sky::observe(&site, now, *s, Default::default()).unwrap().1;
-            el(a).total_cmp(&el(b))
-        })
-        .unwrap();
+    let src = common::zenith_source(now);
     let body = json!({"name": "cut", "plan": {"preset": "fast-like", "step_s": 10, "observations": [
         {"source": {"ra_deg": src.ra_deg, "dec_deg": src.dec_deg},
          "start_utc": now.plus_seconds(-60.0).to_iso(), "duration_s": 900}]}});

@@ -7,8 +7,7 @@ mod common;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use common::{Server, connect, next_json, next_of, send};
-use feedtrack_solver::presets::fast_like;
-use feedtrack_solver::sky::{self, Utc};
+use feedtrack_solver::sky::Utc;
 use serde_json::{Value, json};
 
 fn now_ms() -> f64 {
@@ -19,29 +18,11 @@ fn now_ms() -> f64 {
         * 1e3
 }
 
-/// A source that passes near the zenith now (right ascension searched at the site's
-/// latitude), so the test does not depend on the hour.
-fn zenith_source(now: Utc) -> sky::Source {
-    let p = fast_like();
-    let site = p.system.site.clone().unwrap();
-    let lat = site.latitude_deg;
-    (0..360)
-        .map(|ra| sky::Source {
-            ra_deg: ra as f64,
-            dec_deg: lat,
-        })
-        .max_by(|a, b| {
-            let el = |s: &sky::Source| sky::observe(&site, now, *s, Default::default()).unwrap().1;
-            el(a).total_cmp(&el(b))
-        })
-        .unwrap()
-}
-
 /// A plan of two observations of a source near the zenith: "First" from a minute ago for
 /// three minutes, "Second" from five minutes on.
 fn plan_now() -> Value {
     let now = Utc::from_unix_ms(now_ms());
-    let src = zenith_source(now);
+    let src = common::zenith_source(now);
     let obs = |label: &str, from_s: f64, dur: f64| {
         json!({"source": {"ra_deg": src.ra_deg, "dec_deg": src.dec_deg, "name": label},
                "start_utc": now.plus_seconds(from_s).to_iso(), "duration_s": dur})

@@ -11,8 +11,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use common::Server;
-use feedtrack_solver::presets::fast_like;
-use feedtrack_solver::sky::{self, Utc};
+use feedtrack_solver::sky::Utc;
 use serde_json::{Value, json};
 
 fn now_ms() -> f64 {
@@ -117,18 +116,7 @@ async fn health(s: &Server) -> Value {
 /// A short plan of one observation of a source near the zenith now.
 fn plan_now() -> Value {
     let now = Utc::from_unix_ms(now_ms());
-    let p = fast_like();
-    let site = p.system.site.clone().unwrap();
-    let src = (0..360)
-        .map(|ra| sky::Source {
-            ra_deg: ra as f64,
-            dec_deg: site.latitude_deg,
-        })
-        .max_by(|a, b| {
-            let el = |s: &sky::Source| sky::observe(&site, now, *s, Default::default()).unwrap().1;
-            el(a).total_cmp(&el(b))
-        })
-        .unwrap();
+    let src = common::zenith_source(now);
     json!({"preset": "fast-like", "step_s": 10, "observations": [
         {"source": {"ra_deg": src.ra_deg, "dec_deg": src.dec_deg, "name": "Up"},
          "start_utc": now.plus_seconds(-30.0).to_iso(), "duration_s": 120}]})

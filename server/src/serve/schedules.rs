@@ -377,18 +377,28 @@ pub async fn deactivate(
     id: Result<Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Json<ScheduleSummaryJson>, HttpError> {
     let id = id_of(id)?;
-    let a = app.clone();
-    let row = to_the_end(async move {
-        let _one = a.live.changes.lock().await;
-        let row = a.store.deactivate(id).await.map_err(db)?;
-        let row = row.ok_or_else(|| not_found(id))?;
-        a.live.engine.deactivate(id).await.map_err(refused)?;
-        Ok(row)
-    })
-    .await?;
+    let row = stop(&app, id, false).await?;
     let mut s = summary(&row, app.live.engine.following());
     s.active = false;
     Ok(Json(s))
+}
+
+/// Deactivates (or deletes) schedule `id` in the store, then in the engine, one change at a
+/// time and to its end; its row.
+async fn stop(app: &AppState, id: i64, delete: bool) -> Result<ScheduleRow, HttpError> {
+    let a = app.clone();
+    to_the_end(async move {
+        let _one = a.live.changes.lock().await;
+        let row = if delete {
+            a.store.delete_schedule(id).await
+        } else {
+            a.store.deactivate(id).await
+        };
+        let row = row.map_err(db)?.ok_or_else(|| not_found(id))?;
+        a.live.engine.deactivate(id).await.map_err(refused)?;
+        Ok(row)
+    })
+    .await
 }
 
 /// Runs a change of the store and the engine to its end even when the client goes away: hyper
@@ -422,15 +432,7 @@ pub async fn delete(
     id: Result<Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Json<ScheduleSummaryJson>, HttpError> {
     let id = id_of(id)?;
-    let a = app.clone();
-    let row = to_the_end(async move {
-        let _one = a.live.changes.lock().await;
-        let row = a.store.delete_schedule(id).await.map_err(db)?;
-        let row = row.ok_or_else(|| not_found(id))?;
-        a.live.engine.deactivate(id).await.map_err(refused)?;
-        Ok(row)
-    })
-    .await?;
+    let row = stop(&app, id, true).await?;
     let mut s = summary(&row, None);
     s.active = false;
     Ok(Json(s))

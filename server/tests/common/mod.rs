@@ -157,3 +157,20 @@ pub async fn metrics(s: &Server) -> String {
         .await
         .unwrap()
 }
+
+/// A source near the zenith of the fast-like site at `at` (right ascension searched at the
+/// site's latitude), so a schedule's test does not depend on the hour.
+pub fn zenith_source(at: feedtrack_solver::sky::Utc) -> feedtrack_solver::sky::Source {
+    use feedtrack_solver::sky;
+    let site = feedtrack_solver::presets::fast_like().system.site.unwrap();
+    (0..360)
+        .map(|ra| sky::Source {
+            ra_deg: ra as f64,
+            dec_deg: site.latitude_deg,
+        })
+        .max_by(|a, b| {
+            let el = |s: &sky::Source| sky::observe(&site, at, *s, Default::default()).unwrap().1;
+            el(a).total_cmp(&el(b))
+        })
+        .unwrap()
+}
