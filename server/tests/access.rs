@@ -8,7 +8,7 @@ mod common;
 use std::io::{Read, Write};
 use std::net::{IpAddr, Ipv4Addr, SocketAddr, TcpStream};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use common::{Server, connect, next_of, send};
 use feedtrack_solver::sky::Utc;
@@ -89,17 +89,9 @@ fn error_code(answer: &str) -> Value {
     v["error"]["code"].clone()
 }
 
-fn now_ms() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .unwrap()
-        .as_secs_f64()
-        * 1e3
-}
-
 /// A schedule the server accepts at any hour: one observation of a source near the zenith now.
 fn schedule() -> String {
-    let now = Utc::from_unix_ms(now_ms());
+    let now = Utc::from_unix_ms(common::now_ms());
     let src = common::zenith_source(now);
     json!({"name": "access", "plan": {"preset": "fast-like", "step_s": 10, "observations": [
         {"source": {"ra_deg": src.ra_deg, "dec_deg": src.dec_deg, "name": "Zenith"},

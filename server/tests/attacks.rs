@@ -36,15 +36,6 @@ fn config(lines: &str) -> std::path::PathBuf {
     p
 }
 
-fn peak_rss_mb(pid: u32) -> f64 {
-    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
-    s.lines()
-        .find(|l| l.starts_with("VmHWM:"))
-        .and_then(|l| l.split_whitespace().nth(1))
-        .and_then(|kb| kb.parse::<f64>().ok())
-        .map_or(0.0, |kb| kb / 1024.0)
-}
-
 fn track_from(start_utc: &str) -> Value {
     json!({"type": "track", "source": {"ra_deg": 83.633, "dec_deg": 22.0145},
            "start_utc": start_utc, "duration_s": 600, "step_s": 10})
@@ -169,7 +160,7 @@ async fn amplification_requests_are_refused_before_any_work() {
         "{e}"
     );
     assert!(t < Duration::from_millis(300), "{t:?}");
-    let rss = peak_rss_mb(s.child.id());
+    let rss = common::peak_rss_mb(s.child.id());
     assert!(rss > 0.0 && rss < 300.0, "peak RSS {rss} MB");
 }
 

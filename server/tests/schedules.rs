@@ -4,24 +4,16 @@
 
 mod common;
 
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::Duration;
 
 use common::{Server, connect, next_json, next_of, send};
 use feedtrack_solver::sky::Utc;
 use serde_json::{Value, json};
 
-fn now_ms() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .unwrap()
-        .as_secs_f64()
-        * 1e3
-}
-
 /// A plan of two observations of a source near the zenith: "First" from a minute ago for
 /// three minutes, "Second" from five minutes on.
 fn plan_now() -> Value {
-    let now = Utc::from_unix_ms(now_ms());
+    let now = Utc::from_unix_ms(common::now_ms());
     let src = common::zenith_source(now);
     let obs = |label: &str, from_s: f64, dur: f64| {
         json!({"source": {"ra_deg": src.ra_deg, "dec_deg": src.dec_deg, "name": label},
@@ -102,7 +94,7 @@ async fn a_schedule_runs_at_the_wall_clock_and_survives_sigkill() {
     let f = next_of(&mut ws, "frame").await;
     assert_eq!(f["mode"], "now", "{f}");
     let utc = Utc::parse(f["utc"].as_str().unwrap(), "utc").unwrap();
-    let lag = (Utc::from_unix_ms(now_ms()).seconds_since(&utc)).abs();
+    let lag = (Utc::from_unix_ms(common::now_ms()).seconds_since(&utc)).abs();
     assert!(lag < 1.0, "frame utc {lag} s from the wall clock");
     assert_eq!(f["schedule"]["id"], id);
     assert_eq!(f["schedule"]["item_kind"], "track");
@@ -248,7 +240,7 @@ async fn telemetry_of_a_known_pose_gives_that_pose_back() {
         .iter()
         .map(|c| c["tension_anchor_n"].as_f64().unwrap() + 100.0)
         .collect();
-    let utc = Utc::from_unix_ms(now_ms()).to_iso();
+    let utc = Utc::from_unix_ms(common::now_ms()).to_iso();
     let (st, m) = post(
         &s.url("/api/v1/telemetry"),
         &json!({"utc": utc, "unstretched_lengths_m": lengths, "tensions_n": tensions}),
@@ -390,7 +382,7 @@ async fn changes_need_the_token_and_bad_input_is_refused_by_field() {
             "utc",
         ),
         (
-            json!({"utc": Utc::from_unix_ms(now_ms() + 3.6e6).to_iso(), "unstretched_lengths_m": vec![320.0; 6]}),
+            json!({"utc": Utc::from_unix_ms(common::now_ms() + 3.6e6).to_iso(), "unstretched_lengths_m": vec![320.0; 6]}),
             "/api/v1/telemetry",
             "utc",
         ),

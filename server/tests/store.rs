@@ -8,19 +8,11 @@ mod common;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use common::Server;
 use feedtrack_solver::sky::Utc;
 use serde_json::{Value, json};
-
-fn now_ms() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .unwrap()
-        .as_secs_f64()
-        * 1e3
-}
 
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("feedtrack-store-{tag}-{}", std::process::id()));
@@ -115,7 +107,7 @@ async fn health(s: &Server) -> Value {
 
 /// A short plan of one observation of a source near the zenith now.
 fn plan_now() -> Value {
-    let now = Utc::from_unix_ms(now_ms());
+    let now = Utc::from_unix_ms(common::now_ms());
     let src = common::zenith_source(now);
     json!({"preset": "fast-like", "step_s": 10, "observations": [
         {"source": {"ra_deg": src.ra_deg, "dec_deg": src.dec_deg, "name": "Up"},
@@ -148,15 +140,6 @@ async fn lengths(s: &Server) -> Vec<f64> {
         .iter()
         .map(|c| c["unstretched_length_m"].as_f64().unwrap())
         .collect()
-}
-
-fn peak_rss_mb(pid: u32) -> f64 {
-    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
-    s.lines()
-        .find(|l| l.starts_with("VmHWM:"))
-        .and_then(|l| l.split_whitespace().nth(1))
-        .and_then(|kb| kb.parse::<f64>().ok())
-        .map_or(0.0, |kb| kb / 1024.0)
 }
 
 fn db_of(dir: &Path) -> PathBuf {
@@ -211,7 +194,7 @@ async fn a_damaged_database_refuses_to_start_and_says_what_to_do() {
             t.execute(
                 "INSERT INTO telemetry (utc_ms, received_ms, measurement_json, measured_json) \
                  VALUES (?1, ?1, ?2, ?2)",
-                rusqlite::params![now_ms() + k as f64, text],
+                rusqlite::params![common::now_ms() + k as f64, text],
             )
             .unwrap();
         }
@@ -363,7 +346,7 @@ async fn a_full_database_is_507_storage_full_and_reads_go_on() {
     let lengths = lengths(&srv).await;
     let (mut stored, mut refusal) = (0usize, None);
     for _ in 0..5000 {
-        let utc = Utc::from_unix_ms(now_ms()).to_iso();
+        let utc = Utc::from_unix_ms(common::now_ms()).to_iso();
         let (st, m, _) = post(
             &srv.url("/api/v1/telemetry"),
             &json!({"utc": utc, "unstretched_lengths_m": lengths}),
@@ -387,7 +370,7 @@ async fn a_full_database_is_507_storage_full_and_reads_go_on() {
         "{e}"
     );
     // Still full for the next write; reads and /health go on and say so.
-    let utc = Utc::from_unix_ms(now_ms()).to_iso();
+    let utc = Utc::from_unix_ms(common::now_ms()).to_iso();
     let (st, _, _) = post(
         &srv.url("/api/v1/telemetry"),
         &json!({"utc": utc, "unstretched_lengths_m": lengths}),
@@ -611,7 +594,7 @@ async fn exports_stream_in_bounded_memory_and_page_exactly() {
     {
         let srv = Server::start(&["--data-dir", s(&dir)], &[]);
         let lengths = lengths(&srv).await;
-        let utc = Utc::from_unix_ms(now_ms()).to_iso();
+        let utc = Utc::from_unix_ms(common::now_ms()).to_iso();
         let (st, m, _) = post(
             &srv.url("/api/v1/telemetry"),
             &json!({"utc": utc, "unstretched_lengths_m": lengths, "tensions_n": vec![1e6; 6]}),
@@ -621,7 +604,7 @@ async fn exports_stream_in_bounded_memory_and_page_exactly() {
         assert_eq!(st, 200, "{m}");
     }
     // Copies of that real measurement, an instant each, written straight into the database.
-    let base = (now_ms() - 6.0 * 3600e3).floor();
+    let base = (common::now_ms() - 6.0 * 3600e3).floor();
     let (real_utc_ms, real_utc) = {
         let c = rusqlite::Connection::open(&db).unwrap();
         let (utc_ms, m, d): (f64, String, String) = c
@@ -644,7 +627,7 @@ async fn exports_stream_in_bounded_memory_and_page_exactly() {
             for k in 0..ROWS - 1 {
                 let ms = base + k as f64 * 1000.0;
                 m["utc"] = json!(Utc::from_unix_ms(ms).to_iso());
-                q.execute(rusqlite::params![ms, now_ms(), m.to_string(), d])
+                q.execute(rusqlite::params![ms, common::now_ms(), m.to_string(), d])
                     .unwrap();
             }
         }
@@ -670,7 +653,7 @@ async fn exports_stream_in_bounded_memory_and_page_exactly() {
     }
     let n = streamed.len();
     let bodies = futures_util::future::join_all(streamed.into_iter().map(|a| a.text())).await;
-    let rss = peak_rss_mb(srv.child.id());
+    let rss = common::peak_rss_mb(srv.child.id());
     eprintln!(
         "24 exports of {ROWS} rows: {} busy, peak RSS {rss:.0} MB",
         busy.len()

@@ -174,3 +174,22 @@ pub fn zenith_source(at: feedtrack_solver::sky::Utc) -> feedtrack_solver::sky::S
         })
         .unwrap()
 }
+
+/// Milliseconds since the Unix epoch by this machine's clock.
+pub fn now_ms() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
+        * 1e3
+}
+
+/// The peak resident memory of process `pid` (VmHWM), MB.
+pub fn peak_rss_mb(pid: u32) -> f64 {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|kb| kb.parse::<f64>().ok())
+        .map_or(0.0, |kb| kb / 1024.0)
+}
