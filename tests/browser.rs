@@ -427,7 +427,8 @@ async fn viewer(backend: &str, mode: &str) {
             let origin = Instant::now();
             let mut clock = move || origin.elapsed().as_secs_f64();
             let native =
-                feedtrack_solver::bench::run_case("fast-like-inverse", 2.0, &mut clock).unwrap();
+                feedtrack_solver::fixtures::bench::run_case("fast-like-inverse", 2.0, &mut clock)
+                    .unwrap();
             let w = wasm["solves_per_s"].as_f64().unwrap_or(0.0);
             eprintln!(
                 "bench fast-like-inverse: wasm {w:.0} solves/s, native {:.0} solves/s, wasm/native {:.2}",
@@ -547,14 +548,18 @@ fn ghost_pixels(png_bytes: &[u8]) -> usize {
 
 /// A source passing near the zenith now (so the schedule is observable at any hour).
 fn zenith_plan() -> Value {
-    use feedtrack_solver::sky::{self, Utc};
+    use feedtrack_solver::astro::Utc;
+    use feedtrack_solver::astro::sky::{self};
     let now_ms = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
         .as_secs_f64()
         * 1e3;
     let now = Utc::from_unix_ms(now_ms);
-    let site = feedtrack_solver::presets::fast_like().system.site.unwrap();
+    let site = feedtrack_solver::fixtures::presets::fast_like()
+        .system
+        .site
+        .unwrap();
     let el = |ra: f64| {
         let src = sky::Source {
             ra_deg: ra,

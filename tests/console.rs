@@ -6,7 +6,8 @@ use std::time::{Duration, Instant};
 use base64::Engine as _;
 use fantoccini::{Client, Locator};
 use feedtrack::serve::{self, config};
-use feedtrack_solver::sky::{self, Source, Utc};
+use feedtrack_solver::astro::Utc;
+use feedtrack_solver::astro::sky::{self, Source};
 use serde_json::json;
 
 use super::{Driver, decode_png, js, root, session, wait_for, wait_frames};
@@ -23,11 +24,14 @@ fn now_utc() -> Utc {
 /// Two typed sources at the site's latitude: one transiting now (within the zenith limit for
 /// hours), one 180° of RA away (below the horizon now, up about 12 h later), at any hour.
 fn up_and_down_sources() -> ((f64, f64), (f64, f64)) {
-    let site = feedtrack_solver::presets::fast_like().system.site.unwrap();
+    let site = feedtrack_solver::fixtures::presets::fast_like()
+        .system
+        .site
+        .unwrap();
     let now = now_utc();
     let dec = (site.latitude_deg * 100.0).round() / 100.0;
     let el = |ra_deg: f64| {
-        let eop = feedtrack_solver::iers::EopChoice::TABLE.at(now).0;
+        let eop = feedtrack_solver::astro::iers::EopChoice::TABLE.at(now).0;
         sky::observe(
             &site,
             now,

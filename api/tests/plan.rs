@@ -3,7 +3,7 @@
 
 use feedtrack_api::ops as api;
 use feedtrack_api::wire::{ItemKindJson, PlanAnswer, PlanRequest, WarningKindJson};
-use feedtrack_solver::sky::Utc;
+use feedtrack_solver::astro::Utc;
 use serde_json::json;
 
 #[path = "../../solver/tests/common/mod.rs"]

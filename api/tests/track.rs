@@ -2,7 +2,7 @@
 
 use feedtrack_api::ops as api;
 use feedtrack_api::wire::TrajectoryRequest;
-use feedtrack_solver::presets::fast_like;
+use feedtrack_solver::fixtures::presets::fast_like;
 use serde_json::{Value, json};
 
 #[path = "../../solver/tests/common/mod.rs"]
@@ -150,9 +150,9 @@ fn a_live_track_of_a_source_that_is_not_up_is_refused_with_its_next_window() {
     assert!(body.message.contains("test source"), "{}", body.message);
     assert!(body.message.contains("next observable"), "{}", body.message);
     let w = body.next_window.expect("the next window");
-    let start = feedtrack_solver::sky::Utc::parse(START, "t").unwrap();
-    let a = feedtrack_solver::sky::Utc::parse(&w.start_utc, "t").unwrap();
-    let b = feedtrack_solver::sky::Utc::parse(&w.end_utc, "t").unwrap();
+    let start = feedtrack_solver::astro::Utc::parse(START, "t").unwrap();
+    let a = feedtrack_solver::astro::Utc::parse(&w.start_utc, "t").unwrap();
+    let b = feedtrack_solver::astro::Utc::parse(&w.end_utc, "t").unwrap();
     let (a, b) = (a.seconds_since(&start), b.seconds_since(&start));
     assert!(a > 6.0 * 3600.0 && a < 18.0 * 3600.0 && b > a, "{w:?}");
     // Started at its window: accepted, and the scenario carries the source and its pass.
@@ -183,7 +183,7 @@ fn a_live_track_ends_where_its_source_passes_the_zenith_limit_and_says_so() {
     assert!(scn.notices[0].contains("zenith limit"), "{:?}", scn.notices);
     // Every sample of what is run is observable.
     let mut run =
-        feedtrack_solver::trajectory::TrajectoryRun::new(fast_like().system, traj).unwrap();
+        feedtrack_solver::ops::trajectory::TrajectoryRun::new(fast_like().system, traj).unwrap();
     let mut n = 0;
     for s in run.by_ref().step_by(600) {
         assert!(s.result.is_ok(), "t = {}: {:?}", s.t_s, s.result.err());
@@ -203,7 +203,8 @@ fn a_live_track_ends_where_its_source_passes_the_zenith_limit_and_says_so() {
 
 #[test]
 fn the_startup_track_follows_the_catalogue_source_that_stays_up_longest() {
-    use feedtrack_solver::sky::{CATALOGUE, Source, Utc, observable_for};
+    use feedtrack_solver::astro::Utc;
+    use feedtrack_solver::astro::sky::{CATALOGUE, Source, observable_for};
     let site = fast_like().system.site.unwrap();
     for start in [
         START,

@@ -9,7 +9,7 @@ mod common;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use common::Server;
-use feedtrack_solver::sky::Utc;
+use feedtrack_solver::astro::Utc;
 use serde_json::{Value, json};
 
 fn now() -> Utc {

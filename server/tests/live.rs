@@ -213,7 +213,8 @@ async fn beyond_loopback_changes_need_the_token() {
 
 #[tokio::test]
 async fn a_track_of_a_source_that_is_not_up_is_refused_with_its_next_window_and_startup_restores() {
-    use feedtrack_solver::sky::{Source, Utc, sky_pass};
+    use feedtrack_solver::astro::Utc;
+    use feedtrack_solver::astro::sky::{Source, sky_pass};
     // Changes 1 ms apart at the least (the 0.5 s limit itself is the engine's unit test).
     let cfg =
         std::env::temp_dir().join(format!("feedtrack-live-quick-{}.toml", std::process::id()));
@@ -225,7 +226,10 @@ async fn a_track_of_a_source_that_is_not_up_is_refused_with_its_next_window_and_
     let mut a = connect(&s.ws_url("")).await;
     let first = next_of(&mut a, "scenario").await;
     let start = "2026-12-12T22:00:00Z";
-    let site = feedtrack_solver::presets::fast_like().system.site.unwrap();
+    let site = feedtrack_solver::fixtures::presets::fast_like()
+        .system
+        .site
+        .unwrap();
     let from = Utc::parse(start, "t").unwrap();
     // A right ascension below the limit at `start`, up some hours later.
     let ra = (0..360)

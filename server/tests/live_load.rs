@@ -90,7 +90,7 @@ async fn fifty_sockets_of_unsolvable_telemetry_or_tracks_do_not_slow_a_viewer() 
             .duration_since(std::time::UNIX_EPOCH)
             .unwrap()
             .as_secs_f64();
-        json!({"op": "telemetry", "utc": feedtrack_solver::sky::Utc::from_unix_ms(now * 1e3 - 1000.0).to_iso(),
+        json!({"op": "telemetry", "utc": feedtrack_solver::astro::Utc::from_unix_ms(now * 1e3 - 1000.0).to_iso(),
                "unstretched_lengths_m": NONE[i % NONE.len()]})
     })
     .await;

@@ -7,7 +7,7 @@ mod common;
 use std::time::Duration;
 
 use common::{Server, connect, next_json, next_of, send};
-use feedtrack_solver::sky::Utc;
+use feedtrack_solver::astro::Utc;
 use serde_json::{Value, json};
 
 /// A plan of two observations of a source near the zenith: "First" from a minute ago for

@@ -11,7 +11,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::Server;
-use feedtrack_solver::sky::Utc;
+use feedtrack_solver::astro::Utc;
 use serde_json::{Value, json};
 
 fn temp_dir(tag: &str) -> PathBuf {

@@ -6,22 +6,18 @@
 //! crate): it builds for native targets and for
 //! `wasm32-unknown-unknown`.
 //!
-//! * [`cable`] — one elastic catenary: closure equations, analytic Jacobian, solves from the
-//!   unstretched length or from the horizontal tension, lowest point, curve points.
-//! * [`system`] — the description of a body on N cables, poses and motions.
-//! * [`inverse`] — pose (and motion, d'Alembert inertia) → every cable's `L0`, `H`, `V` and the
-//!   anchor command.
-//! * [`forward`] — unstretched lengths → pose and cable forces.
-//! * [`trajectory`] — circle, waypoints, sampled poses, sky tracks and focal arcs; solving along
-//!   them warm-started, with winch speeds `dL0/dt`.
-//! * [`presets`] — `paper-3-cable` and `fast-like`.
-//! * [`paper`] — the paper's Table 1 and the residuals of its equations.
-//! * [`sky`] — ICRS → observed place (IAU SOFA via `sofars`), UTC, the source catalogue, the
-//!   site's frame and the sidereal rate.
-//! * [`plan`] — observation plans: tracks, trapezoidal slews, per-item feasibility report.
-//! * [`workspace`] — the feasible region over a reflector's focal cap.
-//! * [`live`] — a trajectory solved at the instants of a clock (speed, pause, seek, loop).
-//! * [`bench`] — the benchmark cases, with a caller-supplied clock (so it also runs in a browser).
+//! The modules, by what they are about (each group depends only on those above it):
+//!
+//! * [`error`], [`system`], [`rotation`], [`parallel`] — errors, the description of a body on N
+//!   cables (poses, motions, reflector, site), orientation helpers, batch parallelism.
+//! * [`mechanics`] — one elastic catenary ([`mechanics::cable`]), the body at a pose
+//!   ([`mechanics::body`]), the inverse and forward problems, stiffness and modes, verdicts.
+//! * [`astro`] — UTC, the IERS Earth orientation, a source's observed place (IAU SOFA via
+//!   `sofars`), passes and zenith windows.
+//! * [`ops`] — trajectories, sky tracks and focal arcs solved warm-started with winch speeds;
+//!   observation plans and schedules; the workspace map of the focal cap; runs on a clock.
+//! * [`fixtures`] — the presets (`paper-3-cable`, `fast-like`), the paper's Table 1, and the
+//!   benchmark cases (with a caller-supplied clock, so they also run in a browser).
 //!
 //! Conventions: SI units inside (m, kg, N, s, rad); world frame z up; names carry units.
 //! The physics and its edge cases are described in `docs/physics.md`; `ARCHITECTURE.md` maps each
@@ -30,32 +26,20 @@
 // Numeric kernels index several parallel arrays by cable; iterator chains would hide that.
 #![allow(clippy::needless_range_loop)]
 
-pub mod bench;
-pub mod cable;
-pub mod eigen;
+pub mod astro;
 pub mod error;
-pub mod forward;
-pub mod iers;
-pub mod inverse;
-mod linalg;
-pub mod live;
-pub mod paper;
+pub mod fixtures;
+pub mod mechanics;
+pub mod ops;
 pub mod parallel;
-pub mod plan;
-pub mod presets;
 pub mod rotation;
-pub mod schedule;
-pub mod sky;
-pub mod solution;
-pub mod stiffness;
 pub mod system;
-pub mod trajectory;
-pub mod verdict;
-pub mod workspace;
 
-pub use cable::{CableParams, CableSolution};
 pub use error::{Result, SolverError};
-pub use forward::{ForwardSolver, solve_forward, solve_forward_all};
-pub use inverse::{InverseSolver, solve_inverse};
-pub use solution::{CableResult, Solution, Violation};
-pub use system::{Body, CableSpec, Motion, Pose, Reflector, Site, System};
+pub use mechanics::body::CableResult;
+pub use mechanics::cable::CableSolution;
+pub use mechanics::forward::{ForwardSolver, solve_forward, solve_forward_all};
+pub use mechanics::inverse::{InverseSolver, solve_inverse};
+pub use mechanics::solution::Solution;
+pub use mechanics::verdict::{Verdicts, Violation, ViolationKind};
+pub use system::{Body, CableParams, CableSpec, Motion, Pose, Reflector, Site, System};

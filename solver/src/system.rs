@@ -2,7 +2,6 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-use crate::cable::CableParams;
 use crate::error::{Result, SolverError, finite, non_negative, positive};
 
 /// The suspended body.
@@ -315,62 +314,39 @@ fn check_finite(field: &str, name: &str, values: &[f64]) -> Result<()> {
     }
 }
 
-/// d'Alembert external load on the body: force `m (g − a)` and moment `−(I_w α + ω × I_w ω)`.
-pub(crate) fn external_load(
-    system: &System,
-    pose: &Pose,
-    motion: &Motion,
-) -> (Vector3<f64>, Vector3<f64>) {
-    let m = system.body.mass_kg;
-    let g = Vector3::new(0.0, 0.0, -system.gravity_m_s2);
-    let force = m * (g - motion.acceleration_m_s2);
-    let moment = match &system.body.inertia_kg_m2 {
-        None => Vector3::zeros(),
-        Some(i_body) => {
-            let r = pose.orientation.to_rotation_matrix();
-            let i_w = r.matrix() * i_body * r.matrix().transpose();
-            let w = motion.angular_velocity_rad_s;
-            -(i_w * motion.angular_acceleration_rad_s2 + w.cross(&(i_w * w)))
+/// Material of one cable: weight per unstretched metre and axial stiffness.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CableParams {
+    /// Weight per unstretched metre `w = ρ g`, N/m, > 0.
+    pub weight_n_per_m: f64,
+    /// Axial stiffness `EA` in N; `None` for an inextensible cable (the paper's model).
+    pub ea_n: Option<f64>,
+}
+
+impl CableParams {
+    /// Validated parameters.
+    pub fn new(weight_n_per_m: f64, ea_n: Option<f64>) -> Result<Self> {
+        positive("weight_n_per_m", weight_n_per_m)?;
+        if let Some(ea) = ea_n {
+            positive("ea_n", ea)?;
         }
-    };
-    (force, moment)
-}
+        Ok(Self {
+            weight_n_per_m,
+            ea_n,
+        })
+    }
 
-/// Geometry of one cable at a pose.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct CableGeometry {
-    /// Attachment point in the world, m.
-    pub attachment_world: Vector3<f64>,
-    /// Lever arm `R b` from the centre of mass, m.
-    pub lever: Vector3<f64>,
-    /// Horizontal span, m.
-    pub span: f64,
-    /// Rise of the anchor above the attachment, m.
-    pub rise: f64,
-    /// Horizontal unit vector from the attachment toward the anchor.
-    pub u: Vector3<f64>,
-}
+    /// Inextensible cable of weight `w` N/m.
+    pub fn inextensible(weight_n_per_m: f64) -> Result<Self> {
+        Self::new(weight_n_per_m, None)
+    }
 
-pub(crate) fn cable_geometry(system: &System, pose: &Pose, k: usize) -> CableGeometry {
-    let c = &system.cables[k];
-    let lever = if system.body.is_point_mass() {
-        Vector3::zeros()
-    } else {
-        pose.orientation * c.attachment_m
-    };
-    let p = pose.position_m + lever;
-    let d = c.anchor_m - p;
-    let span = (d.x * d.x + d.y * d.y).sqrt();
-    let u = if span > 0.0 {
-        Vector3::new(d.x / span, d.y / span, 0.0)
-    } else {
-        Vector3::x()
-    };
-    CableGeometry {
-        attachment_world: p,
-        lever,
-        span,
-        rise: d.z,
-        u,
+    /// `1/EA`, 0 for an inextensible cable.
+    #[inline]
+    pub fn compliance(&self) -> f64 {
+        match self.ea_n {
+            Some(ea) => 1.0 / ea,
+            None => 0.0,
+        }
     }
 }

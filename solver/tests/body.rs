@@ -1,11 +1,13 @@
 //! A body on N cables: inverse, forward, presets, feasibility, trajectories.
 
-use feedtrack_solver::cable::LowestLocation;
-use feedtrack_solver::cable::solve_from_length;
-use feedtrack_solver::presets::{FAST_LIKE_GEOMETRY, fast_like, fast_like_with, paper_3_cable};
+use feedtrack_solver::ViolationKind;
+use feedtrack_solver::fixtures::presets::{
+    FAST_LIKE_GEOMETRY, fast_like, fast_like_with, paper_3_cable,
+};
+use feedtrack_solver::mechanics::cable::LowestLocation;
+use feedtrack_solver::mechanics::cable::solve_from_length;
+use feedtrack_solver::ops::trajectory::{TimedPose, Trajectory, TrajectoryRun};
 use feedtrack_solver::rotation::{paper_rotation, tilt_rad};
-use feedtrack_solver::solution::ViolationKind;
-use feedtrack_solver::trajectory::{TimedPose, Trajectory, TrajectoryRun};
 use feedtrack_solver::{
     ForwardSolver, InverseSolver, Motion, Pose, Solution, SolverError, solve_forward, solve_inverse,
 };
@@ -89,7 +91,11 @@ fn fast_like_holds_every_pose_of_its_working_range_in_tension() {
             let s = solver
                 .solve(&pose, &Motion::default())
                 .unwrap_or_else(|e| panic!("az {az} zen {zen}: {e}"));
-            assert!(s.feasible(), "az {az} zen {zen}: {:?}", s.violations);
+            assert!(
+                s.feasible(),
+                "az {az} zen {zen}: {:?}",
+                s.verdicts.violations
+            );
             let (f, m) = balance(&sys, &s);
             assert!(f < 1e-9 && m < 1e-9);
             for c in &s.cables {
@@ -182,8 +188,8 @@ fn tension_limits_are_reported_as_violations() {
         .focal_pose(0.0, f64::to_radians(30.0));
     let s = solve_inverse(&sys, &pose, &Motion::default()).unwrap();
     assert!(!s.feasible());
-    assert!(!s.violations.is_empty());
-    for v in &s.violations {
+    assert!(!s.verdicts.violations.is_empty());
+    for v in &s.verdicts.violations {
         let c = &s.cables[v.cable.unwrap()].cable;
         match v.kind {
             ViolationKind::MaxTension => {

@@ -1,8 +1,8 @@
 //! Property tests over random systems and poses: balance, `V_anchor − V_body = w L0`,
 //! forward ∘ inverse = identity, the inextensible limit, end-swap and mirror symmetry.
 
-use feedtrack_solver::cable::{CableParams, solve_from_length};
-use feedtrack_solver::presets::fast_like;
+use feedtrack_solver::fixtures::presets::fast_like;
+use feedtrack_solver::mechanics::cable::{CableParams, solve_from_length};
 use feedtrack_solver::{
     Body, CableSpec, Motion, Pose, Solution, SolverError, System, solve_forward, solve_inverse,
 };

@@ -2,10 +2,12 @@
 //! (`tests/data/stiffness_moorpy.json`, made by `tools/stiffness_moorpy.py`), against central
 //! differences of the restoring wrench computed cable by cable, and physical identities.
 
-use feedtrack_solver::cable::{CableParams, solve_from_length};
-use feedtrack_solver::presets::fast_like;
-use feedtrack_solver::solution::ViolationKind;
-use feedtrack_solver::stiffness::{body_stiffness, deflection, mass_matrix, modes, stability};
+use feedtrack_solver::ViolationKind;
+use feedtrack_solver::fixtures::presets::fast_like;
+use feedtrack_solver::mechanics::cable::{CableParams, solve_from_length};
+use feedtrack_solver::mechanics::stiffness::{
+    body_stiffness, deflection, mass_matrix, modes, stability,
+};
 use feedtrack_solver::{Body, CableSpec, ForwardSolver, Pose, Solution, System, solve_inverse};
 use nalgebra::{DMatrix, Matrix3, Rotation3, UnitQuaternion, Vector3};
 use serde_json::Value;
@@ -114,7 +116,7 @@ fn forward_pose_and_stiffness_agree_with_moorpy() {
             let d = (&a - &b).abs().max() / b.abs().max();
             assert!(d < 1e-6, "{name}: block ({r},{cc}) off by {d:e}");
         }
-        assert!(sol.stable && stability(&sys, &sol).stable, "{name}");
+        assert!(sol.stable() && stability(&sys, &sol).stable, "{name}");
     }
 }
 
@@ -226,15 +228,16 @@ fn equal_lengths_from_a_yawed_start_can_be_a_saddle_and_it_is_flagged() {
         };
         let yaw_found = s.pose.orientation.angle();
         // The Cholesky verdict and the eigenvalues agree.
-        assert_eq!(s.stable, s.stability().stable, "yaw {yaw}");
+        assert_eq!(s.stable(), s.stability().stable, "yaw {yaw}");
         let is_home = yaw_found < 1e-6;
-        assert_eq!(s.stable, is_home, "yaw {yaw}: found {yaw_found} rad");
-        if !s.stable {
+        assert_eq!(s.stable(), is_home, "yaw {yaw}: found {yaw_found} rad");
+        if !s.stable() {
             unstable += 1;
             assert!(s.stability().min_eigenvalue_n_per_m < 0.0);
             assert!(!s.feasible());
             assert!(
-                s.violations
+                s.verdicts
+                    .violations
                     .iter()
                     .any(|v| v.kind == ViolationKind::Unstable)
             );
@@ -277,8 +280,8 @@ fn modes_solve_the_generalised_eigenproblem_and_deflection_inverts_the_stiffness
 
 #[test]
 fn a_cable_s_quasi_static_mass_is_the_derivative_of_its_shape() {
-    use feedtrack_solver::cable::point_at;
-    use feedtrack_solver::stiffness::cable_mass;
+    use feedtrack_solver::mechanics::cable::point_at;
+    use feedtrack_solver::mechanics::stiffness::cable_mass;
     let sys = fast_like().system;
     let pose = sys
         .reflector
@@ -349,9 +352,9 @@ fn equal_lengths_have_several_equilibria_and_the_stable_one_comes_first() {
         .unstretched_lengths_m();
     let all = feedtrack_solver::solve_forward_all(&sys, &lengths).unwrap();
     assert!(all.len() >= 2, "found {}", all.len());
-    assert!(all[0].stable);
+    assert!(all[0].stable());
     assert!((all[0].pose.position_m - home.position_m).norm() < 1e-6);
-    assert!(all[1..].iter().all(|s| !s.stable));
+    assert!(all[1..].iter().all(|s| !s.stable()));
     for s in &all {
         // Every one is an equilibrium with these lengths.
         assert!(s.residual_n < 1e-6 * sys.body.mass_kg * sys.gravity_m_s2);
@@ -377,9 +380,13 @@ fn the_fast_like_cabin_vibrates_like_fast() {
         for zen in [0.0f64, 20.0, 40.0] {
             let pose = refl.focal_pose(az.to_radians(), zen.to_radians());
             let sol = solve_inverse(&sys, &pose, &Default::default()).unwrap();
-            let f = feedtrack_solver::stiffness::lowest_frequency_hz(&sys, &sol);
+            let f = feedtrack_solver::mechanics::stiffness::lowest_frequency_hz(&sys, &sol);
             assert!((0.12..=0.2).contains(&f), "az {az} zen {zen}: {f} Hz");
-            assert!(sol.feasible(), "az {az} zen {zen}: {:?}", sol.violations);
+            assert!(
+                sol.feasible(),
+                "az {az} zen {zen}: {:?}",
+                sol.verdicts.violations
+            );
         }
     }
 }
@@ -389,8 +396,8 @@ fn the_fast_like_cabin_vibrates_like_fast() {
 /// what the general one does, for a rigid body and for a point mass.
 #[test]
 fn mode_shapes_are_mass_orthogonal_and_the_fast_paths_agree() {
-    use feedtrack_solver::presets::paper_3_cable;
-    use feedtrack_solver::stiffness::{mass6, mode_set, stiffness_mass6, stiffness6};
+    use feedtrack_solver::fixtures::presets::paper_3_cable;
+    use feedtrack_solver::mechanics::stiffness::{mass6, mode_set, stiffness_mass6, stiffness6};
     let sys = fast_like().system;
     let reflector = sys.reflector.clone().unwrap();
     for pose in [

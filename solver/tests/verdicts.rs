@@ -2,9 +2,9 @@
 //! (the held-out rule: no pose whose lengths lead `forward` back to it), impossible answers
 //! are flagged, refusals carry their evidence.
 
-use feedtrack_solver::cable::CableParams;
-use feedtrack_solver::presets::fast_like;
-use feedtrack_solver::solution::ViolationKind;
+use feedtrack_solver::ViolationKind;
+use feedtrack_solver::fixtures::presets::fast_like;
+use feedtrack_solver::mechanics::cable::CableParams;
 use feedtrack_solver::{
     Body, ForwardSolver, InverseSolver, Motion, Pose, SolverError, System, solve_forward,
     solve_inverse,
@@ -63,7 +63,7 @@ fn held_out(
             .collect();
         fwd.reset();
         if let Ok(s) = fwd.solve(&l, None)
-            && s.stable
+            && s.stable()
             && s.cables.iter().all(|c| c.cable.horizontal_tension_n > 0.0)
         {
             out.push((s.pose.clone(), l));
@@ -139,6 +139,7 @@ fn a_cable_sagging_into_the_dish_is_not_feasible() {
     assert!(c2.tension_min_n() < 20_000.0);
     assert!((c2.tension_min_n() - c2.horizontal_tension_n).abs() < 1e-9);
     let clear = s
+        .verdicts
         .violations
         .iter()
         .find(|v| v.kind == ViolationKind::Clearance && v.cable == Some(1))
@@ -148,7 +149,8 @@ fn a_cable_sagging_into_the_dish_is_not_feasible() {
     // The point is behind the sphere: further than R from the centre.
     assert!((p.norm() - 300.0 + clear.value).abs() < 1e-6);
     assert!(
-        s.violations
+        s.verdicts
+            .violations
             .iter()
             .any(|v| v.kind == ViolationKind::MinTension && v.cable == Some(1))
     );
@@ -165,6 +167,7 @@ fn a_pose_at_the_dish_bottom_is_not_feasible() {
     .unwrap();
     assert!(!s.feasible());
     let body = s
+        .verdicts
         .violations
         .iter()
         .find(|v| v.kind == ViolationKind::Clearance && v.cable.is_none())
@@ -195,8 +198,8 @@ fn refusals_say_what_was_searched() {
 
 #[test]
 fn circle_winch_speeds_are_exact_at_any_step() {
-    use feedtrack_solver::presets::paper_3_cable;
-    use feedtrack_solver::trajectory::{Trajectory, TrajectoryRun};
+    use feedtrack_solver::fixtures::presets::paper_3_cable;
+    use feedtrack_solver::ops::trajectory::{Trajectory, TrajectoryRun};
     let p = paper_3_cable();
     let sys = p.system.clone();
     // The case: step 1 s; differences of solved lengths were 2.4 % off at t = 0.
@@ -249,7 +252,7 @@ fn circle_winch_speeds_are_exact_at_any_step() {
 
 #[test]
 fn a_focal_arc_from_the_zenith_starts_without_a_spurious_spin_up() {
-    use feedtrack_solver::trajectory::Trajectory;
+    use feedtrack_solver::ops::trajectory::Trajectory;
     let sys = fast_like().system;
     // 0 → 12° in 80 s (fast, so an error would show; below the 14° tilt limit, so the cabin
     // tilts with the zenith angle all the way).

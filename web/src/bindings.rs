@@ -457,7 +457,7 @@ impl OfflineRun {
 #[wasm_bindgen]
 pub fn run_bench(case: &str, seconds: f64) -> Result<String, JsValue> {
     let mut clock = || now_ms() / 1000.0;
-    let r = feedtrack_solver::bench::run_case(case, seconds, &mut clock).map_err(err)?;
+    let r = feedtrack_solver::fixtures::bench::run_case(case, seconds, &mut clock).map_err(err)?;
     Ok(serde_json::json!({
         "case": r.case,
         "solves_per_s": r.solves_per_s,

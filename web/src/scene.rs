@@ -7,7 +7,7 @@ use std::collections::VecDeque;
 
 use feedtrack_api::wire::{FrameJson, ScenarioJson};
 use feedtrack_solver::System;
-use feedtrack_solver::cable::CableSolution;
+use feedtrack_solver::mechanics::cable::CableSolution;
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::colormap::{ALERT, margin, turbo};
@@ -119,7 +119,10 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
     {
         let n = t.len().max(1);
         // A track's samples each cost a full SOFA evaluation: fewer of them (the path is smooth).
-        let most = if matches!(t, feedtrack_solver::trajectory::Trajectory::Track { .. }) {
+        let most = if matches!(
+            t,
+            feedtrack_solver::ops::trajectory::Trajectory::Track { .. }
+        ) {
             48
         } else {
             200
@@ -271,7 +274,7 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
         let rf = r.focal_sphere_radius_m();
         // The working cap coloured by tension margin (the workspace map) in the margin map
         // (red: none, blue: ample; magenta where some pose cannot be held).
-        let ws = feedtrack_solver::workspace::workspace(system, 15.0, 5.0).ok();
+        let ws = feedtrack_solver::ops::workspace::workspace(system, 15.0, 5.0).ok();
         let max_margin = ws
             .as_ref()
             .and_then(|w| {
@@ -289,7 +292,7 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             };
             let (zd, ad) = (zen.to_degrees(), az.to_degrees().rem_euclid(360.0));
             let best = w.points.iter().min_by(|a, b| {
-                let d = |p: &feedtrack_solver::workspace::WorkspacePoint| {
+                let d = |p: &feedtrack_solver::ops::workspace::WorkspacePoint| {
                     let da = (p.azimuth_deg - ad).abs();
                     let da = da.min(360.0 - da);
                     (p.zenith_deg - zd).powi(2) + (da * zd.to_radians().sin()).powi(2)

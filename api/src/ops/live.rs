@@ -4,10 +4,11 @@
 use std::time::Duration;
 
 use feedtrack_solver::Pose;
-use feedtrack_solver::live::{LiveClock, LiveFrame, LiveRun as SolverRun, wrap};
-use feedtrack_solver::sky::{self, Utc};
-use feedtrack_solver::trajectory::Trajectory;
-use feedtrack_solver::{System, presets};
+use feedtrack_solver::astro::Utc;
+use feedtrack_solver::astro::sky::{self};
+use feedtrack_solver::ops::live::{LiveClock, LiveFrame, LiveRun as SolverRun, wrap};
+use feedtrack_solver::ops::trajectory::Trajectory;
+use feedtrack_solver::{System, fixtures::presets};
 
 use crate::error::{ApiError, WindowJson};
 use crate::wire::sky::sky_json;
@@ -251,7 +252,7 @@ pub fn scenario(
     ))
 }
 
-/// A live scenario being run: the solver's [`feedtrack_solver::live::LiveRun`] with its
+/// A live scenario being run: the solver's [`feedtrack_solver::ops::live::LiveRun`] with its
 /// scenario description, giving wire frames.
 pub struct LiveRun {
     /// The scenario description (sent to clients).
@@ -464,7 +465,11 @@ pub(crate) fn frame_json(
                 tension_body_n: c.cable.tension_body_n(),
                 tension_anchor_n: c.cable.tension_anchor_n(),
                 attachment_m: a3(&c.attachment_world_m),
-                within_limits: !sol.violations.iter().any(|v| v.cable == Some(c.index)),
+                within_limits: !sol
+                    .verdicts
+                    .violations
+                    .iter()
+                    .any(|v| v.cable == Some(c.index)),
             })
             .collect(),
         Err(_) => vec![],

@@ -32,8 +32,10 @@ impl Default for Budget {
 }
 pub use trajectory::{TrajectoryStream, trajectory, trajectory_stream, trajectory_stream_within};
 
-use feedtrack_solver::cable::{CableParams, solve_from_horizontal_tension, solve_from_length};
-use feedtrack_solver::{ForwardSolver, InverseSolver, SolverError, System, presets};
+use feedtrack_solver::mechanics::cable::{
+    CableParams, solve_from_horizontal_tension, solve_from_length,
+};
+use feedtrack_solver::{ForwardSolver, InverseSolver, SolverError, System, fixtures::presets};
 
 use crate::error::{ApiError, ErrorCode, finite};
 use crate::parse::prefixed;
@@ -260,7 +262,7 @@ pub const MAX_LOAD_N: f64 = 1e9;
 
 /// `POST /modes`: stiffness, modes and deflection at a pose.
 pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
-    use feedtrack_solver::stiffness;
+    use feedtrack_solver::mechanics::stiffness;
     let sys = resolve(&req.preset, &req.system)?;
     let pose = req.pose.to_pose().map_err(|e| prefixed(e, "pose."))?;
     let motion = req.motion.unwrap_or_default().to_motion();
@@ -395,7 +397,7 @@ pub fn presets() -> Vec<PresetJson> {
 /// `GET /catalogue`: the built-in source catalogue (positions rounded; an assumption to check
 /// before real use).
 pub fn catalogue() -> Vec<CatalogueEntry> {
-    feedtrack_solver::sky::CATALOGUE
+    feedtrack_solver::astro::sky::CATALOGUE
         .iter()
         .map(|&(n, ra, dec)| CatalogueEntry {
             name: n.into(),
@@ -412,7 +414,8 @@ pub fn workspace(
     zenith_step_deg: f64,
 ) -> Result<WorkspaceJson, ApiError> {
     let p = presets::preset(name)?;
-    let n = feedtrack_solver::workspace::grid_size(&p.system, azimuth_step_deg, zenith_step_deg)?;
+    let n =
+        feedtrack_solver::ops::workspace::grid_size(&p.system, azimuth_step_deg, zenith_step_deg)?;
     if n > MAX_TRAJECTORY_SAMPLES {
         return Err(ApiError::TooManySamples {
             requested: n,
@@ -420,7 +423,8 @@ pub fn workspace(
             field: "azimuth_step_deg".into(),
         });
     }
-    let w = feedtrack_solver::workspace::workspace(&p.system, azimuth_step_deg, zenith_step_deg)?;
+    let w =
+        feedtrack_solver::ops::workspace::workspace(&p.system, azimuth_step_deg, zenith_step_deg)?;
     let points: Vec<WorkspacePoint> = w
         .points
         .iter()

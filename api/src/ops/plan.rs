@@ -1,8 +1,8 @@
 //! `POST /plan`: an observation schedule, solved and reported.
 
-use feedtrack_solver::plan::{self, Observation, PlanOptions, SlewLimits};
-use feedtrack_solver::trajectory::Trajectory;
-use feedtrack_solver::{SolverError, System, presets};
+use feedtrack_solver::ops::plan::{self, Observation, PlanOptions, SlewLimits};
+use feedtrack_solver::ops::trajectory::Trajectory;
+use feedtrack_solver::{SolverError, System, fixtures::presets};
 
 use crate::error::ApiError;
 use crate::wire::trajectory::track;
@@ -167,11 +167,11 @@ pub fn plan_until(
         })
         .collect();
     let earth_orientation = req.observations.first().and_then(|o| {
-        feedtrack_solver::sky::Utc::parse(&o.start_utc, "start_utc")
+        feedtrack_solver::astro::Utc::parse(&o.start_utc, "start_utc")
             .ok()
             .map(|t| {
                 crate::wire::sample::EarthOrientationJson::at(
-                    &feedtrack_solver::iers::EopChoice::TABLE,
+                    &feedtrack_solver::astro::iers::EopChoice::TABLE,
                     t,
                 )
             })

@@ -1,9 +1,9 @@
 //! Stored schedules and the live run's `now` mode, and telemetry: measured cable lengths
 //! solved for the pose they hold, beside the pose commanded at that instant.
 
-use feedtrack_solver::schedule::{self, Activity, ScheduleItem, ScheduleRun};
-use feedtrack_solver::sky::Utc;
-use feedtrack_solver::{ForwardSolver, Pose, SolverError, presets};
+use feedtrack_solver::astro::Utc;
+use feedtrack_solver::ops::schedule::{self, Activity, ScheduleItem, ScheduleRun};
+use feedtrack_solver::{ForwardSolver, Pose, SolverError, fixtures::presets};
 
 use super::Budget;
 use super::live::frame_json;

@@ -1,6 +1,6 @@
 //! `POST /trajectory`: a trajectory solved sample by sample, as a stream.
 
-use feedtrack_solver::trajectory::TrajectoryRun;
+use feedtrack_solver::ops::trajectory::TrajectoryRun;
 
 use super::{check_curve_points, resolve};
 use crate::encode::{TrajectoryFormat, write_trajectory};
@@ -15,7 +15,7 @@ pub struct TrajectoryStream {
     curve_points: usize,
     summary: TrajectorySummary,
     /// A track's start: each sample then carries its UTC.
-    start: Option<feedtrack_solver::sky::Utc>,
+    start: Option<feedtrack_solver::astro::Utc>,
 }
 
 impl TrajectoryStream {
@@ -68,7 +68,7 @@ pub fn trajectory_stream_within(
     }
     let mut summary = TrajectorySummary::new(sys.cables.len(), sys.assumptions.clone());
     let mut track_start = None;
-    if let feedtrack_solver::trajectory::Trajectory::Track { eop, start, .. } = &traj {
+    if let feedtrack_solver::ops::trajectory::Trajectory::Track { eop, start, .. } = &traj {
         track_start = Some(*start);
         summary.earth_orientation =
             Some(crate::wire::sample::EarthOrientationJson::at(eop, *start));

@@ -1,7 +1,7 @@
 //! `POST /cable`: one cable on the wire.
 
 use feedtrack_solver::CableSolution;
-use feedtrack_solver::cable::LowestLocation;
+use feedtrack_solver::mechanics::cable::LowestLocation;
 use serde::{Deserialize, Serialize};
 
 use super::system::standard_gravity;

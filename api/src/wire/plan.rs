@@ -1,6 +1,6 @@
 //! Observation plans on the wire (`POST /plan`).
 
-use feedtrack_solver::plan::{ItemKind, WarningKind};
+use feedtrack_solver::ops::plan::{ItemKind, WarningKind};
 use serde::{Deserialize, Serialize};
 
 use super::sample::SampleJson;

@@ -1,7 +1,7 @@
 //! Trajectory samples on the wire (compact or full), and the totals after them.
 
 use feedtrack_solver::Solution;
-use feedtrack_solver::trajectory::Sample;
+use feedtrack_solver::ops::trajectory::Sample;
 use serde::{Deserialize, Serialize};
 
 use super::pose::{MotionJson, OrientationJson, PoseJson};
@@ -185,7 +185,12 @@ fn compact(sol: &Solution, rates: Option<&[f64]>) -> CompactSolutionJson {
         residual_n: sol.residual_n,
         iterations: sol.iterations,
         feasible: sol.feasible(),
-        violations: sol.violations.iter().map(ViolationJson::from).collect(),
+        violations: sol
+            .verdicts
+            .violations
+            .iter()
+            .map(ViolationJson::from)
+            .collect(),
     }
 }
 
@@ -229,8 +234,11 @@ pub struct EarthOrientationJson {
 
 impl EarthOrientationJson {
     /// The values `eop` gives at `utc`.
-    pub fn at(eop: &feedtrack_solver::iers::EopChoice, utc: feedtrack_solver::sky::Utc) -> Self {
-        use feedtrack_solver::iers;
+    pub fn at(
+        eop: &feedtrack_solver::astro::iers::EopChoice,
+        utc: feedtrack_solver::astro::Utc,
+    ) -> Self {
+        use feedtrack_solver::astro::iers;
         let (e, src) = eop.at(utc);
         let span = iers::table_range_mjd()
             .map(|(a, b)| format!("MJD {a} to {b}"))

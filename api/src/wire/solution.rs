@@ -1,7 +1,7 @@
 //! Solutions on the wire: `POST /inverse`, `POST /forward` and the `full` trajectory samples.
 
-use feedtrack_solver::solution::ViolationKind;
-use feedtrack_solver::stiffness::Stability;
+use feedtrack_solver::ViolationKind;
+use feedtrack_solver::mechanics::stiffness::Stability;
 use feedtrack_solver::{CableResult, Solution, Violation};
 use serde::{Deserialize, Serialize};
 
@@ -353,9 +353,15 @@ impl SolutionJson {
             closure_residual_m: s.closure_residual_m,
             iterations: s.iterations,
             feasible: s.feasible(),
-            violations: s.violations.iter().map(ViolationJson::from).collect(),
+            violations: s
+                .verdicts
+                .violations
+                .iter()
+                .map(ViolationJson::from)
+                .collect(),
             stability: (&s.stability()).into(),
             body_clearance_m: s
+                .verdicts
                 .clearances
                 .iter()
                 .find(|c| c.cable.is_none())
@@ -366,7 +372,8 @@ impl SolutionJson {
 
 /// The clearance of cable `k`, if computed.
 pub fn cable_clearance(s: &Solution, k: usize) -> Option<f64> {
-    s.clearances
+    s.verdicts
+        .clearances
         .iter()
         .find(|c| c.cable == Some(k))
         .map(|c| c.gap_m)

@@ -1,6 +1,6 @@
 //! Systems on the wire: the body, its cables, the reflector and the site.
 
-use feedtrack_solver::cable::CableParams;
+use feedtrack_solver::mechanics::cable::CableParams;
 use feedtrack_solver::{Body, CableSpec, Reflector, Site, SolverError, System};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};

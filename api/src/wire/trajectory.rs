@@ -1,7 +1,7 @@
 //! Trajectories on the wire (`POST /trajectory`, the live scenario): by `type`.
 
-use feedtrack_solver::sky;
-use feedtrack_solver::trajectory::{TimedPose, Trajectory};
+use feedtrack_solver::astro::sky;
+use feedtrack_solver::ops::trajectory::{TimedPose, Trajectory};
 use feedtrack_solver::{SolverError, System};
 use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
@@ -449,8 +449,8 @@ pub(crate) fn track(
             ra_deg: source.ra_deg,
             dec_deg: source.dec_deg,
         },
-        start: sky::Utc::parse(start_utc, &f("start_utc"))?,
-        eop: feedtrack_solver::iers::EopChoice {
+        start: feedtrack_solver::astro::Utc::parse(start_utc, &f("start_utc"))?,
+        eop: feedtrack_solver::astro::iers::EopChoice {
             ut1_minus_utc_s,
             polar_motion_arcsec: polar_motion_arcsec.map(|p| (p[0], p[1])),
         },

@@ -22,7 +22,7 @@ pub struct Args {
     seconds: f64,
 }
 
-/// The bench cases (`feedtrack_solver::bench::CASES`).
+/// The bench cases (`feedtrack_solver::fixtures::bench::CASES`).
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum Case {
     /// One elastic cable from its length, cold.
@@ -60,7 +60,10 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     let mut clock = move || origin.elapsed().as_secs_f64();
     let names: Vec<&str> = match args.case {
         Some(c) => vec![c.name()],
-        None => feedtrack_solver::bench::CASES.iter().map(|c| c.0).collect(),
+        None => feedtrack_solver::fixtures::bench::CASES
+            .iter()
+            .map(|c| c.0)
+            .collect(),
     };
     if !args.json {
         out::line(&format!(
@@ -69,7 +72,7 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
         ))?;
     }
     for name in names {
-        let r = feedtrack_solver::bench::run_case(name, args.seconds, &mut clock)
+        let r = feedtrack_solver::fixtures::bench::run_case(name, args.seconds, &mut clock)
             .map_err(|e| CliError::answer(ApiError::Solver(e)))?;
         let text = if args.json {
             serde_json::json!({

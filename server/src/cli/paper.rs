@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use feedtrack_api::ApiError;
 use feedtrack_api::wire::SolutionJson;
-use feedtrack_solver::paper::{self, PaperResiduals};
+use feedtrack_solver::fixtures::paper::{self, PaperResiduals};
 use serde_json::Value;
 
 use super::{CliError, out};

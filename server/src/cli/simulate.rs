@@ -61,7 +61,7 @@ fn wall_utc() -> String {
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs_f64() * 1e3)
         .unwrap_or(0.0);
-    feedtrack_solver::sky::Utc::from_unix_ms(ms).to_iso()
+    feedtrack_solver::astro::Utc::from_unix_ms(ms).to_iso()
 }
 
 /// Runs `feedtrack simulate-telemetry`.

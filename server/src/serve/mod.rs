@@ -382,7 +382,7 @@ impl AppState {
         // must not depend on the hour they run at). Never set in production.
         let clock = match std::env::var("FEEDTRACK_TEST_START_UTC") {
             Ok(t) => {
-                let utc = feedtrack_solver::sky::Utc::parse(&t, "FEEDTRACK_TEST_START_UTC")
+                let utc = feedtrack_solver::astro::Utc::parse(&t, "FEEDTRACK_TEST_START_UTC")
                     .map_err(|e| e.to_string())?;
                 tracing::warn!(start = %t, "test hook: the server's wall clock is shifted");
                 SystemClock::starting_at(utc)

@@ -13,7 +13,7 @@ use feedtrack_api::wire::{
     ScheduleSummaryJson, TelemetryRecordJson, TelemetryRequest,
 };
 use feedtrack_api::{ApiError, ErrorBody, ErrorCode, ErrorDetail};
-use feedtrack_solver::sky::Utc;
+use feedtrack_solver::astro::Utc;
 use serde::Deserialize;
 use utoipa::IntoParams;
 

@@ -160,9 +160,12 @@ pub async fn metrics(s: &Server) -> String {
 
 /// A source near the zenith of the fast-like site at `at` (right ascension searched at the
 /// site's latitude), so a schedule's test does not depend on the hour.
-pub fn zenith_source(at: feedtrack_solver::sky::Utc) -> feedtrack_solver::sky::Source {
-    use feedtrack_solver::sky;
-    let site = feedtrack_solver::presets::fast_like().system.site.unwrap();
+pub fn zenith_source(at: feedtrack_solver::astro::Utc) -> feedtrack_solver::astro::sky::Source {
+    use feedtrack_solver::astro::sky;
+    let site = feedtrack_solver::fixtures::presets::fast_like()
+        .system
+        .site
+        .unwrap();
     (0..360)
         .map(|ra| sky::Source {
             ra_deg: ra as f64,

@@ -1,8 +1,9 @@
 //! Helpers shared by the solver tests (and, by path, the contract crate's sky tests).
 #![allow(dead_code)]
 
-use feedtrack_solver::presets::fast_like;
-use feedtrack_solver::sky::{EarthOrientation, Source, Utc, observe};
+use feedtrack_solver::astro::sky::{Source, observe};
+use feedtrack_solver::astro::{EarthOrientation, Utc};
+use feedtrack_solver::fixtures::presets::fast_like;
 use feedtrack_solver::{Solution, System};
 use nalgebra::Vector3;
 

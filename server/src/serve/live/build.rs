@@ -8,7 +8,7 @@ use axum::extract::ws::Utf8Bytes;
 use feedtrack_api::ops::{Commander, LiveRun, ScheduleLive};
 use feedtrack_api::wire::{PlanRequest, ServerMessage, TrajectoryJson};
 use feedtrack_api::{ApiError, ErrorCode, ErrorDetail};
-use feedtrack_solver::sky::Utc;
+use feedtrack_solver::astro::Utc;
 
 /// Largest scenario message (it goes to every watcher at each change).
 pub const MAX_SCENARIO_BYTES: usize = 96 * 1024;
@@ -89,7 +89,7 @@ fn scenario_refusal(e: ApiError) -> ErrorDetail {
 /// Checks a scenario's fields without looking at the sky or solving (microseconds): a bad
 /// field is named even while changes are rate-limited.
 pub fn validate_run(preset: &str, trajectory: Option<&TrajectoryJson>) -> Result<(), ErrorDetail> {
-    let p = feedtrack_solver::presets::preset(preset)
+    let p = feedtrack_solver::fixtures::presets::preset(preset)
         .map_err(|e| scenario_refusal(ApiError::from(e)))?;
     if let Some(t) = trajectory {
         t.to_trajectory(&p.system)

@@ -6,7 +6,7 @@
 use std::sync::Mutex;
 use std::time::Duration;
 
-use feedtrack_solver::sky::Utc;
+use feedtrack_solver::astro::Utc;
 
 /// A source of time.
 pub trait Clock: Send + Sync + 'static {

@@ -19,7 +19,7 @@ use feedtrack_api::ops::{Commander, LoopClock};
 use feedtrack_api::wire::{ClockJson, FrameJson, LiveModeJson, MeasuredJson, ServerMessage};
 use feedtrack_api::{ErrorCode, ErrorDetail};
 use feedtrack_solver::Pose;
-use feedtrack_solver::sky::Utc;
+use feedtrack_solver::astro::Utc;
 use tokio::sync::{oneshot, watch};
 use tokio_util::sync::CancellationToken;
 

@@ -6,8 +6,9 @@ use std::time::Duration;
 
 use feedtrack_api::ErrorCode;
 use feedtrack_api::wire::{MeasuredJson, PlanRequest};
-use feedtrack_solver::presets::fast_like;
-use feedtrack_solver::sky::{self, Utc};
+use feedtrack_solver::astro::Utc;
+use feedtrack_solver::astro::sky::{self};
+use feedtrack_solver::fixtures::presets::fast_like;
 use serde_json::{Value, json};
 use tokio::sync::oneshot;
 

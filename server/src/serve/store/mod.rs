@@ -386,7 +386,7 @@ fn now_ms() -> f64 {
 }
 
 fn now_iso() -> String {
-    feedtrack_solver::sky::Utc::from_unix_ms(now_ms()).to_iso()
+    feedtrack_solver::astro::Utc::from_unix_ms(now_ms()).to_iso()
 }
 
 /// Runs `f` in a savepoint of the batch's transaction (undone alone if it fails).

@@ -2,18 +2,18 @@
 //! them, each solved at the instant asked for; before the first item, in a gap and after the
 //! last, the cabin holds its last pose (idle).
 //!
-//! The items are the same as [`crate::plan::plan`]'s: a slew starts where the previous track
+//! The items are the same as [`crate::ops::plan::plan`]'s: a slew starts where the previous track
 //! ends (its pose at its end) when that track ends and goes rest to rest to the next track's
 //! first pose. A slew that does not fit its gap (the plan warns `no_time`) runs to its end
 //! before the next track is followed: the cabin cannot jump.
 
+use crate::astro::utc::Utc;
 use crate::error::Result;
-use crate::inverse::InverseSolver;
-use crate::live::{LiveFrame, LiveRun};
-use crate::plan::{Observation, PlanOptions, slew_poses};
-use crate::sky::Utc;
+use crate::mechanics::inverse::InverseSolver;
+use crate::ops::live::{LiveFrame, LiveRun};
+use crate::ops::plan::{Observation, PlanOptions, slew_poses};
+use crate::ops::trajectory::Trajectory;
 use crate::system::{Motion, Pose, System};
-use crate::trajectory::Trajectory;
 
 /// What the cabin is doing at an instant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -221,9 +221,9 @@ impl ScheduleRun {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::SlewLimits;
-    use crate::presets::fast_like;
-    use crate::sky::Source;
+    use crate::astro::sky::Source;
+    use crate::fixtures::presets::fast_like;
+    use crate::ops::plan::SlewLimits;
 
     fn obs(name: &str, start: Utc, dur: f64, ra: f64) -> Observation {
         let p = fast_like().system;
@@ -237,7 +237,7 @@ mod tests {
                     dec_deg: 25.0,
                 },
                 start,
-                eop: crate::iers::EopChoice::TABLE,
+                eop: crate::astro::iers::EopChoice::TABLE,
                 duration_s: dur,
                 step_s: 10.0,
             },

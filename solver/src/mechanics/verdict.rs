@@ -15,23 +15,116 @@
 
 use nalgebra::Vector3;
 
-use crate::cable::point_at;
-use crate::solution::{Clearance, Solution, Violation, ViolationKind};
+use crate::mechanics::body::Posed;
+use crate::mechanics::cable::point_at;
+use crate::mechanics::linalg::M6;
+use crate::mechanics::stiffness::{
+    Stability, is_stable, length_scale_m, stability_scaled, stiffness6,
+};
 use crate::system::{Reflector, System};
+
+/// What an acceptable equilibrium must not do (physics.md, "Verdicts").
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ViolationKind {
+    /// The smallest tension along the cable (`H` at an interior lowest point) below the minimum.
+    MinTension,
+    /// The largest tension (at an end) above the maximum.
+    MaxTension,
+    /// A cable or the cabin closer to the reflector or the ground than the clearance margin.
+    Clearance,
+    /// The equilibrium is not stable: the tangent stiffness is not positive definite.
+    Unstable,
+}
+
+impl ViolationKind {
+    /// Name used on the wire.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            ViolationKind::MinTension => "min_tension",
+            ViolationKind::MaxTension => "max_tension",
+            ViolationKind::Clearance => "clearance",
+            ViolationKind::Unstable => "unstable",
+        }
+    }
+}
+
+/// A broken verdict.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Violation {
+    /// What is broken.
+    pub kind: ViolationKind,
+    /// 0-based cable index; `None` for the cabin (clearance) or the whole body (unstable).
+    pub cable: Option<usize>,
+    /// The quantity compared: tension (N), gap (m, negative inside the surface) or the stiffness's
+    /// smallest eigenvalue (N/m).
+    pub value: f64,
+    /// The limit it is compared with, in the same unit.
+    pub limit: f64,
+    /// Clearance: the closest point in the world, m.
+    pub point_m: Option<Vector3<f64>>,
+}
+
+impl Violation {
+    /// By how much the limit is broken (positive).
+    pub fn by(&self) -> f64 {
+        (self.value - self.limit).abs()
+    }
+}
+
+/// The smallest gap between one part and the reflector or ground.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Clearance {
+    /// 0-based cable index; `None` for the cabin.
+    pub cable: Option<usize>,
+    /// Gap above the surface, m (negative: inside it).
+    pub gap_m: f64,
+    /// The closest point, m.
+    pub point_m: Vector3<f64>,
+}
 
 /// Samples along a cable before the refinement.
 const SAMPLES: usize = 9;
 /// Golden-section steps (the bracket shrinks to 0.618^12 ≈ 0.3 % of two sample spacings).
 const REFINE: usize = 12;
 
-/// Fills `solution.violations`, `stability` and `clearances`.
-pub(crate) fn judge(system: &System, sol: &mut Solution) {
-    for (k, c) in sol.cables.iter().enumerate() {
+/// The verdicts of a converged equilibrium (physics.md, "Verdicts").
+#[derive(Debug, Clone, PartialEq)]
+pub struct Verdicts {
+    /// Every verdict broken: tension limits, clearance, stability.
+    pub violations: Vec<Violation>,
+    /// True when the equilibrium is stable: the tangent stiffness (lengths held) is positive
+    /// definite (a Cholesky test; [`Verdicts::stability`] gives the smallest eigenvalue).
+    pub stable: bool,
+    /// The tangent stiffness (lengths held), 6×6; a point mass fills the translation block
+    /// (see [`crate::mechanics::stiffness`]).
+    pub stiffness: M6,
+    /// Length that scales rotations in [`Verdicts::stability`], m.
+    pub length_scale_m: f64,
+    /// Degrees of freedom of the body (3 for a point mass, 6 for a rigid body).
+    pub dof: usize,
+    /// Gaps to the reflector and ground, per cable then the cabin (empty without a reflector).
+    pub clearances: Vec<Clearance>,
+}
+
+impl Verdicts {
+    /// Stability with the smallest eigenvalue of the scaled stiffness (an eigen-decomposition:
+    /// computed when asked, not on every solve).
+    pub fn stability(&self) -> Stability {
+        stability_scaled(&self.stiffness, self.length_scale_m, self.dof)
+    }
+}
+
+/// Judges an equilibrium: tension limits, clearance, stability.
+pub fn judge(system: &System, eq: &impl Posed) -> Verdicts {
+    let cables = eq.cables();
+    let mut violations = Vec::new();
+    let mut clearances = Vec::new();
+    for (k, c) in cables.iter().enumerate() {
         if let Some((lo, hi)) = system.cables[k].tension_limits_n {
             let tmin = c.cable.tension_min_n();
             let tmax = c.cable.tension_max_n();
             if tmin < lo {
-                sol.violations.push(Violation {
+                violations.push(Violation {
                     kind: ViolationKind::MinTension,
                     cable: Some(k),
                     value: tmin,
@@ -40,7 +133,7 @@ pub(crate) fn judge(system: &System, sol: &mut Solution) {
                 });
             }
             if tmax > hi {
-                sol.violations.push(Violation {
+                violations.push(Violation {
                     kind: ViolationKind::MaxTension,
                     cable: Some(k),
                     value: tmax,
@@ -51,7 +144,7 @@ pub(crate) fn judge(system: &System, sol: &mut Solution) {
         }
     }
     if let Some(r) = &system.reflector {
-        for (k, c) in sol.cables.iter().enumerate() {
+        for (k, c) in cables.iter().enumerate() {
             let cs = &c.cable;
             let at = |s: f64| {
                 let (x, z) = point_at(
@@ -67,7 +160,7 @@ pub(crate) fn judge(system: &System, sol: &mut Solution) {
                 let p = at(s);
                 (surface_gap(r, &p), p)
             });
-            sol.clearances.push(Clearance {
+            clearances.push(Clearance {
                 cable: Some(k),
                 gap_m: gap,
                 point_m: point,
@@ -82,15 +175,15 @@ pub(crate) fn judge(system: &System, sol: &mut Solution) {
                 .map(|c| c.attachment_m.norm())
                 .fold(0.0, f64::max)
         };
-        let centre = sol.pose.position_m;
-        sol.clearances.push(Clearance {
+        let centre = eq.pose().position_m;
+        clearances.push(Clearance {
             cable: None,
             gap_m: surface_gap(r, &centre) - radius,
             point_m: centre,
         });
-        for c in &sol.clearances {
+        for c in &clearances {
             if c.gap_m < r.clearance_m {
-                sol.violations.push(Violation {
+                violations.push(Violation {
                     kind: ViolationKind::Clearance,
                     cable: c.cable,
                     value: c.gap_m,
@@ -100,16 +193,26 @@ pub(crate) fn judge(system: &System, sol: &mut Solution) {
             }
         }
     }
-    sol.stiffness = crate::stiffness::stiffness6(system, sol);
-    sol.stable = crate::stiffness::is_stable(&sol.stiffness, sol.length_scale_m, sol.dof);
-    if !sol.stable {
-        sol.violations.push(Violation {
+    let length_scale_m = length_scale_m(system);
+    let dof = system.body.dof();
+    let stiffness = stiffness6(system, eq);
+    let stable = is_stable(&stiffness, length_scale_m, dof);
+    if !stable {
+        violations.push(Violation {
             kind: ViolationKind::Unstable,
             cable: None,
-            value: sol.stability().min_eigenvalue_n_per_m,
+            value: stability_scaled(&stiffness, length_scale_m, dof).min_eigenvalue_n_per_m,
             limit: 0.0,
             point_m: None,
         });
+    }
+    Verdicts {
+        violations,
+        stable,
+        stiffness,
+        length_scale_m,
+        dof,
+        clearances,
     }
 }
 
@@ -185,7 +288,7 @@ pub fn surface_gap(r: &Reflector, p: &Vector3<f64>) -> f64 {
         r.radius_m - dist
     } else {
         // Nearest point of the rim circle.
-        crate::cable::hyp(rho - half, d.z + rim_depth)
+        crate::mechanics::cable::hyp(rho - half, d.z + rim_depth)
     };
     if let Some(zg) = r.ground_z_m
         && rho > half

@@ -3,7 +3,7 @@
 //! each point's verdicts, tension margin, clearance and lowest natural frequency.
 
 use crate::error::{Result, SolverError};
-use crate::inverse::InverseSolver;
+use crate::mechanics::inverse::InverseSolver;
 use crate::system::{Motion, System};
 
 /// Most grid points one map may have (a 0.5° × 0.5° grid of a 40° cap is ≈ 58 000).
@@ -110,8 +110,15 @@ pub fn workspace(
                         zenith_deg: zen,
                         feasible: sol.feasible(),
                         margin: best,
-                        clearance_m: sol.clearances.iter().map(|c| c.gap_m).reduce(f64::min),
-                        min_frequency_hz: Some(crate::stiffness::lowest_frequency_hz(system, &sol)),
+                        clearance_m: sol
+                            .verdicts
+                            .clearances
+                            .iter()
+                            .map(|c| c.gap_m)
+                            .reduce(f64::min),
+                        min_frequency_hz: Some(crate::mechanics::stiffness::lowest_frequency_hz(
+                            system, &sol,
+                        )),
                         error: None,
                     }
                 }

@@ -17,11 +17,12 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
+use crate::astro::iers::EopChoice;
+use crate::astro::sky::{EARTH_RATE_RAD_S, Source, az_zen, celestial_pole, enu, observe};
+use crate::astro::utc::Utc;
 use crate::error::{Result, SolverError, positive};
-use crate::iers::EopChoice;
-use crate::inverse::InverseSolver;
-use crate::sky::{EARTH_RATE_RAD_S, Source, Utc, az_zen, celestial_pole, enu, observe};
-use crate::solution::Solution;
+use crate::mechanics::inverse::InverseSolver;
+use crate::mechanics::solution::Solution;
 use crate::system::{Motion, Pose, Reflector, Site, System};
 
 /// A pose at a time.
@@ -339,7 +340,7 @@ impl Trajectory {
                 let h = 1e-3;
                 let load = |t: f64| {
                     let (p, m) = self.at(t);
-                    crate::system::external_load(system, &p, &m)
+                    crate::mechanics::body::external_load(system, &p, &m)
                 };
                 let (a, b) = (load(t + h), load(t - h));
                 ((a.0 - b.0) / (2.0 * h), (a.1 - b.1) / (2.0 * h))
@@ -682,7 +683,7 @@ impl Iterator for TrajectoryRun {
             Err(_) => None,
         };
         let min_frequency_hz = match (&result, self.modes) {
-            (Ok(sol), true) => Some(crate::stiffness::lowest_frequency_hz(
+            (Ok(sol), true) => Some(crate::mechanics::stiffness::lowest_frequency_hz(
                 self.solver.system(),
                 sol,
             )),

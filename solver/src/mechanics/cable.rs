@@ -31,42 +31,7 @@ use crate::error::{Result, SolverError, finite, non_negative, positive};
 /// Below this horizontal span (m) a cable is treated as vertical (`H = 0`, closed form).
 pub const VERTICAL_SPAN_M: f64 = 1e-9;
 
-/// Material of one cable: weight per unstretched metre and axial stiffness.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CableParams {
-    /// Weight per unstretched metre `w = ρ g`, N/m, > 0.
-    pub weight_n_per_m: f64,
-    /// Axial stiffness `EA` in N; `None` for an inextensible cable (the paper's model).
-    pub ea_n: Option<f64>,
-}
-
-impl CableParams {
-    /// Validated parameters.
-    pub fn new(weight_n_per_m: f64, ea_n: Option<f64>) -> Result<Self> {
-        positive("weight_n_per_m", weight_n_per_m)?;
-        if let Some(ea) = ea_n {
-            positive("ea_n", ea)?;
-        }
-        Ok(Self {
-            weight_n_per_m,
-            ea_n,
-        })
-    }
-
-    /// Inextensible cable of weight `w` N/m.
-    pub fn inextensible(weight_n_per_m: f64) -> Result<Self> {
-        Self::new(weight_n_per_m, None)
-    }
-
-    /// `1/EA`, 0 for an inextensible cable.
-    #[inline]
-    pub fn compliance(&self) -> f64 {
-        match self.ea_n {
-            Some(ea) => 1.0 / ea,
-            None => 0.0,
-        }
-    }
-}
+pub use crate::system::CableParams;
 
 /// `sqrt(a² + b²)`: a plain square root (much faster than `hypot`) unless that would overflow.
 #[inline]

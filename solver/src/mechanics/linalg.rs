@@ -4,6 +4,12 @@
 
 use nalgebra::{SMatrix, SVector};
 
+/// A 6×6 matrix: the Newton systems, the stiffness and the mass (a point mass fills the 3×3
+/// translation block).
+pub type M6 = SMatrix<f64, 6, 6>;
+/// A 6-vector: balance residuals and steps (a point mass uses the first three).
+pub type V6 = SVector<f64, 6>;
+
 /// Solves `a x = b`; `None` if `a` is singular (a pivot below `1e-14` of the largest entry).
 #[inline]
 pub(crate) fn solve6(a: &SMatrix<f64, 6, 6>, b: &SVector<f64, 6>) -> Option<SVector<f64, 6>> {

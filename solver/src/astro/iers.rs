@@ -8,9 +8,20 @@
 
 use std::sync::OnceLock;
 
-use crate::sky::{EarthOrientation, Utc};
+use crate::astro::utc::Utc;
 
-const TABLE: &str = include_str!("../data/iers_eop.csv");
+const TABLE: &str = include_str!("../../data/iers_eop.csv");
+
+/// Earth orientation beyond the models: UT1−UTC and polar motion.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EarthOrientation {
+    /// UT1 − UTC, s.
+    pub ut1_minus_utc_s: f64,
+    /// Polar motion x, arcsec.
+    pub polar_x_arcsec: f64,
+    /// Polar motion y, arcsec.
+    pub polar_y_arcsec: f64,
+}
 
 /// One day of the table: MJD (0h UTC), UT1−UTC (s), polar motion x, y (arcsec).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -18,12 +18,14 @@
 //! at each end), then a slack-branch start, then continuation from the home pose; a pose is
 //! refused only when all fail (see [`InverseSolver::solve`]). Warm start: the previous solution.
 
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::Vector3;
 
-use crate::cable::{VERTICAL_SPAN_M, closure, inextensible_from_h};
 use crate::error::{Result, SolverError};
-use crate::solution::{Solution, assemble};
-use crate::system::{CableGeometry, Motion, Pose, System, cable_geometry, external_load};
+use crate::mechanics::body::{CableGeometry, cable_geometry, eliminate, external_load};
+use crate::mechanics::cable::{VERTICAL_SPAN_M, closure, inextensible_from_h};
+use crate::mechanics::linalg::{M6, V6};
+use crate::mechanics::solution::{Solution, assemble};
+use crate::system::{Motion, Pose, System};
 
 const MAX_ITER: usize = 60;
 /// Relative tolerance of the converged residuals.
@@ -34,9 +36,6 @@ pub(crate) const STEP_TOL: f64 = 1e-9;
 
 /// `(H, V, L0)` of one cable.
 pub(crate) type CableState = (f64, f64, f64);
-
-type M6 = SMatrix<f64, 6, 6>;
-type V6 = SVector<f64, 6>;
 
 /// Solves the inverse problem pose after pose, warm-starting from the previous solution.
 #[derive(Debug, Clone)]
@@ -439,7 +438,7 @@ impl InverseSolver {
             a.set_column(k, &col);
             rhs += column(dof, &half_weight, &g.lever);
         }
-        crate::linalg::solve6(&a, &rhs)
+        crate::mechanics::linalg::solve6(&a, &rhs)
     }
 
     /// Condition number (2-norm) of the straight-chord equilibrium matrix at the current
@@ -513,16 +512,14 @@ impl InverseSolver {
             let pdot = v + w.cross(&g.lever);
             let span_dot = -g.u.dot(&pdot);
             let rise_dot = -pdot.z;
-            let (p, q, r, s) = (cl.dx[1], cl.dx[2], cl.dz[1], cl.dz[2]);
-            let det = p * s - q * r;
-            if !det.is_finite() || det == 0.0 {
-                return None;
-            }
-            let inv = 1.0 / det;
-            let cv = (s * span_dot - q * rise_dot) * inv;
-            cl0[k] = (-r * span_dot + p * rise_dot) * inv;
-            let dvdh = -(s * cl.dx[0] - q * cl.dz[0]) * inv;
-            dldh[k] = -(-r * cl.dx[0] + p * cl.dz[0]) * inv;
+            // (V̇, L̇0) affine in Ḣ: the closure's residual is minus the span's and rise's rates.
+            let el = eliminate(
+                (cl.dx[1], cl.dx[2], cl.dz[1], cl.dz[2]),
+                (cl.dx[0], cl.dz[0]),
+                (-span_dot, -rise_dot),
+            )?;
+            let (cv, dvdh) = (el.offset.0, el.slope.0);
+            (cl0[k], dldh[k]) = (el.offset.1, el.slope.1);
             let dir = g.u + Vector3::z() * dvdh;
             a.set_column(k, &column(dof, &dir, &g.lever));
             // Known parts of d/dt Σ f: H u̇ + cv e_z, and the lever turning (ω × r) × f.
@@ -538,7 +535,7 @@ impl InverseSolver {
                 }
             }
         }
-        let hdot = crate::linalg::solve6(&a, &rhs)?;
+        let hdot = crate::mechanics::linalg::solve6(&a, &rhs)?;
         let out: Vec<f64> = (0..n).map(|k| cl0[k] + dldh[k] * hdot[k]).collect();
         out.iter().all(|x| x.is_finite()).then_some(out)
     }
@@ -622,26 +619,25 @@ impl InverseSolver {
             for k in 0..n {
                 let ev = &self.eval[k];
                 // [xV xL; zV zL] (dV, dL) = −F − [xH; zH] dH
-                let (p, q, r, s) = (ev.dx[1], ev.dx[2], ev.dz[1], ev.dz[2]);
-                let det = p * s - q * r;
-                if !det.is_finite() || det == 0.0 {
+                let Some(el) = eliminate(
+                    (ev.dx[1], ev.dx[2], ev.dz[1], ev.dz[2]),
+                    (ev.dx[0], ev.dz[0]),
+                    (ev.fx, ev.fz),
+                ) else {
                     return Err(SolverError::NoConvergence {
                         reason: format!("cable {} closure is singular", k + 1),
                         residual: merit,
                         iterations: it,
                     });
-                }
-                let inv = 1.0 / det;
-                cv[k] = -(s * ev.fx - q * ev.fz) * inv;
-                cl0[k] = -(-r * ev.fx + p * ev.fz) * inv;
-                dvdh[k] = -(s * ev.dx[0] - q * ev.dz[0]) * inv;
-                dldh[k] = -(-r * ev.dx[0] + p * ev.dz[0]) * inv;
+                };
+                (cv[k], cl0[k]) = el.offset;
+                (dvdh[k], dldh[k]) = el.slope;
                 let g = &self.geo[k];
                 let dir = g.u + Vector3::z() * dvdh[k];
                 a.set_column(k, &column(dof, &dir, &g.lever));
                 rhs -= column(dof, &(Vector3::z() * cv[k]), &g.lever);
             }
-            let Some(dh) = crate::linalg::solve6(&a, &rhs) else {
+            let Some(dh) = crate::mechanics::linalg::solve6(&a, &rhs) else {
                 return Err(SolverError::NoConvergence {
                     reason: "the equilibrium matrix is singular at this pose (the cables cannot \
                              resist some motion of the body)"

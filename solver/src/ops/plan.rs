@@ -8,11 +8,11 @@
 //! zenith limit, per cable the tension range and the largest winch speed, and the first time
 //! each limit is broken ([`Warning`]).
 
+use crate::astro::utc::Utc;
 use crate::error::{Result, SolverError, positive};
-use crate::sky::Utc;
-use crate::solution::ViolationKind;
+use crate::mechanics::verdict::ViolationKind;
+use crate::ops::trajectory::{Sample, TimedPose, Trajectory, TrajectoryRun};
 use crate::system::{Pose, System};
-use crate::trajectory::{Sample, TimedPose, Trajectory, TrajectoryRun};
 
 /// Limits of the cabin's motion on a slew.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -436,7 +436,7 @@ fn summarise(
                         }
                     }
                 }
-                for v in &sol.violations {
+                for v in &sol.verdicts.violations {
                     let (kind, message) = match v.kind {
                         ViolationKind::MinTension | ViolationKind::MaxTension => (
                             if v.kind == ViolationKind::MinTension {

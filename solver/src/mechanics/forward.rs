@@ -16,16 +16,16 @@
 //! (`NoConvergence`, with the residual), never a made-up pose.
 //! The static case is solved (no inertial load): encoders tell lengths, not accelerations.
 
-use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+use nalgebra::{Matrix2, Matrix3, SMatrix, UnitQuaternion, Vector3};
 
-use crate::cable::{VERTICAL_SPAN_M, closure, solve_from_length};
 use crate::error::{Result, SolverError, positive};
-use crate::inverse::{InverseSolver, TOL, column};
-use crate::solution::{Solution, assemble};
-use crate::system::{CableGeometry, Motion, Pose, System, cable_geometry, external_load};
+use crate::mechanics::body::{CableGeometry, cable_geometry, external_load, inverse2};
+use crate::mechanics::cable::{VERTICAL_SPAN_M, closure, solve_from_length};
+use crate::mechanics::inverse::{InverseSolver, TOL, column};
+use crate::mechanics::linalg::{M6, V6};
+use crate::mechanics::solution::{Solution, assemble};
+use crate::system::{Motion, Pose, System};
 
-type M6 = SMatrix<f64, 6, 6>;
-type V6 = SVector<f64, 6>;
 type M26 = SMatrix<f64, 2, 6>;
 
 const MAX_ITER: usize = 80;
@@ -45,7 +45,7 @@ struct State {
 struct Evaluation {
     geo: Vec<CableGeometry>,
     f: Vec<(f64, f64)>,
-    cl: Vec<crate::cable::Closure>,
+    cl: Vec<crate::mechanics::cable::Closure>,
     e: V6,
     merit: f64,
     done: bool,
@@ -281,18 +281,19 @@ impl ForwardSolver {
             for k in 0..n {
                 let g = &ev.geo[k];
                 let cl = &ev.cl[k];
-                let (p, q, r, s) = (cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]);
-                let det = p * s - q * r;
-                if !det.is_finite() || det == 0.0 {
+                // [xH xV; zH zV] (dH, dV) = −F − D dq
+                let Some(m) = inverse2(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]) else {
                     return Err(SolverError::NoConvergence {
                         reason: format!("cable {} closure is singular", k + 1),
                         residual: ev.merit,
                         iterations: it,
                     });
-                }
-                let inv = 1.0 / det;
+                };
                 let (fx, fz) = ev.f[k];
-                a_k[k] = [-(s * fx - q * fz) * inv, -(-r * fx + p * fz) * inv];
+                a_k[k] = [
+                    -(m[0][0] * fx + m[0][1] * fz),
+                    -(m[1][0] * fx + m[1][1] * fz),
+                ];
                 // D: dF = Jc d(H,V) + D dq;  rows (u, r×u), (e_z, r×e_z).
                 let ru = g.lever.cross(&g.u);
                 let rz = g.lever.cross(&Vector3::z());
@@ -301,7 +302,7 @@ impl ForwardSolver {
                     0.0, 0.0, 1.0, rz.x, rz.y, rz.z,
                 );
                 // B = −Jc⁻¹ D
-                let jinv = nalgebra::Matrix2::new(s, -q, -r, p) * inv;
+                let jinv = Matrix2::new(m[0][0], m[0][1], m[1][0], m[1][1]);
                 let b = -(jinv * d);
                 b_k[k] = b;
                 let (h, v) = st.hv[k];
@@ -328,7 +329,7 @@ impl ForwardSolver {
                     jp.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-rx));
                 }
                 let df_dq = -(nmat * jp) * hs;
-                let mut de = SMatrix::<f64, 6, 6>::zeros();
+                let mut de = M6::zeros();
                 de.fixed_view_mut::<3, 6>(0, 0).copy_from(&df_dq);
                 if dof == 6 {
                     let f = g.u * h + Vector3::z() * v;
@@ -348,7 +349,7 @@ impl ForwardSolver {
                 a.fixed_view_mut::<3, 3>(3, 3)
                     .copy_from(&Matrix3::identity());
             }
-            let Some(dq) = crate::linalg::solve6(&a, &rhs) else {
+            let Some(dq) = crate::mechanics::linalg::solve6(&a, &rhs) else {
                 return Err(SolverError::NoConvergence {
                     reason: "the equilibrium is singular (the cables cannot hold some motion \
                              of the body)"
@@ -492,7 +493,7 @@ pub fn solve_forward_all(system: &System, lengths_m: &[f64]) -> Result<Vec<Solut
         }));
     }
     found.sort_by(|a, b| {
-        b.stable.cmp(&a.stable).then(
+        b.stable().cmp(&a.stable()).then(
             b.stability()
                 .min_eigenvalue_n_per_m
                 .total_cmp(&a.stability().min_eigenvalue_n_per_m),

@@ -5,12 +5,12 @@
 //! each cable's exact winch speed at that instant. The clock is fed by the caller (the
 //! server's monotonic clock, or the browser's), so this module holds no time source of its own.
 
+use crate::astro::utc::Utc;
 use crate::error::{Result, SolverError};
-use crate::inverse::InverseSolver;
-use crate::sky::Utc;
-use crate::solution::Solution;
+use crate::mechanics::inverse::InverseSolver;
+use crate::mechanics::solution::Solution;
+use crate::ops::trajectory::{Trajectory, solve_at};
 use crate::system::{Pose, System};
-use crate::trajectory::{Trajectory, solve_at};
 
 /// Scenario time from wall-clock time: `t = t0 + (wall − wall0) · speed` unless paused.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -140,8 +140,10 @@ impl LiveRun {
         let (result, sky) = solve_at(&mut self.solver, &self.trajectory, t, &pose, &motion);
         // Exact rates at this instant (also when paused: the motion of the shown instant).
         let rates = match &result {
-            Ok(_) => crate::trajectory::exact_rates(&self.solver, &self.trajectory, t, &motion)
-                .unwrap_or_default(),
+            Ok(_) => {
+                crate::ops::trajectory::exact_rates(&self.solver, &self.trajectory, t, &motion)
+                    .unwrap_or_default()
+            }
             Err(_) => Vec::new(),
         };
         let utc = match (&sky, &self.trajectory) {

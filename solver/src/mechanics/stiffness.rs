@@ -28,9 +28,10 @@
 
 use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, SMatrix, Vector3};
 
-use crate::cable::{Closure, closure, closure_from, hyp};
-use crate::eigen::sym_eigen;
-use crate::solution::{CableResult, Solution};
+use crate::mechanics::body::{CableResult, Posed};
+use crate::mechanics::cable::{Closure, closure, closure_from, hyp};
+use crate::mechanics::eigen::sym_eigen;
+pub use crate::mechanics::linalg::M6;
 use crate::system::{CableSpec, System};
 
 /// The closure of a solved cable at its end (`s = L0`): the flexibility `F` both its stiffness
@@ -97,13 +98,10 @@ fn in_cable_frame(u: Vector3<f64>, p00: f64, p01: f64, p11: f64, q: f64) -> Matr
 }
 
 /// The 3×3 stiffness of one cable's end, N/m: `δf_on_body = −k δP`.
-pub fn cable_end_stiffness(system: &System, index: usize, solution: &Solution) -> Matrix3<f64> {
-    let c = &solution.cables[index];
+pub fn cable_end_stiffness(system: &System, index: usize, solution: &impl Posed) -> Matrix3<f64> {
+    let c = &solution.cables()[index];
     end_stiffness(&system.cables[index], c, &end_closure(c))
 }
-
-/// 6×6 matrices of the stiffness and mass (a point mass fills the 3×3 translation block).
-pub type M6 = SMatrix<f64, 6, 6>;
 
 /// A body's 6×6 summed over its cables by 3×3 blocks: `tt`, `tr` (the lower-left block is its
 /// transpose) and `rr`.
@@ -174,17 +172,17 @@ impl Blocks {
 #[inline(always)]
 fn for_each_end(
     system: &System,
-    solution: &Solution,
+    solution: &impl Posed,
     mut f: impl FnMut(&CableSpec, &CableResult, &Closure, Option<Vector3<f64>>),
 ) {
     let rigid = system.body.dof() == 6;
-    for (specs, cables) in system.cables.chunks(6).zip(solution.cables.chunks(6)) {
+    for (specs, cables) in system.cables.chunks(6).zip(solution.cables().chunks(6)) {
         let mut ends = [None; 6];
         for (e, c) in ends.iter_mut().zip(cables) {
             *e = Some(end_closure(c));
         }
         for ((spec, c), end) in specs.iter().zip(cables).zip(ends.iter().flatten()) {
-            let r = rigid.then(|| c.attachment_world_m - solution.pose.position_m);
+            let r = rigid.then(|| c.attachment_world_m - solution.pose().position_m);
             f(spec, c, end, r);
         }
     }
@@ -199,7 +197,7 @@ fn geometric(c: &CableResult, r: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Stiffness of the body at a solved pose as a 6×6 (for a point mass only the translation
 /// block is filled); see the module's documentation for the order and units.
-pub fn stiffness6(system: &System, solution: &Solution) -> M6 {
+pub fn stiffness6(system: &System, solution: &impl Posed) -> M6 {
     let mut k = Blocks::zeros();
     for_each_end(system, solution, |spec, c, end, r| {
         k.add(&end_stiffness(spec, c, end), r, r.map(|r| geometric(c, &r)));
@@ -209,7 +207,7 @@ pub fn stiffness6(system: &System, solution: &Solution) -> M6 {
 
 /// [`stiffness6`] and [`mass6`] together, each cable's end closure computed once (what the
 /// modes need).
-pub fn stiffness_mass6(system: &System, solution: &Solution) -> (M6, M6) {
+pub fn stiffness_mass6(system: &System, solution: &impl Posed) -> (M6, M6) {
     let mut k = Blocks::zeros();
     let mut m = body_mass(system, solution);
     for_each_end(system, solution, |spec, c, end, r| {
@@ -220,9 +218,10 @@ pub fn stiffness_mass6(system: &System, solution: &Solution) -> (M6, M6) {
 }
 
 /// [`stiffness6`] as a `dof × dof` matrix (6×6 for a rigid body, 3×3 for a point mass).
-pub fn body_stiffness(system: &System, solution: &Solution) -> DMatrix<f64> {
+pub fn body_stiffness(system: &System, solution: &impl Posed) -> DMatrix<f64> {
     let d = system.body.dof();
-    DMatrix::from_fn(d, d, |i, j| solution.stiffness[(i, j)])
+    let k = stiffness6(system, solution);
+    DMatrix::from_fn(d, d, |i, j| k[(i, j)])
 }
 
 /// A Lobatto rule with end slopes on [−1, 1], exact for polynomials of degree 9 (as 6-point
@@ -298,17 +297,17 @@ fn end_mass(gravity_m_s2: f64, c: &CableResult, end: &Closure) -> Matrix3<f64> {
 /// moves (Rayleigh's quasi-static estimate): `∫ ρ G(s)ᵀ G(s) ds`, where `G(s) = ∂X(s)/∂P` maps
 /// a move of the end to the move of the cable's point at arc length `s` (the sag changing with
 /// it), `G(0) = I`, `G(L0) = 0`.
-pub fn cable_mass(system: &System, index: usize, solution: &Solution) -> Matrix3<f64> {
-    let c = &solution.cables[index];
+pub fn cable_mass(system: &System, index: usize, solution: &impl Posed) -> Matrix3<f64> {
+    let c = &solution.cables()[index];
     end_mass(system.gravity_m_s2, c, &end_closure(c))
 }
 
 /// The body's own mass matrix: its mass in the translation block, its world inertia in the
 /// rotation block.
-fn body_mass(system: &System, solution: &Solution) -> Blocks {
+fn body_mass(system: &System, solution: &impl Posed) -> Blocks {
     let inertia = match &system.body.inertia_kg_m2 {
         Some(ib) => {
-            let r = solution.pose.orientation.to_rotation_matrix();
+            let r = solution.pose().orientation.to_rotation_matrix();
             r.matrix() * ib * r.matrix().transpose()
         }
         None => Matrix3::zeros(),
@@ -318,7 +317,7 @@ fn body_mass(system: &System, solution: &Solution) -> Blocks {
 
 /// The body's mass matrix as a 6×6 (a point mass fills the translation block), with every
 /// cable's quasi-static mass ([`cable_mass`]) at its attachment.
-pub fn mass6(system: &System, solution: &Solution) -> M6 {
+pub fn mass6(system: &System, solution: &impl Posed) -> M6 {
     let mut m = body_mass(system, solution);
     for_each_end(system, solution, |_, c, end, r| {
         m.add(&end_mass(system.gravity_m_s2, c, end), r, None);
@@ -327,7 +326,7 @@ pub fn mass6(system: &System, solution: &Solution) -> M6 {
 }
 
 /// [`mass6`] as a `dof × dof` matrix.
-pub fn mass_matrix(system: &System, solution: &Solution) -> DMatrix<f64> {
+pub fn mass_matrix(system: &System, solution: &impl Posed) -> DMatrix<f64> {
     let d = system.body.dof();
     let m = mass6(system, solution);
     DMatrix::from_fn(d, d, |i, j| m[(i, j)])
@@ -354,10 +353,10 @@ pub fn length_scale_m(system: &System) -> f64 {
         .fold(1.0, f64::max)
 }
 
-/// Stability of a solved equilibrium (see [`Solution::stability`]).
-pub fn stability(system: &System, solution: &Solution) -> Stability {
+/// Stability of a solved equilibrium (as [`crate::Solution::stability`]).
+pub fn stability(system: &System, solution: &impl Posed) -> Stability {
     stability_scaled(
-        &solution.stiffness,
+        &stiffness6(system, solution),
         length_scale_m(system),
         system.body.dof(),
     )
@@ -617,13 +616,12 @@ pub fn mode_set<const D: usize>(
 
 /// Lowest natural frequency at a solved pose, Hz (0 when unstable or undetermined): the
 /// smallest eigenvalue of `L⁻¹ K L⁻ᵀ`, `M = L Lᵀ`, on fixed-size matrices.
-pub fn lowest_frequency_hz(system: &System, solution: &Solution) -> f64 {
+pub fn lowest_frequency_hz(system: &System, solution: &impl Posed) -> f64 {
     fn lowest<const D: usize>(k: &SMatrix<f64, D, D>, m: &SMatrix<f64, D, D>) -> Option<f64> {
         let li = cholesky_inverse(&to_rows(m))?;
         Some(eigen_range(&reduce(&to_rows(k), &li)).0)
     }
-    let k = solution.stiffness;
-    let m = mass6(system, solution);
+    let (k, m) = stiffness_mass6(system, solution);
     // The smallest ω² of K φ = ω² M φ.
     let lam = if system.body.dof() == 6 {
         lowest(&k, &m)
