@@ -1,7 +1,7 @@
 //! One cable: the edge cases of physics.md, the analytic Jacobian, and identities.
 
 use feedtrack_solver::SolverError;
-use feedtrack_solver::cable::{
+use feedtrack_solver::mechanics::cable::{
     CableParams, LowestLocation, VERTICAL_SPAN_M, closure, solve_from_horizontal_tension,
     solve_from_length,
 };

@@ -1,7 +1,7 @@
 //! The paper's example: lengths and angles against Table 1, forces against the independent
 //! reference solution (`tests/data/paper_example.json`, scipy fsolve of the correct equations).
 
-use feedtrack_solver::paper::{TABLE1, angle_diff_deg, reproduce};
+use feedtrack_solver::fixtures::paper::{TABLE1, angle_diff_deg, reproduce};
 use serde_json::Value;
 
 #[test]
