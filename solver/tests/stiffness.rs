@@ -6,7 +6,7 @@ use feedtrack_solver::ViolationKind;
 use feedtrack_solver::fixtures::presets::fast_like;
 use feedtrack_solver::mechanics::cable::{CableParams, solve_from_length};
 use feedtrack_solver::mechanics::stiffness::{
-    body_stiffness, deflection, mass_matrix, modes, stability,
+    body_stiffness, deflection, lowest_frequency_hz, mass_matrix, modes, stability,
 };
 use feedtrack_solver::{Body, CableSpec, ForwardSolver, Pose, Solution, System, solve_inverse};
 use nalgebra::{DMatrix, Matrix3, Rotation3, UnitQuaternion, Vector3};
@@ -241,6 +241,17 @@ fn equal_lengths_from_a_yawed_start_can_be_a_saddle_and_it_is_flagged() {
                     .iter()
                     .any(|v| v.kind == ViolationKind::Unstable)
             );
+            // Its modes: the direction that is not restored carries its negative ω² and
+            // `unstable`, never a 0 Hz frequency; the others keep theirs.
+            let ms = modes(&body_stiffness(&sys, &s), &mass_matrix(&sys, &s)).unwrap();
+            let bad: Vec<_> = ms.iter().filter(|m| m.eigenvalue_s2 < 0.0).collect();
+            assert!(!bad.is_empty(), "yaw {yaw}: a saddle without a negative ω²");
+            for m in &ms {
+                assert_eq!(m.unstable, m.eigenvalue_s2 <= 0.0, "yaw {yaw}: {m:?}");
+                assert_eq!(m.frequency_hz.is_none(), m.unstable, "yaw {yaw}: {m:?}");
+                assert!(m.frequency_hz.is_none_or(|f| f > 0.0), "yaw {yaw}: {m:?}");
+            }
+            assert_eq!(lowest_frequency_hz(&sys, &s), None, "yaw {yaw}");
         }
     }
     assert!(unstable > 0, "no saddle found from the yawed starts");
@@ -262,7 +273,7 @@ fn modes_solve_the_generalised_eigenproblem_and_deflection_inverts_the_stiffness
         let phi = nalgebra::DVector::from_column_slice(&mode.shape);
         let r = &k * &phi - (&m * &phi) * mode.eigenvalue_s2;
         assert!(r.norm() < 1e-8 * (&k * &phi).norm().max(1.0));
-        let w = 2.0 * std::f64::consts::PI * mode.frequency_hz;
+        let w = 2.0 * std::f64::consts::PI * mode.frequency_hz.expect("stable: a frequency");
         assert!((w * w - mode.eigenvalue_s2).abs() < 1e-9 * mode.eigenvalue_s2);
     }
     // A sideways push: the deflection times the stiffness gives the push back.
@@ -282,7 +293,12 @@ fn modes_solve_the_generalised_eigenproblem_and_deflection_inverts_the_stiffness
 fn a_cable_s_quasi_static_mass_is_the_derivative_of_its_shape() {
     use feedtrack_solver::mechanics::cable::point_at;
     use feedtrack_solver::mechanics::stiffness::cable_mass;
-    let sys = fast_like().system;
+    // The spans alone (their lengths held): with the backstays the span is fed through the
+    // pulley, which `modes_mass.rs` checks against its own reference.
+    let mut sys = fast_like().system;
+    for c in &mut sys.cables {
+        c.backstay_length_m = None;
+    }
     let pose = sys
         .reflector
         .as_ref()
@@ -380,7 +396,8 @@ fn the_fast_like_cabin_vibrates_like_fast() {
         for zen in [0.0f64, 20.0, 40.0] {
             let pose = refl.focal_pose(az.to_radians(), zen.to_radians());
             let sol = solve_inverse(&sys, &pose, &Default::default()).unwrap();
-            let f = feedtrack_solver::mechanics::stiffness::lowest_frequency_hz(&sys, &sol);
+            let f = feedtrack_solver::mechanics::stiffness::lowest_frequency_hz(&sys, &sol)
+                .expect("a stable equilibrium has a lowest frequency");
             assert!((0.12..=0.2).contains(&f), "az {az} zen {zen}: {f} Hz");
             assert!(
                 sol.feasible(),
@@ -460,6 +477,10 @@ fn mode_shapes_are_mass_orthogonal_and_the_fast_paths_agree() {
         let phi = nalgebra::DVector::from_column_slice(&mode.shape);
         let r = &k * &phi - (&m * &phi) * mode.eigenvalue_s2;
         assert!(r.norm() < 1e-9 * (&k * &phi).norm().max(1.0), "{r}");
-        assert!(mode.eigenvalue_s2 > 0.0 && mode.frequency_hz > 0.0);
+        assert!(
+            mode.eigenvalue_s2 > 0.0
+                && mode.frequency_hz.is_some_and(|f| f > 0.0)
+                && !mode.unstable
+        );
     }
 }

@@ -281,8 +281,9 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
         .into_iter()
         .map(|md| ModeJson {
             frequency_hz: md.frequency_hz,
-            period_s: (md.frequency_hz > 0.0).then(|| 1.0 / md.frequency_hz),
+            period_s: md.frequency_hz.map(|f| 1.0 / f),
             eigenvalue_s2: md.eigenvalue_s2,
+            unstable: md.unstable,
             shape: md.shape,
             dominant: stiffness::DOF_NAMES[md.dominant].into(),
         })

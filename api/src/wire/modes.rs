@@ -48,13 +48,17 @@ pub struct LoadJson {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct ModeJson {
-    /// Natural frequency, Hz (0 when the eigenvalue is not positive: an unstable direction).
-    pub frequency_hz: f64,
+    /// Natural frequency, Hz; `null` when the eigenvalue is not positive (an unstable
+    /// direction, `unstable: true`), never a made-up 0 Hz.
+    pub frequency_hz: Option<f64>,
     /// Period, s (absent for an unstable direction).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub period_s: Option<f64>,
-    /// `ω²`, 1/s².
+    /// `ω²`, 1/s² (negative along a direction the equilibrium does not restore).
     pub eigenvalue_s2: f64,
+    /// True when `ω² ≤ 0`: a displacement along this shape is not pulled back (the
+    /// equilibrium is a saddle, or neutral, in this direction).
+    pub unstable: bool,
     /// Shape in the order of `dofs` (m and rad), unit length, largest component positive.
     pub shape: Vec<f64>,
     /// The degree of freedom with the largest share of the mode's kinetic energy.

@@ -47,9 +47,19 @@ fn end_closure(c: &CableResult) -> Closure {
     )
 }
 
-/// [`cable_end_stiffness`] from the cable's end closure.
-#[inline]
-fn end_stiffness(spec: &CableSpec, c: &CableResult, end: &Closure) -> Matrix3<f64> {
+/// The span's flexibility with its backstay in series (physics.md, "Backstay"), and what the
+/// backstay feeds: `F_eff = F + γ g gᵀ`, with `g = (H, V1)/T_anchor` the cable's direction at the
+/// anchor, and `δL0 = κ gᵀ δ(H, V)` the length paid through the pulley.
+#[derive(Debug, Clone, Copy)]
+struct Flexibility {
+    /// `F_eff` as its entries `(∂x/∂H, ∂x/∂V = ∂z/∂H, ∂z/∂V)`.
+    f: (f64, f64, f64),
+    /// The backstay: `(κ, g, L_b)` with `g = (g_H, g_V)`; `None` without one.
+    backstay: Option<(f64, (f64, f64), f64)>,
+}
+
+#[inline(always)]
+fn effective_flexibility(spec: &CableSpec, c: &CableResult, end: &Closure) -> Flexibility {
     let cs = &c.cable;
     let (h, v, l0) = (
         cs.horizontal_tension_n,
@@ -58,19 +68,35 @@ fn end_stiffness(spec: &CableSpec, c: &CableResult, end: &Closure) -> Matrix3<f6
     );
     // The flexibility F = ∂(x, z)/∂(H, V), symmetric: [[a, b], [b, cc]].
     let (mut a, mut b, mut cc) = (end.dx[0], end.dx[1], end.dz[1]);
+    let mut backstay = None;
     if let (Some(ea), Some(lb)) = (cs.params.ea_n, spec.backstay_length_m) {
-        // F += γ g gᵀ, g = (H, V1)/T_anchor: the backstay's stretch under the anchor tension.
+        // δL0 = (L_b/EA) δT_anchor, δT_anchor = gᵀ (δH, δV + w δL0): δL0 = κ gᵀ δ(H, V).
+        // The span's end then moves by F δ(H, V) + (1 + T/EA) g δL0 = F_eff δ(H, V).
         let w = cs.params.weight_n_per_m;
         let v1 = v + w * l0;
         let ta = hyp(h, v1);
         let (ita, iea) = (1.0 / ta, 1.0 / ea);
         let cb = lb * iea;
         let (gh, gv) = (h * ita, v1 * ita);
-        let gamma = (1.0 + ta * iea) * cb / (1.0 - cb * w * v1 * ita);
+        let kappa = cb / (1.0 - cb * w * gv);
+        let gamma = (1.0 + ta * iea) * kappa;
         a += gamma * gh * gh;
         b += gamma * gh * gv;
         cc += gamma * gv * gv;
+        backstay = Some((kappa, (gh, gv), lb));
     }
+    Flexibility {
+        f: (a, b, cc),
+        backstay,
+    }
+}
+
+/// [`cable_end_stiffness`] from the cable's end closure.
+#[inline]
+fn end_stiffness(spec: &CableSpec, c: &CableResult, end: &Closure) -> Matrix3<f64> {
+    let cs = &c.cable;
+    let h = cs.horizontal_tension_n;
+    let (a, b, cc) = effective_flexibility(spec, c, end).f;
     // k in the plane is F⁻¹ (0 if F is singular).
     let det = a * cc - b * b;
     // (NaN propagates, as before: no zero stiffness hides a state without a finite flexibility.)
@@ -212,7 +238,7 @@ pub fn stiffness_mass6(system: &System, solution: &impl Posed) -> (M6, M6) {
     let mut m = body_mass(system, solution);
     for_each_end(system, solution, |spec, c, end, r| {
         k.add(&end_stiffness(spec, c, end), r, r.map(|r| geometric(c, &r)));
-        m.add(&end_mass(system.gravity_m_s2, c, end), r, None);
+        m.add(&end_mass(system.gravity_m_s2, spec, c, end), r, None);
     });
     (k.finish(), m.finish())
 }
@@ -240,7 +266,7 @@ const INNER: [(f64, f64); 3] = [
 
 /// [`cable_mass`] from the cable's end closure.
 #[inline]
-fn end_mass(gravity_m_s2: f64, c: &CableResult, end: &Closure) -> Matrix3<f64> {
+fn end_mass(gravity_m_s2: f64, spec: &CableSpec, c: &CableResult, end: &Closure) -> Matrix3<f64> {
     let cs = &c.cable;
     let (h, v, l0) = (
         cs.horizontal_tension_n,
@@ -248,7 +274,9 @@ fn end_mass(gravity_m_s2: f64, c: &CableResult, end: &Closure) -> Matrix3<f64> {
         cs.unstretched_length_m,
     );
     let rho = cs.params.weight_n_per_m / gravity_m_s2;
-    let Some(finv) = Matrix2::new(end.dx[0], end.dx[1], end.dz[0], end.dz[1]).try_inverse() else {
+    let flex = effective_flexibility(spec, c, end);
+    let (fa, fb, fc) = flex.f;
+    let Some(finv) = Matrix2::new(fa, fb, fb, fc).try_inverse() else {
         return Matrix3::identity() * (rho * l0 / 3.0);
     };
     // In the cable's frame (u, e_z | n): G = [I₂ − J(s) F⁻¹, 0; 0, 1 − x(s)/span], so
@@ -284,6 +312,29 @@ fn end_mass(gravity_m_s2: f64, c: &CableResult, end: &Closure) -> Matrix3<f64> {
         let t = 1.0 - cl.x * inv_span;
         across += t * t * w;
     }
+    if let Some((kappa, (gh, gv), lb)) = flex.backstay {
+        // With a backstay the anchor end is fed through the pulley: G(L0) = I − F F_eff⁻¹
+        // (the material there moves along the cable, −(1 + T/EA) g δL0) and its slope is
+        // G′(L0) = −J′(L0) F_eff⁻¹, J′ at the anchor's tension; both enter the rule's L0 end.
+        let f = Matrix2::new(end.dx[0], end.dx[1], end.dz[0], end.dz[1]);
+        let g1 = Matrix2::identity() - f * finv;
+        let v1 = v + cs.params.weight_n_per_m * l0;
+        let it1 = 1.0 / hyp(h, v1);
+        let it13 = it1 * it1 * it1;
+        let jp1 = Matrix2::new(
+            cc + v1 * v1 * it13,
+            -h * v1 * it13,
+            -h * v1 * it13,
+            cc + h * h * it13,
+        );
+        let gp1 = -(jp1 * finv);
+        plane += g1.transpose() * g1 * (END_WEIGHT * half)
+            - (gp1.transpose() * g1 + g1.transpose() * gp1) * ds;
+        // The backstay's own material moves along its length, from 0 at the winch to δL0 at
+        // the pulley: kinetic energy ρ (L_b/3) δL0², δL0 = q·δP, q = −κ F_eff⁻¹ g.
+        let q = -(finv * nalgebra::Vector2::new(gh, gv)) * kappa;
+        plane += q * q.transpose() * (lb / 3.0);
+    }
     in_cable_frame(
         c.direction,
         plane[(0, 0)] * rho,
@@ -296,10 +347,16 @@ fn end_mass(gravity_m_s2: f64, c: &CableResult, end: &Closure) -> Matrix3<f64> {
 /// The 3×3 mass a cable adds at its attachment when it follows its static shape as the end
 /// moves (Rayleigh's quasi-static estimate): `∫ ρ G(s)ᵀ G(s) ds`, where `G(s) = ∂X(s)/∂P` maps
 /// a move of the end to the move of the cable's point at arc length `s` (the sag changing with
-/// it), `G(0) = I`, `G(L0) = 0`.
+/// it), `G(0) = I`, `G(L0) = 0` (with a backstay, `G(L0)` is the pulley feeding the span, and
+/// the backstay's own axial motion is added: physics.md, "Cable mass in the modes").
 pub fn cable_mass(system: &System, index: usize, solution: &impl Posed) -> Matrix3<f64> {
     let c = &solution.cables()[index];
-    end_mass(system.gravity_m_s2, c, &end_closure(c))
+    end_mass(
+        system.gravity_m_s2,
+        &system.cables[index],
+        c,
+        &end_closure(c),
+    )
 }
 
 /// The body's own mass matrix: its mass in the translation block, its world inertia in the
@@ -319,8 +376,8 @@ fn body_mass(system: &System, solution: &impl Posed) -> Blocks {
 /// cable's quasi-static mass ([`cable_mass`]) at its attachment.
 pub fn mass6(system: &System, solution: &impl Posed) -> M6 {
     let mut m = body_mass(system, solution);
-    for_each_end(system, solution, |_, c, end, r| {
-        m.add(&end_mass(system.gravity_m_s2, c, end), r, None);
+    for_each_end(system, solution, |spec, c, end, r| {
+        m.add(&end_mass(system.gravity_m_s2, spec, c, end), r, None);
     });
     m.finish()
 }
@@ -494,10 +551,14 @@ pub const DOF_NAMES: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
 /// One natural mode.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mode {
-    /// Natural frequency, Hz (0 for a mode with a non-positive eigenvalue: unstable).
-    pub frequency_hz: f64,
+    /// Natural frequency, Hz; `None` for a direction without restoring stiffness
+    /// (`ω² ≤ 0`: [`Mode::unstable`]), never a made-up 0 Hz.
+    pub frequency_hz: Option<f64>,
     /// `ω²`, 1/s² (negative for an unstable direction).
     pub eigenvalue_s2: f64,
+    /// True when `ω² ≤ 0`: a displacement along this shape is not pulled back (the
+    /// equilibrium is a saddle, or neutral, in this direction).
+    pub unstable: bool,
     /// Mode shape (m and rad), unit length, its largest component positive.
     pub shape: Vec<f64>,
     /// Index of the degree of freedom with the largest share of the mode's kinetic energy.
@@ -518,13 +579,9 @@ pub struct ModeSet<const D: usize> {
     pub dominant: [usize; D],
 }
 
-/// `f = √(ω²)/2π`, 0 for a non-positive `ω²`.
-fn frequency_of(lam: f64) -> f64 {
-    if lam > 0.0 {
-        lam.sqrt() / (2.0 * std::f64::consts::PI)
-    } else {
-        0.0
-    }
+/// `f = √(ω²)/2π`; `None` for a non-positive (or not finite) `ω²`.
+fn frequency_of(lam: f64) -> Option<f64> {
+    (lam > 0.0 && lam.is_finite()).then(|| lam.sqrt() / (2.0 * std::f64::consts::PI))
 }
 
 impl<const D: usize> ModeSet<D> {
@@ -534,6 +591,7 @@ impl<const D: usize> ModeSet<D> {
             .map(|k| Mode {
                 frequency_hz: frequency_of(self.eigenvalues_s2[k]),
                 eigenvalue_s2: self.eigenvalues_s2[k],
+                unstable: frequency_of(self.eigenvalues_s2[k]).is_none(),
                 shape: self.shapes[k].to_vec(),
                 dominant: self.dominant[k],
             })
@@ -614,9 +672,10 @@ pub fn mode_set<const D: usize>(
     Some(set)
 }
 
-/// Lowest natural frequency at a solved pose, Hz (0 when unstable or undetermined): the
-/// smallest eigenvalue of `L⁻¹ K L⁻ᵀ`, `M = L Lᵀ`, on fixed-size matrices.
-pub fn lowest_frequency_hz(system: &System, solution: &impl Posed) -> f64 {
+/// Lowest natural frequency at a solved pose, Hz (`None` when some direction has no restoring
+/// stiffness, or the mass matrix is singular): the smallest eigenvalue of `L⁻¹ K L⁻ᵀ`,
+/// `M = L Lᵀ`, on fixed-size matrices.
+pub fn lowest_frequency_hz(system: &System, solution: &impl Posed) -> Option<f64> {
     fn lowest<const D: usize>(k: &SMatrix<f64, D, D>, m: &SMatrix<f64, D, D>) -> Option<f64> {
         let li = cholesky_inverse(&to_rows(m))?;
         Some(eigen_range(&reduce(&to_rows(k), &li)).0)
@@ -631,10 +690,7 @@ pub fn lowest_frequency_hz(system: &System, solution: &impl Posed) -> f64 {
             &m.fixed_view::<3, 3>(0, 0).into_owned(),
         )
     };
-    match lam {
-        Some(lam) if lam.is_finite() => frequency_of(lam),
-        _ => 0.0,
-    }
+    lam.and_then(frequency_of)
 }
 
 /// Static deflection `δ = K⁻¹ w` under an extra wrench `w` (force, then moment for a rigid

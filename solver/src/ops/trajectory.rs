@@ -563,7 +563,8 @@ pub struct Sample {
     pub length_rates_m_s: Option<Vec<f64>>,
     /// For a `Track`: the source's azimuth (from north through east) and elevation, rad.
     pub sky: Option<(f64, f64)>,
-    /// Lowest natural frequency, Hz (when asked for with [`TrajectoryRun::with_modes`]).
+    /// Lowest natural frequency, Hz (when asked for with [`TrajectoryRun::with_modes`]; `None`
+    /// also where the equilibrium has a direction without restoring stiffness).
     pub min_frequency_hz: Option<f64>,
 }
 
@@ -683,10 +684,9 @@ impl Iterator for TrajectoryRun {
             Err(_) => None,
         };
         let min_frequency_hz = match (&result, self.modes) {
-            (Ok(sol), true) => Some(crate::mechanics::stiffness::lowest_frequency_hz(
-                self.solver.system(),
-                sol,
-            )),
+            (Ok(sol), true) => {
+                crate::mechanics::stiffness::lowest_frequency_hz(self.solver.system(), sol)
+            }
             _ => None,
         };
         Some(Sample {

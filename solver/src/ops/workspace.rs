@@ -24,7 +24,7 @@ pub struct WorkspacePoint {
     pub margin: Option<(f64, usize)>,
     /// Smallest gap of any cable or the cabin to the reflector or ground, m.
     pub clearance_m: Option<f64>,
-    /// Lowest natural frequency, Hz (0 if unstable).
+    /// Lowest natural frequency, Hz (`None` where the equilibrium is not stable).
     pub min_frequency_hz: Option<f64>,
     /// Why there is no solution, if none.
     pub error: Option<SolverError>,
@@ -116,9 +116,9 @@ pub fn workspace(
                             .iter()
                             .map(|c| c.gap_m)
                             .reduce(f64::min),
-                        min_frequency_hz: Some(crate::mechanics::stiffness::lowest_frequency_hz(
+                        min_frequency_hz: crate::mechanics::stiffness::lowest_frequency_hz(
                             system, &sol,
-                        )),
+                        ),
                         error: None,
                     }
                 }
