@@ -6,10 +6,8 @@
 //! centre, inside the aperture `A`. A point `P` whose direction from `C` falls inside the cap's
 //! cone is `R − |P − C|` above the surface (negative: behind it); any other point is as far from
 //! the cap as from its rim circle. Outside the aperture circle, a ground plane (if given) at
-//! `z_g` adds the gap `P_z − z_g`. Along a cable the gap is sampled at nine points evenly spaced
-//! in arc length and refined by golden-section search around the smallest, unless even the
-//! worst case between samples stays clear of the margin (then the reported gap is the smallest
-//! sample's, within half a sample spacing of the exact one); the cabin is a sphere
+//! `z_g` adds the gap `P_z − z_g`. Along a cable the exact minimum is found piece by piece
+//! between the breakpoints where the formula changes (see [`min_along`]); the cabin is a sphere
 //! of the largest attachment radius about its centre of mass. A part closer than the reflector's
 //! `clearance_m` is a `clearance` violation.
 
@@ -82,10 +80,12 @@ pub struct Clearance {
     pub point_m: Vector3<f64>,
 }
 
-/// Samples along a cable before the refinement.
-const SAMPLES: usize = 9;
-/// Golden-section steps (the bracket shrinks to 0.618^12 ≈ 0.3 % of two sample spacings).
-const REFINE: usize = 12;
+/// Samples along a cable that locate its breakpoints and bracket its local minima.
+const SAMPLES: usize = 17;
+/// Bisection steps for a breakpoint (2^-16 of a sample spacing: 0.3 mm on a 300 m cable).
+const BISECT: usize = 16;
+/// Brent's tolerance in arc length, m.
+const GAP_TOL_M: f64 = 1e-4;
 
 /// The verdicts of a converged equilibrium (physics.md, "Verdicts").
 #[derive(Debug, Clone, PartialEq)]
@@ -156,10 +156,15 @@ pub fn judge(system: &System, eq: &impl Posed) -> Verdicts {
                 c.attachment_world_m + c.direction * x + Vector3::z() * z
             };
             let stretch = 1.0 + cs.tension_max_n() * cs.params.compliance();
-            let (gap, point) = min_along(cs.unstretched_length_m, stretch, r.clearance_m, |s| {
-                let p = at(s);
-                (surface_gap(r, &p), p)
-            });
+            let (gap, point) = min_along(
+                cs.unstretched_length_m,
+                stretch,
+                |s| {
+                    let p = at(s);
+                    (surface_gap(r, &p), p)
+                },
+                |p| surface_region(r, p),
+            );
             clearances.push(Clearance {
                 cable: Some(k),
                 gap_m: gap,
@@ -216,65 +221,180 @@ pub fn judge(system: &System, eq: &impl Posed) -> Verdicts {
     }
 }
 
-/// Smallest of `f(s)` over `s ∈ [0, len]`: samples, then golden-section search around the
-/// smallest sample. The search is skipped when even the worst case between every two samples
-/// (the gap falls at most as fast as arc length, `stretch` per unstretched metre, so it is at
-/// least the two samples' mean less half the stretched spacing) stays clear of `margin`: the
-/// answer is then the smallest sample, within half a spacing of the exact minimum and far from
-/// any verdict.
+/// Smallest of `f(s)` over `s ∈ [0, len]`, where `f` is smooth except where `region(s)`
+/// changes (the aperture's edge, the cap's cone: there the gap may jump, and each side's
+/// infimum counts). Samples locate the breakpoints (bisected to 2^-16 of a sample spacing); on
+/// each smooth piece every sampled local minimum, the piece's ends included, is refined by
+/// Brent's method (golden-section and parabolic steps) to 0.1 mm of arc. On one piece the gap is the distance from a
+/// convex plane curve (the catenary) to a sphere, a circle or a plane: a minimum the samples
+/// miss would need a dip narrower than two sample spacings (an eighth of the cable), which
+/// these shapes do not make (checked against 20 001-point references in
+/// `solver/tests/clearance_exact.rs`).
 fn min_along(
     len: f64,
     stretch: f64,
-    margin: f64,
     f: impl Fn(f64) -> (f64, Vector3<f64>),
+    region: impl Fn(&Vector3<f64>) -> u8,
 ) -> (f64, Vector3<f64>) {
     let step = len / (SAMPLES - 1) as f64;
-    let mut best = (f64::INFINITY, Vector3::zeros(), 0usize);
-    // Between samples `i` and `i + 1` the curve is at most `ℓ = step·stretch` long, so the gap
-    // there is at least `(g_i + g_{i+1} − ℓ) / 2`.
-    let mut bound = f64::INFINITY;
-    let mut prev = f64::NAN;
-    for i in 0..SAMPLES {
-        let (g, p) = f(step * i as f64);
-        if g < best.0 {
-            best = (g, p, i);
+    // (s, gap, point, region) at the samples, then cut into smooth pieces at every change of
+    // region (the breakpoint bisected, each side's end evaluated on its side).
+    let mut pieces: Vec<Vec<(f64, f64, Vector3<f64>)>> = vec![Vec::new()];
+    let (g0, p0) = f(0.0);
+    let mut prev = (0.0, g0, p0, region(&p0));
+    pieces[0].push((0.0, g0, p0));
+    for i in 1..SAMPLES {
+        let si = step * i as f64;
+        let (g, p) = f(si);
+        let r = region(&p);
+        if r != prev.3 {
+            let (mut lo, mut hi) = (prev.0, si);
+            let (mut lo_pt, mut hi_pt) = ((prev.1, prev.2), (g, p));
+            for _ in 0..BISECT {
+                let mid = 0.5 * (lo + hi);
+                let (gm, pm) = f(mid);
+                if region(&pm) == prev.3 {
+                    (lo, lo_pt) = (mid, (gm, pm));
+                } else {
+                    (hi, hi_pt) = (mid, (gm, pm));
+                }
+            }
+            if let Some(piece) = pieces.last_mut() {
+                piece.push((lo, lo_pt.0, lo_pt.1));
+            }
+            pieces.push(vec![(hi, hi_pt.0, hi_pt.1)]);
         }
-        if i > 0 {
-            bound = bound.min(0.5 * (prev + g - step * stretch));
+        if let Some(piece) = pieces.last_mut()
+            && piece.last().is_none_or(|l| l.0 < si)
+        {
+            piece.push((si, g, p));
         }
-        prev = g;
+        prev = (si, g, p, r);
     }
-    if bound > margin {
-        return (best.0, best.1);
+    let mut best = (f64::INFINITY, Vector3::zeros());
+    for pts in &pieces {
+        for (_, g, p) in pts {
+            if *g < best.0 {
+                best = (*g, *p);
+            }
+        }
     }
-    let (mut a, mut b) = (
-        step * best.2.saturating_sub(1) as f64,
-        step * (best.2 + 1).min(SAMPLES - 1) as f64,
-    );
-    const INV_PHI: f64 = 0.618_033_988_749_895;
-    let mut c = b - INV_PHI * (b - a);
-    let mut d = a + INV_PHI * (b - a);
-    let (mut fc, mut pc) = f(c);
-    let (mut fd, mut pd) = f(d);
-    for _ in 0..REFINE {
-        if fc < fd {
-            b = d;
-            (d, fd, pd) = (c, fc, pc);
-            c = b - INV_PHI * (b - a);
-            (fc, pc) = f(c);
+    // Brent's method around every sampled local minimum, lowest first; one whose bracket
+    // cannot hold anything below the best found (every point of it is within half a spacing
+    // of a sample no lower than its own, and the gap falls at most as fast as the stretched
+    // arc length) is skipped.
+    let mut minima: Vec<(f64, f64, f64)> = Vec::new();
+    for pts in &pieces {
+        for k in 0..pts.len() {
+            let left = if k > 0 { pts[k - 1].1 } else { f64::INFINITY };
+            let right = pts.get(k + 1).map_or(f64::INFINITY, |x| x.1);
+            if pts[k].1 <= left && pts[k].1 <= right {
+                let lo = if k > 0 { pts[k - 1].0 } else { pts[k].0 };
+                let hi = pts.get(k + 1).map_or(pts[k].0, |x| x.0);
+                minima.push((pts[k].1, lo, hi));
+            }
+        }
+    }
+    minima.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (g, lo, hi) in minima {
+        if g - 0.5 * (hi - lo) * stretch > best.0 {
+            continue;
+        }
+        if hi > lo {
+            let (gr, pr) = brent(lo, hi, &f);
+            if gr < best.0 {
+                best = (gr, pr);
+            }
+        }
+    }
+    best
+}
+
+/// Brent's minimisation of `f` on `[a, b]` (golden-section steps, parabolic ones where they
+/// are safe), to [`GAP_TOL_M`] in `s`: the gap's error is then of its square.
+fn brent(a: f64, b: f64, f: &impl Fn(f64) -> (f64, Vector3<f64>)) -> (f64, Vector3<f64>) {
+    const CGOLD: f64 = 0.381_966_011_250_105;
+    let (mut a, mut b) = (a.min(b), a.max(b));
+    let mut x = a + CGOLD * (b - a);
+    let (mut w, mut v) = (x, x);
+    let (mut fx, mut px) = f(x);
+    let (mut fw, mut fv) = (fx, fx);
+    let (mut d, mut e) = (0.0f64, 0.0f64);
+    for _ in 0..100 {
+        let xm = 0.5 * (a + b);
+        let tol1 = 1e-9 * x.abs() + GAP_TOL_M;
+        let tol2 = 2.0 * tol1;
+        if (x - xm).abs() <= tol2 - 0.5 * (b - a) {
+            break;
+        }
+        let mut golden_step = true;
+        if e.abs() > tol1 {
+            // A parabola through x, w, v.
+            let r = (x - w) * (fx - fv);
+            let mut q = (x - v) * (fx - fw);
+            let mut p = (x - v) * q - (x - w) * r;
+            q = 2.0 * (q - r);
+            if q > 0.0 {
+                p = -p;
+            }
+            q = q.abs();
+            if p.abs() < (0.5 * q * e).abs() && p > q * (a - x) && p < q * (b - x) {
+                e = d;
+                d = p / q;
+                let u = x + d;
+                if u - a < tol2 || b - u < tol2 {
+                    d = if xm >= x { tol1 } else { -tol1 };
+                }
+                golden_step = false;
+            }
+        }
+        if golden_step {
+            e = if x >= xm { a - x } else { b - x };
+            d = CGOLD * e;
+        }
+        let u = if d.abs() >= tol1 {
+            x + d
+        } else if d >= 0.0 {
+            x + tol1
         } else {
-            a = c;
-            (c, fc, pc) = (d, fd, pd);
-            d = a + INV_PHI * (b - a);
-            (fd, pd) = f(d);
+            x - tol1
+        };
+        let (fu, pu) = f(u);
+        if fu <= fx {
+            if u >= x {
+                a = x;
+            } else {
+                b = x;
+            }
+            (v, fv) = (w, fw);
+            (w, fw) = (x, fx);
+            (x, fx, px) = (u, fu, pu);
+        } else {
+            if u < x {
+                a = u;
+            } else {
+                b = u;
+            }
+            if fu <= fw || w == x {
+                (v, fv) = (w, fw);
+                (w, fw) = (u, fu);
+            } else if fu <= fv || v == x || v == w {
+                (v, fv) = (u, fu);
+            }
         }
     }
-    for (g, p) in [(fc, pc), (fd, pd)] {
-        if g < best.0 {
-            best = (g, p, best.2);
-        }
-    }
-    (best.0, best.1)
+    (fx, px)
+}
+
+/// Which formula of [`surface_gap`] holds at `p` (the gap is smooth while this stays the same):
+/// inside the cap's cone or not, and beyond the aperture over a ground plane or not.
+pub fn surface_region(r: &Reflector, p: &Vector3<f64>) -> u8 {
+    let d = p - r.center_m;
+    let half = 0.5 * r.aperture_m;
+    let rho = d.xy().norm();
+    let in_cone = d.z < 0.0 && rho * r.radius_m <= half * d.norm();
+    let over_ground = r.ground_z_m.is_some() && rho > half;
+    u8::from(in_cone) | (u8::from(over_ground) << 1)
 }
 
 /// Signed gap of `p` above the reflector (and the ground outside the aperture), m.
