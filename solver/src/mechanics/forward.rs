@@ -29,6 +29,10 @@ use crate::system::{Motion, Pose, System};
 type M26 = SMatrix<f64, 2, 6>;
 
 const MAX_ITER: usize = 80;
+/// Most Gauss–Newton steps of [`ForwardSolver::reachable`].
+const PROJECTION_STEPS: usize = 60;
+/// Most energy-descent steps of the recovery ([`ForwardSolver::release`]).
+const DESCENT_STEPS: usize = 200;
 
 /// Solves the forward problem, warm-starting from the previous solution.
 #[derive(Debug, Clone)]
@@ -37,9 +41,68 @@ pub struct ForwardSolver {
     warm: Option<(Pose, Vec<(f64, f64)>)>,
 }
 
-struct State {
-    pose: Pose,
-    hv: Vec<(f64, f64)>,
+/// The forward problem's unknowns: the pose and every cable's `(H, V)`.
+#[derive(Debug, Clone)]
+pub(crate) struct State {
+    pub(crate) pose: Pose,
+    pub(crate) hv: Vec<(f64, f64)>,
+}
+
+/// Largest scale of a deflated Newton step (`β` of [`ForwardSolver::newton_with`]): next to a
+/// known root `β` grows without bound, and the step limits would then hide the direction.
+const MAX_DEFLATED_SCALE: f64 = 1e3;
+
+/// Farrell's deflation operator for the known equilibria `x_j`:
+/// `M(x) = Π_j (‖x − x_j‖^−p + σ)` with `p = 2`, `σ = 1` and the pose distance
+/// `‖x − x_j‖² = |p − p_j|²/ℓ² + θ_j²` (`θ_j` the angle between the orientations, `ℓ` the
+/// largest attachment radius): infinite at every known root, 1 far from them, so Newton on
+/// `M F` converges to roots of `F` other than the `x_j` (Farrell, Birkisson and Funke,
+/// *Deflation techniques for finding distinct solutions of nonlinear PDEs*, SIAM J. Sci. Comput.
+/// 37(4), 2015).
+#[derive(Debug, Clone)]
+pub(crate) struct Deflation {
+    pub(crate) roots: Vec<Pose>,
+    pub(crate) ell: f64,
+    pub(crate) point_mass: bool,
+}
+
+impl Deflation {
+    /// `(‖x − x_j‖², ∂‖x − x_j‖²/∂(δp, δθ))` for root `j`.
+    fn distance(&self, pose: &Pose, root: &Pose) -> (f64, Vector3<f64>, Vector3<f64>) {
+        let dx = (pose.position_m - root.position_m) / self.ell;
+        let phi = if self.point_mass {
+            Vector3::zeros()
+        } else {
+            (pose.orientation * root.orientation.inverse()).scaled_axis()
+        };
+        (
+            dx.norm_squared() + phi.norm_squared(),
+            dx * (2.0 / self.ell),
+            phi * 2.0,
+        )
+    }
+
+    /// `M(pose)`.
+    pub(crate) fn factor(&self, pose: &Pose) -> f64 {
+        self.roots
+            .iter()
+            .map(|r| 1.0 / self.distance(pose, r).0.max(1e-300) + 1.0)
+            .product()
+    }
+
+    /// `∇ln M · (δp, δθ)`.
+    fn log_slope(&self, pose: &Pose, dp: &Vector3<f64>, dth: &Vector3<f64>) -> f64 {
+        self.roots
+            .iter()
+            .map(|r| {
+                let (d2, gp, gr) = self.distance(pose, r);
+                let d2 = d2.max(1e-300);
+                // m = 1/d² + 1;  ∇ln m = −(1/d⁴) ∇d² / m
+                let m = 1.0 / d2 + 1.0;
+                -(gp.dot(dp) + gr.dot(dth)) / (d2 * d2 * m)
+            })
+            .sum()
+    }
 }
 
 struct Evaluation {
@@ -94,41 +157,252 @@ impl ForwardSolver {
         let start = initial_pose
             .cloned()
             .unwrap_or_else(|| self.system.default_pose());
-        let (st0, l_start) = self.start_state(&start, lengths_m)?;
         // Newton from the start pose, then continuation in the lengths with finer and finer steps.
         let mut last_err = None;
-        for steps in [1usize, 8, 64] {
-            let mut st = State {
-                pose: st0.pose.clone(),
-                hv: st0.hv.clone(),
-            };
-            let mut total = 0;
-            let mut ok = true;
-            for j in 1..=steps {
-                let lam = j as f64 / steps as f64;
-                let l: Vec<f64> = l_start
-                    .iter()
-                    .zip(lengths_m)
-                    .map(|(a, b)| a + lam * (b - a))
-                    .collect();
-                match self.newton(&mut st, &l) {
-                    Ok(it) => total += it,
-                    Err(e) => {
-                        last_err = Some(e);
-                        ok = false;
-                        break;
+        match self.start_state(&start, lengths_m) {
+            Ok((st0, l_start)) => {
+                for steps in [1usize, 8, 64] {
+                    let mut st = st0.clone();
+                    let mut total = 0;
+                    let mut ok = true;
+                    for j in 1..=steps {
+                        let lam = j as f64 / steps as f64;
+                        let l: Vec<f64> = l_start
+                            .iter()
+                            .zip(lengths_m)
+                            .map(|(a, b)| a + lam * (b - a))
+                            .collect();
+                        match self.newton(&mut st, &l) {
+                            Ok(it) => total += it,
+                            Err(e) => {
+                                last_err = Some(e);
+                                ok = false;
+                                break;
+                            }
+                        }
+                    }
+                    if ok {
+                        return Ok(self.finish(st, lengths_m, total));
                     }
                 }
             }
-            if ok {
-                return Ok(self.finish(st, lengths_m, total));
+            Err(e) => last_err = Some(e),
+        }
+        // Recovery: release the body from the nearest pose where every cable can span its chord.
+        match self.release(&start, lengths_m) {
+            Ok((st, it)) => Ok(self.finish(st, lengths_m, it)),
+            Err(e) => Err(SolverError::NoConvergence {
+                reason: format!(
+                    "from the start pose: {}; released from the nearest reachable pose: {e}",
+                    last_err.map_or_else(|| "no start".to_string(), |e| e.to_string())
+                ),
+                residual: f64::NAN,
+                iterations: 0,
+            }),
+        }
+    }
+
+    /// A start pose moved onto the set where every cable can span its chord: while some chord
+    /// is longer than [`Self::span_limit`] (an inextensible cable: 0.995 `L0`; an elastic
+    /// one: `L0 (1 + min(0.01, m g / EA))`, beyond which the stretch alone would hold more than
+    /// the body's weight), a Gauss–Newton step of the least norm (rotations weighted by the
+    /// attachment radius ℓ) shortens the violated chords to 98 % of their limits, each step at
+    /// most a tenth of the mean span. Up to [`PROJECTION_STEPS`] steps; an error when the
+    /// lengths cannot be reached from there (e.g. cables too short for any pose).
+    pub(crate) fn reachable(&self, start: &Pose, lengths: &[f64]) -> Result<Pose> {
+        let sys = &self.system;
+        let n = sys.cables.len();
+        let ell = crate::mechanics::stiffness::length_scale_m(sys);
+        let rigid = !sys.body.is_point_mass();
+        let mut pose = start.clone();
+        for _ in 0..PROJECTION_STEPS {
+            let mut rows: Vec<([f64; 6], f64)> = Vec::with_capacity(n);
+            let mut mean_span = 0.0;
+            for k in 0..n {
+                let g = cable_geometry(sys, &pose, k);
+                let d = sys.cables[k].anchor_m - g.attachment_world;
+                let chord = d.norm();
+                mean_span += g.span / n as f64;
+                let limit = self.span_limit(k, lengths[k]);
+                if chord > limit && chord > 0.0 {
+                    let e = d / chord;
+                    let re = if rigid {
+                        g.lever.cross(&e) / ell
+                    } else {
+                        Vector3::zeros()
+                    };
+                    rows.push((
+                        [-e.x, -e.y, -e.z, -re.x, -re.y, -re.z],
+                        chord - 0.98 * limit,
+                    ));
+                }
+            }
+            if rows.is_empty() {
+                return Ok(pose);
+            }
+            // δ = −Jᵀ (J Jᵀ + μ I)⁻¹ c
+            let m = rows.len();
+            let j = nalgebra::DMatrix::from_fn(m, 6, |r, c| rows[r].0[c]);
+            let c = nalgebra::DVector::from_fn(m, |r, _| rows[r].1);
+            let jjt = &j * j.transpose() + nalgebra::DMatrix::identity(m, m) * 1e-9;
+            let Some(y) = jjt.lu().solve(&c) else {
+                break;
+            };
+            let mut delta = -(j.transpose() * y);
+            let cap = 0.1 * mean_span.max(1.0);
+            if delta.norm() > cap {
+                delta *= cap / delta.norm();
+            }
+            if !delta.iter().all(|x| x.is_finite()) {
+                break;
+            }
+            pose.position_m += Vector3::new(delta[0], delta[1], delta[2]);
+            if rigid {
+                let th = Vector3::new(delta[3], delta[4], delta[5]) / ell;
+                pose.orientation = UnitQuaternion::from_scaled_axis(th) * pose.orientation;
             }
         }
-        Err(last_err.unwrap_or(SolverError::NoConvergence {
-            reason: "no equilibrium reached from the start pose".into(),
+        Err(SolverError::NoConvergence {
+            reason: format!(
+                "no pose near the start lets every cable span its chord within \
+                 {PROJECTION_STEPS} projection steps"
+            ),
             residual: f64::NAN,
             iterations: 0,
-        }))
+        })
+    }
+
+    /// The longest chord the start of a search lets cable `k` of unstretched length `l0` span.
+    fn span_limit(&self, k: usize, l0: f64) -> f64 {
+        match self.system.cables[k].params.ea_n {
+            None => 0.995 * l0,
+            Some(ea) => l0 * (1.0 + (self.system.force_scale() / ea).min(0.01)),
+        }
+    }
+
+    /// Every cable solved on its own at `pose` with its length (`guess`: the previous `(H, V)`).
+    fn cables_at(
+        &self,
+        pose: &Pose,
+        lengths: &[f64],
+        guess: Option<&[(f64, f64)]>,
+    ) -> Result<Vec<(f64, f64)>> {
+        let floor = 1e-3 * self.system.force_scale();
+        (0..lengths.len())
+            .map(|k| {
+                let g = cable_geometry(&self.system, pose, k);
+                let c = solve_from_length(
+                    g.span,
+                    g.rise,
+                    &self.system.cables[k].params,
+                    lengths[k],
+                    guess.map(|h| h[k]),
+                )
+                .map_err(|e| e.for_cable(k))?;
+                Ok((c.horizontal_tension_n.max(floor), c.vertical_force_body_n))
+            })
+            .collect()
+    }
+
+    /// A start for a search from `start`: the nearest reachable pose ([`Self::reachable`]) with
+    /// every cable closed at its length.
+    pub(crate) fn closed_start(&self, start: &Pose, lengths: &[f64]) -> Result<State> {
+        let pose = self.reachable(start, lengths)?;
+        let hv = self.cables_at(&pose, lengths, None)?;
+        Ok(State { pose, hv })
+    }
+
+    /// The recovery of a cold start: the body is *released* from the nearest reachable pose and
+    /// descends its potential energy `Π(pose)` (every cable closed exactly at each pose, so
+    /// `∇Π = −wrench` and `∇²Π = K`, the tangent stiffness) to a stable equilibrium: each step is
+    /// `δ = S |S K S|⁻¹ S · wrench` (`|·|` flips negative eigenvalues and floors small ones at
+    /// 10⁻⁶ of the largest: a descent direction also where `K` is indefinite), at most 0.1 rad and
+    /// a tenth of the mean span, shortened by half while a cable cannot close and cut to the
+    /// secant zero of the slope `−wrench · δ` when the energy starts to rise along it. Once the
+    /// residual is below 10⁻⁶ (relative), Newton finishes. Up to [`DESCENT_STEPS`] steps.
+    fn release(&self, start: &Pose, lengths: &[f64]) -> Result<(State, usize)> {
+        let sys = &self.system;
+        let n = sys.cables.len();
+        let ell = crate::mechanics::stiffness::length_scale_m(sys);
+        let mut st = self.closed_start(start, lengths)?;
+        let mut a_k = vec![[0.0f64; 2]; n];
+        let mut b_k = vec![M26::zeros(); n];
+        let mut steps = 0;
+        let slope = |ev: &Evaluation, d: &V6| -(ev.e.dot(d));
+        let mut ev = self.evaluate(&st, lengths)?;
+        while steps < DESCENT_STEPS && ev.merit > 1e-6 {
+            steps += 1;
+            let (a, _) = self.linearise(&st, &ev, &mut a_k, &mut b_k, steps)?;
+            let mut s_k_s = [[0.0f64; 6]; 6];
+            let sc = |i: usize| if i < 3 { 1.0 } else { 1.0 / ell };
+            for (i, row) in s_k_s.iter_mut().enumerate() {
+                for (j, x) in row.iter_mut().enumerate() {
+                    *x = -0.5 * (a[(i, j)] + a[(j, i)]) * sc(i) * sc(j);
+                }
+            }
+            let eig = crate::mechanics::eigen::sym_eigen(&s_k_s, true);
+            let top = eig.values.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            if !(top > 0.0 && top.is_finite()) {
+                break;
+            }
+            let se: [f64; 6] = std::array::from_fn(|i| ev.e[i] * sc(i));
+            let mut d = V6::zeros();
+            for (val, vec) in eig.values.iter().zip(&eig.vectors) {
+                let c: f64 =
+                    (0..6).map(|i| vec[i] * se[i]).sum::<f64>() / val.abs().max(1e-6 * top);
+                for i in 0..6 {
+                    d[i] += c * vec[i] * sc(i);
+                }
+            }
+            let dp = Vector3::new(d[0], d[1], d[2]);
+            let dth = Vector3::new(d[3], d[4], d[5]);
+            let mean_span = ev.geo.iter().map(|g| g.span).sum::<f64>() / n as f64;
+            let mut alpha: f64 = 1.0;
+            if dth.norm() > 0.1 {
+                alpha = alpha.min(0.1 / dth.norm());
+            }
+            if dp.norm() > 0.1 * mean_span {
+                alpha = alpha.min(0.1 * mean_span / dp.norm());
+            }
+            let s0 = slope(&ev, &d);
+            if !(s0 < 0.0) {
+                break;
+            }
+            let moved = |alpha: f64, st: &State| -> Option<(State, Evaluation)> {
+                let pose = Pose {
+                    position_m: st.pose.position_m + dp * alpha,
+                    orientation: UnitQuaternion::from_scaled_axis(dth * alpha)
+                        * st.pose.orientation,
+                };
+                let hv = self.cables_at(&pose, lengths, Some(&st.hv)).ok()?;
+                let trial = State { pose, hv };
+                let e = self.evaluate(&trial, lengths).ok()?;
+                e.merit.is_finite().then_some((trial, e))
+            };
+            let mut next = None;
+            for _ in 0..30 {
+                if let Some(t) = moved(alpha, &st) {
+                    next = Some(t);
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            let Some((mut t, mut e1)) = next else {
+                break;
+            };
+            let s1 = slope(&e1, &d);
+            if s1 > 0.0 {
+                // The energy rises again before α: cut at the slope's secant zero.
+                let a2 = alpha * s0 / (s0 - s1);
+                if let Some(t2) = moved(a2, &st) {
+                    (t, e1) = t2;
+                }
+            }
+            st = t;
+            ev = e1;
+        }
+        let it = self.newton(&mut st, lengths)?;
+        Ok((st, steps + it))
     }
 
     fn finish(&mut self, st: State, lengths_m: &[f64], iterations: usize) -> Solution {
@@ -261,94 +535,129 @@ impl ForwardSolver {
         Ok(ev)
     }
 
+    /// The Newton system with every cable's 2×2 closure block eliminated: `a δq = rhs` for the
+    /// pose step; `(δH, δV)_k = a_k + b_k δq`. With closed cables (`a_k = 0`) `a` is `−K`, the
+    /// tangent stiffness's negative (not symmetrised).
+    #[inline]
+    fn linearise(
+        &self,
+        st: &State,
+        ev: &Evaluation,
+        a_k: &mut [[f64; 2]],
+        b_k: &mut [M26],
+        it: usize,
+    ) -> Result<(M6, V6)> {
+        let dof = self.system.body.dof();
+        let n = self.system.cables.len();
+        let mut a = M6::zeros();
+        let mut rhs = -ev.e;
+        for k in 0..n {
+            let g = &ev.geo[k];
+            let cl = &ev.cl[k];
+            // [xH xV; zH zV] (dH, dV) = −F − D dq
+            let Some(m) = inverse2(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]) else {
+                return Err(SolverError::NoConvergence {
+                    reason: format!("cable {} closure is singular", k + 1),
+                    residual: ev.merit,
+                    iterations: it,
+                });
+            };
+            let (fx, fz) = ev.f[k];
+            a_k[k] = [
+                -(m[0][0] * fx + m[0][1] * fz),
+                -(m[1][0] * fx + m[1][1] * fz),
+            ];
+            // D: dF = Jc d(H,V) + D dq;  rows (u, r×u), (e_z, r×e_z).
+            let ru = g.lever.cross(&g.u);
+            let rz = g.lever.cross(&Vector3::z());
+            let d = M26::new(
+                g.u.x, g.u.y, 0.0, ru.x, ru.y, ru.z, //
+                0.0, 0.0, 1.0, rz.x, rz.y, rz.z,
+            );
+            // B = −Jc⁻¹ D
+            let jinv = Matrix2::new(m[0][0], m[0][1], m[1][0], m[1][1]);
+            let b = -(jinv * d);
+            b_k[k] = b;
+            let (h, v) = st.hv[k];
+            let gcol = column(dof, &g.u, &g.lever);
+            let kcol = column(dof, &Vector3::z(), &g.lever);
+            // Balance: direct pose dependence of the force direction u(P).
+            let hs = h / g.span;
+            let nmat = Matrix3::new(
+                1.0 - g.u.x * g.u.x,
+                -g.u.x * g.u.y,
+                0.0,
+                -g.u.x * g.u.y,
+                1.0 - g.u.y * g.u.y,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            );
+            let rx = g.lever.cross_matrix();
+            let mut jp = SMatrix::<f64, 3, 6>::zeros();
+            jp.fixed_view_mut::<3, 3>(0, 0)
+                .copy_from(&Matrix3::identity());
+            if dof == 6 {
+                jp.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-rx));
+            }
+            let df_dq = -(nmat * jp) * hs;
+            let mut de = M6::zeros();
+            de.fixed_view_mut::<3, 6>(0, 0).copy_from(&df_dq);
+            if dof == 6 {
+                let f = g.u * h + Vector3::z() * v;
+                let mut dm = rx * df_dq;
+                {
+                    // (δθ × r) × f = [f]× [r]× δθ
+                    let mut rot = dm.fixed_view_mut::<3, 3>(0, 3);
+                    rot += f.cross_matrix() * rx;
+                }
+                de.fixed_view_mut::<3, 6>(3, 0).copy_from(&dm);
+            }
+            a += de;
+            a += gcol * b.row(0) + kcol * b.row(1);
+            rhs -= gcol * a_k[k][0] + kcol * a_k[k][1];
+        }
+        if dof == 3 {
+            a.fixed_view_mut::<3, 3>(3, 3)
+                .copy_from(&Matrix3::identity());
+        }
+        Ok((a, rhs))
+    }
+
     fn newton(&self, st: &mut State, lengths: &[f64]) -> Result<usize> {
+        self.newton_with(st, lengths, None, MAX_ITER)
+    }
+
+    /// Newton's method on the closures and the balance; with `deflation`, on the deflated
+    /// residual `M(pose) F` (see [`Deflation`]), whose Newton step is the plain one scaled by
+    /// `1 / (1 − ∇ln M · δ)` and whose line search compares `M · merit`.
+    pub(crate) fn newton_with(
+        &self,
+        st: &mut State,
+        lengths: &[f64],
+        deflation: Option<&Deflation>,
+        max_iter: usize,
+    ) -> Result<usize> {
         let sys = &self.system;
-        let dof = sys.body.dof();
         let n = sys.cables.len();
         let mut ev = self.evaluate(st, lengths)?;
+        let deflated = |ev: &Evaluation, pose: &Pose| match deflation {
+            Some(d) => ev.merit * d.factor(pose),
+            None => ev.merit,
+        };
+        let mut merit = deflated(&ev, &st.pose);
         let mut a_k = vec![[0.0f64; 2]; n];
         let mut b_k = vec![M26::zeros(); n];
         let typical_span = ev.geo.iter().map(|g| g.span).sum::<f64>() / n as f64;
-        for it in 0..MAX_ITER {
+        for it in 0..max_iter {
             if ev.done {
                 return Ok(it);
             }
-            if !ev.merit.is_finite() {
+            if !merit.is_finite() {
                 break;
             }
-            let mut a = M6::zeros();
-            let mut rhs = -ev.e;
-            for k in 0..n {
-                let g = &ev.geo[k];
-                let cl = &ev.cl[k];
-                // [xH xV; zH zV] (dH, dV) = −F − D dq
-                let Some(m) = inverse2(cl.dx[0], cl.dx[1], cl.dz[0], cl.dz[1]) else {
-                    return Err(SolverError::NoConvergence {
-                        reason: format!("cable {} closure is singular", k + 1),
-                        residual: ev.merit,
-                        iterations: it,
-                    });
-                };
-                let (fx, fz) = ev.f[k];
-                a_k[k] = [
-                    -(m[0][0] * fx + m[0][1] * fz),
-                    -(m[1][0] * fx + m[1][1] * fz),
-                ];
-                // D: dF = Jc d(H,V) + D dq;  rows (u, r×u), (e_z, r×e_z).
-                let ru = g.lever.cross(&g.u);
-                let rz = g.lever.cross(&Vector3::z());
-                let d = M26::new(
-                    g.u.x, g.u.y, 0.0, ru.x, ru.y, ru.z, //
-                    0.0, 0.0, 1.0, rz.x, rz.y, rz.z,
-                );
-                // B = −Jc⁻¹ D
-                let jinv = Matrix2::new(m[0][0], m[0][1], m[1][0], m[1][1]);
-                let b = -(jinv * d);
-                b_k[k] = b;
-                let (h, v) = st.hv[k];
-                let gcol = column(dof, &g.u, &g.lever);
-                let kcol = column(dof, &Vector3::z(), &g.lever);
-                // Balance: direct pose dependence of the force direction u(P).
-                let hs = h / g.span;
-                let nmat = Matrix3::new(
-                    1.0 - g.u.x * g.u.x,
-                    -g.u.x * g.u.y,
-                    0.0,
-                    -g.u.x * g.u.y,
-                    1.0 - g.u.y * g.u.y,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                );
-                let rx = g.lever.cross_matrix();
-                let mut jp = SMatrix::<f64, 3, 6>::zeros();
-                jp.fixed_view_mut::<3, 3>(0, 0)
-                    .copy_from(&Matrix3::identity());
-                if dof == 6 {
-                    jp.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-rx));
-                }
-                let df_dq = -(nmat * jp) * hs;
-                let mut de = M6::zeros();
-                de.fixed_view_mut::<3, 6>(0, 0).copy_from(&df_dq);
-                if dof == 6 {
-                    let f = g.u * h + Vector3::z() * v;
-                    let mut dm = rx * df_dq;
-                    {
-                        // (δθ × r) × f = [f]× [r]× δθ
-                        let mut rot = dm.fixed_view_mut::<3, 3>(0, 3);
-                        rot += f.cross_matrix() * rx;
-                    }
-                    de.fixed_view_mut::<3, 6>(3, 0).copy_from(&dm);
-                }
-                a += de;
-                a += gcol * b.row(0) + kcol * b.row(1);
-                rhs -= gcol * a_k[k][0] + kcol * a_k[k][1];
-            }
-            if dof == 3 {
-                a.fixed_view_mut::<3, 3>(3, 3)
-                    .copy_from(&Matrix3::identity());
-            }
+            let (a, rhs) = self.linearise(st, &ev, &mut a_k, &mut b_k, it)?;
             let Some(dq) = crate::mechanics::linalg::solve6(&a, &rhs) else {
                 return Err(SolverError::NoConvergence {
                     reason: "the equilibrium is singular (the cables cannot hold some motion \
@@ -367,17 +676,26 @@ impl ForwardSolver {
             let dp = Vector3::new(dq[0], dq[1], dq[2]);
             let dth = Vector3::new(dq[3], dq[4], dq[5]);
             let mut alpha: f64 = 1.0;
+            if let Some(d) = deflation {
+                // Farrell's deflated step: β δ with β = 1 / (1 − ∇ln M · δ); β < 0 turns the
+                // step away from a known root it was heading for.
+                let beta = 1.0 / (1.0 - d.log_slope(&st.pose, &dp, &dth));
+                if !beta.is_finite() {
+                    break;
+                }
+                alpha = beta.clamp(-MAX_DEFLATED_SCALE, MAX_DEFLATED_SCALE);
+            }
             for k in 0..n {
                 let h = st.hv[k].0;
                 if h + alpha * dhv[k].0 < 0.1 * h {
                     alpha = 0.9 * h / -dhv[k].0;
                 }
             }
-            if alpha * dth.norm() > 0.3 {
-                alpha = 0.3 / dth.norm();
+            if alpha.abs() * dth.norm() > 0.3 {
+                alpha = 0.3 / dth.norm() * alpha.signum();
             }
-            if alpha * dp.norm() > 0.25 * typical_span {
-                alpha = 0.25 * typical_span / dp.norm();
+            if alpha.abs() * dp.norm() > 0.25 * typical_span {
+                alpha = 0.25 * typical_span / dp.norm() * alpha.signum();
             }
             let mut accepted = false;
             for _ in 0..40 {
@@ -394,19 +712,20 @@ impl ForwardSolver {
                         .map(|(&(h, v), &(dh, dv))| (h + alpha * dh, v + alpha * dv))
                         .collect(),
                 };
-                if let Ok(e2) = self.evaluate(&trial, lengths)
-                    && e2.merit.is_finite()
-                    && (e2.merit < ev.merit * (1.0 - 1e-4 * alpha) || e2.done)
-                {
-                    *st = trial;
-                    ev = e2;
-                    accepted = true;
-                    break;
+                if let Ok(e2) = self.evaluate(&trial, lengths) {
+                    let m2 = deflated(&e2, &trial.pose);
+                    if m2.is_finite() && (m2 < merit * (1.0 - 1e-4 * alpha.abs()) || e2.done) {
+                        *st = trial;
+                        ev = e2;
+                        merit = m2;
+                        accepted = true;
+                        break;
+                    }
                 }
                 alpha *= 0.5;
             }
             if !accepted {
-                if ev.merit < 1e-8 {
+                if ev.merit < 1e-8 && deflation.is_none() {
                     return Ok(it + 1);
                 }
                 return Err(SolverError::NoConvergence {
@@ -417,12 +736,12 @@ impl ForwardSolver {
             }
         }
         if ev.done {
-            return Ok(MAX_ITER);
+            return Ok(max_iter);
         }
         Err(SolverError::NoConvergence {
             reason: "too many iterations".into(),
             residual: ev.merit,
-            iterations: MAX_ITER,
+            iterations: max_iter,
         })
     }
 }
