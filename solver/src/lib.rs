@@ -38,7 +38,10 @@ pub mod system;
 pub use error::{Result, SolverError};
 pub use mechanics::body::CableResult;
 pub use mechanics::cable::CableSolution;
-pub use mechanics::forward::{ForwardSolver, solve_forward, solve_forward_all};
+pub use mechanics::forward::{ForwardSolver, solve_forward};
+pub use mechanics::forward_all::{
+    ForwardSet, SearchBudget, SearchReport, solve_forward_all, solve_forward_set,
+};
 pub use mechanics::inverse::{InverseSolver, solve_inverse};
 pub use mechanics::solution::Solution;
 pub use mechanics::verdict::{Verdicts, Violation, ViolationKind};

@@ -405,7 +405,7 @@ impl ForwardSolver {
         Ok((st, steps + it))
     }
 
-    fn finish(&mut self, st: State, lengths_m: &[f64], iterations: usize) -> Solution {
+    pub(crate) fn finish(&mut self, st: State, lengths_m: &[f64], iterations: usize) -> Solution {
         let states: Vec<(f64, f64, f64)> = st
             .hv
             .iter()
@@ -629,6 +629,11 @@ impl ForwardSolver {
         self.newton_with(st, lengths, None, MAX_ITER)
     }
 
+    /// Plain Newton from `st` (e.g. to polish a root found deflated).
+    pub(crate) fn polish(&self, st: &mut State, lengths: &[f64]) -> Result<usize> {
+        self.newton(st, lengths)
+    }
+
     /// Newton's method on the closures and the balance; with `deflation`, on the deflated
     /// residual `M(pose) F` (see [`Deflation`]), whose Newton step is the plain one scaled by
     /// `1 / (1 − ∇ln M · δ)` and whose line search compares `M · merit`.
@@ -744,81 +749,6 @@ impl ForwardSolver {
             iterations: max_iter,
         })
     }
-}
-
-/// Starts of [`solve_forward_all`]: 12 yaws × (level, tilted 25°) for a rigid body, the home
-/// point and 8 points around it for a point mass.
-pub const MULTI_STARTS: usize = 24;
-
-/// Every distinct equilibrium reached from [`MULTI_STARTS`] starts around the system's home pose
-/// (stable ones first, then by decreasing smallest stiffness eigenvalue). Two equilibria are
-/// the same when their positions agree to 1 µm and orientations to 1 µrad. Errors only when
-/// no start reaches an equilibrium (the last start's error).
-pub fn solve_forward_all(system: &System, lengths_m: &[f64]) -> Result<Vec<Solution>> {
-    let mut solver = ForwardSolver::new(system.clone())?;
-    let home = system.default_pose();
-    let mut starts = Vec::with_capacity(MULTI_STARTS);
-    if system.body.is_point_mass() {
-        let spread = system
-            .cables
-            .iter()
-            .map(|c| (c.anchor_m - home.position_m).norm())
-            .fold(0.0, f64::max)
-            * 0.2;
-        starts.push(home.clone());
-        for k in 0..8 {
-            let a = k as f64 * std::f64::consts::FRAC_PI_4;
-            let dz = if k % 2 == 0 { 0.5 } else { -0.5 };
-            starts.push(Pose::at(
-                home.position_m + Vector3::new(a.cos(), a.sin(), dz) * spread,
-            ));
-        }
-    } else {
-        for tilt in [0.0f64, 25.0] {
-            for k in 0..12 {
-                let yaw =
-                    UnitQuaternion::from_scaled_axis(Vector3::z() * (k as f64 * 30.0).to_radians());
-                let t = UnitQuaternion::from_scaled_axis(Vector3::x() * tilt.to_radians());
-                starts.push(Pose {
-                    position_m: home.position_m,
-                    orientation: yaw * t * home.orientation,
-                });
-            }
-        }
-    }
-    let mut found: Vec<Solution> = Vec::new();
-    let mut last_err = None;
-    for start in &starts {
-        solver.reset();
-        match solver.solve(lengths_m, Some(start)) {
-            Ok(s) => {
-                let same = found.iter().any(|f| {
-                    (f.pose.position_m - s.pose.position_m).norm() < 1e-6
-                        && (system.body.is_point_mass()
-                            || f.pose.orientation.angle_to(&s.pose.orientation) < 1e-6)
-                });
-                if !same {
-                    found.push(s);
-                }
-            }
-            Err(e) => last_err = Some(e),
-        }
-    }
-    if found.is_empty() {
-        return Err(last_err.unwrap_or(SolverError::NoConvergence {
-            reason: "no start reached an equilibrium".into(),
-            residual: f64::NAN,
-            iterations: 0,
-        }));
-    }
-    found.sort_by(|a, b| {
-        b.stable().cmp(&a.stable()).then(
-            b.stability()
-                .min_eigenvalue_n_per_m
-                .total_cmp(&a.stability().min_eigenvalue_n_per_m),
-        )
-    });
-    Ok(found)
 }
 
 /// One-shot forward solve from `initial_pose` (or the system's default pose).

@@ -6,6 +6,7 @@ pub mod body;
 pub mod cable;
 pub mod eigen;
 pub mod forward;
+pub mod forward_all;
 pub mod inverse;
 pub(crate) mod linalg;
 pub mod solution;

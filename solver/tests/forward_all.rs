@@ -1,0 +1,264 @@
+//! The forward problem's search (issue 20): every equilibrium of a length set
+//! (`solve_forward_all` / `solve_forward_set`), and recovery from a start where a cable cannot
+//! span its chord or that is far from any equilibrium.
+
+mod common;
+
+use feedtrack_solver::fixtures::presets::fast_like;
+use feedtrack_solver::{
+    Body, CableParams, Motion, Pose, SearchBudget, Solution, System, solve_forward,
+    solve_forward_all, solve_forward_set, solve_inverse,
+};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+/// `heavy()` of verdicts.rs; `rigid`: with inextensible cables.
+fn heavy(rigid: bool) -> System {
+    let mut sys = fast_like().system;
+    sys.name = "heavy".into();
+    sys.body = Body {
+        mass_kg: 690.0,
+        inertia_kg_m2: Some(Matrix3::from_diagonal(&Vector3::new(8e3, 8e3, 1.4e4))),
+    };
+    for c in &mut sys.cables {
+        c.params = CableParams {
+            weight_n_per_m: 14.6,
+            ea_n: if rigid { None } else { Some(5e7) },
+        };
+        c.tension_limits_n = None;
+    }
+    sys.reflector = None;
+    sys
+}
+
+/// Negative eigenvalues of the tangent stiffness (symmetrised).
+fn negative_eigenvalues(s: &Solution) -> usize {
+    let k = s.verdicts.stiffness;
+    let k = (k + k.transpose()) * 0.5;
+    k.symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .filter(|e| **e < 0.0)
+        .count()
+}
+
+fn tilt_deg(p: &Pose) -> f64 {
+    let r = p.orientation.to_rotation_matrix();
+    r.matrix()[(2, 2)].clamp(-1.0, 1.0).acos().to_degrees()
+}
+
+/// An equilibrium checked independently of the search: the balance recomputed from the
+/// cables, every length as asked, all cables in tension, and the forward problem started at
+/// its pose staying there.
+fn check_equilibrium(sys: &System, s: &Solution, lengths: &[f64]) {
+    let (f, m) = common::balance(sys, s);
+    assert!(f < 1e-8 && m < 1e-8, "residual {f:e} {m:e} at {:?}", s.pose);
+    for (a, b) in s.unstretched_lengths_m().iter().zip(lengths) {
+        assert_eq!(a, b);
+    }
+    assert!(s.closure_residual_m < 1e-6);
+    assert!(s.cables.iter().all(|c| c.cable.horizontal_tension_n > 0.0));
+    let back = solve_forward(sys, lengths, Some(&s.pose)).unwrap();
+    assert!(
+        (back.pose.position_m - s.pose.position_m).norm() < 1e-6
+            && back.pose.orientation.angle_to(&s.pose.orientation) < 1e-6,
+        "forward from {:?} went to {:?}",
+        s.pose,
+        back.pose
+    );
+    assert_eq!(back.stable(), s.stable());
+    assert_eq!(negative_eigenvalues(&back), negative_eigenvalues(s));
+}
+
+/// examples/requests/forward-all.json: six equal lengths on fast-like. Before the deflated
+/// search `solve_forward_all` returned 5 (the stable home and 4 saddles); two independent
+/// many-start searches find 4 more upright saddles (tilted about 24°, 28° and 46°).
+#[test]
+fn six_equal_lengths_on_fast_like_have_every_upright_equilibrium() {
+    let sys = fast_like().system;
+    let lengths = vec![327.4655; 6];
+    let all = solve_forward_all(&sys, &lengths).unwrap();
+    let upright: Vec<&Solution> = all.iter().filter(|s| tilt_deg(&s.pose) < 90.0).collect();
+    assert!(upright.len() >= 9, "found {} upright", upright.len());
+    // Stable first: exactly one stable equilibrium (the home pose), every other a saddle.
+    assert!(all[0].stable());
+    assert_eq!(negative_eigenvalues(&all[0]), 0);
+    assert!(all[0].pose.position_m.z < -160.0);
+    for s in &all[1..] {
+        assert!(!s.stable());
+        assert!(negative_eigenvalues(s) > 0, "{:?}", s.pose);
+    }
+    // Saddles with one, two and three unstable directions, tilted up to 46°.
+    let saddles: Vec<usize> = upright[1..]
+        .iter()
+        .map(|s| negative_eigenvalues(s))
+        .collect();
+    for k in 1..=3 {
+        assert!(saddles.contains(&k), "no saddle with {k}: {saddles:?}");
+    }
+    assert!(upright.iter().any(|s| tilt_deg(&s.pose) > 40.0));
+    for s in &all {
+        check_equilibrium(&sys, s, &lengths);
+    }
+    for (i, a) in all.iter().enumerate() {
+        for b in &all[i + 1..] {
+            let d = (a.pose.position_m - b.pose.position_m).norm()
+                + a.pose.orientation.angle_to(&b.pose.orientation);
+            assert!(d > 1e-6);
+        }
+    }
+}
+
+/// The search says what it did, within its budget; a small budget stops it early.
+#[test]
+fn the_search_reports_its_work_and_keeps_to_its_budget() {
+    let sys = fast_like().system;
+    let lengths = vec![327.4655; 6];
+    let set = solve_forward_set(&sys, &lengths, SearchBudget::default()).unwrap();
+    let r = &set.search;
+    assert!(!r.exhausted);
+    assert_eq!(r.starts_tried, r.starts);
+    assert!(r.starts >= 200, "{r:?}");
+    assert!(r.iterations <= r.budget.max_iterations);
+    assert_eq!(set.solutions.len(), 1 + r.connected + r.deflations, "{r:?}");
+    let small = SearchBudget {
+        max_iterations: 200,
+        deflations_per_start: 1,
+    };
+    let set = solve_forward_set(&sys, &lengths, small).unwrap();
+    assert!(set.search.exhausted);
+    assert!(set.search.starts_tried < set.search.starts);
+    assert!(!set.solutions.is_empty());
+    assert!(solve_forward_set(&sys, &[327.0; 5], small).is_err());
+}
+
+/// A deterministic generator.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn u(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
+}
+
+/// The longest chord less the cable's length at `pose` (> 0: some cable cannot span).
+fn worst_chord_excess(sys: &System, pose: &Pose, lengths: &[f64]) -> f64 {
+    sys.cables
+        .iter()
+        .zip(lengths)
+        .map(|(c, l)| {
+            let p = pose.position_m + pose.orientation * c.attachment_m;
+            (c.anchor_m - p).norm() - l
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Poses of the heldout set's rigid group (x, y within 120 m, z −230…−90 m, tilt and yaw within
+/// 8°), with the lengths of their inverse solution.
+fn cases(sys: &System, n: usize, seed: u64) -> Vec<(Pose, Vec<f64>)> {
+    let mut rng = Lcg(seed);
+    let mut out = vec![];
+    while out.len() < n {
+        let pose = Pose {
+            position_m: Vector3::new(
+                rng.u(-120.0, 120.0),
+                rng.u(-120.0, 120.0),
+                rng.u(-230.0, -90.0),
+            ),
+            orientation: UnitQuaternion::from_scaled_axis(Vector3::new(
+                rng.u(-0.14, 0.14),
+                rng.u(-0.14, 0.14),
+                rng.u(-0.14, 0.14),
+            )),
+        };
+        if let Ok(s) = solve_inverse(sys, &pose, &Motion::default()) {
+            out.push((pose, s.unstretched_lengths_m()));
+        }
+    }
+    out
+}
+
+/// Issue 20: inextensible cables, the forward problem started 1 m off the pose, where a cable
+/// cannot span its chord ("an inextensible cable of 131.12 m cannot span the 131.87 m chord"):
+/// it must find the pose, not fail.
+#[test]
+fn rigid_cables_recover_from_a_start_where_a_cable_cannot_span() {
+    let sys = heavy(true);
+    let mut rng = Lcg(11);
+    let mut unspannable = 0;
+    for (pose, lengths) in cases(&sys, 16, 7) {
+        for _ in 0..4 {
+            let dir = Vector3::new(rng.u(-1.0, 1.0), rng.u(-1.0, 1.0), rng.u(-1.0, 1.0));
+            let start = Pose {
+                position_m: pose.position_m + dir.normalize(),
+                orientation: pose.orientation,
+            };
+            if worst_chord_excess(&sys, &start, &lengths) > 0.0 {
+                unspannable += 1;
+            }
+            let s = solve_forward(&sys, &lengths, Some(&start))
+                .unwrap_or_else(|e| panic!("from {start:?}: {e}"));
+            assert!(
+                (s.pose.position_m - pose.position_m).norm() < 1e-6,
+                "from {start:?} to {:?}, not {pose:?}",
+                s.pose
+            );
+            check_equilibrium(&sys, &s, &lengths);
+        }
+    }
+    assert!(unspannable >= 10, "only {unspannable} unspannable starts");
+}
+
+/// Far-off starts: 20 m off and turned 90° about z, with inextensible and elastic cables (the
+/// heavy system) and on fast-like: the forward problem reaches an equilibrium (the release
+/// goes to a stable one when Newton and continuation do not get there).
+#[test]
+fn forward_recovers_from_far_off_starts() {
+    let mut fast = vec![];
+    let f = fast_like().system;
+    let mut rng = Lcg(3);
+    while fast.len() < 12 {
+        let pose = Pose {
+            position_m: Vector3::new(
+                rng.u(-40.0, 40.0),
+                rng.u(-40.0, 40.0),
+                rng.u(-170.0, -140.0),
+            ),
+            orientation: UnitQuaternion::from_scaled_axis(Vector3::new(
+                rng.u(-0.1, 0.1),
+                rng.u(-0.1, 0.1),
+                rng.u(-0.1, 0.1),
+            )),
+        };
+        if let Ok(s) = solve_inverse(&f, &pose, &Motion::default()) {
+            fast.push((pose, s.unstretched_lengths_m()));
+        }
+    }
+    let mut unspannable = 0;
+    for (sys, cases) in [
+        (heavy(true), cases(&heavy(true), 12, 5)),
+        (heavy(false), cases(&heavy(false), 12, 6)),
+        (f.clone(), fast),
+    ] {
+        for (pose, lengths) in cases {
+            let dir = Vector3::new(rng.u(-1.0, 1.0), rng.u(-1.0, 1.0), rng.u(-1.0, 1.0));
+            let start = Pose {
+                position_m: pose.position_m + dir.normalize() * 20.0,
+                orientation: UnitQuaternion::from_scaled_axis(Vector3::z() * 90f64.to_radians())
+                    * pose.orientation,
+            };
+            if worst_chord_excess(&sys, &start, &lengths) > 0.0 {
+                unspannable += 1;
+            }
+            let s = solve_forward(&sys, &lengths, Some(&start))
+                .unwrap_or_else(|e| panic!("{}: from {start:?}: {e}", sys.name));
+            check_equilibrium(&sys, &s, &lengths);
+        }
+    }
+    assert!(unspannable >= 10, "only {unspannable} unspannable starts");
+}
