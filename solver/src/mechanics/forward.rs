@@ -365,7 +365,7 @@ impl ForwardSolver {
                 alpha = alpha.min(0.1 * mean_span / dp.norm());
             }
             let s0 = slope(&ev, &d);
-            if !(s0 < 0.0) {
+            if s0.is_nan() || s0 >= 0.0 {
                 break;
             }
             let moved = |alpha: f64, st: &State| -> Option<(State, Evaluation)> {
