@@ -40,10 +40,42 @@ fn a_source_that_sets_mid_observation() {
     );
     // While observable, the cables stay well in tension.
     assert!(
-        o.cables.iter().all(|c| c.tension_min_n > 50_000.0),
+        o.cables
+            .iter()
+            .all(|c| c.tension_min_n.is_some_and(|t| t > 50_000.0)),
         "{:?}",
         o.cables
     );
+}
+
+#[test]
+fn an_observation_wholly_beyond_the_limit_reports_its_duration_and_no_figures() {
+    // Dec −40°: never within 40° of FAST's zenith (latitude 25.65°).
+    let p = plan(
+        json!({"preset": "fast-like", "step_s": 10, "observations": [
+        {"source": {"ra_deg": 0.0, "dec_deg": -40.0, "name": "south"}, "start_utc": START, "duration_s": 1800}]}),
+    );
+    let o = &p.items[0];
+    assert_eq!(o.solved_sample_count, 0);
+    // The time, not samples × step (181 samples × 10 s would be 1 810 s).
+    assert_eq!(o.time_above_zenith_limit_s, 1800.0);
+    // Nothing solved: no tension or winch speed, never a 0 that reads as a slack cable.
+    for c in &o.cables {
+        assert_eq!(
+            (c.tension_min_n, c.tension_max_n, c.max_length_rate_m_s),
+            (None, None, None),
+            "{c:?}"
+        );
+    }
+    assert_eq!(o.max_winch_speed_m_s, None);
+    let why = o.unsolved_reason.as_deref().unwrap_or_default();
+    assert!(why.contains("zenith"), "{why}");
+    let v = serde_json::to_value(o).unwrap();
+    assert!(v["cables"][0]["tension_min_n"].is_null(), "{v}");
+    // And in CSV: empty cells.
+    let csv = feedtrack_api::encode::plan::plan_csv(&p).unwrap();
+    let row = csv.lines().nth(1).unwrap();
+    assert!(row.contains(",1,,,,1800,"), "{row}");
 }
 
 #[test]
@@ -71,7 +103,7 @@ fn a_slew_faster_than_the_winches_and_a_gap_too_short() {
     );
     let slew = &p.items[1];
     // The slew's winch speeds are far above the sidereal tracking ones.
-    assert!(slew.max_winch_speed_m_s > 10.0 * p.items[0].max_winch_speed_m_s);
+    assert!(slew.max_winch_speed_m_s.unwrap() > 10.0 * p.items[0].max_winch_speed_m_s.unwrap());
     // A tight winch limit is broken during the slew, not while tracking.
     let p = plan(
         json!({"preset": "fast-like", "step_s": 30, "max_winch_speed_m_s": 0.02, "observations": obs(3600.0)}),

@@ -40,9 +40,12 @@ pub fn plan_csv(p: &PlanAnswer) -> Result<String, csv::Error> {
                 it.start_utc.clone(),
                 it.duration_s.to_string(),
                 c.cable.to_string(),
-                c.tension_min_n.to_string(),
-                c.tension_max_n.to_string(),
-                c.max_length_rate_m_s.to_string(),
+                // Empty where nothing was solved (JSON's null).
+                c.tension_min_n.map(|x| x.to_string()).unwrap_or_default(),
+                c.tension_max_n.map(|x| x.to_string()).unwrap_or_default(),
+                c.max_length_rate_m_s
+                    .map(|x| x.to_string())
+                    .unwrap_or_default(),
                 it.time_above_zenith_limit_s.to_string(),
                 warnings.join(" "),
             ])?;

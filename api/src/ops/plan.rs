@@ -134,6 +134,16 @@ pub fn plan_until(
             start_utc: it.start.to_iso(),
             duration_s: it.duration_s,
             sample_count: it.sample_count,
+            solved_sample_count: it.solved_count,
+            unsolved_reason: (it.solved_count == 0).then(|| {
+                let why = it
+                    .warnings
+                    .first()
+                    .map_or("no sample was computed".to_string(), |w| w.message.clone());
+                format!(
+                    "no sample of this item has an equilibrium, so it has no tensions or winch                      speeds (first: {why})"
+                )
+            }),
             time_above_zenith_limit_s: it.time_above_zenith_limit_s,
             cables: it
                 .cables

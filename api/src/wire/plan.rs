@@ -184,15 +184,16 @@ pub struct PlanCable {
     /// Cable (from 1).
     pub cable: usize,
     /// Smallest tension along the cable over the item (`H` where the sag dips between the
-    /// ends), N.
-    pub tension_min_n: f64,
-    /// Largest tension, N.
-    pub tension_max_n: f64,
+    /// ends), N; `null` when no sample of the item was solved (see the item's
+    /// `unsolved_reason`).
+    pub tension_min_n: Option<f64>,
+    /// Largest tension, N; `null` when nothing was solved.
+    pub tension_max_n: Option<f64>,
     /// Its configured limits, N.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tension_limits_n: Option<[f64; 2]>,
-    /// Largest `|dL0/dt|`, m/s.
-    pub max_length_rate_m_s: f64,
+    /// Largest `|dL0/dt|`, m/s; `null` when no sample had a winch speed.
+    pub max_length_rate_m_s: Option<f64>,
 }
 
 /// One observation or slew of a plan.
@@ -209,14 +210,21 @@ pub struct PlanItem {
     pub start_utc: String,
     /// Duration, s.
     pub duration_s: f64,
-    /// Samples solved.
+    /// Samples computed.
     pub sample_count: usize,
-    /// Time with the source beyond the zenith limit, s.
+    /// Samples with an equilibrium (the per-cable figures come from these).
+    pub solved_sample_count: usize,
+    /// Why the per-cable figures are `null`: no sample of the item was solved.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unsolved_reason: Option<String>,
+    /// Time with the source beyond the zenith limit, s (each interval between samples counted
+    /// whole when both ends are beyond it, half when one is: an item wholly beyond reports its
+    /// duration).
     pub time_above_zenith_limit_s: f64,
     /// Per cable.
     pub cables: Vec<PlanCable>,
-    /// Largest winch speed of any cable, m/s.
-    pub max_winch_speed_m_s: f64,
+    /// Largest winch speed of any cable, m/s; `null` when no sample had one.
+    pub max_winch_speed_m_s: Option<f64>,
     /// Limits broken, each at its first time.
     pub warnings: Vec<PlanWarning>,
     /// No warning.

@@ -127,15 +127,15 @@ pub struct Warning {
 /// Per-cable summary of an item.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CableSummary {
-    /// Smallest tension along the cable (`H` where the sag dips between the ends), N (0 when
-    /// nothing was solved).
-    pub tension_min_n: f64,
-    /// Largest tension, N.
-    pub tension_max_n: f64,
+    /// Smallest tension along the cable (`H` where the sag dips between the ends), N; `None`
+    /// when no sample of the item was solved (never a 0 that reads as a slack cable).
+    pub tension_min_n: Option<f64>,
+    /// Largest tension, N; `None` when nothing was solved.
+    pub tension_max_n: Option<f64>,
     /// Its configured limits, N.
     pub tension_limits_n: Option<(f64, f64)>,
-    /// Largest `|dL0/dt|`, m/s.
-    pub max_length_rate_m_s: f64,
+    /// Largest `|dL0/dt|`, m/s; `None` when no sample had a winch speed.
+    pub max_length_rate_m_s: Option<f64>,
 }
 
 /// One observation or slew.
@@ -151,14 +151,18 @@ pub struct PlanItem {
     pub start: Utc,
     /// Duration, s.
     pub duration_s: f64,
-    /// Samples solved.
+    /// Samples computed.
     pub sample_count: usize,
-    /// Time with the source beyond the zenith limit, s.
+    /// Samples with an equilibrium.
+    pub solved_count: usize,
+    /// Time with the source beyond the zenith limit, s: each interval between two samples
+    /// counted whole when both are beyond, half when one is (so an item wholly beyond it
+    /// reports its duration, and a crossing is placed within half a step).
     pub time_above_zenith_limit_s: f64,
     /// Per cable.
     pub cables: Vec<CableSummary>,
-    /// Largest winch speed of any cable, m/s.
-    pub max_winch_speed_m_s: f64,
+    /// Largest winch speed of any cable, m/s; `None` when no sample had one.
+    pub max_winch_speed_m_s: Option<f64>,
     /// Limits broken, each at its first time.
     pub warnings: Vec<Warning>,
     /// The samples (with [`PlanOptions::keep_samples`]).
@@ -310,7 +314,6 @@ pub fn plan_until(
             system,
             samples,
             opts,
-            opts.step_s,
         );
         Ok((item, end))
     });
@@ -329,7 +332,6 @@ pub fn plan_until(
             let (_, first_pose, _) = o.track.sample(0);
             let gap = starts[k].seconds_since(end_utc);
             let (poses, dur) = slew_poses(end_pose, &first_pose, &opts.slew, opts.step_s);
-            let n = poses.len().saturating_sub(1).max(1);
             let samples: Vec<Sample> =
                 match TrajectoryRun::new(system.clone(), Trajectory::Samples { samples: poses }) {
                     Ok(run) => solve_run(run, keep_going)?,
@@ -344,7 +346,6 @@ pub fn plan_until(
                 system,
                 samples,
                 opts,
-                dur / n as f64,
             );
             if dur > gap {
                 let d = (first_pose.position_m - end_pose.position_m).norm();
@@ -384,17 +385,16 @@ fn summarise(
     system: &System,
     samples: Vec<Sample>,
     opts: &PlanOptions,
-    step_s: f64,
 ) -> PlanItem {
     let max_winch = opts.max_winch_speed_m_s;
     let mut cables: Vec<CableSummary> = system
         .cables
         .iter()
         .map(|c| CableSummary {
-            tension_min_n: f64::INFINITY,
-            tension_max_n: 0.0,
+            tension_min_n: None,
+            tension_max_n: None,
             tension_limits_n: c.tension_limits_n,
-            max_length_rate_m_s: 0.0,
+            max_length_rate_m_s: None,
         })
         .collect();
     let mut warnings: Vec<Warning> = Vec::new();
@@ -409,19 +409,40 @@ fn summarise(
             });
         }
     };
-    let mut above = 0.0;
     let t0 = samples.first().map_or(0.0, |s| s.t_s);
+    let beyond = |s: &Sample| matches!(s.result, Err(SolverError::NotObservable { .. }));
+    let above = match samples.as_slice() {
+        [] => 0.0,
+        [one] => {
+            if beyond(one) {
+                duration_s
+            } else {
+                0.0
+            }
+        }
+        many => many
+            .windows(2)
+            .map(|w| {
+                let both = f64::from(u8::from(beyond(&w[0])) + u8::from(beyond(&w[1])));
+                0.5 * both * (w[1].t_s - w[0].t_s)
+            })
+            .sum(),
+    };
+    let mut solved = 0;
     for s in &samples {
         let t = s.t_s - t0;
         match &s.result {
             Ok(sol) => {
+                solved += 1;
                 for c in &sol.cables {
                     let pc = &mut cables[c.index];
                     let tmin = c.cable.tension_min_n();
-                    pc.tension_min_n = pc.tension_min_n.min(tmin);
-                    pc.tension_max_n = pc.tension_max_n.max(c.cable.tension_max_n());
+                    let tmax = c.cable.tension_max_n();
+                    pc.tension_min_n = Some(pc.tension_min_n.map_or(tmin, |x| x.min(tmin)));
+                    pc.tension_max_n = Some(pc.tension_max_n.map_or(tmax, |x| x.max(tmax)));
                     if let Some(r) = s.length_rates_m_s.as_ref().map(|r| r[c.index]) {
-                        pc.max_length_rate_m_s = pc.max_length_rate_m_s.max(r.abs());
+                        pc.max_length_rate_m_s =
+                            Some(pc.max_length_rate_m_s.map_or(r.abs(), |x| x.max(r.abs())));
                         if r.abs() > max_winch {
                             warn(
                                 WarningKind::WinchSpeed,
@@ -483,7 +504,6 @@ fn summarise(
                 zenith_deg,
                 limit_deg,
             }) => {
-                above += step_s;
                 warn(
                     WarningKind::NotObservable,
                     t,
@@ -496,15 +516,10 @@ fn summarise(
             Err(e) => warn(WarningKind::Infeasible, t, None, e.to_string()),
         }
     }
-    for c in &mut cables {
-        if !c.tension_min_n.is_finite() {
-            c.tension_min_n = 0.0;
-        }
-    }
     let max_winch_seen = cables
         .iter()
-        .map(|c| c.max_length_rate_m_s)
-        .fold(0.0, f64::max);
+        .filter_map(|c| c.max_length_rate_m_s)
+        .reduce(f64::max);
     PlanItem {
         kind,
         index,
@@ -512,6 +527,7 @@ fn summarise(
         start,
         duration_s,
         sample_count: samples.len(),
+        solved_count: solved,
         time_above_zenith_limit_s: above,
         cables,
         max_winch_speed_m_s: max_winch_seen,
