@@ -143,6 +143,13 @@ async fn a_schedule_runs_at_the_wall_clock_and_survives_sigkill() {
         assert_eq!(st, 200, "{m}");
         // The frame's utc is rounded to the millisecond; the cabin moves ~12 mm/s.
         assert!(m["deviation_mm"].as_f64().unwrap() < 0.05, "{m}");
+        // The commanded equilibrium, measured: its verdicts come with it.
+        assert_eq!(
+            (&m["feasible"], &m["violations"]),
+            (&json!(true), &json!([])),
+            "{m}"
+        );
+        assert_eq!(m["stability"]["stable"], true, "{m}");
     }
     let f = loop {
         let f = next_of(&mut ws, "frame").await;
@@ -178,6 +185,25 @@ async fn a_schedule_runs_at_the_wall_clock_and_survives_sigkill() {
     assert_eq!(st, 200);
     assert_eq!(csv.lines().count(), 26);
     assert!(csv.starts_with("utc,position_x_m,"), "{csv}");
+    // A cable 200 m too long: the measured equilibrium is answered with what it breaks (the
+    // long cable sags into the dish, its tension below the minimum), never silently.
+    let mut long = lengths.clone();
+    long[1] += 200.0;
+    let (st, m) = post(
+        &s.url("/api/v1/telemetry"),
+        &json!({"utc": f["utc"], "unstretched_lengths_m": long}),
+        None,
+    )
+    .await;
+    assert_eq!(st, 200, "{m}");
+    assert_eq!(m["feasible"], false, "{m}");
+    let kinds: Vec<&str> = m["violations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v["kind"].as_str().unwrap())
+        .collect();
+    assert!(kinds.contains(&"min_tension"), "{m}");
     // Deleting the active schedule returns the live run to replay.
     let resp = reqwest::Client::new()
         .delete(s.url(&format!("/api/v1/schedules/{id}")))

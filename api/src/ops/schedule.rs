@@ -453,6 +453,14 @@ impl Telemetry {
             tilt_deviation_deg: tilt_deg,
             tension_residual_n: residual,
             age_s: now.seconds_since(&m.utc),
+            feasible: Some(sol.feasible()),
+            violations: sol
+                .verdicts
+                .violations
+                .iter()
+                .map(crate::wire::ViolationJson::from)
+                .collect(),
+            stability: Some((&sol.stability()).into()),
         })
     }
 }

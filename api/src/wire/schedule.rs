@@ -170,6 +170,16 @@ pub struct MeasuredJson {
     pub tension_residual_n: Option<Vec<f64>>,
     /// Seconds from `utc` to when this was sent.
     pub age_s: f64,
+    /// The measured equilibrium's verdicts (physics.md, "Verdicts"): no limit broken. Absent
+    /// only on records stored before verdicts were kept.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub feasible: Option<bool>,
+    /// Every verdict the measured equilibrium breaks (tension limits, clearance, stability).
+    #[serde(default)]
+    pub violations: Vec<super::solution::ViolationJson>,
+    /// Stability of the measured equilibrium.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stability: Option<super::solution::StabilityJson>,
 }
 
 /// A stored measurement (`GET /api/v1/telemetry`).
