@@ -14,11 +14,18 @@
 //! gives `dV_i, dL0_i` as affine functions of `dH_i`. Steps keep every `H_i` and `L0_i` positive
 //! and are halved until a scaled residual decreases.
 //!
-//! Cold search: the straight-chord estimate (each cable a straight line carrying half its weight
-//! at each end), then a slack-branch start, then continuation from the home pose; a pose is
-//! refused only when all fail (see [`InverseSolver::solve`]). Warm start: the previous solution.
+//! Cold search (`inverse_search.rs`): every start of a documented list (the straight-chord
+//! estimate, a slack-branch start, continuation in the cables' weight from the massless
+//! solution, a multi-start over which cables start slack, and as a last resort continuation from
+//! the home pose); the answer is the taut equilibrium (least total unstretched length) of those
+//! found, and a pose is refused only when none is found, naming every search and the budget.
+//! Warm start: the previous solution (the equilibrium continuous with it).
 
 use nalgebra::Vector3;
+
+#[path = "inverse_search.rs"]
+mod search;
+pub use search::{ITERATION_BUDGET, InverseSet, SearchKind, SearchReport};
 
 use crate::error::{Result, SolverError};
 use crate::mechanics::body::{CableGeometry, cable_geometry, eliminate, external_load};
@@ -51,6 +58,8 @@ pub struct InverseSolver {
     trial: Vec<(f64, f64, f64)>,
     eval: Vec<Eval>,
     trial_eval: Vec<Eval>,
+    /// What the last solve searched.
+    last_search: SearchReport,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -95,6 +104,7 @@ impl InverseSolver {
             trial: vec![(0.0, 0.0, 0.0); n],
             eval: vec![Eval::default(); n],
             trial_eval: vec![Eval::default(); n],
+            last_search: SearchReport::warm(0),
         })
     }
 
@@ -168,7 +178,12 @@ impl InverseSolver {
         self.history_len = (self.history_len + 1).min(3);
     }
 
-    /// Solves at `pose` with `motion`, warm from the previous call when there was one.
+    /// Solves at `pose` with `motion`, warm from the previous call when there was one (Newton
+    /// from the previous solutions' extrapolation: the equilibrium continuous with them). Cold
+    /// (the first call, after [`InverseSolver::reset`], or when the warm start fails): the
+    /// whole search, answering its taut equilibrium (least total unstretched length); see
+    /// [`InverseSolver::last_search`] for which start found it and
+    /// [`InverseSolver::solve_all`] for every equilibrium found.
     pub fn solve(&mut self, pose: &Pose, motion: &Motion) -> Result<Solution> {
         let iterations = self.solve_state(pose, motion)?;
         Ok(assemble(
@@ -180,11 +195,12 @@ impl InverseSolver {
         ))
     }
 
-    /// The first attempt of a cold solve alone: Newton from the straight-chord estimate, when
-    /// that estimate needs no cable to push. `Ok(None)` when it does not converge (then only
-    /// [`InverseSolver::solve`], with its whole search, can say whether the pose holds). Its
-    /// cost is bounded by one Newton loop, so a front end may run it where a longer solve must
-    /// not (the server's request thread).
+    /// The first attempt of a cold solve alone, for a front end that must bound its work (the
+    /// server's request thread): the input checks and the pose's geometry, then `Ok(None)`.
+    /// A cold answer is the taut equilibrium (least total unstretched length) of the whole
+    /// search ([`InverseSolver::solve`]), and no bounded part of that search can certify that
+    /// the equilibrium it reaches is the taut one, so this never answers on its own; an input
+    /// error is still reported here.
     pub fn solve_first_attempt(
         &mut self,
         pose: &Pose,
@@ -194,30 +210,7 @@ impl InverseSolver {
         motion.validate("motion")?;
         self.reset();
         self.set_geometry(pose)?;
-        let load = external_load(&self.system, pose, motion);
-        let Some(h) = self.chord_estimate(load) else {
-            return Ok(None);
-        };
-        if h.iter().take(self.geo.len()).any(|x| *x <= 0.0) || self.start_from(&h).is_err() {
-            self.reset();
-            return Ok(None);
-        }
-        match self.newton(load) {
-            Ok(iterations) => {
-                self.remember(pose);
-                Ok(Some(assemble(
-                    &self.system,
-                    pose,
-                    motion,
-                    &self.state,
-                    iterations,
-                )))
-            }
-            Err(_) => {
-                self.reset();
-                Ok(None)
-            }
-        }
+        Ok(None)
     }
 
     /// Solves and keeps the result only as internal state (the bench's hot path);
@@ -231,13 +224,27 @@ impl InverseSolver {
             self.predict(pose);
             if let Ok(it) = self.newton(load) {
                 self.remember(pose);
+                self.last_search = SearchReport::warm(it);
                 return Ok(it);
             }
             self.reset();
         }
-        let it = self.search(pose, motion, load)?;
+        let out = self.full_search(pose, motion, load)?;
+        let Some(taut) = out.found.first() else {
+            return Err(search::refusal(out));
+        };
+        let it = taut.iterations;
+        self.state.copy_from_slice(&taut.state);
+        self.last_search = out.report;
         self.remember(pose);
         Ok(it)
+    }
+
+    /// What the last solve searched and which start found its answer: [`SearchKind::Warm`]
+    /// for a warm solve along a trajectory, else the full cold search with its starts and
+    /// budget (see [`InverseSolver::solve`]).
+    pub fn last_search(&self) -> &SearchReport {
+        &self.last_search
     }
 
     fn set_geometry(&mut self, pose: &Pose) -> Result<()> {
@@ -255,155 +262,6 @@ impl InverseSolver {
             self.geo.push(g);
         }
         Ok(())
-    }
-
-    /// The cold search, in order (physics.md, "Verdicts"): Newton from the straight-chord
-    /// estimate; from a slack-branch start (every cable whose chord tension is not positive
-    /// started sagging, at `H = w·chord/10`); continuation along a straight path from the
-    /// system's home pose in 8, then 32 steps. Refused as infeasible only when all of them
-    /// fail, with what each did.
-    fn search(
-        &mut self,
-        pose: &Pose,
-        motion: &Motion,
-        load: (Vector3<f64>, Vector3<f64>),
-    ) -> Result<usize> {
-        let mut evidence: Vec<String> = Vec::new();
-        let mut blame: Vec<(usize, f64)> = Vec::new();
-        match self.chord_estimate(load) {
-            Some(h) => {
-                let push: Vec<(usize, f64)> = self
-                    .geo
-                    .iter()
-                    .enumerate()
-                    .filter(|(k, _)| h[*k] <= 0.0)
-                    .map(|(k, g)| (k, h[k] * g.span.hypot(g.rise) / g.span))
-                    .collect();
-                if push.is_empty() {
-                    if self.start_from(&h).is_ok() {
-                        match self.newton(load) {
-                            Ok(it) => return Ok(it),
-                            Err(e) => evidence
-                                .push(format!("Newton from the straight-chord estimate: {e}")),
-                        }
-                    }
-                } else {
-                    evidence.push(format!(
-                        "the straight-chord (massless) estimate needs {} to push",
-                        push.iter()
-                            .map(|(k, _)| format!("cable {}", k + 1))
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ));
-                    blame = push;
-                }
-                let mut h2 = h;
-                let mut slack = 0;
-                for (k, g) in self.geo.iter().enumerate() {
-                    let floor =
-                        0.1 * self.system.cables[k].params.weight_n_per_m * g.span.hypot(g.rise);
-                    if h2[k] <= floor {
-                        h2[k] = floor;
-                        slack += 1;
-                    }
-                }
-                if slack > 0 {
-                    match self.start_from(&h2).and_then(|_| self.newton(load)) {
-                        Ok(it) => return Ok(it),
-                        Err(e) => evidence.push(format!(
-                            "Newton from a slack-branch start ({slack} cables sagging): {e}"
-                        )),
-                    }
-                }
-            }
-            None => {
-                // The massless equilibrium matrix is singular: some motion of the body is not
-                // resisted by straight cables at all. Its condition number is the evidence.
-                let cond = self.chord_condition();
-                let cond = if cond.is_finite() {
-                    format!("condition number {cond:.1e}")
-                } else {
-                    "its condition number overflows".into()
-                };
-                return Err(SolverError::NoConvergence {
-                    reason: format!(
-                        "the equilibrium matrix is singular at this pose ({cond}): the cables \
-                         cannot resist some motion of the body"
-                    ),
-                    residual: f64::NAN,
-                    iterations: 0,
-                });
-            }
-        }
-        // Continuation from the home pose.
-        let home = self.system.default_pose();
-        let target_geo = self.geo.clone();
-        let mut home_solver = self.clone();
-        home_solver.reset();
-        let home_state = if home_solver.set_geometry(&home).is_ok()
-            && home != *pose
-            && let Some(h) = home_solver.chord_estimate(external_load(&self.system, &home, motion))
-            && h.iter().take(self.geo.len()).all(|x| *x > 0.0)
-            && home_solver.start_from(&h).is_ok()
-            && home_solver
-                .newton(external_load(&self.system, &home, motion))
-                .is_ok()
-        {
-            Some(home_solver.state.clone())
-        } else {
-            None
-        };
-        match home_state {
-            None => evidence.push("no continuation: the home pose itself did not solve".into()),
-            Some(start) => {
-                for steps in [8usize, 32] {
-                    self.state.copy_from_slice(&start);
-                    let mut reached = 0;
-                    let mut last = None;
-                    for j in 1..=steps {
-                        let t = j as f64 / steps as f64;
-                        let p = Pose {
-                            position_m: home.position_m.lerp(&pose.position_m, t),
-                            // `try_slerp`: `slerp` panics for opposite orientations.
-                            orientation: home
-                                .orientation
-                                .try_slerp(&pose.orientation, t, 1e-9)
-                                .unwrap_or(pose.orientation),
-                        };
-                        let step = self
-                            .set_geometry(&p)
-                            .and_then(|_| self.newton(external_load(&self.system, &p, motion)));
-                        match step {
-                            Ok(it) => {
-                                reached = j;
-                                if j == steps {
-                                    self.geo = target_geo.clone();
-                                    return Ok(it);
-                                }
-                            }
-                            Err(e) => {
-                                last = Some(e);
-                                break;
-                            }
-                        }
-                    }
-                    evidence.push(format!(
-                        "continuation from the home pose in {steps} steps stopped at {:.0} % of \
-                         the way ({})",
-                        100.0 * reached as f64 / steps as f64,
-                        last.map(|e| e.to_string()).unwrap_or_default()
-                    ));
-                    if blame.is_empty() {
-                        blame = self.weak_cables();
-                    }
-                }
-            }
-        }
-        self.geo = target_geo;
-        Err(SolverError::Infeasible {
-            cables: blame,
-            evidence: format!("searched: {}", evidence.join("; ")),
-        })
     }
 
     /// Cables whose `H` collapsed in the last iterate (the pose needs them to push).
