@@ -224,7 +224,12 @@ impl InverseSolver {
             self.predict(pose);
             if let Ok(it) = self.newton(load) {
                 self.remember(pose);
-                self.last_search = SearchReport::warm(it);
+                if self.last_search.kind == SearchKind::Warm {
+                    // In place: no allocation on the warm path.
+                    self.last_search.iterations = it;
+                } else {
+                    self.last_search = SearchReport::warm(it);
+                }
                 return Ok(it);
             }
             self.reset();
