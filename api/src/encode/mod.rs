@@ -1,10 +1,14 @@
 //! Encodings of answers that are long: trajectories as JSON, NDJSON or CSV written piece by
 //! piece as they are solved ([`TrajectoryEncoder`], the hot path: hand-written rows of numbers
 //! and fixed words, nothing that needs quoting), and plans as CSV ([`plan`], with the `csv`
-//! crate: names are free text and get RFC 4180 quoting).
+//! crate: names are free text and get RFC 4180 quoting). Every CSV number is written by [`Num`]:
+//! the shortest text that reads back as the same `f64`, with an exponent where that is shorter.
 
+mod number;
 pub mod plan;
 pub mod telemetry;
+
+pub use number::Num;
 
 use crate::ops::TrajectoryStream;
 use crate::wire::{SampleBody, SampleJson, TrajectorySummary};
@@ -148,7 +152,7 @@ pub fn csv_rows(s: &SampleJson, out: &mut Vec<u8>) {
                 .map_or([f64::NAN; 3], |p| p.position_m)
                 .map(|x| {
                     if x.is_finite() {
-                        x.to_string()
+                        Num(x).to_string()
                     } else {
                         String::new()
                     }
@@ -156,7 +160,7 @@ pub fn csv_rows(s: &SampleJson, out: &mut Vec<u8>) {
             let _ = writeln!(
                 out,
                 "{},{},{},,{},{},{},,,,,,,",
-                s.t_s,
+                Num(s.t_s),
                 s.utc.as_deref().unwrap_or(""),
                 s.status.as_str(),
                 p[0],
@@ -170,20 +174,102 @@ pub fn csv_rows(s: &SampleJson, out: &mut Vec<u8>) {
         let _ = writeln!(
             out,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            s.t_s,
+            Num(s.t_s),
             s.utc.as_deref().unwrap_or(""),
             s.status.as_str(),
             n,
-            pos[0],
-            pos[1],
-            pos[2],
-            l,
-            r.map(|r| r.to_string()).unwrap_or_default(),
-            h,
-            v,
-            va,
-            az,
-            tm
+            Num(pos[0]),
+            Num(pos[1]),
+            Num(pos[2]),
+            Num(l),
+            r.map(|r| Num(r).to_string()).unwrap_or_default(),
+            Num(h),
+            Num(v),
+            Num(va),
+            Num(az),
+            Num(tm)
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::{CompactSolutionJson, MotionJson, PoseJson, SampleCableJson, Status};
+
+    fn sample(rate: f64, tension: f64) -> SampleJson {
+        SampleJson {
+            t_s: 0.1,
+            utc: None,
+            status: Status::Ok,
+            sky: None,
+            min_frequency_hz: None,
+            body: SampleBody::Compact(CompactSolutionJson {
+                pose: PoseJson {
+                    position_m: [0.0, -1.25e-20, 327.4655],
+                    orientation: None,
+                },
+                motion: MotionJson::default(),
+                cables: vec![SampleCableJson {
+                    cable: 1,
+                    unstretched_length_m: 320.0,
+                    length_rate_m_s: Some(rate),
+                    horizontal_tension_n: tension,
+                    vertical_force_body_n: 1790.58,
+                    vertical_force_anchor_n: 29950.58,
+                    anchor_azimuth_deg: 0.001,
+                    tension_max_n: 55198.97,
+                }],
+                residual_n: 0.0,
+                iterations: 3,
+                feasible: true,
+                violations: vec![],
+            }),
+        }
+    }
+
+    #[test]
+    fn csv_numbers_take_an_exponent_where_it_is_shorter() {
+        let mut out = Vec::new();
+        csv_rows(&sample(5.354054758650693e-19, 8e5), &mut out);
+        let row = String::from_utf8(out).unwrap();
+        assert_eq!(
+            row,
+            "0.1,,ok,1,0,-1.25e-20,327.4655,320,5.354054758650693e-19,800000,1790.58,29950.58,\
+             1e-3,55198.97\n"
+        );
+    }
+
+    #[test]
+    fn csv_numbers_read_back_as_the_json_numbers() {
+        let s = sample(-7.033430000000001, 1.2345678901234567e-300);
+        let mut out = Vec::new();
+        csv_rows(&s, &mut out);
+        let row = String::from_utf8(out).unwrap();
+        let cells: Vec<&str> = row.trim_end().split(',').collect();
+        assert_eq!(cells.len(), CSV_HEADER.split(',').count());
+        let SampleBody::Compact(c) = &s.body else {
+            unreachable!()
+        };
+        let k = &c.cables[0];
+        let want = [
+            (4, c.pose.position_m[0]),
+            (5, c.pose.position_m[1]),
+            (6, c.pose.position_m[2]),
+            (8, k.length_rate_m_s.unwrap_or(f64::NAN)),
+            (9, k.horizontal_tension_n),
+        ];
+        for (i, x) in want {
+            assert_eq!(
+                cells[i].parse::<f64>().ok().map(f64::to_bits),
+                Some(x.to_bits())
+            );
+        }
+        // (plain, it would be 300 zeros long)
+        assert!(
+            cells[9].len() < 25 && cells[9].ends_with("e-300"),
+            "{}",
+            cells[9]
         );
     }
 }

@@ -1,6 +1,7 @@
 //! A plan as CSV (one row per item and cable, RFC 4180 quoting by the `csv` crate) and as
 //! NDJSON (one item per line).
 
+use super::Num;
 use crate::wire::PlanAnswer;
 
 /// Columns of the plan CSV.
@@ -38,12 +39,12 @@ pub fn plan_csv(p: &PlanAnswer) -> Result<String, csv::Error> {
                 it.index.to_string(),
                 it.name.clone(),
                 it.start_utc.clone(),
-                it.duration_s.to_string(),
+                Num(it.duration_s).to_string(),
                 c.cable.to_string(),
-                c.tension_min_n.to_string(),
-                c.tension_max_n.to_string(),
-                c.max_length_rate_m_s.to_string(),
-                it.time_above_zenith_limit_s.to_string(),
+                Num(c.tension_min_n).to_string(),
+                Num(c.tension_max_n).to_string(),
+                Num(c.max_length_rate_m_s).to_string(),
+                Num(it.time_above_zenith_limit_s).to_string(),
                 warnings.join(" "),
             ])?;
         }

@@ -1,6 +1,7 @@
 //! Stored telemetry as NDJSON (one `{"measurement", "measured"}` record a line) or CSV (one row
 //! per measurement, a column per cable).
 
+use super::Num;
 use crate::error::{ApiError, ErrorCode};
 use crate::wire::{MeasuredJson, TelemetryRequest};
 
@@ -66,15 +67,15 @@ pub fn telemetry_csv_header(cables: usize) -> Result<Vec<u8>, ApiError> {
 /// Rows of [`telemetry_csv`] (no header), each with the columns of `cables` cables.
 pub fn telemetry_csv_rows(rows: &[(&str, &str)], cables: usize) -> Result<Vec<u8>, ApiError> {
     let mut w = csv::Writer::from_writer(Vec::new());
-    let opt = |v: Option<&f64>| v.map(|x| x.to_string()).unwrap_or_default();
+    let opt = |v: Option<&f64>| v.map(|x| Num(*x).to_string()).unwrap_or_default();
     for (m, d) in rows {
         let m: TelemetryRequest = serde_json::from_str(m).map_err(internal)?;
         let d: MeasuredJson = serde_json::from_str(d).map_err(internal)?;
         let mut row = vec![m.utc.clone()];
-        row.extend(d.position_m.iter().map(f64::to_string));
-        row.extend(d.quaternion_wxyz.iter().map(f64::to_string));
-        row.push(d.deviation_mm.to_string());
-        row.push(d.tilt_deviation_deg.to_string());
+        row.extend(d.position_m.iter().map(|x| Num(*x).to_string()));
+        row.extend(d.quaternion_wxyz.iter().map(|x| Num(*x).to_string()));
+        row.push(Num(d.deviation_mm).to_string());
+        row.push(Num(d.tilt_deviation_deg).to_string());
         for k in 0..cables {
             row.push(opt(m.unstretched_lengths_m.get(k)));
             row.push(opt(m.tensions_n.as_ref().and_then(|t| t.get(k))));
