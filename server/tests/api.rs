@@ -164,6 +164,57 @@ async fn request_errors_name_the_field() {
     );
 }
 
+/// A missing field is `invalid_request` naming where it is missing, nested or not (serde
+/// names it only in its message; the path stopped at the object it is missing from).
+#[tokio::test]
+async fn a_missing_field_is_named_by_its_path() {
+    let missing = |uri: &'static str, body: Value| async move {
+        let v = assert_error(
+            call(post(uri, body.to_string())).await,
+            422,
+            "invalid_request",
+        );
+        v["error"]["field"].clone()
+    };
+    assert_eq!(
+        missing("/api/v1/inverse", json!({"preset": "fast-like"})).await,
+        "pose"
+    );
+    let cable = json!({"anchor_m": [0, 0, 10], "weight_n_per_m": 1});
+    let system = json!({"body": {"mass_kg": 1},
+        "cables": [cable, cable, {"weight_n_per_m": 1}]});
+    assert_eq!(
+        missing(
+            "/api/v1/inverse",
+            json!({"system": system, "pose": {"position_m": [0, 0, 0]}})
+        )
+        .await,
+        "system.cables[2].anchor_m"
+    );
+    assert_eq!(
+        missing(
+            "/api/v1/trajectory",
+            json!({"preset": "paper-3-cable", "trajectory": {"type": "circle",
+                "radius_m": 1, "angular_velocity_rad_s": 1, "duration_s": 1}})
+        )
+        .await,
+        "trajectory.step_s"
+    );
+    assert_eq!(
+        missing(
+            "/api/v1/schedules",
+            json!({"name": "n", "plan": {"preset": "fast-like", "observations": [
+                {"source": {"ra_deg": 1, "dec_deg": 1}, "duration_s": 60}]}})
+        )
+        .await,
+        "plan.observations[0].start_utc"
+    );
+    assert_eq!(
+        missing("/api/v1/telemetry", json!({"utc": "2026-12-12T22:00:00Z"})).await,
+        "unstretched_lengths_m"
+    );
+}
+
 #[tokio::test]
 async fn answers_use_one_name_per_quantity() {
     let (_, _, preset) = call(get("/api/v1/presets/fast-like")).await;

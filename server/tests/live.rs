@@ -356,3 +356,23 @@ async fn a_message_that_does_not_parse_is_answered_as_the_op_it_meant() {
     let e = send(&mut ws, json!({"nope": 1})).await;
     assert!(e["op"].is_null(), "{e}");
 }
+
+#[tokio::test]
+async fn a_control_message_missing_a_field_names_it() {
+    let s = Server::start(&[], &[]);
+    let mut ws = connect(&s.ws_url("")).await;
+    for (msg, field) in [
+        (json!({"op": "seek"}), "t_s"),
+        (json!({"op": "speed"}), "factor"),
+        (
+            json!({"op": "telemetry", "utc": "2026-12-12T22:00:00Z"}),
+            "unstretched_lengths_m",
+        ),
+        (json!({"factor": 2}), "op"),
+    ] {
+        let e = send(&mut ws, msg.clone()).await;
+        assert_eq!(e["type"], "error", "{msg}: {e}");
+        assert_eq!(e["error"]["code"], "invalid_request", "{msg}: {e}");
+        assert_eq!(e["error"]["field"], field, "{msg}: {e}");
+    }
+}
