@@ -1,6 +1,7 @@
 //! A plan as CSV (one row per item and cable, RFC 4180 quoting by the `csv` crate) and as
 //! NDJSON (one item per line).
 
+use super::Num;
 use crate::wire::PlanAnswer;
 
 /// Columns of the plan CSV.
@@ -38,15 +39,19 @@ pub fn plan_csv(p: &PlanAnswer) -> Result<String, csv::Error> {
                 it.index.to_string(),
                 it.name.clone(),
                 it.start_utc.clone(),
-                it.duration_s.to_string(),
+                Num(it.duration_s).to_string(),
                 c.cable.to_string(),
                 // Empty where nothing was solved (JSON's null).
-                c.tension_min_n.map(|x| x.to_string()).unwrap_or_default(),
-                c.tension_max_n.map(|x| x.to_string()).unwrap_or_default(),
-                c.max_length_rate_m_s
-                    .map(|x| x.to_string())
+                c.tension_min_n
+                    .map(|x| Num(x).to_string())
                     .unwrap_or_default(),
-                it.time_above_zenith_limit_s.to_string(),
+                c.tension_max_n
+                    .map(|x| Num(x).to_string())
+                    .unwrap_or_default(),
+                c.max_length_rate_m_s
+                    .map(|x| Num(x).to_string())
+                    .unwrap_or_default(),
+                Num(it.time_above_zenith_limit_s).to_string(),
                 warnings.join(" "),
             ])?;
         }
