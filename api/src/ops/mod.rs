@@ -148,60 +148,6 @@ pub fn inverse(req: &InverseRequest) -> Result<SolveAnswer, ApiError> {
     })
 }
 
-/// Most cables of a system whose inverse [`inverse_first_attempt`] tries.
-pub const MAX_CABLES_FIRST_ATTEMPT: usize = 16;
-/// Most curve points per cable [`inverse_first_attempt`] draws.
-pub const MAX_CURVE_POINTS_FIRST_ATTEMPT: usize = 64;
-
-/// `POST /inverse` when its answer comes from the solver's first attempt alone (Newton from
-/// the straight-chord estimate: bounded work, a few microseconds for a preset): `None` when
-/// the request needs more (a large system, many curve points, or the whole search), which
-/// [`inverse`] then does. The same answer as [`inverse`] whenever it gives one.
-pub fn inverse_first_attempt(req: &InverseRequest) -> Option<Result<SolveAnswer, ApiError>> {
-    if req.curve_points > MAX_CURVE_POINTS_FIRST_ATTEMPT
-        || req
-            .system
-            .as_ref()
-            .is_some_and(|s| s.cables.len() > MAX_CABLES_FIRST_ATTEMPT)
-    {
-        return None;
-    }
-    let sys = match resolve(&req.preset, &req.system) {
-        Ok(s) => s,
-        Err(e) => return Some(Err(e)),
-    };
-    if sys.cables.len() > MAX_CABLES_FIRST_ATTEMPT {
-        return None;
-    }
-    if let Err(e) = check_curve_points(req.curve_points, sys.cables.len()) {
-        return Some(Err(e));
-    }
-    let pose = match req.pose.to_pose() {
-        Ok(p) => p,
-        Err(e) => return Some(Err(prefixed(e, "pose.").into())),
-    };
-    let motion = req.motion.unwrap_or_default().to_motion();
-    let assumptions = sys.assumptions.clone();
-    let mut solver = match InverseSolver::new(sys) {
-        Ok(s) => s,
-        Err(e) => return Some(Err(prefixed(e, "system.").into())),
-    };
-    let sol = match solver.solve_first_attempt(&pose, &motion) {
-        Ok(Some(sol)) => sol,
-        Ok(None) => return None,
-        Err(e) => return Some(Err(e.into())),
-    };
-    let rates = match req.motion {
-        Some(_) => solver.length_rates(&motion, Default::default()),
-        None => None,
-    };
-    Some(finite(SolveAnswer {
-        solution: SolutionJson::from_solution(&sol, req.curve_points, rates.as_deref()),
-        equilibria: None,
-        assumptions,
-    }))
-}
-
 /// Most cables for `equilibria: "all"` (24 forward solves).
 pub const MAX_CABLES_ALL_EQUILIBRIA: usize = 64;
 

@@ -275,15 +275,6 @@ pub async fn inverse(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<InverseRequest>,
 ) -> Result<Response, HttpError> {
-    // The solver's first attempt is one Newton loop (bounded: microseconds for a preset, at
-    // most MAX_CABLES_FIRST_ATTEMPT cables): answered here, since a hand-over to the pool would
-    // cost as much as the solve. A pose that needs the whole search goes to the pool.
-    let t = std::time::Instant::now();
-    if let Some(answer) = ops::inverse_first_attempt(&req) {
-        app.metrics
-            .observe_solve("inverse", t.elapsed().as_secs_f64());
-        return Ok(Json(answer?).into_response());
-    }
     pooled(&app, "inverse", req, ops::inverse).await
 }
 

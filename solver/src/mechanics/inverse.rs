@@ -195,24 +195,6 @@ impl InverseSolver {
         ))
     }
 
-    /// The first attempt of a cold solve alone, for a front end that must bound its work (the
-    /// server's request thread): the input checks and the pose's geometry, then `Ok(None)`.
-    /// A cold answer is the taut equilibrium (least total unstretched length) of the whole
-    /// search ([`InverseSolver::solve`]), and no bounded part of that search can certify that
-    /// the equilibrium it reaches is the taut one, so this never answers on its own; an input
-    /// error is still reported here.
-    pub fn solve_first_attempt(
-        &mut self,
-        pose: &Pose,
-        motion: &Motion,
-    ) -> Result<Option<Solution>> {
-        pose.validate("pose")?;
-        motion.validate("motion")?;
-        self.reset();
-        self.set_geometry(pose)?;
-        Ok(None)
-    }
-
     /// Solves and keeps the result only as internal state (the bench's hot path);
     /// returns the iterations. [`InverseSolver::solve`] builds the full [`Solution`].
     pub fn solve_state(&mut self, pose: &Pose, motion: &Motion) -> Result<usize> {
