@@ -268,7 +268,6 @@ fn forward_recovers_from_far_off_starts() {
 /// 1e-5 rad), with the same number of negative stiffness eigenvalues. The systems are named
 /// `fast-like`, `heavy` and `heavy-rigid` (as `heavy()` here).
 #[test]
-#[ignore = "needs tests/data/heldout_forward_all.json from the branch heldout-data"]
 fn every_held_out_reference_equilibrium_is_found() {
     use serde_json::Value;
     let path = format!(
