@@ -42,8 +42,8 @@ use crate::parse::prefixed;
 use crate::wire::system::weight;
 use crate::wire::{
     CableAnswer, CableRequest, CatalogueEntry, DeflectionJson, Equilibria, ForwardRequest,
-    InverseRequest, ModeJson, ModesAnswer, ModesRequest, PresetJson, SolutionJson, SolveAnswer,
-    SystemJson, TrajectoryJson, WorkspaceJson, WorkspacePoint,
+    InverseRequest, ModeJson, ModesAnswer, ModesRequest, PresetJson, SearchJson, SolutionJson,
+    Solutions, SolveAnswer, SystemJson, TrajectoryJson, WorkspaceJson, WorkspacePoint,
 };
 use crate::{MAX_CURVE_POINTS, MAX_TRAJECTORY_SAMPLES};
 
@@ -134,6 +134,21 @@ pub fn inverse(req: &InverseRequest) -> Result<SolveAnswer, ApiError> {
     let motion = req.motion.unwrap_or_default().to_motion();
     let assumptions = sys.assumptions.clone();
     let mut solver = InverseSolver::new(sys).map_err(|e| prefixed(e, "system."))?;
+    if req.solutions == Solutions::All {
+        let set = solver.solve_all(&pose, &motion)?;
+        let list: Vec<SolutionJson> = set
+            .solutions
+            .iter()
+            .map(|s| SolutionJson::from_solution(s, req.curve_points, None))
+            .collect();
+        return finite(SolveAnswer {
+            solution: list[0].clone(),
+            equilibria: None,
+            solutions: Some(list),
+            search: Some((&set.search).into()),
+            assumptions,
+        });
+    }
     let sol = solver.solve(&pose, &motion)?;
     // Winch speeds for a moving pose: exact for its velocities, the load held steady (a single
     // pose carries no jerk).
@@ -144,6 +159,8 @@ pub fn inverse(req: &InverseRequest) -> Result<SolveAnswer, ApiError> {
     finite(SolveAnswer {
         solution: SolutionJson::from_solution(&sol, req.curve_points, rates.as_deref()),
         equilibria: None,
+        solutions: None,
+        search: Some(solver.last_search().into()),
         assumptions,
     })
 }
@@ -179,15 +196,26 @@ pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
             )
             .into());
         }
-        let all = feedtrack_solver::solve_forward_all(&sys, &req.unstretched_lengths_m)
-            .map_err(|e| prefixed(e, ""))?;
-        let list: Vec<SolutionJson> = all
+        let set = feedtrack_solver::solve_forward_set(
+            &sys,
+            &req.unstretched_lengths_m,
+            feedtrack_solver::SearchBudget::default(),
+        )
+        .map_err(|e| prefixed(e, ""))?;
+        let list: Vec<SolutionJson> = set
+            .solutions
             .iter()
             .map(|s| SolutionJson::from_solution(s, req.curve_points, None))
             .collect();
+        let found = list.len();
         return finite(SolveAnswer {
             solution: list[0].clone(),
             equilibria: Some(list),
+            solutions: None,
+            search: Some(SearchJson {
+                equilibria_found: found,
+                ..(&set.search).into()
+            }),
             assumptions,
         });
     }
@@ -198,6 +226,8 @@ pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
     finite(SolveAnswer {
         solution: SolutionJson::from_solution(&sol, req.curve_points, None),
         equilibria: None,
+        solutions: None,
+        search: None,
         assumptions,
     })
 }

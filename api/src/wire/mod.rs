@@ -35,8 +35,8 @@ pub use schedule::{
 };
 pub use sky::{CatalogueEntry, SkyJson, WorkspaceJson, WorkspacePoint};
 pub use solution::{
-    CableJson, Equilibria, ForwardRequest, InverseRequest, Limit, SolutionJson, SolveAnswer,
-    StabilityJson, Status, ViolationJson, ViolationKindJson,
+    CableJson, Equilibria, ForwardRequest, InverseRequest, Limit, SearchJson, SolutionJson,
+    Solutions, SolveAnswer, StabilityJson, Status, ViolationJson, ViolationKindJson,
 };
 pub use system::{BodyJson, CableSpecJson, InertiaJson, ReflectorJson, SiteJson, SystemJson};
 pub use trajectory::{Detail, SourceJson, TimedPoseJson, TrajectoryJson, TrajectoryRequest};

@@ -400,6 +400,85 @@ pub struct InverseRequest {
     #[cfg_attr(feature = "openapi", schema(maximum = 1000))]
     #[serde(deserialize_with = "super::count")]
     pub curve_points: usize,
+    /// `taut` (default): the equilibrium of least total unstretched length the cold search
+    /// finds. `all`: every all-tension equilibrium it finds, taut first, in `solutions` (the
+    /// top level repeats the first).
+    #[serde(default)]
+    pub solutions: Solutions,
+}
+
+/// Which equilibria `POST /inverse` returns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum Solutions {
+    /// The taut one: least total unstretched length.
+    #[default]
+    Taut,
+    /// Every one the search finds, taut first.
+    All,
+}
+
+/// How an answer's equilibria were searched (physics.md, "The inverse search", "The forward
+/// search").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct SearchJson {
+    /// The method, in words (for the inverse, which start found the answer).
+    pub method: String,
+    /// Starts tried.
+    pub starts: usize,
+    /// Distinct equilibria found.
+    pub equilibria_found: usize,
+    /// Newton iterations spent.
+    pub iterations: usize,
+    /// The most the search may spend.
+    pub iteration_budget: usize,
+    /// True when the search stopped at its budget before its last start: other equilibria may
+    /// exist.
+    pub budget_exhausted: bool,
+}
+
+impl From<&feedtrack_solver::mechanics::inverse::SearchReport> for SearchJson {
+    fn from(r: &feedtrack_solver::mechanics::inverse::SearchReport) -> Self {
+        use feedtrack_solver::mechanics::inverse::SearchKind;
+        Self {
+            method: match r.kind {
+                SearchKind::Warm => r.found_by.clone(),
+                SearchKind::Full => format!(
+                    "the cold search (straight-chord estimate, slack branch, continuation in \
+                     the cables' weight from the massless solution, every subset of cables \
+                     started slack, continuation from the home pose); the answer is the least \
+                     total unstretched length found; it came from {}",
+                    r.found_by
+                ),
+            },
+            starts: r.starts,
+            equilibria_found: r.distinct,
+            iterations: r.iterations,
+            iteration_budget: r.iteration_budget,
+            budget_exhausted: r.budget_exhausted,
+        }
+    }
+}
+
+impl From<&feedtrack_solver::SearchReport> for SearchJson {
+    fn from(r: &feedtrack_solver::SearchReport) -> Self {
+        Self {
+            method: format!(
+                "{} starts around the equilibrium reached from home (yaw every 10°, level and \
+                 tilted), each by Newton and then by deflated Newton (Farrell: the equilibria \
+                 already found repelled, up to {} more per start); {} reached directly, {} by \
+                 deflation",
+                r.starts, r.budget.deflations_per_start, r.connected, r.deflations
+            ),
+            starts: r.starts_tried,
+            equilibria_found: r.connected + r.deflations,
+            iterations: r.iterations,
+            iteration_budget: r.budget.max_iterations,
+            budget_exhausted: r.exhausted,
+        }
+    }
 }
 
 /// `POST /forward`.
@@ -417,8 +496,9 @@ pub struct ForwardRequest {
     #[cfg_attr(feature = "openapi", schema(min_items = 1))]
     pub unstretched_lengths_m: Vec<f64>,
     /// `nearest` (default): the equilibrium connected to the start. `all`: every distinct
-    /// equilibrium reached from 24 starts around the home pose (9 for a point mass), stable ones
-    /// first, in `equilibria`; the answer's top level is the first of them.
+    /// equilibrium a bounded search finds (starts around the home pose and deflation; `search`
+    /// says what it did), stable ones first, in `equilibria`; the answer's top level is the
+    /// first of them.
     #[serde(default)]
     pub equilibria: Equilibria,
     /// Start of the search (default: the system's home pose). The answer is the equilibrium
@@ -455,6 +535,14 @@ pub struct SolveAnswer {
     /// ones first (the top level repeats the first).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub equilibria: Option<Vec<SolutionJson>>,
+    /// `POST /inverse` with `solutions: "all"`: every all-tension equilibrium found, taut
+    /// first (the top level repeats the first).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub solutions: Option<Vec<SolutionJson>>,
+    /// How the answer was searched: `POST /inverse` always, `POST /forward` with
+    /// `equilibria: "all"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub search: Option<SearchJson>,
     /// Assumed (unpublished) numbers in the system used.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub assumptions: Vec<String>,

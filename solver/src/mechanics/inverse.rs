@@ -216,7 +216,7 @@ impl InverseSolver {
             }
             self.reset();
         }
-        let out = self.full_search(pose, motion, load)?;
+        let out = self.full_search(pose, motion, load, false)?;
         let Some(taut) = out.found.first() else {
             return Err(search::refusal(out));
         };

@@ -12,7 +12,8 @@
 //! 4. the multi-start over the end forces: for each of the `2^N` subsets of cables, those
 //!    started slack at `H = 0.3·w·chord` and the others taut at `H = max(H_chord, 2·w·chord)`;
 //!    when no start so far reached an equilibrium, a second pass with the slack ones at
-//!    `0.03·w·chord`;
+//!    `0.03·w·chord` ([`InverseSolver::solve_all`]: always, and a third at `0.003·w·chord`,
+//!    where the long loops of rigid cables start);
 //! 5. when still none: continuation along a straight path from the system's home pose (8,
 //!    then 32 steps).
 //!
@@ -196,12 +197,14 @@ impl InverseSolver {
     }
 
     /// The whole cold search at `pose` (its geometry already set). Leaves `self.geo` at the
-    /// pose's geometry; `self.state` is unspecified.
+    /// pose's geometry; `self.state` is unspecified. `exhaustive` (for [`Self::solve_all`])
+    /// runs the multi-start at every slack level, not only until something is found.
     pub(super) fn full_search(
         &mut self,
         pose: &Pose,
         motion: &Motion,
         load: (Vector3<f64>, Vector3<f64>),
+        exhaustive: bool,
     ) -> Result<Outcome> {
         let n = self.geo.len();
         let mut evidence: Vec<String> = Vec::new();
@@ -307,9 +310,15 @@ impl InverseSolver {
         let mut ms_starts = 0;
         let mut ms_conv = 0;
         let before = t.found.len();
-        'levels: for level in [0.3, 0.03] {
-            // The second level only when nothing at all was found so far.
-            if level < 0.3 && !t.found.is_empty() {
+        let levels: &[f64] = if exhaustive {
+            &[0.3, 0.03, 0.003]
+        } else {
+            &[0.3, 0.03]
+        };
+        'levels: for &level in levels {
+            // The deeper levels only when nothing at all was found so far (every level when
+            // all equilibria are asked for: the long loops of a rigid cable start there).
+            if level < 0.3 && !t.found.is_empty() && !exhaustive {
                 break;
             }
             let first = if level == 0.3 { 0u32 } else { 1 };
@@ -348,8 +357,8 @@ impl InverseSolver {
         }
         evidence.push(format!(
             "multi-start over the end forces ({ms_starts} starts: every subset of cables slack at \
-             0.3 (if none found, also 0.03)·w·chord, the others taut at max(H_chord, \
-             2·w·chord)): {ms_conv} converged, {} new equilibria",
+             0.3 (if none found, or all asked for, also 0.03; all: 0.003)·w·chord, the \
+             others taut at max(H_chord, 2·w·chord)): {ms_conv} converged, {} new equilibria",
             t.found.len() - before
         ));
 
@@ -533,7 +542,7 @@ impl InverseSolver {
         self.reset();
         self.set_geometry(pose)?;
         let load = external_load(&self.system, pose, motion);
-        let out = self.full_search(pose, motion, load)?;
+        let out = self.full_search(pose, motion, load, true)?;
         if out.found.is_empty() {
             return Err(refusal(out));
         }
