@@ -8,11 +8,17 @@ one: a schema-valid request must be answered with success, or refused with
 * a *physics* verdict (`infeasible`, `no_equilibrium`, `cable_geometry`, `not_observable`),
 * `not_finite` (inputs whose answer is beyond floating point, e.g. a 1e308 m span),
 * a *budget* (`too_many_samples`), or
-* `not_found` (an unknown preset name: the names are free strings in the schema), or
+* `not_found` (a schedule id that is not stored), or
 * `invalid_input` for one of the cross-field or non-linear constraints listed in
   INEXPRESSIBLE below (each with the reason JSON Schema cannot state it).
 
 Anything else (a shape error, a range the schema could have stated) is a failure.
+
+UTC instants: the schema states `format: date-time` with a pattern that narrows RFC 3339 to
+what the server takes (`Z` only, 1900-2099, no 60th second, at most 9 decimals). The server's
+parser is more lenient than that (it also takes a space for `T`, no `Z`, surrounding white
+space), so a request the schema calls invalid may be answered: no check here relies on the
+server refusing those.
 """
 
 import re
@@ -29,25 +35,38 @@ PHYSICS = {
     "time_limit",
 }
 
-# field regex -> why the schema cannot state it
+# field regex -> why the schema cannot state it. Only constraints JSON Schema has no words for
+# stay here: between fields or array items, non-linear, of the chosen system, of the server's
+# configuration or of the time of the request. (Dates, durations, names, cursors, preset names
+# and list lengths are in the schema; a schema-valid request refused for one of those is a
+# failure.)
 INEXPRESSIBLE = {
-    r"(^|\.)inertia_kg_m2$": "symmetric positive definite (a property of the matrix)",
-    r"(^|\.)orientation(\.quaternion_wxyz|\.axis|\.angle_deg)?$": "unit norm / non-zero axis / consistent forms",
-    r"(^|\.)tension_limits_n$": "min < max",
-    r"(^|\.)weight_n_per_m$": "exactly one of weight_n_per_m and linear_density_kg_per_m",
-    r"^(\[\d+\]\.)?unstretched_length_m$": "exactly one of unstretched_length_m and horizontal_tension_n",
-    r"^unstretched_lengths_m$": "one length per cable of the chosen system",
-    r"^(system\.)?cables$": "as many cables as the body's degrees of freedom (3 or 6)",
-    r"(^|\.)(waypoints|samples)(\[\d+\])?(\.t_s)?$": "times strictly increasing",
-    r"(^|\.)(start_utc|utc|from|to)$": "a UTC date SOFA accepts (1900..2100) in RFC 3339",
-    r"^name$": "not blank once trimmed, no control or invisible characters (a schedule's name)",
-    r"^after$": "a cursor the server gave (x-feedtrack-next-after), not any digits",
-    r"^plan\.observations(\[\d+\]\.(start_utc|duration_s|source\.name))?$": "a stored schedule: at most 250 observations in time order without overlap, each longer than 0 s and ending within the sky models' dates, names without invisible characters",
-    r"(^|\.)source\.name$": "no control or invisible characters",
+    r"(^|\.)inertia_kg_m2$": "symmetric positive definite (eigenvalues of the matrix)",
+    r"(^|\.)orientation(\.quaternion_wxyz|\.axis|\.angle_deg)?$": "a unit quaternion (its norm), "
+    "an axis of any length but zero with its angle, and when all three forms are given the same "
+    "rotation (a relation between the fields' values)",
+    r"(^|\.)tension_limits_n$": "min < max (a relation between two items)",
+    r"(^|\.)weight_n_per_m$": "with linear_density_kg_per_m, its product with gravity_m_s2 must be a "
+    "finite number > 0 (a product of two fields)",
+    r"^unstretched_lengths_m$": "one length per cable: of the chosen system (forward), of the live "
+    "preset in the server's configuration (telemetry)",
+    r"^tensions_n$": "one tension per cable of the live preset (the server's configuration)",
+    r"^(system\.)?cables$": "as many cables as the body's degrees of freedom (3 for a point mass, 6 "
+    "with an inertia)",
+    r"(^|\.)(waypoints|samples)(\[\d+\])?(\.t_s)?$": "times strictly increasing (a relation between "
+    "items)",
+    r"^utc$": "at most 5 s ahead of the server's clock (the time of the request)",
+    r"^plan\.observations\[\d+\]\.(start_utc|duration_s)$": "a stored schedule's observations in "
+    "time order without overlap, each ending within the sky models' dates (start plus duration)",
     r"(^|\.)zenith_(start|end)_deg$": "within the chosen system's zenith limit",
-    r"^trajectory\.type$": "the trajectory type needs a reflector/site the system may not have",
-    r"^preset$": "a preset with a reflector and a site (plans, workspace maps)",
-    r"^(system\.)?home_pose": "pose checks as for orientation",
+    r"^Idempotency-Key$": "not used in the last 24 h for another request (what the server stored)",
+    r"^end_utc$": "activating a schedule that has not ended yet (the time of the request)",
+    r"^plan\.preset$": "activating a schedule of the live run's preset (the server's configuration)",
+    r"^equilibria$": '"all" for systems of at most 64 cables (the length of another field)',
+    r"^preset$": "a preset with a reflector for the workspace map: the schema's enum states it, "
+    "but stateful runs fill the path from GET /presets through an inferred link, past the enum",
+    r"^trajectory\.type$": "a track needs a system with a reflector and a site, a focal arc one with "
+    "a reflector (the preset or system chosen in another field)",
 }
 
 

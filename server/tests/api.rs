@@ -334,3 +334,157 @@ async fn a_change_cut_after_its_store_commit_still_reaches_the_engine() {
         );
     }
 }
+
+/// The document says who needs the token, what each operation can refuse with and what it is
+/// called: the bearer scheme on the operations that take the token (as an alternative to none:
+/// it is needed only when the server requires one), every error with the shared error body, and
+/// operationIds that are verbs on resources.
+#[test]
+fn the_document_states_the_token_the_errors_and_the_operation_ids() {
+    let doc: Value = serde_json::from_str(&feedtrack::serve::openapi::document()).unwrap();
+    assert_eq!(
+        doc["components"]["securitySchemes"]["bearer"]["type"],
+        "http"
+    );
+    assert_eq!(
+        doc["components"]["securitySchemes"]["bearer"]["scheme"],
+        "bearer"
+    );
+    let changes = [
+        "createSchedule",
+        "deleteSchedule",
+        "activateSchedule",
+        "deactivateSchedule",
+        "recordTelemetry",
+    ];
+    let verbs = [
+        "get",
+        "list",
+        "create",
+        "delete",
+        "activate",
+        "deactivate",
+        "solve",
+        "record",
+        "export",
+    ];
+    let mut ids = std::collections::BTreeSet::new();
+    for (path, item) in doc["paths"].as_object().unwrap() {
+        for (method, op) in item.as_object().unwrap() {
+            let id = op["operationId"].as_str().unwrap();
+            assert!(ids.insert(id.to_string()), "{id} twice");
+            assert!(
+                verbs.iter().any(|v| id
+                    .strip_prefix(v)
+                    .is_some_and(|rest| rest.starts_with(|c: char| c.is_ascii_uppercase()))),
+                "{method} {path}: {id} is not a verb on a resource"
+            );
+            let responses = op["responses"].as_object().unwrap();
+            for (status, r) in responses {
+                if status.as_str() < "400" {
+                    continue;
+                }
+                let body = match r.get("$ref").and_then(Value::as_str) {
+                    Some(name) => &doc["components"]["responses"][name.rsplit('/').next().unwrap()],
+                    None => r,
+                };
+                assert_eq!(
+                    body["content"]["application/json"]["schema"]["$ref"],
+                    "#/components/schemas/ErrorBody",
+                    "{method} {path} {status}"
+                );
+            }
+            for status in ["413", "414", "422", "431", "500"] {
+                assert!(
+                    responses.contains_key(status),
+                    "{method} {path}: no {status}"
+                );
+            }
+            let host_checked = path.starts_with("/api/v1/schedules") || path == "/api/v1/telemetry";
+            assert_eq!(
+                responses.contains_key("421"),
+                host_checked,
+                "{method} {path}: 421"
+            );
+            if changes.contains(&id) {
+                assert_eq!(op["security"], json!([{"bearer": []}, {}]), "{id}");
+                for status in ["401", "403", "503", "507"] {
+                    assert!(responses.contains_key(status), "{id}: no {status}");
+                }
+            } else {
+                assert!(op.get("security").is_none(), "{id} needs no token");
+                assert!(!responses.contains_key("401"), "{id} gives no 401");
+            }
+        }
+    }
+    assert_eq!(ids.len(), 19);
+    for id in [
+        "createSchedule",
+        "listSchedules",
+        "getSchedule",
+        "deleteSchedule",
+        "solveInverse",
+    ] {
+        assert!(ids.contains(id), "{id}");
+    }
+    let activate = &doc["paths"]["/api/v1/schedules/{id}/activate"]["post"]["responses"];
+    assert!(activate.get("429").is_some());
+}
+
+/// Constraints the code enforces are in the schemas: UTC instants as RFC 3339 date-times in
+/// the form the parser takes, a stored observation longer than 0 s, names as the operator's
+/// screen needs them, preset names.
+#[test]
+fn the_document_states_dates_durations_names_and_presets() {
+    let doc: Value = serde_json::from_str(&feedtrack::serve::openapi::document()).unwrap();
+    let s = &doc["components"]["schemas"];
+    for date in [
+        &s["ObservationJson"]["properties"]["start_utc"],
+        &s["TelemetryRequest"]["properties"]["utc"],
+    ] {
+        assert_eq!(date["format"], "date-time", "{date}");
+        assert_eq!(date["pattern"], feedtrack::serve::openapi::UTC_PATTERN);
+    }
+    let track = s["TrajectoryJson"]["oneOf"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|v| v["properties"]["type"]["enum"][0] == "track")
+        .unwrap();
+    assert_eq!(track["properties"]["start_utc"]["format"], "date-time");
+    let plan = &s["ScheduleRequest"]["properties"]["plan"]["allOf"][1]["properties"];
+    assert_eq!(
+        plan["observations"]["items"]["properties"]["duration_s"]["exclusiveMinimum"],
+        0.0
+    );
+    assert_eq!(plan["observations"]["maxItems"], 250);
+    assert!(s["ScheduleRequest"]["properties"]["name"]["pattern"].is_string());
+    assert_eq!(
+        s["PlanRequest"]["properties"]["preset"]["enum"],
+        json!(["fast-like"])
+    );
+    let from = &doc["paths"]["/api/v1/telemetry"]["get"]["parameters"][0];
+    assert_eq!(
+        (&from["name"], &from["schema"]["format"]),
+        (&json!("from"), &json!("date-time"))
+    );
+}
+
+/// An export cursor is the form the server writes (and the document's pattern states), not
+/// whatever parses as a float (`1e5`, `+1`, `.5`).
+#[tokio::test]
+async fn an_export_cursor_is_the_form_the_server_writes() {
+    for bad in ["1e5:3", "+1:3", ".5:3", "1.:3", "inf:3"] {
+        let v = assert_error(
+            call(get(&format!("/api/v1/telemetry?after={bad}"))).await,
+            422,
+            "invalid_input",
+        );
+        assert_eq!(v["error"]["field"], "after", "{bad}");
+    }
+    let r = app()
+        .oneshot(get("/api/v1/telemetry?after=-1.25:7"))
+        .await
+        .unwrap();
+    assert_eq!(r.status(), StatusCode::OK);
+}

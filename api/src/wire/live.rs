@@ -154,9 +154,10 @@ pub enum ControlJson {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         token: Option<String>,
     },
-    /// Set the clock's speed factor (0 < factor ≤ 100 000).
+    /// Set the clock's speed factor (0.001 ≤ factor ≤ 100 000).
     Speed {
         /// Scenario seconds per wall-clock second.
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.001, maximum = 100000.0))]
         factor: f64,
         /// Bearer token.
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -172,7 +173,8 @@ pub enum ControlJson {
     },
     /// Set this client's frame rate (default 30 Hz, at most 60).
     Subscribe {
-        /// Frames per second.
+        /// Frames per second (0.1 to 60).
+        #[cfg_attr(feature = "openapi", schema(minimum = 0.1, maximum = 60.0))]
         rate_hz: f64,
     },
     /// Follow the active schedule at the wall clock (`now` mode; needs an active schedule).
@@ -189,12 +191,16 @@ pub enum ControlJson {
     },
     /// A measurement (as `POST /api/v1/telemetry` takes it); answered with `measured`.
     Telemetry {
-        /// Instant of the measurement (RFC 3339 UTC).
+        /// Instant of the measurement: RFC 3339 in UTC, 1900–2099, at most 5 s ahead of the
+        /// server's clock.
+        #[cfg_attr(feature = "openapi", schema(format = DateTime))]
         utc: String,
         /// Every cable's unstretched length from its encoder, m.
+        #[cfg_attr(feature = "openapi", schema(min_items = 1, max_items = 1000))]
         unstretched_lengths_m: Vec<f64>,
         /// Measured anchor tension per cable, N.
         #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[cfg_attr(feature = "openapi", schema(min_items = 1, max_items = 1000))]
         tensions_n: Option<Vec<f64>>,
         /// Bearer token.
         #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -87,9 +87,10 @@ impl WarningKindJson {
 pub struct ObservationJson {
     /// The source.
     pub source: SourceJson,
-    /// Start, UTC.
+    /// Start: RFC 3339 in UTC, 1900–2099 (`2026-12-12T22:00:00Z`).
+    #[cfg_attr(feature = "openapi", schema(format = DateTime))]
     pub start_utc: String,
-    /// Duration, s.
+    /// Duration, s (more than 0 in a stored schedule).
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub duration_s: f64,
 }

@@ -141,13 +141,17 @@ pub struct TimelineJson {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct TelemetryRequest {
-    /// Instant of the measurement (RFC 3339 UTC).
+    /// Instant of the measurement: RFC 3339 in UTC, 1900–2099, at most 5 s ahead of the
+    /// server's clock.
+    #[cfg_attr(feature = "openapi", schema(format = DateTime))]
     pub utc: String,
     /// Every cable's unstretched length from its encoder, m (as many as the live preset has
     /// cables).
+    #[cfg_attr(feature = "openapi", schema(min_items = 1, max_items = 1000))]
     pub unstretched_lengths_m: Vec<f64>,
-    /// Measured tension per cable at the anchor (load cells), N.
+    /// Measured tension per cable at the anchor (load cells), N (one per cable).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(min_items = 1, max_items = 1000))]
     pub tensions_n: Option<Vec<f64>>,
 }
 

@@ -407,7 +407,7 @@ pub struct ForwardRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub system: Option<SystemJson>,
     /// Unstretched length of every cable, m (e.g. from the winch encoders).
-    #[cfg_attr(feature = "openapi", schema(min_items = 1))]
+    #[cfg_attr(feature = "openapi", schema(min_items = 1, max_items = 1000))]
     pub unstretched_lengths_m: Vec<f64>,
     /// `nearest` (default): the equilibrium connected to the start. `all`: every distinct
     /// equilibrium reached from 24 starts around the home pose (9 for a point mass), stable ones

@@ -78,7 +78,8 @@ pub enum TrajectoryJson {
     Track {
         /// The source (ICRS, J2000).
         source: SourceJson,
-        /// Start of the track, UTC (`2026-12-12T22:00:00Z`).
+        /// Start of the track: RFC 3339 in UTC, 1900–2099 (`2026-12-12T22:00:00Z`).
+        #[cfg_attr(feature = "openapi", schema(format = DateTime))]
         start_utc: String,
         /// Duration, s.
         #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
@@ -126,8 +127,10 @@ pub struct SourceJson {
     /// Declination, deg.
     #[cfg_attr(feature = "openapi", schema(minimum = -90.0, maximum = 90.0))]
     pub dec_deg: f64,
-    /// A name, for display.
+    /// A name, for display (at most 200 characters, not blank, no control or invisible
+    /// formatting characters).
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[cfg_attr(feature = "openapi", schema(max_length = 200))]
     pub name: Option<String>,
 }
 
@@ -360,15 +363,55 @@ pub enum Detail {
 /// Longest name shown to operators (a source, a schedule), characters.
 pub const MAX_NAME_CHARS: usize = 200;
 
+/// Characters a name may not hold: control characters (`char::is_control`) and invisible
+/// formatting ones (zero-width, bidirectional overrides, soft hyphen, BOM).
+pub const INVISIBLE_CHARS: [(char, char); 7] = [
+    ('\u{0}', '\u{1F}'),
+    ('\u{7F}', '\u{9F}'),
+    ('\u{AD}', '\u{AD}'),
+    ('\u{200B}', '\u{200F}'),
+    ('\u{202A}', '\u{202E}'),
+    ('\u{2060}', '\u{206F}'),
+    ('\u{FEFF}', '\u{FEFF}'),
+];
+
+/// Unicode White_Space (what `str::trim` removes) beyond [`INVISIBLE_CHARS`].
+const WHITE_SPACE: [(char, char); 8] = [
+    ('\u{20}', '\u{20}'),
+    ('\u{A0}', '\u{A0}'),
+    ('\u{1680}', '\u{1680}'),
+    ('\u{2000}', '\u{200A}'),
+    ('\u{2028}', '\u{2029}'),
+    ('\u{202F}', '\u{202F}'),
+    ('\u{205F}', '\u{205F}'),
+    ('\u{3000}', '\u{3000}'),
+];
+
+/// The JSON Schema `pattern` of a name [`display_name_problem`] accepts (with `maxLength`
+/// [`MAX_NAME_CHARS`]): no [`INVISIBLE_CHARS`], and one character at least that is not white
+/// space.
+pub fn display_name_pattern() -> String {
+    let class = |ranges: &[(char, char)]| {
+        let mut c = String::from("[^");
+        for (a, b) in ranges {
+            c.push_str(&format!("\\u{:04X}", *a as u32));
+            if a != b {
+                c.push_str(&format!("-\\u{:04X}", *b as u32));
+            }
+        }
+        c.push(']');
+        c
+    };
+    let visible = class(&INVISIBLE_CHARS);
+    let not_blank = class(&[&INVISIBLE_CHARS[..], &WHITE_SPACE[..]].concat());
+    format!("^{visible}*{not_blank}{visible}*$")
+}
+
 /// Why `name` cannot be shown as a name: blank, longer than [`MAX_NAME_CHARS`], or holding
 /// control or invisible formatting characters (zero-width, bidirectional overrides), which
 /// would let a name hide or disguise itself on the operator's screen.
 pub fn display_name_problem(name: &str) -> Option<String> {
-    let invisible = |c: char| {
-        c.is_control()
-            || matches!(c, '\u{200B}'..='\u{200F}' | '\u{202A}'..='\u{202E}'
-                | '\u{2060}'..='\u{206F}' | '\u{FEFF}' | '\u{00AD}')
-    };
+    let invisible = |c: char| INVISIBLE_CHARS.iter().any(|(a, b)| (*a..=*b).contains(&c));
     if name.chars().count() > MAX_NAME_CHARS {
         return Some(format!("at most {MAX_NAME_CHARS} characters"));
     }
@@ -467,4 +510,58 @@ pub(crate) fn track(
         other => other,
     })?;
     Ok(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn in_ranges(ranges: &[(char, char)], c: char) -> bool {
+        ranges.iter().any(|(a, b)| (*a..=*b).contains(&c))
+    }
+
+    /// The pattern's two classes are exactly the characters `display_name_problem` refuses
+    /// anywhere (control, invisible) and those `trim` removes (white space), over all of
+    /// Unicode.
+    #[test]
+    fn the_name_pattern_states_what_display_name_problem_checks() {
+        for c in (0..=0x10FFFF_u32).filter_map(char::from_u32) {
+            let invisible = c.is_control()
+                || matches!(c, '\u{200B}'..='\u{200F}' | '\u{202A}'..='\u{202E}'
+                    | '\u{2060}'..='\u{206F}' | '\u{FEFF}' | '\u{00AD}');
+            assert_eq!(
+                in_ranges(&INVISIBLE_CHARS, c),
+                invisible,
+                "{:04X}",
+                c as u32
+            );
+            let blank = c.is_whitespace() || invisible;
+            assert_eq!(
+                in_ranges(&INVISIBLE_CHARS, c) || in_ranges(&WHITE_SPACE, c),
+                blank,
+                "{:04X}",
+                c as u32
+            );
+            assert_eq!(
+                display_name_problem(&format!("a{c}")).is_none(),
+                !invisible,
+                "{:04X}",
+                c as u32
+            );
+            assert_eq!(
+                display_name_problem(&c.to_string()).is_none(),
+                !blank,
+                "{:04X}",
+                c as u32
+            );
+        }
+        assert_eq!(
+            display_name_pattern(),
+            "^[^\\u0000-\\u001F\\u007F-\\u009F\\u00AD\\u200B-\\u200F\\u202A-\\u202E\\u2060-\\u206F\
+             \\uFEFF]*[^\\u0000-\\u001F\\u007F-\\u009F\\u00AD\\u200B-\\u200F\\u202A-\\u202E\
+             \\u2060-\\u206F\\uFEFF\\u0020\\u00A0\\u1680\\u2000-\\u200A\\u2028-\\u2029\\u202F\
+             \\u205F\\u3000][^\\u0000-\\u001F\\u007F-\\u009F\\u00AD\\u200B-\\u200F\\u202A-\\u202E\
+             \\u2060-\\u206F\\uFEFF]*$"
+        );
+    }
 }

@@ -36,7 +36,7 @@ pub struct Health {
     store: super::store::StoreHealth,
 }
 
-#[utoipa::path(get, path = "/health", tag = "meta",
+#[utoipa::path(get, path = "/health", tag = "meta", operation_id = "getHealth",
     responses((status = 200, description = "Alive (`status` is always `ok` while the server \
                 answers); `store.state` says whether writes are committed (`full`: the disk or \
                 the size cap is full, reads still work)", body = Health)))]
@@ -143,7 +143,7 @@ pub fn etag_matches(if_none_match: &str, etag: &str) -> bool {
         })
 }
 
-#[utoipa::path(get, path = "/presets", tag = "presets",
+#[utoipa::path(get, path = "/presets", tag = "presets", operation_id = "listPresets",
     params(("If-None-Match" = Option<String>, Header, description = "An ETag of an earlier answer: 304 when it is still current")),
     responses((status = 200, description = "Every built-in system (with ETag; Cache-Control: no-cache)", body = Vec<PresetJson>),
               (status = 304, description = "Not modified (If-None-Match matched)")))]
@@ -152,7 +152,7 @@ pub async fn presets(headers: HeaderMap) -> Result<Response, HttpError> {
     Ok(once(&FIXED, || Fixed::json(&ops::presets()))?.answer(&headers))
 }
 
-#[utoipa::path(get, path = "/presets/{name}", tag = "presets",
+#[utoipa::path(get, path = "/presets/{name}", tag = "presets", operation_id = "getPreset",
     params(("name" = String, Path, description = "paper-3-cable or fast-like"),
            ("If-None-Match" = Option<String>, Header, description = "An ETag of an earlier answer: 304 when it is still current")),
     responses((status = 200, description = "The preset (with ETag; Cache-Control: no-cache)", body = PresetJson),
@@ -197,12 +197,15 @@ pub struct WorkspaceQuery {
 }
 
 #[utoipa::path(get, path = "/presets/{name}/workspace", tag = "presets",
+    operation_id = "getPresetWorkspace",
     params(("name" = String, Path, description = "a preset with a reflector (fast-like)"), WorkspaceQuery),
     responses((status = 200, description = "Feasibility and tension margin over the focal cap \
                 (azimuth × zenith angle, cabin tilted as when tracking)", body = WorkspaceJson),
               (status = 404, description = "No such preset", body = ErrorBody),
               (status = 422, description = "Bad steps, an unknown query parameter (named in \
-                `field`), or a preset without a reflector", body = ErrorBody)))]
+                `field`), or a preset without a reflector", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken, or the server is \
+                stopping (code `busy`): try again shortly", body = ErrorBody)))]
 pub async fn workspace(
     State(app): State<AppState>,
     name: Result<Path<String>, axum::extract::rejection::PathRejection>,
@@ -222,7 +225,7 @@ pub async fn workspace(
         .await?)
 }
 
-#[utoipa::path(get, path = "/catalogue", tag = "presets",
+#[utoipa::path(get, path = "/catalogue", tag = "presets", operation_id = "listCatalogue",
     params(("If-None-Match" = Option<String>, Header, description = "An ETag of an earlier answer: 304 when it is still current")),
     responses((status = 200, description = "Built-in radio sources (J2000, rounded; check a \
                 catalogue before real pointing), with ETag; Cache-Control: no-cache", body = Vec<CatalogueEntry>),
@@ -250,11 +253,14 @@ where
         .await?)
 }
 
-#[utoipa::path(post, path = "/cable", tag = "solve", request_body = CableRequest,
+#[utoipa::path(post, path = "/cable", tag = "solve", operation_id = "solveCable",
+    request_body = CableRequest,
     responses((status = 200, description = "The cable's forces and shape", body = CableAnswer),
               (status = 400, description = "Malformed JSON", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
-              (status = 422, description = "Invalid or impossible cable", body = ErrorBody)))]
+              (status = 422, description = "Invalid or impossible cable", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken, or the server is \
+                stopping (code `busy`): try again shortly", body = ErrorBody)))]
 pub async fn cable(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<CableRequest>,
@@ -262,7 +268,8 @@ pub async fn cable(
     pooled(&app, "cable", req, ops::cable).await
 }
 
-#[utoipa::path(post, path = "/inverse", tag = "solve", request_body = InverseRequest,
+#[utoipa::path(post, path = "/inverse", tag = "solve", operation_id = "solveInverse",
+    request_body = InverseRequest,
     responses((status = 200, description = "Every cable's length and forces, with `stability`; \
                 `feasible: false` with `violations` when the equilibrium breaks a verdict \
                 (tension limits along the whole cable, clearance, stability)", body = SolveAnswer),
@@ -270,7 +277,9 @@ pub async fn cable(
               (status = 404, description = "Unknown preset", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
               (status = 422, description = "Invalid input, or a pose that needs a cable to push \
-                (code `infeasible`, naming the cables) or has no equilibrium", body = ErrorBody)))]
+                (code `infeasible`, naming the cables) or has no equilibrium", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken, or the server is \
+                stopping (code `busy`): try again shortly", body = ErrorBody)))]
 pub async fn inverse(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<InverseRequest>,
@@ -287,14 +296,17 @@ pub async fn inverse(
     pooled(&app, "inverse", req, ops::inverse).await
 }
 
-#[utoipa::path(post, path = "/forward", tag = "solve", request_body = ForwardRequest,
+#[utoipa::path(post, path = "/forward", tag = "solve", operation_id = "solveForward",
+    request_body = ForwardRequest,
     responses((status = 200, description = "The pose and cable forces, with `stability` and \
                 verdicts; with `equilibria: \"all\"` every distinct equilibrium found",
                 body = SolveAnswer),
               (status = 400, description = "Malformed JSON", body = ErrorBody),
               (status = 404, description = "Unknown preset", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
-              (status = 422, description = "Invalid input or no equilibrium", body = ErrorBody)))]
+              (status = 422, description = "Invalid input or no equilibrium", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken, or the server is \
+                stopping (code `busy`): try again shortly", body = ErrorBody)))]
 pub async fn forward(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<ForwardRequest>,
@@ -302,7 +314,8 @@ pub async fn forward(
     pooled(&app, "forward", req, ops::forward).await
 }
 
-#[utoipa::path(post, path = "/modes", tag = "solve", request_body = ModesRequest,
+#[utoipa::path(post, path = "/modes", tag = "solve", operation_id = "solveModes",
+    request_body = ModesRequest,
     responses((status = 200, description = "The tangent stiffness (lengths held), the mass \
                 matrix, the natural modes lowest first, stability, and the deflection under \
                 `load`", body = ModesAnswer),
@@ -310,7 +323,9 @@ pub async fn forward(
               (status = 404, description = "Unknown preset", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
               (status = 422, description = "Invalid input, or a pose with no all-tension \
-                equilibrium (code `infeasible`)", body = ErrorBody)))]
+                equilibrium (code `infeasible`)", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken, or the server is \
+                stopping (code `busy`): try again shortly", body = ErrorBody)))]
 pub async fn modes(
     State(app): State<AppState>,
     ApiJson(req): ApiJson<ModesRequest>,
@@ -342,7 +357,8 @@ fn negotiate(headers: &HeaderMap) -> (TrajectoryFormat, &'static str) {
     }
 }
 
-#[utoipa::path(post, path = "/trajectory", tag = "solve", request_body = TrajectoryRequest,
+#[utoipa::path(post, path = "/trajectory", tag = "solve", operation_id = "solveTrajectory",
+    request_body = TrajectoryRequest,
     responses((status = 200, description = "One solution per sample, streamed as solved: JSON \
                 (default), CSV (`Accept: text/csv`, one row per sample and cable) or NDJSON \
                 (`Accept: application/x-ndjson`, one sample per line). A sample that cannot be \
@@ -354,7 +370,9 @@ fn negotiate(headers: &HeaderMap) -> (TrajectoryFormat, &'static str) {
               (status = 404, description = "Unknown preset", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
               (status = 422, description = "Invalid trajectory or more samples than the limit \
-                (code `too_many_samples`)", body = ErrorBody)))]
+                (code `too_many_samples`)", body = ErrorBody),
+              (status = 503, description = "Every trajectory stream slot is taken (code `busy`): \
+                try again shortly", body = ErrorBody)))]
 pub async fn trajectory(
     State(app): State<AppState>,
     headers: HeaderMap,
@@ -439,7 +457,8 @@ fn encode_pipelined(
     });
 }
 
-#[utoipa::path(post, path = "/plan", tag = "solve", request_body = PlanRequest,
+#[utoipa::path(post, path = "/plan", tag = "solve", operation_id = "solvePlan",
+    request_body = PlanRequest,
     responses((status = 200, description = "Each observation's track and the slews between them, \
                 with a feasibility report per item: JSON (default), CSV (`Accept: text/csv`, one row \
                 per item and cable) or NDJSON (`Accept: application/x-ndjson`, one item per line)",
@@ -448,7 +467,9 @@ fn encode_pipelined(
               (status = 404, description = "Unknown preset", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
               (status = 422, description = "Invalid observations or limits, or more samples than \
-                the limit (code `too_many_samples`)", body = ErrorBody)))]
+                the limit (code `too_many_samples`)", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken, or the server is \
+                stopping (code `busy`): try again shortly", body = ErrorBody)))]
 pub async fn plan(
     State(app): State<AppState>,
     headers: HeaderMap,

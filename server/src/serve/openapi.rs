@@ -66,7 +66,131 @@ pub fn document() -> String {
         Err(e) => return format!("{{\"error\": \"{e}\"}}"),
     };
     tighten(&mut v);
+    preset_names(&mut v);
+    utc_patterns(&mut v);
+    security(&mut v);
+    shared_errors(&mut v);
     serde_json::to_string_pretty(&v).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+}
+
+/// The canonical RFC 3339 form of a UTC instant every `format: date-time` of a request is held
+/// to: `Z` (no other offset), the years the sky models cover (1900–2099), no 60th second (the
+/// parser takes one only where a leap second was inserted), at most 9 decimals of a second (more
+/// could round the second up to 60). The parser is more lenient (a space for `T`, no `Z`,
+/// surrounding white space); the document states the one form to send.
+pub const UTC_PATTERN: &str = "^(19|20)[0-9]{2}-(0[1-9]|1[0-2])-(0[1-9]|[12][0-9]|3[01])T\
+                               ([01][0-9]|2[0-3]):[0-5][0-9]:[0-5][0-9](\\.[0-9]{1,9})?Z$";
+
+/// Adds [`UTC_PATTERN`] to every `format: date-time` string of the document.
+fn utc_patterns(v: &mut Value) {
+    match v {
+        Value::Object(m) => {
+            if m.get("format").and_then(Value::as_str) == Some("date-time") {
+                m.insert("pattern".into(), json!(UTC_PATTERN));
+            }
+            m.values_mut().for_each(utc_patterns);
+        }
+        Value::Array(a) => a.iter_mut().for_each(utc_patterns),
+        _ => {}
+    }
+}
+
+/// The `name` of the preset routes: a built-in preset; for the workspace map one with a
+/// reflector.
+fn preset_names(doc: &mut Value) {
+    let presets = feedtrack_api::ops::presets();
+    let all: Vec<&str> = presets.iter().map(|p| p.name.as_str()).collect();
+    let dish: Vec<&str> = presets
+        .iter()
+        .filter(|p| p.system.reflector.is_some())
+        .map(|p| p.name.as_str())
+        .collect();
+    for (path, names) in [
+        ("/api/v1/presets/{name}", all),
+        ("/api/v1/presets/{name}/workspace", dish),
+    ] {
+        let Some(params) = doc
+            .pointer_mut(&format!(
+                "/paths/{}/get/parameters",
+                path.replace('/', "~1")
+            ))
+            .and_then(Value::as_array_mut)
+        else {
+            continue;
+        };
+        for p in params {
+            if p["name"] == "name" && p["in"] == "path" {
+                p["schema"]["enum"] = json!(names);
+            }
+        }
+    }
+}
+
+/// The bearer token: a security scheme, required (in the alternative "bearer or nothing") by
+/// every operation that takes the [`super::auth::Authorized`] extractor.
+fn security(doc: &mut Value) {
+    doc["components"]["securitySchemes"] = json!({"bearer": {
+        "type": "http",
+        "scheme": "bearer",
+        "description": "The server's token (`FEEDTRACK_TOKEN`), as `Authorization: Bearer …`, on \
+            the operations that change state (schedules, activation, telemetry). Needed only \
+            when the server requires one: always when a token is configured, and always when \
+            it listens beyond loopback (without a configured token changes are then refused); \
+            a server on loopback without a token takes changes without one. The live socket \
+            takes the same token (`?token=` or a message's `token`). Reads never need it."
+    }});
+}
+
+/// Errors any operation can get from the layers in front of every handler (the limits layer:
+/// a declared body over the limit, the URI, the headers; the query check of operations that
+/// take no query; a failure of ours), added where an operation does not describe them itself.
+fn shared_errors(doc: &mut Value) {
+    let error = |description: &str| {
+        json!({"description": description, "content": {"application/json": {"schema":
+            {"$ref": "#/components/schemas/ErrorBody"}}}})
+    };
+    doc["components"]["responses"] = json!({
+        "PayloadTooLarge": error("A declared body over the limit (`body_limit_bytes`; code \
+            `payload_too_large`), refused before it is read"),
+        "UriTooLong": error("The request URI is over 8 KiB (code `uri_too_long`)"),
+        "HeadersTooLarge": error("The request headers are over 32 KiB together (code \
+            `headers_too_large`)"),
+        "QueryParameter": error("A query parameter: this operation takes none (code \
+            `invalid_request`, the parameter named in `field`)"),
+        "Internal": error("A failure of ours (code `internal`)"),
+    });
+    let shared = [
+        ("413", "PayloadTooLarge"),
+        ("414", "UriTooLong"),
+        ("422", "QueryParameter"),
+        ("431", "HeadersTooLarge"),
+        ("500", "Internal"),
+    ];
+    let Some(paths) = doc.get_mut("paths").and_then(Value::as_object_mut) else {
+        return;
+    };
+    for item in paths.values_mut() {
+        let Some(item) = item.as_object_mut() else {
+            continue;
+        };
+        for (_, op) in item.iter_mut() {
+            let Some(responses) = op.get_mut("responses").and_then(Value::as_object_mut) else {
+                continue;
+            };
+            for (status, name) in shared {
+                if !responses.contains_key(status) {
+                    responses.insert(
+                        status.into(),
+                        json!({"$ref": format!("#/components/responses/{name}")}),
+                    );
+                }
+            }
+            // In status order.
+            let mut sorted: Vec<(String, Value)> = std::mem::take(responses).into_iter().collect();
+            sorted.sort_by(|a, b| a.0.cmp(&b.0));
+            responses.extend(sorted);
+        }
+    }
 }
 
 /// `{"oneOf": [ {a given, b absent or null}, {b given, a absent or null} ]}`.
@@ -88,6 +212,26 @@ fn tighten(doc: &mut Value) {
         return;
     };
     let positive = json!({"type": "number", "exclusiveMinimum": 0.0});
+    // Presets by name: every built-in one; where a reflector and a site are needed (plans),
+    // only those that have them.
+    let presets = feedtrack_api::ops::presets();
+    let names = |f: &dyn Fn(&feedtrack_api::wire::PresetJson) -> bool| -> Vec<String> {
+        presets
+            .iter()
+            .filter(|p| f(p))
+            .map(|p| p.name.clone())
+            .collect()
+    };
+    let all = names(&|_| true);
+    let sky = names(&|p| p.system.reflector.is_some() && p.system.site.is_some());
+    let name = json!({"type": "string", "maxLength": feedtrack_api::wire::trajectory::MAX_NAME_CHARS,
+        "pattern": feedtrack_api::wire::trajectory::display_name_pattern()});
+    if let Some(s) = schemas.get_mut("PlanRequest") {
+        s["properties"]["preset"]["enum"] = json!(sky);
+    }
+    if let Some(s) = schemas.get_mut("SourceJson") {
+        s["properties"]["name"] = json!({"oneOf": [{"type": "null"}, name]});
+    }
     for name in [
         "InverseRequest",
         "ForwardRequest",
@@ -97,18 +241,29 @@ fn tighten(doc: &mut Value) {
         if let Some(s) = schemas.get_mut(name) {
             s["oneOf"] = exactly_one(
                 "preset",
-                json!({"type": "string"}),
+                json!({"type": "string", "enum": all}),
                 "system",
                 json!({"$ref": "#/components/schemas/SystemJson"}),
             );
         }
     }
-    // A stored schedule keeps its report without samples.
+    // A stored schedule keeps its report without samples, has at most MAX_OBSERVATIONS, each
+    // longer than 0 s; its name is shown to operators.
     if let Some(s) = schemas.get_mut("ScheduleRequest") {
         s["properties"]["plan"] = json!({"allOf": [
             {"$ref": "#/components/schemas/PlanRequest"},
-            {"properties": {"include_samples": {"type": "boolean", "enum": [false]}}}
+            {"properties": {
+                "include_samples": {"type": "boolean", "enum": [false]},
+                "observations": {"maxItems": feedtrack_api::ops::MAX_OBSERVATIONS,
+                    "items": {"properties": {"duration_s": {"exclusiveMinimum": 0.0}}}}
+            }}
         ]});
+        let n = &mut s["properties"]["name"];
+        n["pattern"] = name["pattern"].clone();
+        n["description"] = json!(
+            "Name for display: 1–200 characters, not blank, no control or \
+            invisible formatting characters (stored without surrounding white space)."
+        );
     }
     if let Some(s) = schemas.get_mut("TelemetryRequest") {
         s["properties"]["unstretched_lengths_m"]["items"] = json!({"type": "number",
@@ -117,6 +272,8 @@ fn tighten(doc: &mut Value) {
             "minimum": 0.0, "maximum": feedtrack_api::ops::MAX_TENSION_N});
     }
     if let Some(s) = schemas.get_mut("CableSpecJson") {
+        // [min, max] with 0 ≤ min < max (the order of the two is beyond JSON Schema).
+        s["properties"]["tension_limits_n"]["items"] = json!({"type": "number", "minimum": 0.0});
         s["oneOf"] = exactly_one(
             "weight_n_per_m",
             positive.clone(),
@@ -130,11 +287,12 @@ fn tighten(doc: &mut Value) {
             {"oneOf": exactly_one("unstretched_length_m", positive.clone(), "horizontal_tension_n", positive.clone())}
         ]);
     }
-    if let Some(items) = schemas
-        .get_mut("ForwardRequest")
-        .and_then(|s| s.pointer_mut("/properties/unstretched_lengths_m/items"))
-    {
-        items["exclusiveMinimum"] = json!(0.0);
+    if let Some(s) = schemas.get_mut("ForwardRequest") {
+        s["properties"]["unstretched_lengths_m"]["items"]["exclusiveMinimum"] = json!(0.0);
+        // Every equilibrium is searched from starts around the home pose: no initial_pose.
+        s["not"] = json!({"required": ["equilibria", "initial_pose"], "properties": {
+            "equilibria": {"const": "all"},
+            "initial_pose": {"$ref": "#/components/schemas/PoseJson"}}});
     }
     if let Some(s) = schemas.get_mut("InertiaJson") {
         s["oneOf"] = json!([
@@ -166,6 +324,23 @@ fn tighten(doc: &mut Value) {
                     json!({"type": "number", "minimum": -2.0, "maximum": 2.0});
                 p["ut1_minus_utc_s"]["minimum"] = json!(-1.0);
                 p["ut1_minus_utc_s"]["maximum"] = json!(1.0);
+            }
+        }
+    }
+    // A live socket's measurement is a TelemetryRequest.
+    if let Some(variants) = schemas
+        .get_mut("ControlJson")
+        .and_then(|s| s.get_mut("oneOf"))
+        .and_then(Value::as_array_mut)
+    {
+        for v in variants {
+            if let Some(p) = v.get_mut("properties").and_then(Value::as_object_mut)
+                && p.contains_key("unstretched_lengths_m")
+            {
+                p["unstretched_lengths_m"]["items"] = json!({"type": "number",
+                    "exclusiveMinimum": 0.0, "maximum": feedtrack_api::ops::MAX_LENGTH_M});
+                p["tensions_n"]["items"] = json!({"type": "number",
+                    "minimum": 0.0, "maximum": feedtrack_api::ops::MAX_TENSION_N});
             }
         }
     }

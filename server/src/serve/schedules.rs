@@ -137,7 +137,8 @@ fn created(id: i64, body: ScheduleJson) -> Response {
         .into_response()
 }
 
-#[utoipa::path(post, path = "/schedules", tag = "schedules", request_body = ScheduleRequest,
+#[utoipa::path(post, path = "/schedules", tag = "schedules", operation_id = "createSchedule",
+    request_body = ScheduleRequest, security(("bearer" = []), ()),
     params(("Idempotency-Key" = Option<String>, Header, min_length = 1, max_length = 255,
             pattern = "^[ -~]*[!-~][ -~]*$", description = "Makes a retry safe: \
             within 24 h, the same key with the same request (same name, same plan) answers the \
@@ -150,13 +151,19 @@ fn created(id: i64, body: ScheduleJson) -> Response {
                 headers(("location" = String, description = "The schedule's URL"),
                         ("idempotent-replayed" = String, description = "`true` on a replay"))),
               (status = 400, description = "Malformed JSON", body = ErrorBody),
-              (status = 401, description = "The token is needed", body = ErrorBody),
+              (status = 401, description = "The token is needed (code `unauthorized`): the \
+                server has one configured, or listens beyond loopback", body = ErrorBody),
+              (status = 403, description = "Sent by a web page of another origin (code \
+                `forbidden_origin`)", body = ErrorBody),
               (status = 404, description = "Unknown preset", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
+              (status = 421, description = "The `Host` is not a name of this server (code \
+                `misdirected_host`: DNS rebinding, or a request meant for another server)", body = ErrorBody),
               (status = 422, description = "Invalid name or plan (fields under `plan.`), or an \
                 `Idempotency-Key` that is malformed or was used for another request (field \
                 `Idempotency-Key`)", body = ErrorBody),
-              (status = 503, description = "Every solve slot is taken", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken, or the server is stopping \
+                (code `busy`)", body = ErrorBody),
               (status = 507, description = "Nothing more can be stored (code `storage_full`): \
                 `max_schedules` schedules are stored (the message names the cap), or the \
                 database's disk is full", body = ErrorBody)))]
@@ -260,11 +267,14 @@ fn invalid(field: &str, message: String) -> HttpError {
     })
 }
 
-#[utoipa::path(get, path = "/schedules", tag = "schedules", params(SchedulesQuery),
+#[utoipa::path(get, path = "/schedules", tag = "schedules", operation_id = "listSchedules",
+    params(SchedulesQuery),
     responses((status = 200, description = "Stored schedules, newest first, at most `limit`",
                 body = ScheduleListJson,
                 headers(("x-feedtrack-next-after" = String, description = "Only when more \
                     schedules follow: the `after` of the next page"))),
+              (status = 421, description = "The `Host` is not a name of this server (code \
+                `misdirected_host`: DNS rebinding, or a request meant for another server)", body = ErrorBody),
               (status = 422, description = "Invalid or unknown query parameter (named in \
                 `field`)", body = ErrorBody)))]
 pub async fn list(
@@ -299,10 +309,12 @@ pub async fn list(
     Ok(resp)
 }
 
-#[utoipa::path(get, path = "/schedules/{id}", tag = "schedules",
+#[utoipa::path(get, path = "/schedules/{id}", tag = "schedules", operation_id = "getSchedule",
     params(("id" = i64, Path, description = "The schedule's id", minimum = 1)),
     responses((status = 200, description = "The schedule with its report", body = ScheduleJson),
-              (status = 404, description = "No such schedule", body = ErrorBody)))]
+              (status = 404, description = "No such schedule", body = ErrorBody),
+              (status = 421, description = "The `Host` is not a name of this server (code \
+                `misdirected_host`: DNS rebinding, or a request meant for another server)", body = ErrorBody),))]
 pub async fn get_one(
     State(app): State<AppState>,
     id: Result<Path<String>, axum::extract::rejection::PathRejection>,
@@ -316,16 +328,25 @@ pub async fn get_one(
 }
 
 #[utoipa::path(post, path = "/schedules/{id}/activate", tag = "schedules",
+    operation_id = "activateSchedule", security(("bearer" = []), ()),
     params(("id" = i64, Path, description = "The schedule's id", minimum = 1)),
     responses((status = 200, description = "Active: the live run follows it at the wall clock \
                 (`now` mode; `starts_in_s` when its first item starts later); any other schedule \
                 is deactivated", body = ScheduleSummaryJson),
-              (status = 401, description = "The token is needed", body = ErrorBody),
+              (status = 401, description = "The token is needed (code `unauthorized`): the \
+                server has one configured, or listens beyond loopback", body = ErrorBody),
+              (status = 403, description = "Sent by a web page of another origin (code \
+                `forbidden_origin`)", body = ErrorBody),
               (status = 404, description = "No such schedule", body = ErrorBody),
+              (status = 421, description = "The `Host` is not a name of this server (code \
+                `misdirected_host`: DNS rebinding, or a request meant for another server)", body = ErrorBody),
               (status = 422, description = "It has already ended (`field: end_utc`), or its preset \
                 is not the live run's", body = ErrorBody),
-              (status = 429, description = "The live run changed less than 0.5 s ago", body = ErrorBody),
-              (status = 503, description = "Every solve slot is taken", body = ErrorBody)))]
+              (status = 429, description = "The live run changed less than 0.5 s ago (code \
+                `rate_limited`)", body = ErrorBody),
+              (status = 503, description = "Every solve slot is taken, the live engine has too \
+                many changes waiting, or the server is stopping (code `busy`)", body = ErrorBody),
+              (status = 507, description = "The database's disk is full (code `storage_full`)", body = ErrorBody)))]
 pub async fn activate(
     State(app): State<AppState>,
     _auth: Authorized,
@@ -366,11 +387,20 @@ pub async fn activate(
 }
 
 #[utoipa::path(post, path = "/schedules/{id}/deactivate", tag = "schedules",
+    operation_id = "deactivateSchedule", security(("bearer" = []), ()),
     params(("id" = i64, Path, description = "The schedule's id", minimum = 1)),
     responses((status = 200, description = "Not active (also when it was not): the live run \
                 goes back to replay if it followed it", body = ScheduleSummaryJson),
-              (status = 401, description = "The token is needed", body = ErrorBody),
-              (status = 404, description = "No such schedule", body = ErrorBody)))]
+              (status = 401, description = "The token is needed (code `unauthorized`): the \
+                server has one configured, or listens beyond loopback", body = ErrorBody),
+              (status = 403, description = "Sent by a web page of another origin (code \
+                `forbidden_origin`)", body = ErrorBody),
+              (status = 404, description = "No such schedule", body = ErrorBody),
+              (status = 421, description = "The `Host` is not a name of this server (code \
+                `misdirected_host`: DNS rebinding, or a request meant for another server)", body = ErrorBody),
+              (status = 503, description = "The live engine has too many changes waiting, or the \
+                server is stopping (code `busy`)", body = ErrorBody),
+              (status = 507, description = "The database's disk is full (code `storage_full`)", body = ErrorBody)))]
 pub async fn deactivate(
     State(app): State<AppState>,
     _auth: Authorized,
@@ -420,12 +450,21 @@ fn plan_of(row: &ScheduleRow) -> Result<PlanRequest, HttpError> {
         .map_err(|e| HttpError::new(ErrorCode::Internal, format!("stored plan: {e}")))
 }
 
-#[utoipa::path(delete, path = "/schedules/{id}", tag = "schedules",
+#[utoipa::path(delete, path = "/schedules/{id}", tag = "schedules", operation_id = "deleteSchedule",
+    security(("bearer" = []), ()),
     params(("id" = i64, Path, description = "The schedule's id", minimum = 1)),
     responses((status = 200, description = "Deleted (deactivated first: the live run goes back \
                 to replay)", body = ScheduleSummaryJson),
-              (status = 401, description = "The token is needed", body = ErrorBody),
-              (status = 404, description = "No such schedule", body = ErrorBody)))]
+              (status = 401, description = "The token is needed (code `unauthorized`): the \
+                server has one configured, or listens beyond loopback", body = ErrorBody),
+              (status = 403, description = "Sent by a web page of another origin (code \
+                `forbidden_origin`)", body = ErrorBody),
+              (status = 404, description = "No such schedule", body = ErrorBody),
+              (status = 421, description = "The `Host` is not a name of this server (code \
+                `misdirected_host`: DNS rebinding, or a request meant for another server)", body = ErrorBody),
+              (status = 503, description = "The live engine has too many changes waiting, or the \
+                server is stopping (code `busy`)", body = ErrorBody),
+              (status = 507, description = "The database's disk is full (code `storage_full`)", body = ErrorBody)))]
 pub async fn delete(
     State(app): State<AppState>,
     _auth: Authorized,
@@ -481,12 +520,22 @@ pub async fn restore_active(app: &AppState) -> Result<(), String> {
     Ok(())
 }
 
-#[utoipa::path(post, path = "/telemetry", tag = "schedules", request_body = TelemetryRequest,
+#[utoipa::path(post, path = "/telemetry", tag = "schedules", operation_id = "recordTelemetry",
+    request_body = TelemetryRequest, security(("bearer" = []), ()),
     responses((status = 200, description = "Solved (the pose the lengths hold), compared with the \
                 command at its instant, stored and shown in the next live frames", body = MeasuredJson),
               (status = 400, description = "Malformed JSON", body = ErrorBody),
-              (status = 401, description = "The token is needed", body = ErrorBody),
-              (status = 422, description = "Invalid field, or no equilibrium for these lengths", body = ErrorBody)))]
+              (status = 401, description = "The token is needed (code `unauthorized`): the \
+                server has one configured, or listens beyond loopback", body = ErrorBody),
+              (status = 403, description = "Sent by a web page of another origin (code \
+                `forbidden_origin`)", body = ErrorBody),
+              (status = 413, description = "Body too large", body = ErrorBody),
+              (status = 421, description = "The `Host` is not a name of this server (code \
+                `misdirected_host`: DNS rebinding, or a request meant for another server)", body = ErrorBody),
+              (status = 422, description = "Invalid field, or no equilibrium for these lengths", body = ErrorBody),
+              (status = 503, description = "A measurement is being solved and the next waited too \
+                long, or the server is stopping (code `busy`)", body = ErrorBody),
+              (status = 507, description = "The database's disk is full (code `storage_full`)", body = ErrorBody)))]
 pub async fn telemetry(
     State(app): State<AppState>,
     _auth: Authorized,
@@ -513,9 +562,11 @@ pub enum ExportFormat {
 #[into_params(parameter_in = Query)]
 #[serde(deny_unknown_fields)]
 pub struct TelemetryQuery {
-    /// From this instant (RFC 3339 UTC, inclusive; default: 24 h ago).
+    /// From this instant (RFC 3339 in UTC, 1900–2099, inclusive; default: 24 h ago).
+    #[param(format = DateTime)]
     from: Option<String>,
     /// To this instant (exclusive; default: now).
+    #[param(format = DateTime)]
     to: Option<String>,
     /// `ndjson` (default) or `csv`.
     #[param(inline)]
@@ -526,17 +577,20 @@ pub struct TelemetryQuery {
     limit: Option<usize>,
     /// Continue after this cursor (`x-feedtrack-next-after` of the previous page): nothing is
     /// skipped or repeated, even where measurements share an instant.
-    #[param(pattern = "^-?[0-9.]+:-?[0-9]+$")]
+    #[param(pattern = "^-?[0-9]{1,300}(\\.[0-9]{1,300})?:-?[0-9]{1,18}$")]
     after: Option<String>,
 }
 
-#[utoipa::path(get, path = "/telemetry", tag = "schedules", params(TelemetryQuery),
+#[utoipa::path(get, path = "/telemetry", tag = "schedules", operation_id = "exportTelemetry",
+    params(TelemetryQuery),
     responses((status = 200, description = "Stored measurements with their solutions, oldest first: \
                 NDJSON (one TelemetryRecordJson a line) or CSV, streamed (a failure while \
                 streaming cuts the transfer)",
                 content((TelemetryRecordJson = "application/x-ndjson"), (String = "text/csv")),
                 headers(("x-feedtrack-next-after" = String, description = "Only when more \
                     measurements follow: the `after` of the next page"))),
+              (status = 421, description = "The `Host` is not a name of this server (code \
+                `misdirected_host`: DNS rebinding, or a request meant for another server)", body = ErrorBody),
               (status = 422, description = "Invalid or unknown query parameter (named in \
                 `field`)", body = ErrorBody),
               (status = 503, description = "Every export slot is taken (`max_exports` at \
@@ -566,6 +620,7 @@ pub async fn telemetry_export(
         None => None,
         Some(c) => Some(
             c.split_once(':')
+                .filter(|(a, b)| cursor_part(a, 300, true) && cursor_part(b, 18, false))
                 .and_then(|(a, b)| Some((a.parse::<f64>().ok()?, b.parse::<i64>().ok()?)))
                 .filter(|(a, _)| a.is_finite())
                 .ok_or_else(|| {
@@ -618,6 +673,20 @@ pub async fn telemetry_export(
         resp.headers_mut().insert(NEXT_AFTER, n);
     }
     Ok(resp)
+}
+
+/// Whether `s` is one part of an export cursor as the server writes it (and its documented
+/// `pattern` states): an optional `-`, 1 to `digits` digits, and (if `fraction`) optionally `.`
+/// with 1 to 300 more. (`f64` parsing alone would also take `1e5`, `+1`, `.5` or `inf`.)
+fn cursor_part(s: &str, digits: usize, fraction: bool) -> bool {
+    let run = |t: &str, most: usize| {
+        (1..=most).contains(&t.len()) && t.bytes().all(|b| b.is_ascii_digit())
+    };
+    let s = s.strip_prefix('-').unwrap_or(s);
+    match s.split_once('.') {
+        Some((int, frac)) => fraction && run(int, digits) && run(frac, 300),
+        None => run(s, digits),
+    }
 }
 
 /// Sends export `e` page by page (the CSV header first when `cables` is given). A failure
