@@ -327,6 +327,13 @@ fn tighten(doc: &mut Value) {
             }
         }
     }
+    // A trajectory sample's body is untagged: a full solution holds every field of a compact
+    // one (answers do not deny other fields), so the forms are any of, not exactly one of.
+    if let Some(s) = schemas.get_mut("SampleBody").and_then(Value::as_object_mut)
+        && let Some(forms) = s.remove("oneOf")
+    {
+        s.insert("anyOf".into(), forms);
+    }
     // A live socket's measurement is a TelemetryRequest.
     if let Some(variants) = schemas
         .get_mut("ControlJson")
