@@ -8,10 +8,15 @@ use serde::de::DeserializeOwned;
 
 use crate::error::ApiError;
 
-/// Parses a request from JSON text; errors name the offending field.
+mod strict;
+use strict::Strict;
+
+/// Parses a request from JSON text; errors name the offending field. An array where an object
+/// is expected is refused ([`strict`]).
 pub fn parse<T: DeserializeOwned>(text: &[u8]) -> Result<T, ApiError> {
     let mut de = serde_json::Deserializer::from_slice(text);
-    let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| shape_error(e, ""))?;
+    let value: T =
+        serde_path_to_error::deserialize(Strict(&mut de)).map_err(|e| shape_error(e, ""))?;
     de.end()
         .map_err(|e| ApiError::MalformedJson(e.to_string()))?;
     Ok(value)
@@ -22,7 +27,7 @@ pub fn from_value<T: DeserializeOwned>(
     value: serde_json::Value,
     prefix: &str,
 ) -> Result<T, ApiError> {
-    serde_path_to_error::deserialize(value).map_err(|e| shape_error(e, prefix))
+    serde_path_to_error::deserialize(Strict(value)).map_err(|e| shape_error(e, prefix))
 }
 
 fn shape_error<E: std::fmt::Display + ClassifyJson>(
