@@ -82,8 +82,6 @@ pub struct Clearance {
 
 /// Samples along a cable that locate its breakpoints and bracket its local minima.
 const SAMPLES: usize = 17;
-/// Bisection steps for a breakpoint (2^-16 of a sample spacing: 0.3 mm on a 300 m cable).
-const BISECT: usize = 16;
 /// Brent's tolerance in arc length, m.
 const GAP_TOL_M: f64 = 1e-4;
 
@@ -159,11 +157,10 @@ pub fn judge(system: &System, eq: &impl Posed) -> Verdicts {
             let (gap, point) = min_along(
                 cs.unstretched_length_m,
                 stretch,
-                |s| {
-                    let p = at(s);
-                    (surface_gap(r, &p), p)
-                },
-                |p| surface_region(r, p),
+                at,
+                |p| surface_gap(r, p),
+                |p| surface_indicators(r, p),
+                |ind| surface_region(r, ind),
             );
             clearances.push(Clearance {
                 cable: Some(k),
@@ -223,7 +220,7 @@ pub fn judge(system: &System, eq: &impl Posed) -> Verdicts {
 
 /// Smallest of `f(s)` over `s ∈ [0, len]`, where `f` is smooth except where `region(s)`
 /// changes (the aperture's edge, the cap's cone: there the gap may jump, and each side's
-/// infimum counts). Samples locate the breakpoints (bisected to 2^-16 of a sample spacing); on
+/// infimum counts). Samples locate the breakpoints (the indicator that changed sign solved for its root to a micrometre); on
 /// each smooth piece every sampled local minimum, the piece's ends included, is refined by
 /// Brent's method (golden-section and parabolic steps) to 0.1 mm of arc. On one piece the gap is the distance from a
 /// convex plane curve (the catenary) to a sphere, a circle or a plane: a minimum the samples
@@ -233,43 +230,56 @@ pub fn judge(system: &System, eq: &impl Posed) -> Verdicts {
 fn min_along(
     len: f64,
     stretch: f64,
-    f: impl Fn(f64) -> (f64, Vector3<f64>),
-    region: impl Fn(&Vector3<f64>) -> u8,
+    at: impl Fn(f64) -> Vector3<f64>,
+    gap: impl Fn(&Vector3<f64>) -> f64,
+    indicators: impl Fn(&Vector3<f64>) -> [f64; 2],
+    region: impl Fn(&[f64; 2]) -> u8,
 ) -> (f64, Vector3<f64>) {
+    let f = |s: f64| {
+        let p = at(s);
+        (gap(&p), p)
+    };
     let step = len / (SAMPLES - 1) as f64;
-    // (s, gap, point, region) at the samples, then cut into smooth pieces at every change of
-    // region (the breakpoint bisected, each side's end evaluated on its side).
+    // (s, gap, point) at the samples, cut into smooth pieces at every change of region: the
+    // indicator that changed sign is solved for its root (Illinois' regula falsi, to a
+    // micrometre), each side's end evaluated on its side.
     let mut pieces: Vec<Vec<(f64, f64, Vector3<f64>)>> = vec![Vec::new()];
-    let (g0, p0) = f(0.0);
-    let mut prev = (0.0, g0, p0, region(&p0));
-    pieces[0].push((0.0, g0, p0));
+    let p0 = at(0.0);
+    let mut prev = (0.0, gap(&p0), p0, indicators(&p0));
+    pieces[0].push((prev.0, prev.1, prev.2));
     for i in 1..SAMPLES {
         let si = step * i as f64;
-        let (g, p) = f(si);
-        let r = region(&p);
-        if r != prev.3 {
-            let (mut lo, mut hi) = (prev.0, si);
-            let (mut lo_pt, mut hi_pt) = ((prev.1, prev.2), (g, p));
-            for _ in 0..BISECT {
-                let mid = 0.5 * (lo + hi);
-                let (gm, pm) = f(mid);
-                if region(&pm) == prev.3 {
-                    (lo, lo_pt) = (mid, (gm, pm));
-                } else {
-                    (hi, hi_pt) = (mid, (gm, pm));
-                }
+        let p = at(si);
+        let (g, ind) = (gap(&p), indicators(&p));
+        let mut from = prev;
+        // Each indicator whose sign differs: a breakpoint (at most two per interval).
+        for _ in 0..2 {
+            let (ra, rb) = (region(&from.3), region(&ind));
+            if ra == rb {
+                break;
             }
+            // The indicator to solve: the first whose side differs.
+            let k = (0..2)
+                .find(|&k| {
+                    let mut x = from.3;
+                    x[k] = ind[k];
+                    region(&x) != ra
+                })
+                .unwrap_or(0);
+            let (lo, hi) = root_bracket(from.0, from.3[k], si, ind[k], |s| indicators(&at(s))[k]);
+            let (pl, ph) = (at(lo), at(hi));
             if let Some(piece) = pieces.last_mut() {
-                piece.push((lo, lo_pt.0, lo_pt.1));
+                piece.push((lo, gap(&pl), pl));
             }
-            pieces.push(vec![(hi, hi_pt.0, hi_pt.1)]);
+            pieces.push(vec![(hi, gap(&ph), ph)]);
+            from = (hi, gap(&ph), ph, indicators(&ph));
         }
         if let Some(piece) = pieces.last_mut()
             && piece.last().is_none_or(|l| l.0 < si)
         {
             piece.push((si, g, p));
         }
-        prev = (si, g, p, r);
+        prev = (si, g, p, ind);
     }
     let mut best = (f64::INFINITY, Vector3::zeros());
     for pts in &pieces {
@@ -308,6 +318,38 @@ fn min_along(
         }
     }
     best
+}
+
+/// A tight bracket `(lo, hi)` of the sign change of `phi` between `a` (value `fa`) and `b`
+/// (value `fb`, of the other sign): Illinois' regula falsi until the bracket is below a
+/// micrometre (or 60 steps), `lo` on `a`'s side.
+fn root_bracket(a: f64, fa: f64, b: f64, fb: f64, phi: impl Fn(f64) -> f64) -> (f64, f64) {
+    let (mut lo, mut flo, mut hi, mut fhi) = (a, fa, b, fb);
+    let mut side = 0i8;
+    for _ in 0..60 {
+        if hi - lo <= 1e-6 {
+            break;
+        }
+        let mut x = (lo * fhi - hi * flo) / (fhi - flo);
+        if !(x > lo && x < hi) {
+            x = 0.5 * (lo + hi);
+        }
+        let fx = phi(x);
+        if (fx >= 0.0) == (flo >= 0.0) {
+            (lo, flo) = (x, fx);
+            if side == -1 {
+                fhi *= 0.5;
+            }
+            side = -1;
+        } else {
+            (hi, fhi) = (x, fx);
+            if side == 1 {
+                flo *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    (lo, hi)
 }
 
 /// Brent's minimisation of `f` on `[a, b]` (golden-section steps, parabolic ones where they
@@ -386,15 +428,21 @@ fn brent(a: f64, b: f64, f: &impl Fn(f64) -> (f64, Vector3<f64>)) -> (f64, Vecto
     (fx, px)
 }
 
-/// Which formula of [`surface_gap`] holds at `p` (the gap is smooth while this stays the same):
-/// inside the cap's cone or not, and beyond the aperture over a ground plane or not.
-pub fn surface_region(r: &Reflector, p: &Vector3<f64>) -> u8 {
+/// The two smooth functions whose signs say which formula of [`surface_gap`] holds at `p`:
+/// `[min(−d_z, a·|d| − ρ R), ρ − a]` (`d = p − C`, `a` half the aperture): the first is ≥ 0
+/// inside the cap's cone, the second > 0 beyond the aperture (over the ground, when there is
+/// one). The gap is smooth while neither changes sign.
+pub fn surface_indicators(r: &Reflector, p: &Vector3<f64>) -> [f64; 2] {
     let d = p - r.center_m;
     let half = 0.5 * r.aperture_m;
     let rho = d.xy().norm();
-    let in_cone = d.z < 0.0 && rho * r.radius_m <= half * d.norm();
-    let over_ground = r.ground_z_m.is_some() && rho > half;
-    u8::from(in_cone) | (u8::from(over_ground) << 1)
+    [(-d.z).min(half * d.norm() - rho * r.radius_m), rho - half]
+}
+
+/// The formula's region from [`surface_indicators`]: bit 0 inside the cone, bit 1 over the
+/// ground.
+fn surface_region(r: &Reflector, ind: &[f64; 2]) -> u8 {
+    u8::from(ind[0] >= 0.0) | (u8::from(r.ground_z_m.is_some() && ind[1] > 0.0) << 1)
 }
 
 /// Signed gap of `p` above the reflector (and the ground outside the aperture), m.
