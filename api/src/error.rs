@@ -1,7 +1,7 @@
 //! Why a request got no answer: [`ApiError`], its [`ErrorCode`], and the error body shared by
 //! every front end, `{"error": {"code", "message", "field"?}}`.
 
-use feedtrack_solver::SolverError;
+use feedtrack_solver::{FieldPath, SolverError};
 use serde::{Deserialize, Serialize};
 
 /// Machine-readable class of an error (the `code` of the error body).
@@ -96,7 +96,7 @@ impl ErrorCode {
         }
     }
 
-    /// The code of a solver error.
+    /// The code of a solver error (the one mapping: the solver has no codes of its own).
     pub fn of_solver(e: &SolverError) -> Self {
         match e {
             SolverError::InvalidInput { .. } => ErrorCode::InvalidInput,
@@ -197,12 +197,14 @@ impl ApiError {
         }
     }
 
-    /// The request field to blame, when there is one.
+    /// The request field to blame, when there is one. A solver error's [`FieldPath`] is
+    /// rendered here and nowhere else; its callers have put it where it sits in the request
+    /// ([`SolverError::under`]).
     pub fn field(&self) -> Option<String> {
         match self {
             ApiError::MalformedJson(_) => None,
             ApiError::Shape { field, .. } | ApiError::Other { field, .. } => field.clone(),
-            ApiError::Solver(e) => e.field(),
+            ApiError::Solver(e) => solver_field(e).map(|p| p.to_string()),
             ApiError::TooManySamples { field, .. } => Some(field.clone()),
             ApiError::NotUp { .. } => Some("trajectory.start_utc".into()),
         }
@@ -234,6 +236,15 @@ impl ApiError {
                 },
             },
         }
+    }
+}
+
+/// The field a solver error blames: its path, or the cable of a geometry error (`cables[2]`).
+fn solver_field(e: &SolverError) -> Option<FieldPath> {
+    match e {
+        SolverError::InvalidInput { field, .. } if !field.is_empty() => Some(field.clone()),
+        SolverError::CableGeometry { index: Some(i), .. } => Some(FieldPath::new("cables").at(*i)),
+        _ => None,
     }
 }
 

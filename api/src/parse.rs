@@ -1,8 +1,7 @@
 //! JSON text → request, with the path of the offending field in errors
-//! (`serde_path_to_error`), and the prefixing of solver field names with where they sit in the
-//! request.
+//! (`serde_path_to_error`). Solver errors are put where they sit in the request with
+//! [`feedtrack_solver::SolverError::under`], at the call that knows it.
 
-use feedtrack_solver::SolverError;
 use serde::de::DeserializeOwned;
 
 use crate::error::ApiError;
@@ -53,16 +52,5 @@ trait ClassifyJson {
 impl ClassifyJson for serde_json::Error {
     fn is_syntax(&self) -> bool {
         self.is_syntax() || self.is_eof() || self.is_io()
-    }
-}
-
-/// The same error with `prefix` before its field (where a solver field sits in the request).
-pub(crate) fn prefixed(e: SolverError, prefix: &str) -> SolverError {
-    match e {
-        SolverError::InvalidInput { field, reason } => SolverError::InvalidInput {
-            field: format!("{prefix}{field}"),
-            reason,
-        },
-        other => other,
     }
 }

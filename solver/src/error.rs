@@ -1,16 +1,102 @@
-//! The solver's one error type.
+//! The solver's one error type, and the typed path of the input field it blames.
+
+use std::borrow::Cow;
+use std::fmt;
 
 use thiserror::Error;
 
-/// Everything the solver can refuse or fail at. Each variant says what was wrong and, where a
-/// request field is to blame, names it (`field`, a dotted path such as `cables[2].ea_n`).
+/// One step of a [`FieldPath`]: a named field or a position in a list.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum Segment {
+    /// A named field (`cables`, `ea_n`); never holds a `.` or a `[`.
+    Key(Cow<'static, str>),
+    /// A position in a list (0-based).
+    Index(usize),
+}
+
+/// Where an input value sits, relative to what the function that refuses it was given
+/// (`cables[2].ea_n` for a [`crate::System`]; `pose.position_m` for a solve's arguments). It is
+/// built from segments, never parsed from text; a caller that knows where its argument came
+/// from puts the path under its own ([`FieldPath::under`], [`SolverError::under`]). `Display`
+/// renders it as `cables[2].ea_n` (the empty path renders as nothing).
+#[derive(Debug, Clone, PartialEq, Eq, Hash, Default)]
+pub struct FieldPath(Vec<Segment>);
+
+impl FieldPath {
+    /// The empty path: the value itself (its caller says where it sits).
+    pub fn root() -> Self {
+        FieldPath(Vec::new())
+    }
+
+    /// A path of one key.
+    pub fn new(key: impl Into<Cow<'static, str>>) -> Self {
+        FieldPath::root().key(key)
+    }
+
+    /// This path, then the field `key`.
+    pub fn key(mut self, key: impl Into<Cow<'static, str>>) -> Self {
+        let key = key.into();
+        debug_assert!(
+            !key.is_empty() && !key.contains(['.', '[', ']']),
+            "a key is one field name, not a path: {key:?}"
+        );
+        self.0.push(Segment::Key(key));
+        self
+    }
+
+    /// This path, then position `index` of its list.
+    pub fn at(mut self, index: usize) -> Self {
+        self.0.push(Segment::Index(index));
+        self
+    }
+
+    /// `parent`, then this path.
+    pub fn under(self, parent: impl Into<FieldPath>) -> Self {
+        let mut p = parent.into();
+        p.0.extend(self.0);
+        p
+    }
+
+    /// The segments, outermost first.
+    pub fn segments(&self) -> &[Segment] {
+        &self.0
+    }
+
+    /// True for the empty path.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+impl From<&'static str> for FieldPath {
+    /// A path of one key (`"cables"`; never a dotted path).
+    fn from(key: &'static str) -> Self {
+        FieldPath::new(key)
+    }
+}
+
+impl fmt::Display for FieldPath {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (k, s) in self.0.iter().enumerate() {
+            match s {
+                Segment::Key(name) if k == 0 => f.write_str(name)?,
+                Segment::Key(name) => write!(f, ".{name}")?,
+                Segment::Index(i) => write!(f, "[{i}]")?,
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Everything the solver can refuse or fail at. Each variant says what was wrong and, where an
+/// input field is to blame, names it (`field`, a [`FieldPath`] such as `cables[2].ea_n`).
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum SolverError {
     /// An input value is not acceptable (not finite, negative, zero where it must be positive, …).
-    #[error("{field}: {reason}")]
+    #[error("{}", describe_invalid(field, reason))]
     InvalidInput {
         /// Path of the offending field.
-        field: String,
+        field: FieldPath,
         /// What is wrong with it.
         reason: String,
     },
@@ -72,6 +158,14 @@ pub enum SolverError {
     },
 }
 
+fn describe_invalid(field: &FieldPath, reason: &str) -> String {
+    if field.is_empty() {
+        reason.to_string()
+    } else {
+        format!("{field}: {reason}")
+    }
+}
+
 fn describe_infeasible(cables: &[(usize, f64)]) -> String {
     cables
         .iter()
@@ -92,7 +186,7 @@ fn describe_infeasible(cables: &[(usize, f64)]) -> String {
 
 impl SolverError {
     /// Shorthand for [`SolverError::InvalidInput`].
-    pub fn invalid(field: impl Into<String>, reason: impl Into<String>) -> Self {
+    pub fn invalid(field: impl Into<FieldPath>, reason: impl Into<String>) -> Self {
         SolverError::InvalidInput {
             field: field.into(),
             reason: reason.into(),
@@ -110,25 +204,15 @@ impl SolverError {
         }
     }
 
-    /// A stable machine-readable code for the error class.
-    pub fn code(&self) -> &'static str {
+    /// The same error with its field put under `parent` (where the caller's argument sits in
+    /// what it was given); errors that name no field are unchanged.
+    pub fn under(self, parent: impl Into<FieldPath>) -> Self {
         match self {
-            SolverError::InvalidInput { .. } => "invalid_input",
-            SolverError::CableGeometry { .. } => "cable_geometry",
-            SolverError::Infeasible { .. } => "infeasible",
-            SolverError::NoConvergence { .. } => "no_equilibrium",
-            SolverError::NotObservable { .. } => "not_observable",
-            SolverError::Stopped { .. } => "time_limit",
-            SolverError::Unknown { .. } => "not_found",
-        }
-    }
-
-    /// The request field to blame, when there is one.
-    pub fn field(&self) -> Option<String> {
-        match self {
-            SolverError::InvalidInput { field, .. } => Some(field.clone()),
-            SolverError::CableGeometry { index: Some(i), .. } => Some(format!("cables[{i}]")),
-            _ => None,
+            SolverError::InvalidInput { field, reason } => SolverError::InvalidInput {
+                field: field.under(parent),
+                reason,
+            },
+            other => other,
         }
     }
 }
@@ -136,8 +220,8 @@ impl SolverError {
 /// Result alias.
 pub type Result<T, E = SolverError> = std::result::Result<T, E>;
 
-/// Checks that `value` is finite; `field` names it in the error.
-pub fn finite(field: &str, value: f64) -> Result<f64> {
+/// Checks that `value` is finite; `field` names it in the error (built only then).
+pub fn finite(field: impl Into<FieldPath>, value: f64) -> Result<f64> {
     if value.is_finite() {
         Ok(value)
     } else {
@@ -149,9 +233,10 @@ pub fn finite(field: &str, value: f64) -> Result<f64> {
 }
 
 /// Checks that `value` is finite and > 0.
-pub(crate) fn positive(field: &str, value: f64) -> Result<f64> {
-    finite(field, value)?;
-    if value > 0.0 {
+pub(crate) fn positive(field: impl Into<FieldPath>, value: f64) -> Result<f64> {
+    if !value.is_finite() {
+        finite(field, value)
+    } else if value > 0.0 {
         Ok(value)
     } else {
         Err(SolverError::invalid(
@@ -162,9 +247,10 @@ pub(crate) fn positive(field: &str, value: f64) -> Result<f64> {
 }
 
 /// Checks that `value` is finite and ≥ 0.
-pub(crate) fn non_negative(field: &str, value: f64) -> Result<f64> {
-    finite(field, value)?;
-    if value >= 0.0 {
+pub(crate) fn non_negative(field: impl Into<FieldPath>, value: f64) -> Result<f64> {
+    if !value.is_finite() {
+        finite(field, value)
+    } else if value >= 0.0 {
         Ok(value)
     } else {
         Err(SolverError::invalid(

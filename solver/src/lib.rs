@@ -35,7 +35,7 @@ pub mod parallel;
 pub mod rotation;
 pub mod system;
 
-pub use error::{Result, SolverError};
+pub use error::{FieldPath, Result, Segment, SolverError};
 pub use mechanics::body::CableResult;
 pub use mechanics::cable::CableSolution;
 pub use mechanics::forward::{ForwardSolver, solve_forward, solve_forward_all};

@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-use crate::error::{Result, SolverError, finite, non_negative, positive};
+use crate::error::{FieldPath, Result, SolverError, finite, non_negative, positive};
 
 /// The suspended body.
 #[derive(Debug, Clone, PartialEq)]
@@ -129,27 +129,27 @@ pub struct System {
 }
 
 impl System {
-    /// Checks every number; errors name the field (`cables[i].…`).
+    /// Checks every number; errors name the field within the system (`cables[2].ea_n`).
     pub fn validate(&self) -> Result<()> {
         positive("gravity_m_s2", self.gravity_m_s2)?;
-        positive("body.mass_kg", self.body.mass_kg)?;
+        positive(FieldPath::new("body").key("mass_kg"), self.body.mass_kg)?;
         if let Some(i) = &self.body.inertia_kg_m2 {
             if i.iter().any(|v| !v.is_finite()) {
                 return Err(SolverError::invalid(
-                    "body.inertia_kg_m2",
+                    FieldPath::new("body").key("inertia_kg_m2"),
                     "must hold finite numbers",
                 ));
             }
             if (i - i.transpose()).abs().max() > 1e-9 * i.abs().max() {
                 return Err(SolverError::invalid(
-                    "body.inertia_kg_m2",
+                    FieldPath::new("body").key("inertia_kg_m2"),
                     "must be symmetric",
                 ));
             }
             let eig = i.symmetric_eigenvalues();
             if eig.iter().any(|&e| e <= 0.0) {
                 return Err(SolverError::invalid(
-                    "body.inertia_kg_m2",
+                    FieldPath::new("body").key("inertia_kg_m2"),
                     "must be positive definite",
                 ));
             }
@@ -161,22 +161,22 @@ impl System {
             ));
         }
         for (k, c) in self.cables.iter().enumerate() {
-            let f = |name: &str| format!("cables[{k}].{name}");
+            let f = |name: &'static str| FieldPath::new("cables").at(k).key(name);
             for (name, v) in [("anchor_m", &c.anchor_m), ("attachment_m", &c.attachment_m)] {
                 for x in v.iter() {
-                    finite(&f(name), *x)?;
+                    finite(f(name), *x)?;
                 }
             }
-            positive(&f("weight_n_per_m"), c.params.weight_n_per_m)?;
+            positive(f("weight_n_per_m"), c.params.weight_n_per_m)?;
             if let Some(ea) = c.params.ea_n {
-                positive(&f("ea_n"), ea)?;
+                positive(f("ea_n"), ea)?;
             }
             if let Some(lb) = c.backstay_length_m {
-                non_negative(&f("backstay_length_m"), lb)?;
+                non_negative(f("backstay_length_m"), lb)?;
             }
             if let Some((lo, hi)) = c.tension_limits_n {
-                finite(&f("tension_limits_n"), lo)?;
-                finite(&f("tension_limits_n"), hi)?;
+                finite(f("tension_limits_n"), lo)?;
+                finite(f("tension_limits_n"), hi)?;
                 if lo < 0.0 || hi <= lo {
                     return Err(SolverError::invalid(
                         f("tension_limits_n"),
@@ -186,32 +186,47 @@ impl System {
             }
         }
         if let Some(r) = &self.reflector {
-            positive("reflector.radius_m", r.radius_m)?;
-            positive("reflector.aperture_m", r.aperture_m)?;
-            positive("reflector.focal_ratio", r.focal_ratio)?;
+            positive(FieldPath::new("reflector").key("radius_m"), r.radius_m)?;
+            positive(FieldPath::new("reflector").key("aperture_m"), r.aperture_m)?;
+            positive(
+                FieldPath::new("reflector").key("focal_ratio"),
+                r.focal_ratio,
+            )?;
             if r.focal_ratio >= 1.0 {
-                return Err(SolverError::invalid("reflector.focal_ratio", "must be < 1"));
+                return Err(SolverError::invalid(
+                    FieldPath::new("reflector").key("focal_ratio"),
+                    "must be < 1",
+                ));
             }
-            positive("reflector.max_zenith_deg", r.max_zenith_deg)?;
-            finite("reflector.max_tilt_deg", r.max_tilt_deg)?;
-            non_negative("reflector.clearance_m", r.clearance_m)?;
+            positive(
+                FieldPath::new("reflector").key("max_zenith_deg"),
+                r.max_zenith_deg,
+            )?;
+            finite(
+                FieldPath::new("reflector").key("max_tilt_deg"),
+                r.max_tilt_deg,
+            )?;
+            non_negative(
+                FieldPath::new("reflector").key("clearance_m"),
+                r.clearance_m,
+            )?;
             if let Some(z) = r.ground_z_m {
-                finite("reflector.ground_z_m", z)?;
+                finite(FieldPath::new("reflector").key("ground_z_m"), z)?;
             }
             if r.aperture_m > 2.0 * r.radius_m {
                 return Err(SolverError::invalid(
-                    "reflector.aperture_m",
+                    FieldPath::new("reflector").key("aperture_m"),
                     format!("must be at most twice radius_m ({})", 2.0 * r.radius_m),
                 ));
             }
         }
         if let Some(s) = &self.site {
-            finite("site.latitude_deg", s.latitude_deg)?;
-            finite("site.longitude_deg", s.longitude_deg)?;
-            finite("site.height_m", s.height_m)?;
+            finite(FieldPath::new("site").key("latitude_deg"), s.latitude_deg)?;
+            finite(FieldPath::new("site").key("longitude_deg"), s.longitude_deg)?;
+            finite(FieldPath::new("site").key("height_m"), s.height_m)?;
             if s.latitude_deg.abs() > 90.0 {
                 return Err(SolverError::invalid(
-                    "site.latitude_deg",
+                    FieldPath::new("site").key("latitude_deg"),
                     "must be within [-90, 90]",
                 ));
             }
@@ -266,9 +281,14 @@ impl Pose {
             orientation: UnitQuaternion::identity(),
         }
     }
-    pub(crate) fn validate(&self, field: &str) -> Result<()> {
-        check_finite(field, "position_m", self.position_m.as_slice())?;
-        check_finite(field, "orientation", self.orientation.coords.as_slice())
+    /// Checks every number; `field` is where the pose sits (built only for an error).
+    pub(crate) fn validate(&self, field: impl Into<FieldPath>) -> Result<()> {
+        let bad = first_non_finite(self.position_m.as_slice())
+            .map(|x| ("position_m", x))
+            .or_else(|| {
+                first_non_finite(self.orientation.coords.as_slice()).map(|x| ("orientation", x))
+            });
+        not_finite(field, bad)
     }
 }
 
@@ -286,8 +306,9 @@ pub struct Motion {
 }
 
 impl Motion {
-    pub(crate) fn validate(&self, field: &str) -> Result<()> {
-        for (name, v) in [
+    /// Checks every number; `field` is where the motion sits (built only for an error).
+    pub(crate) fn validate(&self, field: impl Into<FieldPath>) -> Result<()> {
+        let bad = [
             ("velocity_m_s", &self.velocity_m_s),
             ("acceleration_m_s2", &self.acceleration_m_s2),
             ("angular_velocity_rad_s", &self.angular_velocity_rad_s),
@@ -295,20 +316,24 @@ impl Motion {
                 "angular_acceleration_rad_s2",
                 &self.angular_acceleration_rad_s2,
             ),
-        ] {
-            check_finite(field, name, v.as_slice())?;
-        }
-        Ok(())
+        ]
+        .into_iter()
+        .find_map(|(name, v)| first_non_finite(v.as_slice()).map(|x| (name, x)));
+        not_finite(field, bad)
     }
 }
 
-/// Checks that all `values` are finite, naming `field.name` only when one is not (no
-/// allocation on the hot path).
-fn check_finite(field: &str, name: &str, values: &[f64]) -> Result<()> {
-    match values.iter().find(|x| !x.is_finite()) {
+fn first_non_finite(values: &[f64]) -> Option<f64> {
+    values.iter().copied().find(|x| !x.is_finite())
+}
+
+/// An error naming `field.name` when `bad` holds a non-finite value (`(name, value)`); the
+/// path is built only then (no allocation on the hot path).
+fn not_finite(field: impl Into<FieldPath>, bad: Option<(&'static str, f64)>) -> Result<()> {
+    match bad {
         None => Ok(()),
-        Some(x) => Err(SolverError::invalid(
-            format!("{field}.{name}"),
+        Some((name, x)) => Err(SolverError::invalid(
+            field.into().key(name),
             format!("must be a finite number, got {x}"),
         )),
     }

@@ -220,7 +220,7 @@ fn bad_inputs_are_errors_naming_the_field() {
     ];
     for (r, field) in cases {
         match r {
-            Err(SolverError::InvalidInput { field: f, .. }) => assert_eq!(f, field),
+            Err(SolverError::InvalidInput { field: f, .. }) => assert_eq!(f.to_string(), field),
             other => panic!("{field}: {other:?}"),
         }
     }
@@ -233,7 +233,7 @@ fn bad_inputs_are_errors_naming_the_field() {
         (1.0, Some(f64::INFINITY), "ea_n"),
     ] {
         match CableParams::new(w, ea) {
-            Err(SolverError::InvalidInput { field: f, .. }) => assert_eq!(f, field),
+            Err(SolverError::InvalidInput { field: f, .. }) => assert_eq!(f.to_string(), field),
             other => panic!("{field}: {other:?}"),
         }
     }

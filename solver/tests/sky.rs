@@ -122,7 +122,11 @@ fn utc_parsing_rejects_nonsense_naming_the_field() {
         "2026-12-15T03:00:75Z",
     ] {
         let e = Utc::parse(bad, "start_utc").unwrap_err();
-        assert_eq!(e.field().as_deref(), Some("start_utc"), "{bad}");
+        assert!(
+            matches!(&e, feedtrack_solver::SolverError::InvalidInput { field, .. }
+                if field.to_string() == "start_utc"),
+            "{bad}: {e:?}"
+        );
         assert!(e.to_string().contains("below 60"), "{bad}: {e}");
     }
     for bad in [
@@ -134,7 +138,7 @@ fn utc_parsing_rejects_nonsense_naming_the_field() {
     ] {
         match Utc::parse(bad, "start_utc") {
             Err(feedtrack_solver::SolverError::InvalidInput { field, .. }) => {
-                assert_eq!(field, "start_utc")
+                assert_eq!(field.to_string(), "start_utc")
             }
             other => panic!("{bad}: {other:?}"),
         }

@@ -8,7 +8,7 @@ use feedtrack_solver::astro::Utc;
 use feedtrack_solver::astro::sky::{self};
 use feedtrack_solver::ops::live::{LiveClock, LiveFrame, LiveRun as SolverRun, wrap};
 use feedtrack_solver::ops::trajectory::Trajectory;
-use feedtrack_solver::{System, fixtures::presets};
+use feedtrack_solver::{FieldPath, System, fixtures::presets};
 
 use crate::error::{ApiError, WindowJson};
 use crate::wire::sky::sky_json;
@@ -138,7 +138,7 @@ fn checked_track(
     let (Some(site), Some(refl)) = (&system.site, &system.reflector) else {
         return Ok((t.clone(), None)); // to_trajectory says what is missing
     };
-    let start = Utc::parse(start_utc, "trajectory.start_utc")?;
+    let start = Utc::parse(start_utc, FieldPath::new("trajectory").key("start_utc"))?;
     if !(start.in_sofa_range() && source.ra_deg.is_finite() && source.dec_deg.is_finite()) {
         return Ok((t.clone(), None)); // to_trajectory refuses it, naming the field
     }
@@ -210,8 +210,19 @@ fn checked_track(
     Ok((t.clone(), Some(json)))
 }
 
+/// Checks a scenario's fields without looking at the sky or solving (microseconds); errors
+/// name fields as in the live socket's `scenario` op (`trajectory.…`).
+pub fn check_scenario(preset: &str, trajectory: Option<&TrajectoryJson>) -> Result<(), ApiError> {
+    let p = presets::preset(preset)?;
+    if let Some(t) = trajectory {
+        t.to_trajectory(&p.system)?;
+    }
+    Ok(())
+}
+
 /// Builds the scenario description for a preset and trajectory (default: the preset's own).
-/// A track is checked against its source's pass ([`checked_track`]).
+/// A track is checked against its source's pass ([`checked_track`]). Errors name fields as in
+/// the live socket's `scenario` op (`trajectory.…`).
 pub fn scenario(
     scenario_id: u64,
     preset_name: &str,
@@ -262,7 +273,8 @@ pub struct LiveRun {
 }
 
 impl LiveRun {
-    /// Runs `preset` along `trajectory` (default: the preset's own).
+    /// Runs `preset` along `trajectory` (default: the preset's own); errors name fields as in
+    /// the live socket's `scenario` op (`trajectory.…`, see [`scenario`]).
     pub fn new(
         scenario_id: u64,
         preset: &str,

@@ -6,7 +6,9 @@ mod plan;
 mod schedule;
 mod trajectory;
 
-pub use live::{LiveRun, LoopClock, MIN_STARTUP_TRACK_S, best_track, scenario, source_pass};
+pub use live::{
+    LiveRun, LoopClock, MIN_STARTUP_TRACK_S, best_track, check_scenario, scenario, source_pass,
+};
 pub use plan::{MAX_KEPT_SAMPLES, plan, plan_sample_count, plan_until};
 pub use schedule::{
     CheckedSchedule, Commander, MAX_AHEAD_S, MAX_LENGTH_M, MAX_OBSERVATIONS, MAX_TENSION_N,
@@ -35,10 +37,11 @@ pub use trajectory::{TrajectoryStream, trajectory, trajectory_stream, trajectory
 use feedtrack_solver::mechanics::cable::{
     CableParams, solve_from_horizontal_tension, solve_from_length,
 };
-use feedtrack_solver::{ForwardSolver, InverseSolver, SolverError, System, fixtures::presets};
+use feedtrack_solver::{
+    FieldPath, ForwardSolver, InverseSolver, SolverError, System, fixtures::presets,
+};
 
 use crate::error::{ApiError, ErrorCode, finite};
-use crate::parse::prefixed;
 use crate::wire::system::weight;
 use crate::wire::{
     CableAnswer, CableRequest, CatalogueEntry, DeflectionJson, Equilibria, ForwardRequest,
@@ -130,10 +133,10 @@ pub fn cable(req: &CableRequest) -> Result<CableAnswer, ApiError> {
 pub fn inverse(req: &InverseRequest) -> Result<SolveAnswer, ApiError> {
     let sys = resolve(&req.preset, &req.system)?;
     check_curve_points(req.curve_points, sys.cables.len())?;
-    let pose = req.pose.to_pose().map_err(|e| prefixed(e, "pose."))?;
+    let pose = req.pose.to_pose().map_err(|e| e.under("pose"))?;
     let motion = req.motion.unwrap_or_default().to_motion();
     let assumptions = sys.assumptions.clone();
-    let mut solver = InverseSolver::new(sys).map_err(|e| prefixed(e, "system."))?;
+    let mut solver = InverseSolver::new(sys).map_err(|e| e.under("system"))?;
     let sol = solver.solve(&pose, &motion)?;
     // Winch speeds for a moving pose: exact for its velocities, the load held steady (a single
     // pose carries no jerk).
@@ -178,13 +181,13 @@ pub fn inverse_first_attempt(req: &InverseRequest) -> Option<Result<SolveAnswer,
     }
     let pose = match req.pose.to_pose() {
         Ok(p) => p,
-        Err(e) => return Some(Err(prefixed(e, "pose.").into())),
+        Err(e) => return Some(Err(e.under("pose").into())),
     };
     let motion = req.motion.unwrap_or_default().to_motion();
     let assumptions = sys.assumptions.clone();
     let mut solver = match InverseSolver::new(sys) {
         Ok(s) => s,
-        Err(e) => return Some(Err(prefixed(e, "system.").into())),
+        Err(e) => return Some(Err(e.under("system").into())),
     };
     let sol = match solver.solve_first_attempt(&pose, &motion) {
         Ok(Some(sol)) => sol,
@@ -210,7 +213,7 @@ pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
     let sys = resolve(&req.preset, &req.system)?;
     check_curve_points(req.curve_points, sys.cables.len())?;
     let init = match &req.initial_pose {
-        Some(p) => Some(p.to_pose().map_err(|e| prefixed(e, "initial_pose."))?),
+        Some(p) => Some(p.to_pose().map_err(|e| e.under("initial_pose"))?),
         None => None,
     };
     let assumptions = sys.assumptions.clone();
@@ -233,8 +236,8 @@ pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
             )
             .into());
         }
-        let all = feedtrack_solver::solve_forward_all(&sys, &req.unstretched_lengths_m)
-            .map_err(|e| prefixed(e, ""))?;
+        // Its errors name its arguments' fields, as the request does (`unstretched_lengths_m[3]`).
+        let all = feedtrack_solver::solve_forward_all(&sys, &req.unstretched_lengths_m)?;
         let list: Vec<SolutionJson> = all
             .iter()
             .map(|s| SolutionJson::from_solution(s, req.curve_points, None))
@@ -245,10 +248,8 @@ pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
             assumptions,
         });
     }
-    let mut solver = ForwardSolver::new(sys).map_err(|e| prefixed(e, "system."))?;
-    let sol = solver
-        .solve(&req.unstretched_lengths_m, init.as_ref())
-        .map_err(|e| prefixed(e, ""))?;
+    let mut solver = ForwardSolver::new(sys).map_err(|e| e.under("system"))?;
+    let sol = solver.solve(&req.unstretched_lengths_m, init.as_ref())?;
     finite(SolveAnswer {
         solution: SolutionJson::from_solution(&sol, req.curve_points, None),
         equilibria: None,
@@ -264,9 +265,9 @@ pub const MAX_LOAD_N: f64 = 1e9;
 pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
     use feedtrack_solver::mechanics::stiffness;
     let sys = resolve(&req.preset, &req.system)?;
-    let pose = req.pose.to_pose().map_err(|e| prefixed(e, "pose."))?;
+    let pose = req.pose.to_pose().map_err(|e| e.under("pose"))?;
     let motion = req.motion.unwrap_or_default().to_motion();
-    let mut solver = InverseSolver::new(sys.clone()).map_err(|e| prefixed(e, "system."))?;
+    let mut solver = InverseSolver::new(sys.clone()).map_err(|e| e.under("system"))?;
     let sol = solver.solve(&pose, &motion)?;
     let k = stiffness::body_stiffness(&sys, &sol);
     let m = stiffness::mass_matrix(&sys, &sol);
@@ -291,13 +292,13 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
         None => None,
         Some(l) => {
             for (name, v, max) in [
-                ("load.force_n", l.force_n, MAX_LOAD_N),
-                ("load.moment_nm", l.moment_nm, MAX_LOAD_N * 100.0),
+                ("force_n", l.force_n, MAX_LOAD_N),
+                ("moment_nm", l.moment_nm, MAX_LOAD_N * 100.0),
             ] {
                 for x in v {
                     if !(x.is_finite() && x.abs() <= max) {
                         return Err(SolverError::invalid(
-                            name,
+                            FieldPath::new("load").key(name),
                             format!("each component must be within ±{max:e}, got {x}"),
                         )
                         .into());

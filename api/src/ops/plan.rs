@@ -2,10 +2,10 @@
 
 use feedtrack_solver::ops::plan::{self, Observation, PlanOptions, SlewLimits};
 use feedtrack_solver::ops::trajectory::Trajectory;
-use feedtrack_solver::{SolverError, System, fixtures::presets};
+use feedtrack_solver::{FieldPath, SolverError, System, fixtures::presets};
 
 use crate::error::ApiError;
-use crate::wire::trajectory::track;
+use crate::wire::trajectory::{NO_SKY, track};
 use crate::wire::{
     Detail, ObservationJson, PlanAnswer, PlanCable, PlanItem, PlanRequest, PlanWarning, SampleJson,
 };
@@ -35,6 +35,9 @@ pub(crate) fn observations(req: &PlanRequest, sys: &System) -> Result<Vec<Observ
     if req.observations.is_empty() {
         return Err(SolverError::invalid("observations", "give at least one observation").into());
     }
+    if sys.reflector.is_none() || sys.site.is_none() {
+        return Err(SolverError::invalid("preset", NO_SKY).into());
+    }
     req.observations
         .iter()
         .enumerate()
@@ -47,8 +50,8 @@ pub(crate) fn observations(req: &PlanRequest, sys: &System) -> Result<Vec<Observ
                 req.step_s,
                 None,
                 None,
-                &format!("observations[{k}]."),
-            )?;
+            )
+            .map_err(|e| e.under(FieldPath::new("observations").at(k)))?;
             Ok(Observation {
                 name: name_of(o),
                 track: t,
@@ -121,49 +124,59 @@ pub fn plan_until(
         .enumerate()
         .find(|(_, o)| !matches!(o.track, Trajectory::Track { .. }))
     {
-        return Err(SolverError::invalid(format!("observations[{k}]"), "not a track").into());
+        return Err(
+            SolverError::invalid(FieldPath::new("observations").at(k), "not a track").into(),
+        );
     }
     let items = plan::plan_until(&sys, &obs, &options(req), keep_going)?;
     let items: Vec<PlanItem> = items
         .into_iter()
-        .map(|it| PlanItem {
-            kind: it.kind.into(),
-            index: it.index,
-            ok: it.ok(),
-            name: it.name,
-            start_utc: it.start.to_iso(),
-            duration_s: it.duration_s,
-            sample_count: it.sample_count,
-            time_above_zenith_limit_s: it.time_above_zenith_limit_s,
-            cables: it
-                .cables
-                .iter()
-                .enumerate()
-                .map(|(i, c)| PlanCable {
-                    cable: i + 1,
-                    tension_min_n: c.tension_min_n,
-                    tension_max_n: c.tension_max_n,
-                    tension_limits_n: c.tension_limits_n.map(|(a, b)| [a, b]),
-                    max_length_rate_m_s: c.max_length_rate_m_s,
-                })
-                .collect(),
-            max_winch_speed_m_s: it.max_winch_speed_m_s,
-            warnings: it
-                .warnings
-                .iter()
-                .map(|w| PlanWarning {
-                    kind: w.kind.into(),
-                    t_s: w.t_s,
-                    utc: w.utc.to_iso(),
-                    cable: w.cable.map(|c| c + 1),
-                    message: w.message.clone(),
-                })
-                .collect(),
-            samples: it
-                .samples
-                .iter()
-                .map(|s| SampleJson::from_sample_finite(s, Detail::Compact, 0))
-                .collect(),
+        .map(|it| {
+            // Where the item's samples sit in the request: an observation's track; a slew is
+            // no request's.
+            let within = match it.kind {
+                plan::ItemKind::Observation => FieldPath::new("observations").at(it.index),
+                plan::ItemKind::Slew => FieldPath::root(),
+            };
+            PlanItem {
+                kind: it.kind.into(),
+                index: it.index,
+                ok: it.ok(),
+                name: it.name,
+                start_utc: it.start.to_iso(),
+                duration_s: it.duration_s,
+                sample_count: it.sample_count,
+                time_above_zenith_limit_s: it.time_above_zenith_limit_s,
+                cables: it
+                    .cables
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| PlanCable {
+                        cable: i + 1,
+                        tension_min_n: c.tension_min_n,
+                        tension_max_n: c.tension_max_n,
+                        tension_limits_n: c.tension_limits_n.map(|(a, b)| [a, b]),
+                        max_length_rate_m_s: c.max_length_rate_m_s,
+                    })
+                    .collect(),
+                max_winch_speed_m_s: it.max_winch_speed_m_s,
+                warnings: it
+                    .warnings
+                    .iter()
+                    .map(|w| PlanWarning {
+                        kind: w.kind.into(),
+                        t_s: w.t_s,
+                        utc: w.utc.to_iso(),
+                        cable: w.cable.map(|c| c + 1),
+                        message: w.message.clone(),
+                    })
+                    .collect(),
+                samples: it
+                    .samples
+                    .iter()
+                    .map(|s| SampleJson::from_sample_finite(s, Detail::Compact, 0, &within))
+                    .collect(),
+            }
         })
         .collect();
     let earth_orientation = req.observations.first().and_then(|o| {

@@ -40,7 +40,7 @@ fn invalid(field: &str, message: impl Into<String>) -> ApiError {
 /// Field paths of a plan's errors, as they sit in a schedule request (`plan.…`).
 fn in_plan(e: ApiError) -> ApiError {
     match e {
-        ApiError::Solver(s) => ApiError::Solver(crate::parse::prefixed(s, "plan.")),
+        ApiError::Solver(s) => ApiError::Solver(s.under("plan")),
         ApiError::Shape { field, message } => ApiError::Shape {
             field: field.map(|f| format!("plan.{f}")),
             message,

@@ -1,11 +1,11 @@
 //! `POST /trajectory`: a trajectory solved sample by sample, as a stream.
 
+use feedtrack_solver::FieldPath;
 use feedtrack_solver::ops::trajectory::TrajectoryRun;
 
 use super::{check_curve_points, resolve};
 use crate::encode::{TrajectoryFormat, write_trajectory};
 use crate::error::ApiError;
-use crate::parse::prefixed;
 use crate::wire::{Detail, SampleJson, TrajectoryRequest, TrajectorySummary};
 
 /// A trajectory being solved, sample by sample (for streaming).
@@ -38,7 +38,8 @@ impl Iterator for TrajectoryStream {
     fn next(&mut self) -> Option<SampleJson> {
         let s = self.run.next()?;
         self.summary.add(&s);
-        let mut json = SampleJson::from_sample_finite(&s, self.detail, self.curve_points);
+        let within = FieldPath::new("trajectory");
+        let mut json = SampleJson::from_sample_finite(&s, self.detail, self.curve_points, &within);
         json.utc = self.start.map(|u| u.plus_seconds(s.t_s).to_iso());
         Some(json)
     }
@@ -73,9 +74,8 @@ pub fn trajectory_stream_within(
         summary.earth_orientation =
             Some(crate::wire::sample::EarthOrientationJson::at(eop, *start));
     }
-    let run = TrajectoryRun::new(sys, traj)
-        .map_err(|e| prefixed(e, "system."))?
-        .with_modes(req.modes);
+    // Its errors name its arguments, `system.…` and `trajectory.…`, as the request does.
+    let run = TrajectoryRun::new(sys, traj)?.with_modes(req.modes);
     Ok(TrajectoryStream {
         run,
         detail: req.detail,

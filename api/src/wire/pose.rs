@@ -1,6 +1,6 @@
 //! Poses and motions on the wire.
 
-use feedtrack_solver::{Motion, Pose, SolverError};
+use feedtrack_solver::{FieldPath, Motion, Pose, SolverError};
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -77,8 +77,13 @@ impl PoseJson {
     }
 }
 
+/// `orientation.name`: an orientation's errors name it as it sits in a pose (or a circle).
+fn orientation(name: &'static str) -> FieldPath {
+    FieldPath::new("orientation").key(name)
+}
+
 impl OrientationJson {
-    /// The validated rotation.
+    /// The validated rotation; errors name `orientation.…`.
     pub fn to_quaternion(&self) -> Result<UnitQuaternion<f64>, SolverError> {
         match (&self.quaternion_wxyz, &self.axis, &self.angle_deg) {
             (Some(_), Some(_), Some(_)) => {
@@ -104,13 +109,13 @@ impl OrientationJson {
             }
             (Some(q), None, None) => {
                 for x in q {
-                    finite("orientation.quaternion_wxyz", *x)?;
+                    finite(orientation("quaternion_wxyz"), *x)?;
                 }
                 let quat = nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]);
                 let n = quat.norm();
                 if (n - 1.0).abs() > 1e-6 {
                     return Err(SolverError::invalid(
-                        "orientation.quaternion_wxyz",
+                        orientation("quaternion_wxyz"),
                         format!("must be a unit quaternion (its norm is {n})"),
                     ));
                 }
@@ -118,25 +123,25 @@ impl OrientationJson {
             }
             (None, Some(a), Some(deg)) => {
                 for x in a {
-                    finite("orientation.axis", *x)?;
+                    finite(orientation("axis"), *x)?;
                 }
-                finite("orientation.angle_deg", *deg)?;
+                finite(orientation("angle_deg"), *deg)?;
                 // Scaled first: the norm of a huge axis would overflow.
                 let v = v3(*a);
                 let scale = v.amax();
                 let v = if scale > 0.0 { v / scale } else { v };
                 let axis = Unit::try_new(v, 1e-12).ok_or_else(|| {
-                    SolverError::invalid("orientation.axis", "must not be the zero vector")
+                    SolverError::invalid(orientation("axis"), "must not be the zero vector")
                 })?;
                 Ok(UnitQuaternion::from_axis_angle(&axis, deg.to_radians()))
             }
             (None, None, None) => Ok(UnitQuaternion::identity()),
             (None, Some(_), None) => Err(SolverError::invalid(
-                "orientation.angle_deg",
+                orientation("angle_deg"),
                 "missing: axis needs angle_deg",
             )),
             (None, None, Some(_)) => Err(SolverError::invalid(
-                "orientation.axis",
+                orientation("axis"),
                 "missing: angle_deg needs axis",
             )),
             _ => Err(SolverError::invalid(

@@ -1,7 +1,7 @@
 //! Trajectory samples on the wire (compact or full), and the totals after them.
 
-use feedtrack_solver::Solution;
 use feedtrack_solver::ops::trajectory::Sample;
+use feedtrack_solver::{FieldPath, Segment, Solution, SolverError};
 use serde::{Deserialize, Serialize};
 
 use super::pose::{MotionJson, OrientationJson, PoseJson};
@@ -100,8 +100,14 @@ pub struct SampleJson {
 }
 
 impl SampleJson {
-    /// The wire form of a solved sample.
-    pub fn from_sample(s: &Sample, detail: Detail, curve_points: usize) -> Self {
+    /// The wire form of a solved sample of the trajectory that sits at `within` in the
+    /// request (`trajectory`, `observations[2]`; the empty path when it is no request's).
+    pub fn from_sample(
+        s: &Sample,
+        detail: Detail,
+        curve_points: usize,
+        within: &FieldPath,
+    ) -> Self {
         let rates = s.length_rates_m_s.as_deref();
         let sky = s.sky.map(|(az, el)| sky_json(az, el, &s.pose));
         match &s.result {
@@ -130,7 +136,7 @@ impl SampleJson {
                 status: Status::of(&s.result),
                 body: SampleBody::Failed {
                     pose_requested: finite_pose(&s.pose),
-                    error: ApiError::Solver(e.clone()).body().error,
+                    error: ApiError::Solver(sample_error(e, within)).body().error,
                 },
             },
         }
@@ -138,8 +144,13 @@ impl SampleJson {
 
     /// [`SampleJson::from_sample`], or — when that would carry a non-finite number — a
     /// failed sample with a `not_finite` error naming the field.
-    pub fn from_sample_finite(s: &Sample, detail: Detail, curve_points: usize) -> Self {
-        let out = Self::from_sample(s, detail, curve_points);
+    pub fn from_sample_finite(
+        s: &Sample,
+        detail: Detail,
+        curve_points: usize,
+        within: &FieldPath,
+    ) -> Self {
+        let out = Self::from_sample(s, detail, curve_points, within);
         match crate::error::finite(out) {
             Ok(out) => out,
             Err(e) => SampleJson {
@@ -154,6 +165,22 @@ impl SampleJson {
                 },
             },
         }
+    }
+}
+
+/// A sample's error named as in the request: the solver names a sample's fields within its
+/// trajectory (a track's `start_utc`, which the sky refused at this sample's instant), put
+/// under `within`; the numbers of the pose the trajectory gave this sample (`pose.…`,
+/// `motion.…`: its `pose_requested`, in no request) stay as they are.
+fn sample_error(e: &SolverError, within: &FieldPath) -> SolverError {
+    match e {
+        SolverError::InvalidInput { field, .. }
+            if !matches!(field.segments().first(),
+                Some(Segment::Key(k)) if k == "pose" || k == "motion") =>
+        {
+            e.clone().under(within.clone())
+        }
+        other => other.clone(),
     }
 }
 

@@ -1,7 +1,7 @@
 //! Systems on the wire: the body, its cables, the reflector and the site.
 
 use feedtrack_solver::mechanics::cable::CableParams;
-use feedtrack_solver::{Body, CableSpec, Reflector, Site, SolverError, System};
+use feedtrack_solver::{Body, CableSpec, FieldPath, Reflector, Site, SolverError, System};
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
@@ -12,7 +12,6 @@ use crate::STANDARD_GRAVITY_M_S2;
 /// Most cables of one system (real cable robots have a few dozen at most; each cable costs
 /// every Newton iteration of the forward problem).
 pub const MAX_CABLES: usize = 1000;
-use crate::parse::prefixed;
 
 /// A system description on the wire.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -178,7 +177,7 @@ pub(crate) fn weight(
     w: Option<f64>,
     rho: Option<f64>,
     g: f64,
-    field: &str,
+    field: impl Into<FieldPath>,
 ) -> Result<f64, SolverError> {
     match (w, rho) {
         (Some(w), None) => Ok(w),
@@ -195,23 +194,28 @@ pub(crate) fn weight(
 }
 
 impl SystemJson {
-    /// The validated system; errors name the field under `system.`.
+    /// The validated system; errors name the field under `system` (`system.cables[2].ea_n`), as
+    /// in every request that carries one.
     pub fn to_system(&self) -> Result<System, SolverError> {
+        self.to_system_within().map_err(|e| e.under("system"))
+    }
+
+    /// [`SystemJson::to_system`], errors naming fields within the system.
+    fn to_system_within(&self) -> Result<System, SolverError> {
         let g = self.gravity_m_s2;
         if self.cables.len() > MAX_CABLES {
             return Err(SolverError::invalid(
-                "system.cables",
+                "cables",
                 format!("at most {MAX_CABLES} cables, got {}", self.cables.len()),
             ));
         }
         let mut cables = Vec::with_capacity(self.cables.len());
         for (k, c) in self.cables.iter().enumerate() {
-            let f = |n: &str| format!("system.cables[{k}].{n}");
             let w = weight(
                 c.weight_n_per_m,
                 c.linear_density_kg_per_m,
                 g,
-                &f("weight_n_per_m"),
+                FieldPath::new("cables").at(k).key("weight_n_per_m"),
             )?;
             cables.push(CableSpec {
                 anchor_m: v3(c.anchor_m),
@@ -253,23 +257,23 @@ impl SystemJson {
                 height_m: s.height_m,
             }),
             home_pose: match &self.home_pose {
-                Some(p) => Some(p.to_pose().map_err(|e| prefixed(e, "system.home_pose."))?),
+                Some(p) => Some(p.to_pose().map_err(|e| e.under("home_pose"))?),
                 None => None,
             },
             assumptions: self.assumptions.clone(),
         };
-        sys.validate().map_err(|e| prefixed(e, "system."))?;
+        sys.validate()?;
         // Ranges the OpenAPI document states beyond what the solver needs.
         if let Some(r) = &self.reflector {
             if r.max_zenith_deg > 90.0 {
                 return Err(SolverError::invalid(
-                    "system.reflector.max_zenith_deg",
+                    FieldPath::new("reflector").key("max_zenith_deg"),
                     "must be within (0, 90]",
                 ));
             }
             if !(0.0..=90.0).contains(&r.max_tilt_deg) {
                 return Err(SolverError::invalid(
-                    "system.reflector.max_tilt_deg",
+                    FieldPath::new("reflector").key("max_tilt_deg"),
                     "must be within [0, 90]",
                 ));
             }
@@ -278,7 +282,7 @@ impl SystemJson {
             && !(-180.0..=360.0).contains(&s.longitude_deg)
         {
             return Err(SolverError::invalid(
-                "system.site.longitude_deg",
+                FieldPath::new("site").key("longitude_deg"),
                 "must be within [-180, 360]",
             ));
         }

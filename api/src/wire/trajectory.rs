@@ -2,14 +2,13 @@
 
 use feedtrack_solver::astro::sky;
 use feedtrack_solver::ops::trajectory::{TimedPose, Trajectory};
-use feedtrack_solver::{SolverError, System};
+use feedtrack_solver::{FieldPath, SolverError, System};
 use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
 
 use super::pose::{OrientationJson, PoseJson, finite};
 use super::system::SystemJson;
 use super::vec::{a3, v3};
-use crate::parse::prefixed;
 
 /// A waypoint or a sample: a pose at a time.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -131,7 +130,7 @@ pub struct SourceJson {
     pub name: Option<String>,
 }
 
-fn timed(list: &[TimedPoseJson], field: &str) -> Result<Vec<TimedPose>, SolverError> {
+fn timed(list: &[TimedPoseJson], field: &'static str) -> Result<Vec<TimedPose>, SolverError> {
     list.iter()
         .enumerate()
         .map(|(k, p)| {
@@ -140,15 +139,22 @@ fn timed(list: &[TimedPoseJson], field: &str) -> Result<Vec<TimedPose>, SolverEr
                 orientation: p.orientation.clone(),
             }
             .to_pose()
-            .map_err(|e| prefixed(e, &format!("trajectory.{field}[{k}].")))?;
+            .map_err(|e| e.under(FieldPath::new(field).at(k)))?;
             Ok(TimedPose { t_s: p.t_s, pose })
         })
         .collect()
 }
 
 impl TrajectoryJson {
-    /// The trajectory for `system`.
+    /// The trajectory for `system`; errors name the field under `trajectory`
+    /// (`trajectory.waypoints[1].t_s`), as in every request and socket op that carries one.
     pub fn to_trajectory(&self, system: &System) -> Result<Trajectory, SolverError> {
+        self.to_trajectory_within(system)
+            .map_err(|e| e.under("trajectory"))
+    }
+
+    /// [`TrajectoryJson::to_trajectory`], errors naming fields within the trajectory.
+    fn to_trajectory_within(&self, system: &System) -> Result<Trajectory, SolverError> {
         let t = match self {
             TrajectoryJson::Circle {
                 center_m,
@@ -166,7 +172,7 @@ impl TrajectoryJson {
                 duration_s: *duration_s,
                 step_s: *step_s,
                 orientation: match orientation {
-                    Some(o) => o.to_quaternion().map_err(|e| prefixed(e, "trajectory."))?,
+                    Some(o) => o.to_quaternion()?,
                     None => UnitQuaternion::identity(),
                 },
             },
@@ -192,7 +198,6 @@ impl TrajectoryJson {
                 *step_s,
                 *ut1_minus_utc_s,
                 *polar_motion_arcsec,
-                "trajectory.",
             )?,
             TrajectoryJson::FocalArc {
                 azimuth_deg,
@@ -203,7 +208,7 @@ impl TrajectoryJson {
             } => {
                 let Some(reflector) = system.reflector.clone() else {
                     return Err(SolverError::invalid(
-                        "trajectory.type",
+                        "type",
                         "focal_arc needs a system with a reflector",
                     ));
                 };
@@ -214,7 +219,7 @@ impl TrajectoryJson {
                 ] {
                     if !(0.0..=max).contains(z) {
                         return Err(SolverError::invalid(
-                            format!("trajectory.{name}"),
+                            name,
                             format!("must be within [0, {max}]° (the reflector's zenith limit)"),
                         ));
                     }
@@ -381,8 +386,12 @@ pub fn display_name_problem(name: &str) -> Option<String> {
     None
 }
 
+/// Why a system cannot be tracked on.
+pub(crate) const NO_SKY: &str = "a track needs a system with a reflector and a site";
+
 /// A track of `source` from `start_utc` for `system` (which needs a reflector and a site);
-/// errors name fields under `prefix` (`trajectory.`, `observations[2].`).
+/// errors name fields within the track (`source.ra_deg`, `start_utc`; `type` for a system
+/// without a sky): its caller puts them where the track sits (`trajectory`, `observations[2]`).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn track(
     system: &System,
@@ -392,52 +401,44 @@ pub(crate) fn track(
     step_s: f64,
     ut1_minus_utc_s: Option<f64>,
     polar_motion_arcsec: Option<[f64; 2]>,
-    prefix: &str,
 ) -> Result<Trajectory, SolverError> {
-    let f = |name: &str| format!("{prefix}{name}");
+    let source_f = |name: &'static str| FieldPath::new("source").key(name);
     let (Some(reflector), Some(site)) = (system.reflector.clone(), system.site.clone()) else {
-        return Err(SolverError::invalid(
-            if prefix == "trajectory." {
-                f("type")
-            } else {
-                "preset".into()
-            },
-            "a track needs a system with a reflector and a site",
-        ));
+        return Err(SolverError::invalid("type", NO_SKY));
     };
     if let Some(name) = &source.name
         && let Some(why) = display_name_problem(name)
     {
-        return Err(SolverError::invalid(f("source.name"), why));
+        return Err(SolverError::invalid(source_f("name"), why));
     }
-    finite(&f("source.ra_deg"), source.ra_deg)?;
+    finite(source_f("ra_deg"), source.ra_deg)?;
     if !(0.0..=360.0).contains(&source.ra_deg) {
         return Err(SolverError::invalid(
-            f("source.ra_deg"),
+            source_f("ra_deg"),
             "must be within [0, 360]",
         ));
     }
-    finite(&f("source.dec_deg"), source.dec_deg)?;
+    finite(source_f("dec_deg"), source.dec_deg)?;
     if source.dec_deg.abs() > 90.0 {
         return Err(SolverError::invalid(
-            f("source.dec_deg"),
+            source_f("dec_deg"),
             "must be within [-90, 90]",
         ));
     }
     if let Some(d) = ut1_minus_utc_s {
-        finite(&f("ut1_minus_utc_s"), d)?;
+        finite("ut1_minus_utc_s", d)?;
         if d.abs() > 1.0 {
             return Err(SolverError::invalid(
-                f("ut1_minus_utc_s"),
+                "ut1_minus_utc_s",
                 format!("must be within [-1, 1] s (UTC is kept within 0.9 s of UT1), got {d}"),
             ));
         }
     }
     for x in polar_motion_arcsec.iter().flatten() {
-        finite(&f("polar_motion_arcsec"), *x)?;
+        finite("polar_motion_arcsec", *x)?;
         if x.abs() > 2.0 {
             return Err(SolverError::invalid(
-                f("polar_motion_arcsec"),
+                "polar_motion_arcsec",
                 format!("each must be within [-2, 2] arcsec (it stays below 0.6), got {x}"),
             ));
         }
@@ -449,7 +450,7 @@ pub(crate) fn track(
             ra_deg: source.ra_deg,
             dec_deg: source.dec_deg,
         },
-        start: feedtrack_solver::astro::Utc::parse(start_utc, &f("start_utc"))?,
+        start: feedtrack_solver::astro::Utc::parse(start_utc, "start_utc")?,
         eop: feedtrack_solver::astro::iers::EopChoice {
             ut1_minus_utc_s,
             polar_motion_arcsec: polar_motion_arcsec.map(|p| (p[0], p[1])),
@@ -457,14 +458,6 @@ pub(crate) fn track(
         duration_s,
         step_s,
     };
-    t.validate().map_err(|e| match e {
-        SolverError::InvalidInput { field, reason } if !field.starts_with(prefix) => {
-            SolverError::InvalidInput {
-                field: format!("{prefix}{}", field.trim_start_matches("trajectory.")),
-                reason,
-            }
-        }
-        other => other,
-    })?;
+    t.validate()?;
     Ok(t)
 }

@@ -546,7 +546,7 @@ pub async fn telemetry_export(
     ApiQuery(q): ApiQuery<TelemetryQuery>,
 ) -> Result<Response, HttpError> {
     let now = app.live.engine.clock.utc();
-    let parse = |v: &Option<String>, field: &str, default: Utc| -> Result<Utc, HttpError> {
+    let parse = |v: &Option<String>, field: &'static str, default: Utc| -> Result<Utc, HttpError> {
         match v {
             Some(s) => Ok(Utc::parse(s, field).map_err(ApiError::from)?),
             None => Ok(default),

@@ -10,7 +10,7 @@ use nalgebra::Vector3;
 
 use crate::astro::iers::EarthOrientation;
 use crate::astro::utc::{FIRST_DATE, LAST_DATE, Utc};
-use crate::error::{Result, SolverError};
+use crate::error::{FieldPath, Result, SolverError};
 use crate::system::Site;
 
 /// A source in the ICRS.
@@ -75,7 +75,9 @@ fn minute_of(utc: Utc, grid_s: f64) -> Utc {
 /// IAU SOFA (`sofars`): `apco13` + `atciq` + `atioq`, which is `atco13` with the expensive
 /// astrometry context computed once per minute ([`SKY_CONTEXT_S`]) for the same site and Earth
 /// orientation, so a track sampled every second computes the full precession-nutation once a
-/// minute.
+/// minute. A date the models refuse is an [`SolverError::InvalidInput`] of the empty path:
+/// only the caller knows which field the instant came from, and puts it there
+/// ([`SolverError::under`]).
 pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> Result<(f64, f64)> {
     observe_on_grid(site, utc, source, eop, SKY_CONTEXT_S)
 }
@@ -90,7 +92,7 @@ fn observe_on_grid(
 ) -> Result<(f64, f64)> {
     if !utc.in_sofa_range() {
         return Err(SolverError::invalid(
-            "start_utc",
+            FieldPath::root(),
             format!(
                 "{} is outside {FIRST_DATE} … {LAST_DATE}, the range of the Earth-orientation models",
                 utc.to_iso()
@@ -145,9 +147,12 @@ fn observe_on_grid(
                 .map(|_| astrom)
             });
             let astrom = call
-                .map_err(|_| SolverError::invalid("start_utc", "SOFA failed on this date"))?
+                .map_err(|_| SolverError::invalid(FieldPath::root(), "SOFA failed on this date"))?
                 .map_err(|j| {
-                    SolverError::invalid("start_utc", format!("SOFA refused the date (status {j})"))
+                    SolverError::invalid(
+                        FieldPath::root(),
+                        format!("SOFA refused the date (status {j})"),
+                    )
                 })?;
             SKY.with(|c| {
                 *c.borrow_mut() = Some(SkyContext {
@@ -164,7 +169,10 @@ fn observe_on_grid(
     // Brought to this instant: the Earth rotation angle from its own UT1.
     let mut astrom = context;
     let (u1, u2) = sofars::ts::utcut1(utc.jd1, utc.jd2, eop.ut1_minus_utc_s).map_err(|j| {
-        SolverError::invalid("start_utc", format!("SOFA refused the date (status {j})"))
+        SolverError::invalid(
+            FieldPath::root(),
+            format!("SOFA refused the date (status {j})"),
+        )
     })?;
     sofars::astro::aper13(u1, u2, &mut astrom);
     let (ri, di) = sofars::astro::atciq(

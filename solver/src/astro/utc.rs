@@ -1,6 +1,6 @@
 //! UTC instants as SOFA's two-part quasi Julian Date: parsing, arithmetic, ISO text.
 
-use crate::error::{Result, SolverError};
+use crate::error::{FieldPath, Result, SolverError};
 
 /// First date the sky computations accept.
 pub const FIRST_DATE: &str = "1900-01-01";
@@ -21,13 +21,13 @@ pub struct Utc {
 
 impl Utc {
     /// Parses `YYYY-MM-DDTHH:MM:SS[.fff][Z]` (UTC); `field` names it in errors.
-    pub fn parse(text: &str, field: &str) -> Result<Self> {
-        let bad = || {
-            SolverError::invalid(
-                field,
-                format!("'{text}' is not a UTC time like 2026-12-12T22:00:00Z"),
-            )
-        };
+    pub fn parse(text: &str, field: impl Into<FieldPath>) -> Result<Self> {
+        Self::parse_text(text).map_err(|reason| SolverError::invalid(field, reason))
+    }
+
+    /// [`Utc::parse`], an error being only its reason.
+    fn parse_text(text: &str) -> std::result::Result<Self, String> {
+        let bad = || format!("'{text}' is not a UTC time like 2026-12-12T22:00:00Z");
         let t = text.trim().trim_end_matches('Z');
         let (date, time) = t.split_once(['T', ' ']).ok_or_else(bad)?;
         let d: Vec<&str> = date.split('-').collect();
@@ -39,11 +39,8 @@ impl Utc {
         // The range first: sofars panics on some absurd years instead of refusing them.
         let year = int(d[0])?;
         if !(1900..=2099).contains(&year) {
-            return Err(SolverError::invalid(
-                field,
-                format!(
-                    "'{text}' is outside {FIRST_DATE} … {LAST_DATE}, the range of the Earth-orientation models"
-                ),
+            return Err(format!(
+                "'{text}' is outside {FIRST_DATE} … {LAST_DATE}, the range of the Earth-orientation models"
             ));
         }
         let sec: f64 = h[2].parse().map_err(|_| bad())?;
@@ -61,12 +58,9 @@ impl Utc {
             })()
             .unwrap_or(0.0);
             if !(int(h[0])? == 23 && int(h[1])? == 59 && sec < 60.0 + leap) {
-                return Err(SolverError::invalid(
-                    field,
-                    format!(
-                        "'{text}': seconds must be below 60 (a 60th second exists only at 23:59 \
+                return Err(format!(
+                    "'{text}': seconds must be below 60 (a 60th second exists only at 23:59 \
                          of a day that ends with a leap second)"
-                    ),
                 ));
             }
         }
@@ -82,11 +76,8 @@ impl Utc {
         .map_err(|_| bad())?;
         let utc = Utc { jd1, jd2 };
         if !utc.in_sofa_range() {
-            return Err(SolverError::invalid(
-                field,
-                format!(
-                    "'{text}' is outside {FIRST_DATE} … {LAST_DATE}, the range of the Earth-orientation models"
-                ),
+            return Err(format!(
+                "'{text}' is outside {FIRST_DATE} … {LAST_DATE}, the range of the Earth-orientation models"
             ));
         }
         Ok(utc)

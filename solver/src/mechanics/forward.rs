@@ -79,7 +79,9 @@ impl ForwardSolver {
             ));
         }
         for (k, &l) in lengths_m.iter().enumerate() {
-            positive(&format!("unstretched_lengths_m[{k}]"), l)?;
+            if !(l.is_finite() && l > 0.0) {
+                positive(crate::FieldPath::new("unstretched_lengths_m").at(k), l)?;
+            }
         }
         if let Some(p) = initial_pose {
             p.validate("initial_pose")?;

@@ -100,14 +100,15 @@ pub struct LiveRun {
 }
 
 impl LiveRun {
-    /// Runs `trajectory` for `system`.
+    /// Runs `trajectory` for `system`; errors name the argument (`trajectory.step_s`,
+    /// `system.cables[2].ea_n`).
     pub fn new(system: System, trajectory: Trajectory) -> Result<Self> {
-        trajectory.validate()?;
+        trajectory.validate().map_err(|e| e.under("trajectory"))?;
         let start_s = trajectory.time(0);
         let duration_s = trajectory.time(trajectory.len().saturating_sub(1)) - start_s;
         Ok(Self {
             trajectory,
-            solver: InverseSolver::new(system)?,
+            solver: InverseSolver::new(system).map_err(|e| e.under("system"))?,
             start_s,
             duration_s,
         })

@@ -9,7 +9,7 @@
 //! each limit is broken ([`Warning`]).
 
 use crate::astro::utc::Utc;
-use crate::error::{Result, SolverError, positive};
+use crate::error::{FieldPath, Result, SolverError, positive};
 use crate::mechanics::verdict::ViolationKind;
 use crate::ops::trajectory::{Sample, TimedPose, Trajectory, TrajectoryRun};
 use crate::system::{Pose, System};
@@ -199,8 +199,9 @@ pub fn trapezoid(t: f64, d: f64, v: f64, a: f64) -> f64 {
 /// Checks the options (field names as in the wire request).
 pub fn check_options(o: &PlanOptions) -> Result<()> {
     positive("step_s", o.step_s)?;
-    positive("slew.max_speed_m_s", o.slew.max_speed_m_s)?;
-    positive("slew.max_acceleration_m_s2", o.slew.max_acceleration_m_s2)?;
+    let slew = |n: &'static str| FieldPath::new("slew").key(n);
+    positive(slew("max_speed_m_s"), o.slew.max_speed_m_s)?;
+    positive(slew("max_acceleration_m_s2"), o.slew.max_acceleration_m_s2)?;
     positive("max_winch_speed_m_s", o.max_winch_speed_m_s)?;
     Ok(())
 }
@@ -236,8 +237,8 @@ pub fn slew_poses(
     (poses, dur)
 }
 
-/// Solves and summarises the plan. Observations must be tracks; errors name
-/// `observations[k]` fields.
+/// Solves and summarises the plan. Observations must be tracks; errors name the options'
+/// fields (`step_s`, `slew.max_speed_m_s`), `observations[k].…` and `system.…`.
 pub fn plan(
     system: &System,
     observations: &[Observation],
@@ -279,12 +280,14 @@ pub fn plan_until(
     }
     let mut starts = Vec::with_capacity(observations.len());
     for (k, o) in observations.iter().enumerate() {
+        let at = || FieldPath::new("observations").at(k);
         let Trajectory::Track { start, .. } = &o.track else {
             return Err(SolverError::invalid(
-                format!("observations[{k}]"),
+                at(),
                 "an observation is a track of a source",
             ));
         };
+        o.track.validate().map_err(|e| e.under(at()))?;
         starts.push(*start);
     }
     // Each track solved and summarised at once (only its item and its end are kept).

@@ -20,7 +20,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use crate::astro::iers::EopChoice;
 use crate::astro::sky::{EARTH_RATE_RAD_S, Source, az_zen, celestial_pole, enu, observe};
 use crate::astro::utc::Utc;
-use crate::error::{Result, SolverError, positive};
+use crate::error::{FieldPath, Result, SolverError, positive};
 use crate::mechanics::inverse::InverseSolver;
 use crate::mechanics::solution::Solution;
 use crate::system::{Motion, Pose, Reflector, Site, System};
@@ -126,9 +126,9 @@ impl Trajectory {
         }
     }
 
-    /// Checks the parameters; errors name the field under `trajectory.`.
+    /// Checks the parameters; errors name the field within the trajectory (`step_s`,
+    /// `waypoints[2].t_s`): its caller says where the trajectory sits.
     pub fn validate(&self) -> Result<()> {
-        let f = |n: &str| format!("trajectory.{n}");
         match self {
             Trajectory::Circle {
                 center_m,
@@ -140,38 +140,35 @@ impl Trajectory {
                 ..
             } => {
                 for x in center_m.iter() {
-                    crate::error::finite(&f("center_m"), *x)?;
+                    crate::error::finite("center_m", *x)?;
                 }
-                crate::error::non_negative(&f("radius_m"), *radius_m)?;
-                crate::error::finite(&f("angular_velocity_rad_s"), *angular_velocity_rad_s)?;
-                crate::error::finite(&f("start_angle_deg"), *start_angle_rad)?;
-                crate::error::non_negative(&f("duration_s"), *duration_s)?;
-                positive(&f("step_s"), *step_s)?;
+                crate::error::non_negative("radius_m", *radius_m)?;
+                crate::error::finite("angular_velocity_rad_s", *angular_velocity_rad_s)?;
+                crate::error::finite("start_angle_deg", *start_angle_rad)?;
+                crate::error::non_negative("duration_s", *duration_s)?;
+                positive("step_s", *step_s)?;
             }
             Trajectory::Waypoints { points, step_s } => {
-                positive(&f("step_s"), *step_s)?;
+                positive("step_s", *step_s)?;
                 if points.len() < 2 {
                     return Err(SolverError::invalid(
-                        f("waypoints"),
+                        "waypoints",
                         "needs at least two waypoints",
                     ));
                 }
-                check_times(points, &f("waypoints"))?;
+                check_times(points, "waypoints")?;
             }
             Trajectory::Samples { samples } => {
                 if samples.is_empty() {
-                    return Err(SolverError::invalid(
-                        f("samples"),
-                        "needs at least one sample",
-                    ));
+                    return Err(SolverError::invalid("samples", "needs at least one sample"));
                 }
-                check_times(samples, &f("samples"))?;
+                check_times(samples, "samples")?;
             }
             Trajectory::Track {
                 duration_s, step_s, ..
             } => {
-                crate::error::non_negative(&f("duration_s"), *duration_s)?;
-                positive(&f("step_s"), *step_s)?;
+                crate::error::non_negative("duration_s", *duration_s)?;
+                positive("step_s", *step_s)?;
             }
             Trajectory::FocalArc {
                 duration_s,
@@ -181,11 +178,11 @@ impl Trajectory {
                 azimuth_rad,
                 ..
             } => {
-                crate::error::finite(&f("azimuth_deg"), *azimuth_rad)?;
-                crate::error::finite(&f("zenith_start_deg"), *zenith_start_rad)?;
-                crate::error::finite(&f("zenith_end_deg"), *zenith_end_rad)?;
-                crate::error::non_negative(&f("duration_s"), *duration_s)?;
-                positive(&f("step_s"), *step_s)?;
+                crate::error::finite("azimuth_deg", *azimuth_rad)?;
+                crate::error::finite("zenith_start_deg", *zenith_start_rad)?;
+                crate::error::finite("zenith_end_deg", *zenith_end_rad)?;
+                crate::error::non_negative("duration_s", *duration_s)?;
+                positive("step_s", *step_s)?;
             }
         }
         Ok(())
@@ -383,13 +380,16 @@ fn count(duration_s: f64, step_s: f64) -> usize {
     }
 }
 
-fn check_times(points: &[TimedPose], field: &str) -> Result<()> {
+fn check_times(points: &[TimedPose], field: &'static str) -> Result<()> {
+    let at = |k: usize| FieldPath::new(field).at(k);
     for (k, p) in points.iter().enumerate() {
-        crate::error::finite(&format!("{field}[{k}].t_s"), p.t_s)?;
-        p.pose.validate(&format!("{field}[{k}]"))?;
+        if !p.t_s.is_finite() {
+            crate::error::finite(at(k).key("t_s"), p.t_s)?;
+        }
+        p.pose.validate(at(k))?;
         if k > 0 && p.t_s <= points[k - 1].t_s {
             return Err(SolverError::invalid(
-                format!("{field}[{k}].t_s"),
+                at(k).key("t_s"),
                 "times must increase strictly",
             ));
         }
@@ -576,10 +576,12 @@ pub struct TrajectoryRun {
 }
 
 impl TrajectoryRun {
-    /// Starts solving `trajectory` for `system`.
+    /// Starts solving `trajectory` for `system`; errors name the argument (`trajectory.step_s`,
+    /// `system.cables[2].ea_n`). A sample's error names fields within the trajectory (a
+    /// track's `start_utc`).
     pub fn new(system: System, trajectory: Trajectory) -> Result<Self> {
-        trajectory.validate()?;
-        let solver = InverseSolver::new(system)?;
+        trajectory.validate().map_err(|e| e.under("trajectory"))?;
+        let solver = InverseSolver::new(system).map_err(|e| e.under("system"))?;
         Ok(Self {
             solver,
             trajectory,
@@ -617,6 +619,7 @@ pub fn exact_rates(
 
 /// Solves `trajectory` at time `t` (its pose and motion given): a track's source beyond the
 /// zenith limit is `NotObservable` (nothing extrapolated); a failure resets the warm start.
+/// A date the sky models refuse names the track's `start_utc` (within the trajectory).
 /// Also returns a track's source azimuth and elevation, rad.
 pub fn solve_at(
     solver: &mut InverseSolver,
@@ -648,7 +651,9 @@ pub fn solve_at(
             eop.at(start.plus_seconds(t)).0,
         )
         .err()
-        .unwrap_or_else(|| SolverError::invalid("start_utc", "no sky position at this time"));
+        .unwrap_or_else(|| SolverError::invalid(FieldPath::root(), "no sky position at this time"))
+        // The sky names no field (it only has the instant): it is the track's start.
+        .under("start_utc");
         solver.reset();
         return (Err(e), None);
     }

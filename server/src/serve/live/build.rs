@@ -5,7 +5,7 @@
 use std::sync::Arc;
 
 use axum::extract::ws::Utf8Bytes;
-use feedtrack_api::ops::{Commander, LiveRun, ScheduleLive};
+use feedtrack_api::ops::{Commander, LiveRun, ScheduleLive, check_scenario};
 use feedtrack_api::wire::{PlanRequest, ServerMessage, TrajectoryJson};
 use feedtrack_api::{ApiError, ErrorCode, ErrorDetail};
 use feedtrack_solver::astro::Utc;
@@ -72,30 +72,16 @@ fn message(
     Ok(text.into())
 }
 
-/// A refusal of a scenario with its field named as in the socket's `scenario` op (`preset`,
-/// `trajectory.…`).
+/// A refusal of a scenario: the api names its field as in the socket's `scenario` op
+/// (`trajectory.…`), so it is passed on as it is.
 fn scenario_refusal(e: ApiError) -> ErrorDetail {
-    let mut d = e.body().error;
-    if let Some(f) = d.field.take() {
-        d.field = Some(if f.starts_with("trajectory") || f == "preset" {
-            f
-        } else {
-            format!("trajectory.{f}")
-        });
-    }
-    d
+    e.body().error
 }
 
 /// Checks a scenario's fields without looking at the sky or solving (microseconds): a bad
 /// field is named even while changes are rate-limited.
 pub fn validate_run(preset: &str, trajectory: Option<&TrajectoryJson>) -> Result<(), ErrorDetail> {
-    let p = feedtrack_solver::fixtures::presets::preset(preset)
-        .map_err(|e| scenario_refusal(ApiError::from(e)))?;
-    if let Some(t) = trajectory {
-        t.to_trajectory(&p.system)
-            .map_err(|e| scenario_refusal(ApiError::from(e)))?;
-    }
-    Ok(())
+    check_scenario(preset, trajectory).map_err(scenario_refusal)
 }
 
 /// Builds scenario `id`: `preset` along `trajectory` (default: the preset's own).
