@@ -227,3 +227,27 @@ fn an_ended_schedule_is_refused_with_its_end_and_a_later_one_says_when_it_starts
         Some("plan.preset")
     );
 }
+
+#[test]
+fn a_scenario_refusal_names_its_field_as_in_the_socket_op() {
+    let t: feedtrack_api::wire::TrajectoryJson = serde_json::from_value(json!({
+        "type": "waypoints", "step_s": 1.0,
+        "waypoints": [
+            {"t_s": 0.0, "position_m": [0.0, 0.0, -140.0]},
+            {"t_s": 10.0, "position_m": [0.0, 0.0, -140.0],
+             "orientation": {"quaternion_wxyz": [2.0, 0.0, 0.0, 0.0]}},
+        ]
+    }))
+    .unwrap();
+    let want = Some("trajectory.waypoints[1].orientation.quaternion_wxyz");
+    let checked = super::build::validate_run("fast-like", Some(&t)).unwrap_err();
+    assert_eq!(checked.code, ErrorCode::InvalidInput);
+    assert_eq!(checked.field.as_deref(), want, "{}", checked.message);
+    let built = build_run(2, "fast-like", Some(&t)).err().unwrap();
+    assert_eq!(built.field.as_deref(), want, "{}", built.message);
+    assert!(
+        built.message.starts_with(want.unwrap()),
+        "{}",
+        built.message
+    );
+}
