@@ -239,15 +239,11 @@ fn a_scenario_refusal_names_its_field_as_in_the_socket_op() {
         ]
     }))
     .unwrap();
-    let want = Some("trajectory.waypoints[1].orientation.quaternion_wxyz");
+    let want = "trajectory.waypoints[1].orientation.quaternion_wxyz";
     let checked = super::build::validate_run("fast-like", Some(&t)).unwrap_err();
     assert_eq!(checked.code, ErrorCode::InvalidInput);
-    assert_eq!(checked.field.as_deref(), want, "{}", checked.message);
+    assert_eq!(checked.field.as_deref(), Some(want), "{}", checked.message);
     let built = build_run(2, "fast-like", Some(&t)).err().unwrap();
-    assert_eq!(built.field.as_deref(), want, "{}", built.message);
-    assert!(
-        built.message.starts_with(want.unwrap()),
-        "{}",
-        built.message
-    );
+    assert_eq!(built.field.as_deref(), Some(want), "{}", built.message);
+    assert!(built.message.starts_with(want), "{}", built.message);
 }
