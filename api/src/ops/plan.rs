@@ -61,6 +61,15 @@ pub(crate) fn observations(req: &PlanRequest, sys: &System) -> Result<Vec<Observ
         .collect()
 }
 
+/// Where a plan item's samples sit in the request: an observation's track; a slew is no
+/// request's.
+fn item_field(kind: &plan::ItemKind, index: usize) -> FieldPath {
+    match kind {
+        plan::ItemKind::Observation => FieldPath::new("observations").at(index),
+        plan::ItemKind::Slew => FieldPath::root(),
+    }
+}
+
 /// Samples the plan will solve, tracks and slews together, counted without overflow before
 /// any solving. Every track pose lies on the focal sphere, so a slew covers at most its
 /// diameter: that bounds each slew's samples.
@@ -131,52 +140,46 @@ pub fn plan_until(
     let items = plan::plan_until(&sys, &obs, &options(req), keep_going)?;
     let items: Vec<PlanItem> = items
         .into_iter()
-        .map(|it| {
-            // Where the item's samples sit in the request: an observation's track; a slew is
-            // no request's.
-            let within = match it.kind {
-                plan::ItemKind::Observation => FieldPath::new("observations").at(it.index),
-                plan::ItemKind::Slew => FieldPath::root(),
-            };
-            PlanItem {
-                kind: it.kind.into(),
-                index: it.index,
-                ok: it.ok(),
-                name: it.name,
-                start_utc: it.start.to_iso(),
-                duration_s: it.duration_s,
-                sample_count: it.sample_count,
-                time_above_zenith_limit_s: it.time_above_zenith_limit_s,
-                cables: it
-                    .cables
-                    .iter()
-                    .enumerate()
-                    .map(|(i, c)| PlanCable {
-                        cable: i + 1,
-                        tension_min_n: c.tension_min_n,
-                        tension_max_n: c.tension_max_n,
-                        tension_limits_n: c.tension_limits_n.map(|(a, b)| [a, b]),
-                        max_length_rate_m_s: c.max_length_rate_m_s,
-                    })
-                    .collect(),
-                max_winch_speed_m_s: it.max_winch_speed_m_s,
-                warnings: it
-                    .warnings
-                    .iter()
-                    .map(|w| PlanWarning {
-                        kind: w.kind.into(),
-                        t_s: w.t_s,
-                        utc: w.utc.to_iso(),
-                        cable: w.cable.map(|c| c + 1),
-                        message: w.message.clone(),
-                    })
-                    .collect(),
-                samples: it
-                    .samples
+        .map(|it| PlanItem {
+            kind: it.kind.into(),
+            index: it.index,
+            ok: it.ok(),
+            name: it.name,
+            start_utc: it.start.to_iso(),
+            duration_s: it.duration_s,
+            sample_count: it.sample_count,
+            time_above_zenith_limit_s: it.time_above_zenith_limit_s,
+            cables: it
+                .cables
+                .iter()
+                .enumerate()
+                .map(|(i, c)| PlanCable {
+                    cable: i + 1,
+                    tension_min_n: c.tension_min_n,
+                    tension_max_n: c.tension_max_n,
+                    tension_limits_n: c.tension_limits_n.map(|(a, b)| [a, b]),
+                    max_length_rate_m_s: c.max_length_rate_m_s,
+                })
+                .collect(),
+            max_winch_speed_m_s: it.max_winch_speed_m_s,
+            warnings: it
+                .warnings
+                .iter()
+                .map(|w| PlanWarning {
+                    kind: w.kind.into(),
+                    t_s: w.t_s,
+                    utc: w.utc.to_iso(),
+                    cable: w.cable.map(|c| c + 1),
+                    message: w.message.clone(),
+                })
+                .collect(),
+            samples: {
+                let within = item_field(&it.kind, it.index);
+                it.samples
                     .iter()
                     .map(|s| SampleJson::from_sample_finite(s, Detail::Compact, 0, &within))
-                    .collect(),
-            }
+                    .collect()
+            },
         })
         .collect();
     let earth_orientation = req.observations.first().and_then(|o| {
