@@ -1,9 +1,8 @@
 //! JSON text → request, with the path of the offending field in errors
 //! (`serde_path_to_error`; a missing field's own name is added to the path of the object it is
-//! missing from), and the prefixing of solver field names with where they sit in the
-//! request.
+//! missing from). Solver errors are put where they sit in the request with
+//! [`feedtrack_solver::SolverError::under`], at the call that knows it.
 
-use feedtrack_solver::SolverError;
 use serde::de::DeserializeOwned;
 
 use crate::error::ApiError;
@@ -76,17 +75,6 @@ trait ClassifyJson {
 impl ClassifyJson for serde_json::Error {
     fn is_syntax(&self) -> bool {
         self.is_syntax() || self.is_eof() || self.is_io()
-    }
-}
-
-/// The same error with `prefix` before its field (where a solver field sits in the request).
-pub(crate) fn prefixed(e: SolverError, prefix: &str) -> SolverError {
-    match e {
-        SolverError::InvalidInput { field, reason } => SolverError::InvalidInput {
-            field: format!("{prefix}{field}"),
-            reason,
-        },
-        other => other,
     }
 }
 

@@ -2,10 +2,10 @@
 
 use feedtrack_solver::ops::plan::{self, Observation, PlanOptions, SlewLimits};
 use feedtrack_solver::ops::trajectory::Trajectory;
-use feedtrack_solver::{SolverError, System, fixtures::presets};
+use feedtrack_solver::{FieldPath, SolverError, System, fixtures::presets};
 
 use crate::error::ApiError;
-use crate::wire::trajectory::track;
+use crate::wire::trajectory::{NO_SKY, track};
 use crate::wire::{
     Detail, ObservationJson, PlanAnswer, PlanCable, PlanItem, PlanRequest, PlanWarning, SampleJson,
 };
@@ -35,6 +35,9 @@ pub(crate) fn observations(req: &PlanRequest, sys: &System) -> Result<Vec<Observ
     if req.observations.is_empty() {
         return Err(SolverError::invalid("observations", "give at least one observation").into());
     }
+    if sys.reflector.is_none() || sys.site.is_none() {
+        return Err(SolverError::invalid("preset", NO_SKY).into());
+    }
     req.observations
         .iter()
         .enumerate()
@@ -47,8 +50,8 @@ pub(crate) fn observations(req: &PlanRequest, sys: &System) -> Result<Vec<Observ
                 req.step_s,
                 None,
                 None,
-                &format!("observations[{k}]."),
-            )?;
+            )
+            .map_err(|e| e.under(FieldPath::new("observations").at(k)))?;
             Ok(Observation {
                 name: name_of(o),
                 track: t,
@@ -56,6 +59,15 @@ pub(crate) fn observations(req: &PlanRequest, sys: &System) -> Result<Vec<Observ
             })
         })
         .collect()
+}
+
+/// Where a plan item's samples sit in the request: an observation's track; a slew is no
+/// request's.
+fn item_field(kind: &plan::ItemKind, index: usize) -> FieldPath {
+    match kind {
+        plan::ItemKind::Observation => FieldPath::new("observations").at(index),
+        plan::ItemKind::Slew => FieldPath::root(),
+    }
 }
 
 /// Samples the plan will solve, tracks and slews together, counted without overflow before
@@ -121,7 +133,9 @@ pub fn plan_until(
         .enumerate()
         .find(|(_, o)| !matches!(o.track, Trajectory::Track { .. }))
     {
-        return Err(SolverError::invalid(format!("observations[{k}]"), "not a track").into());
+        return Err(
+            SolverError::invalid(FieldPath::new("observations").at(k), "not a track").into(),
+        );
     }
     let items = plan::plan_until(&sys, &obs, &options(req), keep_going)?;
     let items: Vec<PlanItem> = items
@@ -169,11 +183,13 @@ pub fn plan_until(
                     message: w.message.clone(),
                 })
                 .collect(),
-            samples: it
-                .samples
-                .iter()
-                .map(|s| SampleJson::from_sample_finite(s, Detail::Compact, 0))
-                .collect(),
+            samples: {
+                let within = item_field(&it.kind, it.index);
+                it.samples
+                    .iter()
+                    .map(|s| SampleJson::from_sample_finite(s, Detail::Compact, 0, &within))
+                    .collect()
+            },
         })
         .collect();
     let earth_orientation = req.observations.first().and_then(|o| {
