@@ -701,6 +701,9 @@ mod tests {
             tilt_deviation_deg: 0.0,
             tension_residual_n: None,
             age_s: 0.1,
+            feasible: Some(true),
+            violations: vec![],
+            stability: None,
         }));
         let d = build_dynamic(&system, &frame, &VecDeque::new(), &stat);
         let ghost: Vec<&Segment> = d.segments.iter().filter(|s| s.c0 == GHOST).collect();
