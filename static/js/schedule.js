@@ -112,8 +112,14 @@ export function showMeasured(f) {
   const stale = m.age_s > TELEMETRY_STALE_S;
   el.dataset.state = stale ? 'stale' : 'fresh';
   el.dataset.deviationMm = String(m.deviation_mm);
-  el.className = stale ? 'bad' : 'ghost';
-  el.textContent = stale
+  // The measured equilibrium's own verdicts (absent on records from before they were kept).
+  const broken = m.feasible === false
+    ? [...new Set((m.violations || []).map((v) => v.kind))].join(', ')
+    : '';
+  el.dataset.feasible = m.feasible === undefined ? 'unknown' : String(m.feasible);
+  el.className = stale || broken ? 'bad' : 'ghost';
+  el.textContent = (stale
     ? `measured: no telemetry for ${Math.round(m.age_s)} s (last at ${hhmmss(m.utc)} UTC, deviation then ${m.deviation_mm.toFixed(1)} mm)`
-    : `measured (ghost ring): deviation ${m.deviation_mm.toFixed(1)} mm · tilt ${m.tilt_deviation_deg.toFixed(4)}° · age ${m.age_s.toFixed(1)} s`;
+    : `measured (ghost ring): deviation ${m.deviation_mm.toFixed(1)} mm · tilt ${m.tilt_deviation_deg.toFixed(4)}° · age ${m.age_s.toFixed(1)} s`)
+    + (broken ? ` · MEASURED EQUILIBRIUM NOT FEASIBLE: ${broken}` : '');
 }
