@@ -94,9 +94,15 @@ fn effective_flexibility(spec: &CableSpec, c: &CableResult, end: &Closure) -> Fl
 /// [`cable_end_stiffness`] from the cable's end closure.
 #[inline]
 fn end_stiffness(spec: &CableSpec, c: &CableResult, end: &Closure) -> Matrix3<f64> {
+    end_stiffness_of(c, &effective_flexibility(spec, c, end))
+}
+
+/// [`end_stiffness`] from the span's effective flexibility.
+#[inline]
+fn end_stiffness_of(c: &CableResult, flex: &Flexibility) -> Matrix3<f64> {
     let cs = &c.cable;
     let h = cs.horizontal_tension_n;
-    let (a, b, cc) = effective_flexibility(spec, c, end).f;
+    let (a, b, cc) = flex.f;
     // k in the plane is F⁻¹ (0 if F is singular).
     let det = a * cc - b * b;
     // (NaN propagates, as before: no zero stiffness hides a state without a finite flexibility.)
@@ -237,8 +243,10 @@ pub fn stiffness_mass6(system: &System, solution: &impl Posed) -> (M6, M6) {
     let mut k = Blocks::zeros();
     let mut m = body_mass(system, solution);
     for_each_end(system, solution, |spec, c, end, r| {
-        k.add(&end_stiffness(spec, c, end), r, r.map(|r| geometric(c, &r)));
-        m.add(&end_mass(system.gravity_m_s2, spec, c, end), r, None);
+        // The effective flexibility once for both.
+        let flex = effective_flexibility(spec, c, end);
+        k.add(&end_stiffness_of(c, &flex), r, r.map(|r| geometric(c, &r)));
+        m.add(&end_mass_of(system.gravity_m_s2, c, end, &flex), r, None);
     });
     (k.finish(), m.finish())
 }
@@ -267,6 +275,17 @@ const INNER: [(f64, f64); 3] = [
 /// [`cable_mass`] from the cable's end closure.
 #[inline]
 fn end_mass(gravity_m_s2: f64, spec: &CableSpec, c: &CableResult, end: &Closure) -> Matrix3<f64> {
+    end_mass_of(gravity_m_s2, c, end, &effective_flexibility(spec, c, end))
+}
+
+/// [`end_mass`] from the span's effective flexibility.
+#[inline]
+fn end_mass_of(
+    gravity_m_s2: f64,
+    c: &CableResult,
+    end: &Closure,
+    flex: &Flexibility,
+) -> Matrix3<f64> {
     let cs = &c.cable;
     let (h, v, l0) = (
         cs.horizontal_tension_n,
@@ -274,7 +293,6 @@ fn end_mass(gravity_m_s2: f64, spec: &CableSpec, c: &CableResult, end: &Closure)
         cs.unstretched_length_m,
     );
     let rho = cs.params.weight_n_per_m / gravity_m_s2;
-    let flex = effective_flexibility(spec, c, end);
     let (fa, fb, fc) = flex.f;
     let Some(finv) = Matrix2::new(fa, fb, fb, fc).try_inverse() else {
         return Matrix3::identity() * (rho * l0 / 3.0);
