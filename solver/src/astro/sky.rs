@@ -31,13 +31,7 @@ struct SkyContext {
     /// The whole minute it was computed for.
     grid: Utc,
     astrom: sofars::astro::IauAstrom,
-    /// The last question (with the context's grid, s) and its answer (a track asks twice per
-    /// sample: pose and verdict).
-    last: Option<LastQuestion>,
 }
-
-/// A question to [`observe`] (instant, source, Earth orientation, context grid) and its answer.
-type LastQuestion = (Utc, Source, EarthOrientation, f64, (f64, f64));
 
 thread_local! {
     static SKY: std::cell::RefCell<Option<SkyContext>> = const { std::cell::RefCell::new(None) };
@@ -79,7 +73,16 @@ fn minute_of(utc: Utc, grid_s: f64) -> Utc {
 /// only the caller knows which field the instant came from, and puts it there
 /// ([`SolverError::under`]).
 pub fn observe(site: &Site, utc: Utc, source: Source, eop: EarthOrientation) -> Result<(f64, f64)> {
+    #[cfg(test)]
+    OBSERVED.with(|n| n.set(n.get() + 1));
     observe_on_grid(site, utc, source, eop, SKY_CONTEXT_S)
+}
+
+#[cfg(test)]
+thread_local! {
+    /// How many times [`observe`] ran on this thread (for the tests that a track's sample is
+    /// observed once).
+    pub(crate) static OBSERVED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
 /// [`observe`] with the astrometry context computed once every `grid_s`.
@@ -102,19 +105,6 @@ fn observe_on_grid(
     let das2r = std::f64::consts::PI / (180.0 * 3600.0);
     let key_site = (site.longitude_deg, site.latitude_deg, site.height_m);
     let grid = minute_of(utc, grid_s);
-    let repeat = SKY.with(|c| {
-        c.borrow().as_ref().and_then(|k| match k.last {
-            Some((u, src, e, g, ans))
-                if k.site == key_site && u == utc && src == source && e == eop && g == grid_s =>
-            {
-                Some(ans)
-            }
-            _ => None,
-        })
-    });
-    if let Some(ans) = repeat {
-        return Ok(ans);
-    }
     let cached = SKY.with(|c| {
         c.borrow().as_ref().and_then(|k| {
             (k.site == key_site && k.eop == eop && k.grid == grid).then_some(k.astrom)
@@ -160,7 +150,6 @@ fn observe_on_grid(
                     eop,
                     grid,
                     astrom,
-                    last: None,
                 })
             });
             astrom
@@ -185,18 +174,10 @@ fn observe_on_grid(
         &mut astrom,
     );
     let (aob, zob, ..) = sofars::astro::atioq(ri, di, &astrom);
-    let ans = (
+    Ok((
         aob.rem_euclid(std::f64::consts::TAU),
         std::f64::consts::FRAC_PI_2 - zob,
-    );
-    SKY.with(|c| {
-        if let Some(k) = c.borrow_mut().as_mut()
-            && k.site == key_site
-        {
-            k.last = Some((utc, source, eop, grid_s, ans));
-        }
-    });
-    Ok(ans)
+    ))
 }
 
 /// A short catalogue of well-known radio sources, J2000 positions rounded to about an

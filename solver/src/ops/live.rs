@@ -137,8 +137,8 @@ impl LiveRun {
     /// Solves the trajectory at `t` (folded with [`LiveRun::wrap`]).
     pub fn frame(&mut self, t: f64) -> LiveFrame {
         let t = self.wrap(t);
-        let (pose, motion) = self.trajectory.at(t);
-        let (result, sky) = solve_at(&mut self.solver, &self.trajectory, t, &pose, &motion);
+        let (pose, motion, sky) = self.trajectory.at_sky(t);
+        let (result, sky) = solve_at(&mut self.solver, &self.trajectory, &pose, &motion, sky);
         // Exact rates at this instant (also when paused: the motion of the shown instant).
         let rates = match &result {
             Ok(_) => {

@@ -229,6 +229,21 @@ impl Trajectory {
         }
     }
 
+    /// [`Trajectory::sample`] with a track's sky at it (see [`Trajectory::at_sky`]).
+    pub fn sample_sky(&self, k: usize) -> (f64, Pose, Motion, Option<Result<(f64, f64)>>) {
+        let t = self.time(k);
+        match self {
+            Trajectory::Samples { samples } => {
+                let (pose, motion) = sampled_motion(samples, k);
+                (t, pose, motion, None)
+            }
+            _ => {
+                let (p, m, sky) = self.at_sky(t);
+                (t, p, m, sky)
+            }
+        }
+    }
+
     /// Pose and motion of sample `k`.
     pub fn sample(&self, k: usize) -> (f64, Pose, Motion) {
         let t = self.time(k);
@@ -246,7 +261,15 @@ impl Trajectory {
 
     /// Pose and motion at time `t` (for `Samples`, the nearest sample at or before `t`).
     pub fn at(&self, t: f64) -> (Pose, Motion) {
-        match self {
+        let (p, m, _) = self.at_sky(t);
+        (p, m)
+    }
+
+    /// [`Trajectory::at`] and, for a `Track`, where its source is at `t` (azimuth, elevation,
+    /// rad; or why the sky models give none): the sky observed once for the pose, its motion
+    /// and the verdict on the zenith limit.
+    pub fn at_sky(&self, t: f64) -> (Pose, Motion, Option<Result<(f64, f64)>>) {
+        let (p, m) = match self {
             Trajectory::Circle {
                 center_m,
                 radius_m,
@@ -283,13 +306,14 @@ impl Trajectory {
                 eop,
                 ..
             } => {
-                let s0 = match observe(
+                let sky = observe(
                     site,
                     start.plus_seconds(t),
                     *source,
                     eop.at(start.plus_seconds(t)).0,
-                ) {
-                    Ok((az, el)) => enu(az, el),
+                );
+                let s0 = match &sky {
+                    Ok((az, el)) => enu(*az, *el),
                     Err(_) => Vector3::z(),
                 };
                 let pole = celestial_pole(site);
@@ -299,7 +323,8 @@ impl Trajectory {
                     let (az, zen) = az_zen(&s);
                     reflector.focal_pose(az, zen)
                 };
-                pose_and_motion_within(&f, 0.0, f64::NEG_INFINITY, f64::INFINITY)
+                let (p, m) = pose_and_motion_within(&f, 0.0, f64::NEG_INFINITY, f64::INFINITY);
+                return (p, m, Some(sky));
             }
             Trajectory::FocalArc {
                 reflector,
@@ -319,7 +344,8 @@ impl Trajectory {
                 // (the tilt's axis turns there), so never difference across the start.
                 (f(t), differentiate_within(&f, t, 0.0, *duration_s))
             }
-        }
+        };
+        (p, m, None)
     }
 }
 
@@ -343,28 +369,6 @@ impl Trajectory {
                 ((a.0 - b.0) / (2.0 * h), (a.1 - b.1) / (2.0 * h))
             }
         }
-    }
-}
-
-/// Where the source of a `Track` is at time `t`: `(azimuth, elevation, zenith limit)`, rad.
-pub fn track_sky(t: &Trajectory, time_s: f64) -> Option<(f64, f64, f64)> {
-    match t {
-        Trajectory::Track {
-            reflector,
-            site,
-            source,
-            start,
-            eop,
-            ..
-        } => observe(
-            site,
-            start.plus_seconds(time_s),
-            *source,
-            eop.at(start.plus_seconds(time_s)).0,
-        )
-        .ok()
-        .map(|(az, el)| (az, el, reflector.max_zenith_deg.to_radians())),
-        _ => None,
     }
 }
 
@@ -618,48 +622,37 @@ pub fn exact_rates(
     solver.length_rates(motion, trajectory.load_rate(solver.system(), t))
 }
 
-/// Solves `trajectory` at time `t` (its pose and motion given): a track's source beyond the
-/// zenith limit is `NotObservable` (nothing extrapolated); a failure resets the warm start.
-/// A date the sky models refuse names the track's `start_utc` (within the trajectory).
-/// Also returns a track's source azimuth and elevation, rad.
+/// Solves `trajectory` at time `t` (its pose, motion and, for a track, its sky from
+/// [`Trajectory::at_sky`]: observed once): a track's source beyond the zenith limit is
+/// `NotObservable` (nothing extrapolated); a failure resets the warm start. A date the sky
+/// models refuse names the track's `start_utc` (within the trajectory). Also returns a track's
+/// source azimuth and elevation, rad.
 pub fn solve_at(
     solver: &mut InverseSolver,
     trajectory: &Trajectory,
-    t: f64,
     pose: &Pose,
     motion: &Motion,
+    sky: Option<Result<(f64, f64)>>,
 ) -> (
     std::result::Result<Solution, SolverError>,
     Option<(f64, f64)>,
 ) {
-    let sky = track_sky(trajectory, t);
-    if let (
-        None,
-        Trajectory::Track {
-            site,
-            start,
-            source,
-            eop,
-            ..
-        },
-    ) = (&sky, trajectory)
-    {
-        // No sky position (a date the models refuse): an error, never the zenith pose.
-        let e = observe(
-            site,
-            start.plus_seconds(t),
-            *source,
-            eop.at(start.plus_seconds(t)).0,
-        )
-        .err()
-        .unwrap_or_else(|| SolverError::invalid(FieldPath::root(), "no sky position at this time"))
-        // The sky names no field (it only has the instant): it is the track's start.
-        .under("start_utc");
-        solver.reset();
-        return (Err(e), None);
-    }
-    let result = match sky {
-        Some((_, el, limit)) if std::f64::consts::FRAC_PI_2 - el > limit => {
+    let sky = match sky {
+        None => None,
+        Some(Ok(azel)) => Some(azel),
+        Some(Err(e)) => {
+            // No sky position (a date the models refuse): an error, never the zenith pose.
+            // The sky names no field (it only has the instant): it is the track's start.
+            solver.reset();
+            return (Err(e.under("start_utc")), None);
+        }
+    };
+    let limit = match trajectory {
+        Trajectory::Track { reflector, .. } => Some(reflector.max_zenith_deg.to_radians()),
+        _ => None,
+    };
+    let result = match (sky, limit) {
+        (Some((_, el)), Some(limit)) if std::f64::consts::FRAC_PI_2 - el > limit => {
             Err(SolverError::NotObservable {
                 zenith_deg: (std::f64::consts::FRAC_PI_2 - el).to_degrees(),
                 limit_deg: limit.to_degrees(),
@@ -670,7 +663,7 @@ pub fn solve_at(
     if result.is_err() {
         solver.reset();
     }
-    (result, sky.map(|(az, el, _)| (az, el)))
+    (result, sky)
 }
 
 impl Iterator for TrajectoryRun {
@@ -682,8 +675,8 @@ impl Iterator for TrajectoryRun {
         }
         let k = self.next;
         self.next += 1;
-        let (t, pose, motion) = self.trajectory.sample(k);
-        let (result, sky) = solve_at(&mut self.solver, &self.trajectory, t, &pose, &motion);
+        let (t, pose, motion, sky) = self.trajectory.sample_sky(k);
+        let (result, sky) = solve_at(&mut self.solver, &self.trajectory, &pose, &motion, sky);
         let length_rates_m_s = match &result {
             Ok(_) => exact_rates(&self.solver, &self.trajectory, t, &motion),
             Err(_) => None,
@@ -704,5 +697,38 @@ impl Iterator for TrajectoryRun {
             sky,
             min_frequency_hz,
         })
+    }
+}
+
+#[cfg(test)]
+mod once {
+    use super::*;
+    use crate::astro::sky::OBSERVED;
+
+    #[test]
+    fn a_track_sample_observes_its_source_once() {
+        let sys = crate::fixtures::presets::fast_like().system;
+        let (site, reflector) = (sys.site.clone().unwrap(), sys.reflector.clone().unwrap());
+        let start = crate::astro::Utc::parse("2026-12-12T17:00:00Z", "t").unwrap();
+        let track = Trajectory::Track {
+            reflector,
+            site,
+            // The Crab, up in the evening at FAST.
+            source: Source {
+                ra_deg: 83.633,
+                dec_deg: 22.0145,
+            },
+            start,
+            duration_s: 60.0,
+            step_s: 6.0,
+            eop: crate::astro::iers::EopChoice::default(),
+        };
+        let before = OBSERVED.with(|n| n.get());
+        let run = TrajectoryRun::new(sys, track).unwrap();
+        let samples: Vec<Sample> = run.collect();
+        assert_eq!(samples.len(), 11);
+        assert!(samples.iter().all(|s| s.result.is_ok() && s.sky.is_some()));
+        // Pose, motion and the zenith verdict from one observation per sample.
+        assert_eq!(OBSERVED.with(|n| n.get()) - before, samples.len());
     }
 }
