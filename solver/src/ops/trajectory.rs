@@ -230,7 +230,7 @@ impl Trajectory {
     }
 
     /// [`Trajectory::sample`] with a track's sky at it (see [`Trajectory::at_sky`]).
-    pub fn sample_sky(&self, k: usize) -> (f64, Pose, Motion, Option<Result<(f64, f64)>>) {
+    pub fn sample_sky(&self, k: usize) -> (f64, Pose, Motion, Option<SkyAt>) {
         let t = self.time(k);
         match self {
             Trajectory::Samples { samples } => {
@@ -268,7 +268,7 @@ impl Trajectory {
     /// [`Trajectory::at`] and, for a `Track`, where its source is at `t` (azimuth, elevation,
     /// rad; or why the sky models give none): the sky observed once for the pose, its motion
     /// and the verdict on the zenith limit.
-    pub fn at_sky(&self, t: f64) -> (Pose, Motion, Option<Result<(f64, f64)>>) {
+    pub fn at_sky(&self, t: f64) -> (Pose, Motion, Option<SkyAt>) {
         let (p, m) = match self {
             Trajectory::Circle {
                 center_m,
@@ -622,6 +622,10 @@ pub fn exact_rates(
     solver.length_rates(motion, trajectory.load_rate(solver.system(), t))
 }
 
+/// Where a track's source is at an instant (azimuth, elevation, rad), or why the sky models
+/// give no position.
+pub type SkyAt = Result<(f64, f64)>;
+
 /// Solves `trajectory` at time `t` (its pose, motion and, for a track, its sky from
 /// [`Trajectory::at_sky`]: observed once): a track's source beyond the zenith limit is
 /// `NotObservable` (nothing extrapolated); a failure resets the warm start. A date the sky
@@ -632,7 +636,7 @@ pub fn solve_at(
     trajectory: &Trajectory,
     pose: &Pose,
     motion: &Motion,
-    sky: Option<Result<(f64, f64)>>,
+    sky: Option<SkyAt>,
 ) -> (
     std::result::Result<Solution, SolverError>,
     Option<(f64, f64)>,
