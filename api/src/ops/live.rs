@@ -1,6 +1,7 @@
 //! The live run on the wire: a scenario description and its frames, shared by the server's
 //! live stream and the viewer's offline mode (so both produce the same frames).
 
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use feedtrack_solver::Pose;
@@ -11,6 +12,7 @@ use feedtrack_solver::ops::trajectory::Trajectory;
 use feedtrack_solver::{FieldPath, System, fixtures::presets};
 
 use crate::error::{ApiError, WindowJson};
+use crate::wire::live::{CapMapJson, SceneJson};
 use crate::wire::sky::sky_json;
 use crate::wire::vec::a3;
 use crate::wire::{
@@ -257,10 +259,163 @@ pub fn scenario(
             schedule: None,
             source,
             notices,
+            scene: None,
         },
         p.system,
         traj,
     ))
+}
+
+/// Most points of a scene's planned path (a track's: [`SCENE_TRACK_PATH_POINTS`]).
+pub const SCENE_PATH_POINTS: usize = 200;
+/// Most points of a track's planned path (each of its samples costs a full SOFA evaluation; the
+/// path is smooth).
+pub const SCENE_TRACK_PATH_POINTS: usize = 48;
+/// The cap map's azimuth step, deg.
+pub const CAP_AZIMUTH_STEP_DEG: f64 = 15.0;
+/// The cap map's zenith-angle step, deg.
+pub const CAP_ZENITH_STEP_DEG: f64 = 5.0;
+/// Most points of a cap map: 24 azimuths × 19 zenith angles (a zenith limit of 90°).
+pub const MAX_CAP_POINTS: usize = 24 * 19;
+/// Most bytes of a scene's JSON (`scenario.scene`), whatever the trajectory: 200 path points
+/// and 456 cap points with every number at its longest (24 characters) make about 35 kB; a
+/// preset's own scene is about 9 kB.
+pub const MAX_SCENE_BYTES: usize = 40 * 1024;
+
+/// `x` rounded to `1 / per` (the shortest text: 0.235, not 0.23500000000000001; never -0).
+fn round_to(x: f64, per: f64) -> f64 {
+    let r = (x * per).round() / per + 0.0;
+    if r.is_finite() { r } else { x }
+}
+
+/// The planned path and the tension range over it: up to [`SCENE_PATH_POINTS`] samples of the
+/// trajectory (evenly spread, the first and the last among them), solved in order by one warm
+/// solver.
+fn path_and_tensions(system: &System, traj: &Trajectory) -> SceneJson {
+    let n = traj.len().max(1);
+    let most = if matches!(traj, Trajectory::Track { .. }) {
+        SCENE_TRACK_PATH_POINTS
+    } else {
+        SCENE_PATH_POINTS
+    };
+    let k = most.min(n);
+    let mut scene = SceneJson {
+        path_m: Vec::with_capacity(k),
+        path_t_s: Vec::with_capacity(k),
+        tension_range_n: None,
+        cap: None,
+    };
+    let mut solver = feedtrack_solver::InverseSolver::new(system.clone()).ok();
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for j in 0..k {
+        let idx = if k > 1 { j * (n - 1) / (k - 1) } else { 0 };
+        let (time, pose, motion) = traj.sample(idx);
+        let p = pose.position_m;
+        if !(time.is_finite() && p.iter().all(|x| x.is_finite())) {
+            continue;
+        }
+        scene.path_m.push([p.x, p.y, p.z].map(|x| round_to(x, 1e3)));
+        scene.path_t_s.push(round_to(time, 1e3));
+        let Some(solver) = solver.as_mut() else {
+            continue;
+        };
+        match solver.solve(&pose, &motion) {
+            Ok(sol) => {
+                for c in &sol.cables {
+                    lo = lo.min(c.cable.tension_body_n().min(c.cable.tension_anchor_n()));
+                    hi = hi.max(c.cable.tension_max_n());
+                }
+            }
+            Err(_) => solver.reset(),
+        }
+    }
+    if lo.is_finite() && hi.is_finite() {
+        scene.tension_range_n = Some([lo, hi]);
+    }
+    scene
+}
+
+/// The focal cap's map of `system` on the [`CAP_AZIMUTH_STEP_DEG`] × [`CAP_ZENITH_STEP_DEG`]
+/// grid (`None` without a reflector, or when the map cannot be made).
+pub fn cap_map(system: &System) -> Option<CapMapJson> {
+    let w = feedtrack_solver::ops::workspace::workspace(
+        system,
+        CAP_AZIMUTH_STEP_DEG,
+        CAP_ZENITH_STEP_DEG,
+    )
+    .ok()?;
+    let azimuth_count = (360.0 / w.azimuth_step_deg).round() as usize;
+    let zenith_count = w.points.len() / azimuth_count.max(1);
+    if w.points.len() != azimuth_count * zenith_count || w.points.len() > MAX_CAP_POINTS {
+        return None;
+    }
+    let margin_n: Vec<Option<f64>> = w
+        .points
+        .iter()
+        .map(|p| p.margin.map(|m| m.0).filter(|m| m.is_finite()))
+        .map(|m| m.map(|m| round_to(m, 1.0)))
+        .collect();
+    let largest = margin_n
+        .iter()
+        .flatten()
+        .copied()
+        .reduce(f64::max)
+        .unwrap_or(1.0)
+        .max(1.0);
+    Some(CapMapJson {
+        azimuth_step_deg: w.azimuth_step_deg,
+        zenith_step_deg: w.zenith_step_deg,
+        azimuth_count,
+        zenith_count,
+        feasible: w.points.iter().map(|p| p.feasible).collect(),
+        margin_n,
+        margin_range_n: [0.0, largest],
+    })
+}
+
+/// The cap maps made so far, by preset (a preset's system never changes, so its map is made
+/// once per process).
+static CAP_MAPS: Mutex<Vec<(String, Option<Arc<CapMapJson>>)>> = Mutex::new(Vec::new());
+
+/// [`cap_map`] of a scenario's system: from [`CAP_MAPS`] when the system is its preset's.
+fn cached_cap_map(scn: &ScenarioJson, system: &System) -> Option<Arc<CapMapJson>> {
+    system.reflector.as_ref()?;
+    let is_preset = presets::preset(&scn.preset)
+        .is_ok_and(|p| SystemJson::from_system(&p.system) == scn.system);
+    if !is_preset {
+        return cap_map(system).map(Arc::new);
+    }
+    let lock = || CAP_MAPS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, m)) = lock().iter().find(|(name, _)| *name == scn.preset) {
+        return m.clone();
+    }
+    // Made outside the lock (it takes every core for a moment); two first builds at once
+    // both make it, and the first one stored is kept.
+    let made = cap_map(system).map(Arc::new);
+    let mut maps = lock();
+    if let Some((_, m)) = maps.iter().find(|(name, _)| *name == scn.preset) {
+        return m.clone();
+    }
+    maps.push((scn.preset.clone(), made.clone()));
+    made
+}
+
+/// What the viewer draws of `scn` besides its system ([`SceneJson`]): its trajectory's planned
+/// path and tension range (up to [`SCENE_PATH_POINTS`] solves), and its system's cap map
+/// (a preset's made once per process). Built where the scenario is built (the server's
+/// blocking pool, the offline page once per scenario), never per message.
+pub fn scene(scn: &ScenarioJson) -> Result<SceneJson, ApiError> {
+    let system = scn.system.to_system()?;
+    let traj = scn.trajectory.to_trajectory(&system)?;
+    let mut scene = path_and_tensions(&system, &traj);
+    scene.cap = cached_cap_map(scn, &system).map(|m| (*m).clone());
+    Ok(scene)
+}
+
+/// Sets `scn.scene` ([`scene`]).
+pub fn attach_scene(scn: &mut ScenarioJson) -> Result<(), ApiError> {
+    scn.scene = Some(scene(scn)?);
+    Ok(())
 }
 
 /// A live scenario being run: the solver's [`feedtrack_solver::ops::live::LiveRun`] with its
@@ -286,6 +441,18 @@ impl LiveRun {
             run: SolverRun::new(system, trajectory)?,
             seq: 0,
         })
+    }
+
+    /// [`LiveRun::new`] with the scenario's [`SceneJson`] attached ([`attach_scene`]): what a
+    /// viewer is sent.
+    pub fn with_scene(
+        scenario_id: u64,
+        preset: &str,
+        trajectory: Option<&TrajectoryJson>,
+    ) -> Result<Self, ApiError> {
+        let mut run = Self::new(scenario_id, preset, trajectory)?;
+        attach_scene(&mut run.scenario)?;
+        Ok(run)
     }
 
     /// Scenario time of the trajectory's first sample, s.
@@ -548,4 +715,83 @@ pub fn best_track(
             polar_motion_arcsec: None,
         },
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scene_holds_the_path_the_tensions_and_the_cap_map() {
+        let run = LiveRun::with_scene(1, "fast-like", None).unwrap();
+        let s = run.scenario.scene.as_ref().unwrap();
+        assert_eq!(s.path_m.len(), SCENE_PATH_POINTS);
+        assert_eq!(s.path_t_s.len(), SCENE_PATH_POINTS);
+        assert!(s.path_t_s.windows(2).all(|w| w[0] < w[1]));
+        // The first point is the trajectory's first pose, to the millimetre.
+        let (p0, _) = run.run.trajectory().at(run.start_s());
+        for i in 0..3 {
+            assert!((s.path_m[0][i] - p0.position_m[i]).abs() <= 5e-4);
+        }
+        let [lo, hi] = s.tension_range_n.unwrap();
+        assert!(0.0 < lo && lo < hi && hi < 800_000.0, "{lo} {hi}");
+        let cap = s.cap.as_ref().unwrap();
+        // 15° × 5° over the 40° cap.
+        assert_eq!((cap.azimuth_count, cap.zenith_count), (24, 9));
+        assert_eq!(cap.feasible.len(), 24 * 9);
+        assert_eq!(cap.margin_n.len(), 24 * 9);
+        assert!(cap.feasible.iter().filter(|f| **f).count() > 100);
+        let largest = cap.margin_n.iter().flatten().copied().fold(0.0, f64::max);
+        assert_eq!(cap.margin_range_n, [0.0, largest.max(1.0)]);
+        let bytes = serde_json::to_string(s).unwrap().len();
+        assert!(bytes < 12_000, "{bytes} bytes");
+
+        // No reflector, no cap.
+        let paper = LiveRun::with_scene(1, "paper-3-cable", None).unwrap();
+        let s = paper.scenario.scene.as_ref().unwrap();
+        assert!(s.cap.is_none());
+        assert_eq!(s.path_m.len(), SCENE_PATH_POINTS);
+        assert!(s.tension_range_n.is_some());
+    }
+
+    #[test]
+    fn a_presets_cap_map_is_made_once() {
+        let a = LiveRun::new(1, "fast-like", None).unwrap();
+        let system = a.scenario.system.to_system().unwrap();
+        let first = cached_cap_map(&a.scenario, &system).unwrap();
+        let b = LiveRun::new(2, "fast-like", None).unwrap();
+        let again = cached_cap_map(&b.scenario, &system).unwrap();
+        assert!(
+            Arc::ptr_eq(&first, &again),
+            "the second scenario reuses the map"
+        );
+        // A system that is not its preset's is mapped for itself.
+        let mut other = a.scenario.clone();
+        other.system.body.mass_kg *= 1.5;
+        let heavier = other.system.to_system().unwrap();
+        let own = cached_cap_map(&other, &heavier).unwrap();
+        assert!(!Arc::ptr_eq(&first, &own));
+    }
+
+    #[test]
+    fn a_scene_is_bounded_whatever_its_numbers() {
+        // Every number at its longest JSON text (24 characters), every list at its longest.
+        let x = -2.225_073_858_507_201_4e-308;
+        let s = SceneJson {
+            path_m: vec![[x; 3]; SCENE_PATH_POINTS],
+            path_t_s: vec![x; SCENE_PATH_POINTS],
+            tension_range_n: Some([x, x]),
+            cap: Some(CapMapJson {
+                azimuth_step_deg: x,
+                zenith_step_deg: x,
+                azimuth_count: usize::MAX,
+                zenith_count: usize::MAX,
+                feasible: vec![false; MAX_CAP_POINTS],
+                margin_n: vec![Some(x); MAX_CAP_POINTS],
+                margin_range_n: [x, x],
+            }),
+        };
+        let bytes = serde_json::to_string(&s).unwrap().len();
+        assert!(bytes <= MAX_SCENE_BYTES, "{bytes} bytes");
+    }
 }

@@ -7,7 +7,9 @@ mod schedule;
 mod trajectory;
 
 pub use live::{
-    LiveRun, LoopClock, MIN_STARTUP_TRACK_S, best_track, check_scenario, scenario, source_pass,
+    CAP_AZIMUTH_STEP_DEG, CAP_ZENITH_STEP_DEG, LiveRun, LoopClock, MAX_CAP_POINTS, MAX_SCENE_BYTES,
+    MIN_STARTUP_TRACK_S, SCENE_PATH_POINTS, SCENE_TRACK_PATH_POINTS, attach_scene, best_track,
+    cap_map, check_scenario, scenario, scene, source_pass,
 };
 pub use plan::{MAX_KEPT_SAMPLES, plan, plan_sample_count, plan_until};
 pub use schedule::{

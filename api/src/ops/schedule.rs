@@ -236,6 +236,8 @@ impl ScheduleLive {
             source: None,
             notices: vec![],
             schedule: Some(timeline),
+            // Attached where its message is built (`super::live::attach_scene`).
+            scene: None,
         };
         Ok(Self {
             id,

@@ -111,6 +111,61 @@ pub struct ScenarioJson {
     /// passes the zenith limit).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notices: Vec<String>,
+    /// What the viewer draws of the scenario besides its system (the planned path, the
+    /// tension range over it, the focal cap's map), computed once where the scenario is built
+    /// so that no client solves for it. Absent from a producer that does not compute it: the
+    /// viewer then draws no path and an uncoloured cap.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scene: Option<SceneJson>,
+}
+
+/// The static scene's data: the planned path, the tension range over the planned motion and
+/// the focal cap's workspace map. Bounded: at most [`crate::ops::SCENE_PATH_POINTS`] path
+/// points and [`crate::ops::MAX_CAP_POINTS`] cap points, at most
+/// [`crate::ops::MAX_SCENE_BYTES`] of JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct SceneJson {
+    /// The planned path: the body's position at up to 200 instants spread over the trajectory
+    /// (48 for a track), m, rounded to 1 mm.
+    #[cfg_attr(feature = "openapi", schema(max_items = 200))]
+    pub path_m: Vec<[f64; 3]>,
+    /// Scenario time of each path point, s, rounded to 1 ms (as many as `path_m`).
+    #[cfg_attr(feature = "openapi", schema(max_items = 200))]
+    pub path_t_s: Vec<f64>,
+    /// `[lowest, highest]` cable tension over the path's poses that could be solved (either
+    /// end, and the largest along each cable), N; absent when none could.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tension_range_n: Option<[f64; 2]>,
+    /// The focal cap's workspace map (systems with a reflector).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cap: Option<CapMapJson>,
+}
+
+/// The workspace map of the focal cap on a coarse grid (as `GET /presets/{name}/workspace`
+/// with `azimuth_step_deg` 15 and `zenith_step_deg` 5), as parallel lists: point
+/// `i * zenith_count + j` is azimuth `i * azimuth_step_deg`, zenith angle `j *
+/// zenith_step_deg`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct CapMapJson {
+    /// Azimuth step, deg (from north through east).
+    pub azimuth_step_deg: f64,
+    /// Zenith-angle step, deg.
+    pub zenith_step_deg: f64,
+    /// Azimuths in the grid.
+    pub azimuth_count: usize,
+    /// Zenith angles per azimuth (0 up to the reflector's limit).
+    pub zenith_count: usize,
+    /// Each point: an equilibrium with no verdict broken.
+    #[cfg_attr(feature = "openapi", schema(max_items = 456))]
+    pub feasible: Vec<bool>,
+    /// Each point's tension margin (as the workspace map's `margin_n`), N, rounded to 1 N;
+    /// null without a solution.
+    #[cfg_attr(feature = "openapi", schema(max_items = 456))]
+    pub margin_n: Vec<Option<f64>>,
+    /// The colour range of the margins `[0, largest margin (at least 1)]`, N.
+    pub margin_range_n: [f64; 2],
 }
 
 /// The source a live track follows: its name, where it stands over the next hours and when it

@@ -17,8 +17,8 @@ pub(crate) mod vec;
 
 pub use cable::{CableAnswer, CableRequest, Location, LowestPointJson};
 pub use live::{
-    ClockJson, ControlJson, FrameCableJson, FrameJson, ScenarioJson, ScenarioSourceJson,
-    ServerMessage,
+    CapMapJson, ClockJson, ControlJson, FrameCableJson, FrameJson, ScenarioJson,
+    ScenarioSourceJson, SceneJson, ServerMessage,
 };
 pub use modes::{DeflectionJson, LoadJson, ModeJson, ModesAnswer, ModesRequest};
 pub use plan::{
