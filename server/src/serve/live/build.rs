@@ -1,16 +1,20 @@
 //! What the engine is handed: a scenario run or a schedule, *built* (validated, its sky looked
-//! at, its run made and its scenario message serialised) on the blocking pool before the
-//! engine sees it, so the engine's loop only swaps it in.
+//! at, its run made, its scene computed — the planned path, the tension range, the cap's map —
+//! and its scenario message serialised) on the blocking pool before the engine sees it, so the
+//! engine's loop only swaps it in and no viewer solves for its drawing.
 
 use std::sync::Arc;
 
 use axum::extract::ws::Utf8Bytes;
-use feedtrack_api::ops::{Commander, LiveRun, ScheduleLive, check_scenario};
+use feedtrack_api::ops::{
+    Commander, LiveRun, MAX_SCENE_BYTES, ScheduleLive, attach_scene, check_scenario,
+};
 use feedtrack_api::wire::{PlanRequest, ServerMessage, TrajectoryJson};
 use feedtrack_api::{ApiError, ErrorCode, ErrorDetail};
 use feedtrack_solver::astro::Utc;
 
-/// Largest scenario message (it goes to every watcher at each change).
+/// Largest scenario message besides its scene (it goes to every watcher at each change); the
+/// scene adds at most [`MAX_SCENE_BYTES`].
 pub const MAX_SCENARIO_BYTES: usize = 96 * 1024;
 
 /// A scenario's `{"type":"scenario",…}` message, serialised once for every client.
@@ -56,14 +60,26 @@ fn message(
     what: &str,
     field: &str,
 ) -> Result<Utf8Bytes, ApiError> {
+    let internal = |e: serde_json::Error| ApiError::new(ErrorCode::Internal, e.to_string());
     let text = serde_json::to_string(&ServerMessage::Scenario(Box::new(json.clone())))
-        .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
-    if text.len() > MAX_SCENARIO_BYTES {
+        .map_err(internal)?;
+    // The scene is bounded by its own construction; the limit is on what the request chose.
+    let scene = match &json.scene {
+        Some(s) => serde_json::to_string(s).map_err(internal)?.len(),
+        None => 0,
+    };
+    if scene > MAX_SCENE_BYTES {
+        return Err(ApiError::new(
+            ErrorCode::Internal,
+            format!("the scene is {scene} bytes, over its bound of {MAX_SCENE_BYTES}"),
+        ));
+    }
+    if text.len() - scene > MAX_SCENARIO_BYTES {
         return Err(ApiError::Other {
             code: ErrorCode::InvalidInput,
             message: format!(
                 "{what} would be a {} kB message to every watcher; at most {} kB",
-                text.len() / 1024,
+                (text.len() - scene) / 1024,
                 MAX_SCENARIO_BYTES / 1024
             ),
             field: Some(field.into()),
@@ -84,14 +100,16 @@ pub fn validate_run(preset: &str, trajectory: Option<&TrajectoryJson>) -> Result
     check_scenario(preset, trajectory).map_err(scenario_refusal)
 }
 
-/// Builds scenario `id`: `preset` along `trajectory` (default: the preset's own).
+/// Builds scenario `id`: `preset` along `trajectory` (default: the preset's own), with its
+/// scene (`LiveRun::with_scene`: up to 200 solves along the trajectory, the preset's cap map
+/// made once per process).
 pub fn build_run(
     id: u64,
     preset: &str,
     trajectory: Option<&TrajectoryJson>,
 ) -> Result<BuiltRun, ErrorDetail> {
     let built = (|| {
-        let run = LiveRun::new(id, preset, trajectory)?;
+        let run = LiveRun::with_scene(id, preset, trajectory)?;
         let text = message(
             &run.scenario,
             "the scenario (use fewer samples or waypoints)",
@@ -122,7 +140,7 @@ pub fn build_schedule(
     preset: &str,
     now: Utc,
 ) -> Result<BuiltSchedule, ApiError> {
-    let live = ScheduleLive::new(id, name, plan, scenario_id)?;
+    let mut live = ScheduleLive::new(id, name, plan, scenario_id)?;
     if live.scenario.preset != preset {
         return Err(ApiError::Other {
             code: ErrorCode::InvalidInput,
@@ -147,6 +165,7 @@ pub fn build_schedule(
             field: Some("end_utc".into()),
         });
     }
+    attach_scene(&mut live.scenario)?;
     let text = message(
         &live.scenario,
         "the schedule's timeline (fewer observations, shorter names)",

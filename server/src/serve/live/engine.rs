@@ -15,7 +15,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use axum::extract::ws::Utf8Bytes;
-use feedtrack_api::ops::{Commander, LoopClock};
+use feedtrack_api::ops::{Commander, LiveRun, LoopClock};
 use feedtrack_api::wire::{ClockJson, FrameJson, LiveModeJson, MeasuredJson, ServerMessage};
 use feedtrack_api::{ErrorCode, ErrorDetail};
 use feedtrack_solver::Pose;
@@ -23,7 +23,7 @@ use feedtrack_solver::astro::Utc;
 use tokio::sync::{oneshot, watch};
 use tokio_util::sync::CancellationToken;
 
-use super::build::{BuiltRun, BuiltSchedule, ScenarioMsg, build_run};
+use super::build::{BuiltRun, BuiltSchedule, ScenarioMsg};
 use super::clock::Clock;
 use crate::serve::metrics::Metrics;
 
@@ -430,10 +430,12 @@ impl Core {
             Err(_) => {
                 self.metrics.live_frame_errors.inc();
                 tracing::warn!(t_s = t, "live frame panicked; the run is rebuilt");
+                // Only the run: its scenario message (and scene) are unchanged, and nothing
+                // else is solved on this thread.
                 let id = self.replay.scenario.id;
                 let preset = self.replay.scenario.preset.clone();
-                if let Ok(b) = build_run(id, &preset, Some(&self.replay.trajectory)) {
-                    self.replay.run = b.run;
+                if let Ok(run) = LiveRun::new(id, &preset, Some(&self.replay.trajectory)) {
+                    self.replay.run = run;
                 }
                 None
             }

@@ -247,3 +247,23 @@ fn a_scenario_refusal_names_its_field_as_in_the_socket_op() {
     assert_eq!(built.field.as_deref(), Some(want), "{}", built.message);
     assert!(built.message.starts_with(want), "{}", built.message);
 }
+
+#[test]
+fn scenario_messages_carry_their_scene_built_with_them() {
+    // Replay: the path, the tension range and the cap map, in the message text itself.
+    let run = build_run(1, "fast-like", None).unwrap();
+    let m: Value = serde_json::from_str(run.scenario.text.as_str()).unwrap();
+    let scene = &m["scene"];
+    assert_eq!(scene["path_m"].as_array().unwrap().len(), 200);
+    assert_eq!(scene["path_t_s"].as_array().unwrap().len(), 200);
+    assert_eq!(scene["tension_range_n"].as_array().unwrap().len(), 2);
+    assert_eq!(scene["cap"]["feasible"].as_array().unwrap().len(), 24 * 9);
+    // Now mode: the schedule's first track, a track's 48 path points.
+    let c = clock();
+    let built = build_schedule(7, "night", &plan(-60.0, 600.0), 2, "fast-like", c.utc()).unwrap();
+    let m: Value = serde_json::from_str(built.scenario.text.as_str()).unwrap();
+    assert_eq!(m["mode"], "now");
+    let path = m["scene"]["path_m"].as_array().unwrap().len();
+    assert!((2..=48).contains(&path), "{path}");
+    assert!(m["scene"]["cap"].is_object());
+}
