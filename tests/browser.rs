@@ -353,6 +353,29 @@ async fn viewer(backend: &str, mode: &str) {
     );
     // 2 s is the target (0.5–1.5 s measured here); allow for a loaded CI machine.
     assert!(first < 4000.0, "{label}: first frame after {first} ms");
+    // The static scene is drawn from the scenario message's data (path, tension range, cap
+    // map), computed once by the server (live) or the page's own run (offline).
+    let scn = js(
+        &c,
+        "const m = window.feedtrack.scenario; const d = m.scene || {}; \
+         return [window.feedtrack.scenario_cpu_ms, !!m.scene, (d.path_m || []).length, \
+         d.cap ? d.cap.feasible.length : 0, !!m.system.reflector]",
+    )
+    .await;
+    eprintln!(
+        "{label}: scenario message drawn in {:.2} ms ({} path points, {} cap points, from its data)",
+        scn[0].as_f64().unwrap(),
+        scn[2],
+        scn[3]
+    );
+    assert_eq!(
+        scn[1], true,
+        "{label}: the scenario message carries its scene"
+    );
+    assert!(scn[2].as_u64().unwrap() > 1, "{label}: a planned path");
+    if scn[4] == true {
+        assert!(scn[3].as_u64().unwrap() > 0, "{label}: the cap's map");
+    }
     assert_eq!(
         s["backend"],
         if backend == "webgpu" {

@@ -14,7 +14,9 @@ export const STALE_MS = 2000;
 export const state = {
   mode: '', backend: '', frames: 0, frame: null, scenario: null, t_s: 0, paused: false, speed: 60,
   // CPU per frame: solve (offline) + curves + upload, and the draw call, ms (running means).
-  frame_cpu_ms: 0, draw_cpu_ms: 0, first_frame_ms: null, connection: '', bench: null, error: '',
+  frame_cpu_ms: 0, draw_cpu_ms: 0, first_frame_ms: null,
+  // CPU of the last scenario message in the viewer (parse, static scene from its data, upload), ms.
+  scenario_cpu_ms: 0, connection: '', bench: null, error: '',
   // Data age: when the last new frame came (performance.now()), and since when it is stale.
   last_frame_at: null, stale: false, stale_since: null,
   // For the tests: the last composited screenshot and CSV download.

@@ -38,6 +38,7 @@ pub struct Viewer {
     frame: Option<FrameJson>,
     dirty: bool,
     cpu_ms: f64,
+    scenario_ms: f64,
     /// From the last frame: where the cable numbers go, the cabin's centre and radius.
     labels: Vec<[f32; 3]>,
     cabin: Option<([f32; 3], f32)>,
@@ -69,6 +70,7 @@ impl Viewer {
             frame: None,
             dirty: true,
             cpu_ms: 0.0,
+            scenario_ms: 0.0,
             labels: vec![],
             cabin: None,
         })
@@ -89,8 +91,10 @@ impl Viewer {
             .unwrap_or_default()
     }
 
-    /// Sets the scenario from a `{"type":"scenario",…}` message (or a bare scenario object).
+    /// Sets the scenario from a `{"type":"scenario",…}` message (or a bare scenario object):
+    /// draws its system and its `scene` data (nothing is solved here).
     pub fn set_scenario(&mut self, json: &str) -> Result<(), JsValue> {
+        let t0 = now_ms();
         let scn: ScenarioJson = match serde_json::from_str::<ServerMessage>(json) {
             Ok(ServerMessage::Scenario(s)) => *s,
             _ => serde_json::from_str(json).map_err(err)?,
@@ -107,7 +111,13 @@ impl Viewer {
         self.system = Some(system);
         self.frame = None;
         self.dirty = true;
+        self.scenario_ms = now_ms() - t0;
         Ok(())
+    }
+
+    /// CPU time of the last `set_scenario` (parse, static scene, upload), ms.
+    pub fn set_scenario_ms(&self) -> f64 {
+        self.scenario_ms
     }
 
     /// Sets the frame to draw from a `{"type":"frame",…}` message; builds the cable curves
@@ -421,8 +431,9 @@ impl OfflineRun {
             )
         };
         // Refused: the error body as JSON (code, message, field, next_window), as the server
-        // sends it on the live socket.
-        let run = LiveRun::new(1, preset, traj.as_ref())
+        // sends it on the live socket. The scene (path, tension range, cap map) is computed
+        // here, once per scenario load, as the server does on its pool: the viewer only draws.
+        let run = LiveRun::with_scene(1, preset, traj.as_ref())
             .map_err(|e| err(serde_json::to_string(&e.body()).unwrap_or_default()))?;
         Ok(OfflineRun { run })
     }

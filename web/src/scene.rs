@@ -108,47 +108,24 @@ fn nice_range(lo: f64, hi: f64) -> (f64, f64) {
     (lo.max(0.0), hi)
 }
 
-/// Builds the static scene: the system's geometry, and the trajectory sampled for the path and
-/// the colour scale (tensions over the planned motion).
+/// Builds the static scene: the system's geometry, and from the scenario's scene data
+/// (`scn.scene`, computed once by whoever built the scenario) the planned path, the colour
+/// scale's range and the focal cap's colours. Nothing is solved here: a scenario message costs
+/// its drawing only.
 pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
     let mut s = StaticScene::default();
-    let traj = scn.trajectory.to_trajectory(system).ok();
-    // Path and tension range from up to 200 samples of the trajectory.
-    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-    if let (Some(t), Ok(mut solver)) = (&traj, feedtrack_solver::InverseSolver::new(system.clone()))
-    {
-        let n = t.len().max(1);
-        // A track's samples each cost a full SOFA evaluation: fewer of them (the path is smooth).
-        let most = if matches!(
-            t,
-            feedtrack_solver::ops::trajectory::Trajectory::Track { .. }
-        ) {
-            48
-        } else {
-            200
-        };
-        let k = most.min(n);
-        for j in 0..k {
-            let idx = if k > 1 { j * (n - 1) / (k - 1) } else { 0 };
-            let (time, pose, motion) = t.sample(idx);
-            s.path.push(f3(&pose.position_m));
-            s.path_t.push(time);
-            if let Ok(sol) = solver.solve(&pose, &motion) {
-                for c in &sol.cables {
-                    lo = lo.min(c.cable.tension_body_n().min(c.cable.tension_anchor_n()));
-                    hi = hi.max(c.cable.tension_max_n());
-                }
-            } else {
-                solver.reset();
-            }
+    let data = scn.scene.as_ref();
+    if let Some(d) = data {
+        for (p, &t) in d.path_m.iter().zip(&d.path_t_s) {
+            s.path.push(p.map(|x| x as f32));
+            s.path_t.push(t);
         }
     }
-    if !lo.is_finite() {
-        // Nothing solvable along the path: scale from the weight.
-        let w = system.body.mass_kg * system.gravity_m_s2;
-        lo = 0.0;
-        hi = 2.0 * w;
-    }
+    let (lo, hi) = match data.and_then(|d| d.tension_range_n) {
+        Some([lo, hi]) if lo.is_finite() && hi.is_finite() && lo <= hi => (lo, hi),
+        // Nothing solvable along the path (or no data): scale from the weight.
+        _ => (0.0, 2.0 * system.body.mass_kg * system.gravity_m_s2),
+    };
     let limits: Option<Vec<(f64, f64)>> =
         system.cables.iter().map(|c| c.tension_limits_n).collect();
     s.tension_limits_n = limits.filter(|l| !l.is_empty()).map(|l| {
@@ -272,36 +249,31 @@ pub fn build_static(scn: &ScenarioJson, system: &System) -> StaticScene {
             }
         }
         let rf = r.focal_sphere_radius_m();
-        // The working cap coloured by tension margin (the workspace map) in the margin map
+        // The working cap coloured by tension margin (the scenario's cap map) in the margin map
         // (red: none, blue: ample; magenta where some pose cannot be held).
-        let ws = feedtrack_solver::ops::workspace::workspace(system, 15.0, 5.0).ok();
-        let max_margin = ws
-            .as_ref()
-            .and_then(|w| {
-                w.points
-                    .iter()
-                    .filter_map(|p| p.margin.map(|m| m.0))
-                    .reduce(f64::max)
-            })
-            .unwrap_or(1.0)
-            .max(1.0);
+        let cap = data.and_then(|d| d.cap.as_ref()).filter(|c| {
+            let n = c.azimuth_count * c.zenith_count;
+            n > 0 && c.feasible.len() == n && c.margin_n.len() == n
+        });
+        let max_margin = cap.map_or(1.0, |c| c.margin_range_n[1]).max(1.0);
         s.cap_margin_range_n = (0.0, max_margin);
         let cap_color = |zen: f64, az: f64| -> [f32; 4] {
-            let Some(w) = &ws else {
+            let Some(c) = cap else {
                 return [0.3, 0.9, 0.95, 0.55];
             };
             let (zd, ad) = (zen.to_degrees(), az.to_degrees().rem_euclid(360.0));
-            let best = w.points.iter().min_by(|a, b| {
-                let d = |p: &feedtrack_solver::ops::workspace::WorkspacePoint| {
-                    let da = (p.azimuth_deg - ad).abs();
-                    let da = da.min(360.0 - da);
-                    (p.zenith_deg - zd).powi(2) + (da * zd.to_radians().sin()).powi(2)
-                };
-                d(a).total_cmp(&d(b))
-            });
+            // The nearest grid point (azimuth distances shrink toward the zenith).
+            let d = |k: usize| {
+                let a = (k / c.zenith_count) as f64 * c.azimuth_step_deg;
+                let z = (k % c.zenith_count) as f64 * c.zenith_step_deg;
+                let da = (a - ad).abs();
+                let da = da.min(360.0 - da);
+                (z - zd).powi(2) + (da * zd.to_radians().sin()).powi(2)
+            };
+            let best = (0..c.feasible.len()).min_by(|&a, &b| d(a).total_cmp(&d(b)));
             match best {
-                Some(p) if p.feasible => {
-                    let m = p.margin.map_or(0.0, |m| m.0) / max_margin;
+                Some(k) if c.feasible[k] => {
+                    let m = c.margin_n[k].unwrap_or(0.0) / max_margin;
                     rgba(margin(m as f32), 0.8)
                 }
                 _ => rgba(ALERT, 0.9),
@@ -658,7 +630,7 @@ mod tests {
 
     #[test]
     fn cable_ribbons_run_from_attachment_to_anchor() {
-        let mut run = LiveRun::new(1, "fast-like", None).unwrap();
+        let mut run = LiveRun::with_scene(1, "fast-like", None).unwrap();
         let system = run.scenario.system.to_system().unwrap();
         let frame = run.frame(100.0, 0.0, 1.0, false);
         let stat = build_static(&run.scenario, &system);
@@ -686,7 +658,7 @@ mod tests {
 
     #[test]
     fn the_measured_cabin_is_drawn_as_a_ghost_ring_at_its_pose() {
-        let mut run = LiveRun::new(1, "fast-like", None).unwrap();
+        let mut run = LiveRun::with_scene(1, "fast-like", None).unwrap();
         let system = run.scenario.system.to_system().unwrap();
         let mut frame = run.frame(100.0, 0.0, 1.0, false);
         let stat = build_static(&run.scenario, &system);
@@ -720,7 +692,7 @@ mod tests {
 
     #[test]
     fn an_over_limit_cable_is_marked() {
-        let mut run = LiveRun::new(1, "paper-3-cable", None).unwrap();
+        let mut run = LiveRun::with_scene(1, "paper-3-cable", None).unwrap();
         let system = run.scenario.system.to_system().unwrap();
         let mut frame = run.frame(0.0, 0.0, 1.0, false);
         frame.cables[1].within_limits = false;
@@ -734,7 +706,7 @@ mod tests {
 
     #[test]
     fn an_instant_without_a_solution_is_drawn_parked_not_at_the_requested_pose() {
-        let mut run = LiveRun::new(1, "fast-like", None).unwrap();
+        let mut run = LiveRun::with_scene(1, "fast-like", None).unwrap();
         let system = run.scenario.system.to_system().unwrap();
         let stat = build_static(&run.scenario, &system);
         let mut frame = run.frame(100.0, 0.0, 1.0, false);
@@ -767,5 +739,71 @@ mod tests {
             (0..3).all(|i| (a[i] as f64 - home[i]).abs() < 1e-3),
             "{a:?}"
         );
+    }
+
+    #[test]
+    fn the_static_scene_is_drawn_from_the_scenario_data_and_nothing_is_solved() {
+        // A scenario carrying made-up scene data, with a system nothing can be solved for (a
+        // negative mass): whatever solved here would fail or disagree with the data.
+        let run = LiveRun::new(1, "fast-like", None).unwrap();
+        let mut scn = run.scenario.clone();
+        let mut system = scn.system.to_system().unwrap();
+        system.body.mass_kg = -1.0;
+        for c in &mut system.cables {
+            c.tension_limits_n = None; // the colour scale then comes from the data's range
+        }
+        assert!(feedtrack_solver::InverseSolver::new(system.clone()).is_err());
+        assert!(feedtrack_solver::ops::workspace::workspace(&system, 15.0, 5.0).is_err());
+        let (na, nz) = (24, 9);
+        scn.scene = Some(feedtrack_api::wire::SceneJson {
+            path_m: vec![
+                [0.0, 0.0, -150.0],
+                [10.0, 0.0, -150.0],
+                [10.0, 10.0, -150.0],
+            ],
+            path_t_s: vec![0.0, 1.0, 2.0],
+            tension_range_n: Some([1000.0, 2000.0]),
+            cap: Some(feedtrack_api::wire::CapMapJson {
+                azimuth_step_deg: 15.0,
+                zenith_step_deg: 5.0,
+                azimuth_count: na,
+                zenith_count: nz,
+                feasible: vec![true; na * nz],
+                margin_n: vec![Some(500.0); na * nz],
+                margin_range_n: [0.0, 1000.0],
+            }),
+        });
+        let stat = build_static(&scn, &system);
+        assert_eq!(
+            stat.path,
+            vec![
+                [0.0, 0.0, -150.0],
+                [10.0, 0.0, -150.0],
+                [10.0, 10.0, -150.0]
+            ]
+        );
+        assert_eq!(stat.path_t, vec![0.0, 1.0, 2.0]);
+        // 1–2 kN padded by a tenth of the span and rounded outward to 1 kN.
+        assert_eq!(stat.tension_range_n, (0.0, 3000.0));
+        assert_eq!(stat.cap_margin_range_n, (0.0, 1000.0));
+        // Every cap ribbon (4 rings of 72, 12 meridians of 10) in the colour of half the range.
+        let half = rgba(margin(0.5), 0.8);
+        let cap = stat
+            .segments
+            .iter()
+            .filter(|s| s.c0 == half && s.c1 == half);
+        assert_eq!(cap.count(), 4 * 72 + 12 * 10);
+        assert!(!stat.segments.iter().any(|s| s.c0 == rgba(ALERT, 0.9)));
+        // The path's two ribbons, last.
+        let n = stat.segments.len();
+        assert_eq!(stat.segments[n - 2].p0, [0.0, 0.0, -150.0]);
+        assert_eq!(stat.segments[n - 1].p1, [10.0, 10.0, -150.0]);
+
+        // Without scene data: the system and an uncoloured cap, no path, nothing solved.
+        scn.scene = None;
+        let bare = build_static(&scn, &system);
+        assert!(bare.path.is_empty());
+        assert!(!bare.transparent.is_empty(), "the reflector bowl");
+        assert_eq!(bare.segments.len(), stat.segments.len() - 2);
     }
 }
