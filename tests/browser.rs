@@ -359,12 +359,15 @@ async fn viewer(backend: &str, mode: &str) {
         &c,
         "const m = window.feedtrack.scenario; const d = m.scene || {}; \
          return [window.feedtrack.scenario_cpu_ms, !!m.scene, (d.path_m || []).length, \
-         d.cap ? d.cap.feasible.length : 0, !!m.system.reflector]",
+         d.cap ? d.cap.feasible.length : 0, !!m.system.reflector, \
+         window.feedtrack.static_scene_cpu_ms]",
     )
     .await;
     eprintln!(
-        "{label}: scenario message drawn in {:.2} ms ({} path points, {} cap points, from its data)",
+        "{label}: scenario message taken in {:.2} ms, its static scene built in {:.2} ms ({} path \
+         points, {} cap points, from its data)",
         scn[0].as_f64().unwrap(),
+        scn[5].as_f64().unwrap(),
         scn[2],
         scn[3]
     );

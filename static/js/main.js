@@ -42,6 +42,7 @@ function onScenario(text) {
   view.viewer.set_scenario(text);
   // The static scene is drawn from the message's `scene` data: nothing is solved here.
   state.scenario_cpu_ms = view.viewer.set_scenario_ms();
+  state.static_scene_cpu_ms = view.viewer.static_scene_ms();
   const m = JSON.parse(text);
   state.scenario = m;
   view.showLegend(m);

@@ -16,7 +16,8 @@ export const state = {
   // CPU per frame: solve (offline) + curves + upload, and the draw call, ms (running means).
   frame_cpu_ms: 0, draw_cpu_ms: 0, first_frame_ms: null,
   // CPU of the last scenario message in the viewer (parse, static scene from its data, upload), ms.
-  scenario_cpu_ms: 0, connection: '', bench: null, error: '',
+  // and of its static scene alone.
+  scenario_cpu_ms: 0, static_scene_cpu_ms: 0, connection: '', bench: null, error: '',
   // Data age: when the last new frame came (performance.now()), and since when it is stale.
   last_frame_at: null, stale: false, stale_since: null,
   // For the tests: the last composited screenshot and CSV download.

@@ -39,6 +39,7 @@ pub struct Viewer {
     dirty: bool,
     cpu_ms: f64,
     scenario_ms: f64,
+    static_ms: f64,
     /// From the last frame: where the cable numbers go, the cabin's centre and radius.
     labels: Vec<[f32; 3]>,
     cabin: Option<([f32; 3], f32)>,
@@ -71,6 +72,7 @@ impl Viewer {
             dirty: true,
             cpu_ms: 0.0,
             scenario_ms: 0.0,
+            static_ms: 0.0,
             labels: vec![],
             cabin: None,
         })
@@ -100,7 +102,9 @@ impl Viewer {
             _ => serde_json::from_str(json).map_err(err)?,
         };
         let system = scn.system.to_system().map_err(err)?;
+        let t1 = now_ms();
         self.stat = build_static(&scn, &system);
+        self.static_ms = now_ms() - t1;
         self.r
             .set_static(&self.stat.segments, &self.stat.mesh, &self.stat.transparent);
         if scn.scenario_id != self.scenario_id {
@@ -118,6 +122,11 @@ impl Viewer {
     /// CPU time of the last `set_scenario` (parse, static scene, upload), ms.
     pub fn set_scenario_ms(&self) -> f64 {
         self.scenario_ms
+    }
+
+    /// CPU time of the last `set_scenario`'s `build_static` alone, ms.
+    pub fn static_scene_ms(&self) -> f64 {
+        self.static_ms
     }
 
     /// Sets the frame to draw from a `{"type":"frame",…}` message; builds the cable curves
