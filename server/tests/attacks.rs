@@ -182,7 +182,13 @@ async fn never_reading_trajectory_clients_do_not_delay_others() {
         .unwrap();
         stalled.push(c); // never read
     }
-    tokio::time::sleep(Duration::from_millis(500)).await;
+    // Until the streams have filled what the kernel buffers for their clients and stopped:
+    // from then on a client that never reads must cost the server nothing (on a loaded
+    // machine that took longer than any fixed wait; the server's own CPU time says when).
+    assert!(
+        common::settled(s.child.id(), Duration::from_secs(20)).await,
+        "the stalled streams kept the server busy"
+    );
     let req =
         json!({"preset": "fast-like", "unstretched_lengths_m": [320, 321, 322, 323, 322, 321]});
     let mut worst = Duration::ZERO;

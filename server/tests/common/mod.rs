@@ -196,3 +196,30 @@ pub fn peak_rss_mb(pid: u32) -> f64 {
         .and_then(|kb| kb.parse::<f64>().ok())
         .map_or(0.0, |kb| kb / 1024.0)
 }
+
+/// CPU time the process has used (user + system), in clock ticks (`/proc/PID/stat`).
+pub fn cpu_ticks(pid: u32) -> u64 {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    // The fields after the command name (which may hold spaces) start after its ')'.
+    let rest = s.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // utime and stime are fields 14 and 15 of the line: 12 and 13 after the ')'.
+    let tick = |i: usize| f.get(i).and_then(|x| x.parse::<u64>().ok()).unwrap_or(0);
+    tick(11) + tick(12)
+}
+
+/// Waits (at most `limit`) until the process uses less than a tenth of a core over 200 ms:
+/// the work a test set going has come to rest (e.g. streams blocked on clients that never
+/// read). True when it did.
+pub async fn settled(pid: u32, limit: std::time::Duration) -> bool {
+    let start = std::time::Instant::now();
+    while start.elapsed() < limit {
+        let a = cpu_ticks(pid);
+        tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+        // 100 ticks a second: under 2 ticks in 200 ms is under a tenth of a core.
+        if cpu_ticks(pid) - a < 2 {
+            return true;
+        }
+    }
+    false
+}
