@@ -9,6 +9,7 @@ use crate::error::ApiError;
 
 mod strict;
 use strict::Strict;
+pub(crate) use strict::object;
 
 /// Parses a request from JSON text; errors name the offending field. An array where an object
 /// is expected is refused ([`strict`]).
@@ -87,6 +88,28 @@ mod tests {
         let e = parse::<T>(json.as_bytes()).unwrap_err();
         assert_eq!(e.code(), crate::ErrorCode::InvalidRequest, "{e}");
         (e.field(), e.to_string())
+    }
+
+    #[test]
+    fn an_array_for_an_object_inside_a_tagged_variant_is_refused() {
+        // Serde buffers an internally tagged variant: its fields read strictly all the same.
+        for json in [
+            r#"{"preset": "fast-like", "trajectory": {"type": "samples", "samples":
+                [{"t_s": 0, "position_m": [0, 0, -160], "orientation": [null, null]}]}}"#,
+            r#"{"preset": "fast-like", "trajectory": {"type": "samples", "samples": [[0, [0, 0, 0]]]}}"#,
+            r#"{"preset": "fast-like", "trajectory": {"type": "track", "source": [83.6, 22.0],
+                "start_utc": "2026-12-12T17:00:00Z", "duration_s": 60, "step_s": 10}}"#,
+        ] {
+            let e = parse::<TrajectoryRequest>(json.as_bytes()).unwrap_err();
+            assert!(e.to_string().contains("a JSON object"), "{json}: {e}");
+        }
+        let e = parse::<ControlJson>(
+            br#"{"op": "scenario", "preset": "fast-like", "trajectory": {"type": "circle",
+                "radius_m": 10, "angular_velocity_rad_s": 0.1, "duration_s": 10, "step_s": 1,
+                "orientation": [null, null]}}"#,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("a JSON object"), "{e}");
     }
 
     #[test]

@@ -16,6 +16,17 @@ use serde::de::{
 /// `inner`, refusing sequences for structs at every depth.
 pub(crate) struct Strict<D>(pub(crate) D);
 
+/// `deserialize_with` for a field of an internally tagged enum's variant: serde buffers such a
+/// variant and reads its fields back from the buffer, past the adapter around the request, so
+/// each such field that holds structs reads its value through the adapter again.
+pub(crate) fn object<'de, D, T>(d: D) -> Result<T, D::Error>
+where
+    D: Deserializer<'de>,
+    T: serde::Deserialize<'de>,
+{
+    T::deserialize(Strict(d))
+}
+
 struct StrictVisitor<V> {
     inner: V,
     /// True when the visitor is a struct's: a sequence is refused.

@@ -274,6 +274,7 @@ pub enum ControlJson {
         preset: String,
         /// Trajectory (default: the preset's own).
         #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(deserialize_with = "crate::parse::object")]
         trajectory: Option<TrajectoryJson>,
         /// Bearer token.
         #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -56,12 +56,14 @@ pub enum TrajectoryJson {
         step_s: f64,
         /// Fixed orientation (default identity).
         #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(deserialize_with = "crate::parse::object")]
         orientation: Option<OrientationJson>,
     },
     /// Waypoints joined by a smooth quintic time law (rest at every waypoint).
     Waypoints {
         /// At least two, with increasing `t_s`.
         #[cfg_attr(feature = "openapi", schema(min_items = 2))]
+        #[serde(deserialize_with = "crate::parse::object")]
         waypoints: Vec<TimedPoseJson>,
         /// Sampling step, s.
         #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
@@ -71,11 +73,13 @@ pub enum TrajectoryJson {
     Samples {
         /// Increasing `t_s`.
         #[cfg_attr(feature = "openapi", schema(min_items = 1))]
+        #[serde(deserialize_with = "crate::parse::object")]
         samples: Vec<TimedPoseJson>,
     },
     /// The feed tracking a source across the sky (needs a system with a reflector and a site).
     Track {
         /// The source (ICRS, J2000).
+        #[serde(deserialize_with = "crate::parse::object")]
         source: SourceJson,
         /// Start of the track: RFC 3339 in UTC, 1900–2099 (`2026-12-12T22:00:00Z`).
         #[cfg_attr(feature = "openapi", schema(format = DateTime))]
