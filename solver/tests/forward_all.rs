@@ -3,32 +3,14 @@
 //! span its chord or that is far from any equilibrium.
 
 mod common;
+use common::{Lcg, heavy, heavy_with};
 
 use feedtrack_solver::fixtures::presets::fast_like;
 use feedtrack_solver::{
-    Body, CableParams, Motion, Pose, SearchBudget, Solution, System, solve_forward,
-    solve_forward_all, solve_forward_set, solve_inverse,
+    Motion, Pose, SearchBudget, Solution, System, solve_forward, solve_forward_all,
+    solve_forward_set, solve_inverse,
 };
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
-
-/// `heavy()` of verdicts.rs; `rigid`: with inextensible cables.
-fn heavy(rigid: bool) -> System {
-    let mut sys = fast_like().system;
-    sys.name = "heavy".into();
-    sys.body = Body {
-        mass_kg: 690.0,
-        inertia_kg_m2: Some(Matrix3::from_diagonal(&Vector3::new(8e3, 8e3, 1.4e4))),
-    };
-    for c in &mut sys.cables {
-        c.params = CableParams {
-            weight_n_per_m: 14.6,
-            ea_n: if rigid { None } else { Some(5e7) },
-        };
-        c.tension_limits_n = None;
-    }
-    sys.reflector = None;
-    sys
-}
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// Negative eigenvalues of the tangent stiffness (symmetrised).
 fn negative_eigenvalues(s: &Solution) -> usize {
@@ -131,21 +113,6 @@ fn the_search_reports_its_work_and_keeps_to_its_budget() {
     assert!(solve_forward_set(&sys, &[327.0; 5], small).is_err());
 }
 
-/// A deterministic generator.
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn u(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
-    }
-}
-
 /// The longest chord less the cable's length at `pose` (> 0: some cable cannot span).
 fn worst_chord_excess(sys: &System, pose: &Pose, lengths: &[f64]) -> f64 {
     sys.cables
@@ -189,7 +156,7 @@ fn cases(sys: &System, n: usize, seed: u64) -> Vec<(Pose, Vec<f64>)> {
 /// its forces): it must find the pose, not fail. Starts 1–10 m off, kept when both hold.
 #[test]
 fn rigid_cables_recover_from_a_start_where_a_cable_cannot_span() {
-    let sys = heavy(true);
+    let sys = heavy_with(None);
     let mut rng = Lcg(11);
     let mut tested = 0;
     for (pose, lengths) in cases(&sys, 40, 7) {
@@ -240,8 +207,8 @@ fn forward_recovers_from_far_off_starts() {
     }
     let mut unspannable = 0;
     for (sys, cases) in [
-        (heavy(true), cases(&heavy(true), 12, 5)),
-        (heavy(false), cases(&heavy(false), 12, 6)),
+        (heavy_with(None), cases(&heavy_with(None), 12, 5)),
+        (heavy(), cases(&heavy(), 12, 6)),
         (f.clone(), fast),
     ] {
         for (pose, lengths) in cases {
@@ -282,8 +249,8 @@ fn every_held_out_reference_equilibrium_is_found() {
     for (k, set) in doc["sets"].as_array().unwrap().iter().enumerate() {
         let sys = match set["system"].as_str().unwrap() {
             "fast-like" => fast_like().system,
-            "heavy" => heavy(false),
-            "heavy-rigid" => heavy(true),
+            "heavy" => heavy(),
+            "heavy-rigid" => heavy_with(None),
             other => panic!("unknown system {other}"),
         };
         let lengths: Vec<f64> = set["unstretched_lengths_m"]

@@ -17,6 +17,9 @@
 //! inverse solution and every reference forward equilibrium is an equilibrium of `ForwardSolver`
 //! started at it, with the same stability.
 
+mod common;
+use common::heavy;
+
 use std::fmt::Write as _;
 
 use feedtrack_solver::CableParams;
@@ -130,25 +133,6 @@ fn system_from_wire(v: &Value) -> System {
             .map(pose_from_wire),
         assumptions: vec![],
     }
-}
-
-/// verdicts.rs's `heavy()`.
-fn heavy() -> System {
-    let mut sys = fast_like().system;
-    sys.name = "heavy".into();
-    sys.body = Body {
-        mass_kg: 690.0,
-        inertia_kg_m2: Some(Matrix3::from_diagonal(&Vector3::new(8e3, 8e3, 1.4e4))),
-    };
-    for c in &mut sys.cables {
-        c.params = CableParams {
-            weight_n_per_m: 14.6,
-            ea_n: Some(5e7),
-        };
-        c.tension_limits_n = None;
-    }
-    sys.reflector = None;
-    sys
 }
 
 fn systems(doc: &Value) -> std::collections::BTreeMap<String, System> {

@@ -6,44 +6,16 @@
 //! lengths) → `ForwardSolver` → an equilibrium with every `H > 0` → its pose. The inverse must
 //! accept each pose and return lengths whose total is at most the generating lengths' total.
 
+mod common;
+use common::{Lcg, heavy, heavy_with};
+
 use feedtrack_solver::fixtures::presets::fast_like;
-use feedtrack_solver::mechanics::cable::CableParams;
 use feedtrack_solver::mechanics::inverse::SearchKind;
 use feedtrack_solver::{
-    Body, ForwardSolver, InverseSolver, Motion, Pose, SolverError, System, solve_forward_all,
+    ForwardSolver, InverseSolver, Motion, Pose, SolverError, System, solve_forward_all,
     solve_inverse,
 };
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
-
-/// verdicts.rs's `heavy()`: six cables of 14.6 N/m (each about 70 % of the 690 kg body).
-fn heavy(ea_n: Option<f64>) -> System {
-    let mut sys = fast_like().system;
-    sys.name = "heavy".into();
-    sys.body = Body {
-        mass_kg: 690.0,
-        inertia_kg_m2: Some(Matrix3::from_diagonal(&Vector3::new(8e3, 8e3, 1.4e4))),
-    };
-    for c in &mut sys.cables {
-        c.params = CableParams {
-            weight_n_per_m: 14.6,
-            ea_n,
-        };
-        c.tension_limits_n = None;
-    }
-    sys.reflector = None;
-    sys
-}
-
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// Poses of forward equilibria (every `H > 0`) from lengths `U(lo, hi)` × the home lengths.
 fn held_out(sys: &System, n: usize, lo: f64, hi: f64, seed: u64) -> Vec<(Pose, Vec<f64>)> {
@@ -123,7 +95,7 @@ fn check(sys: &System, cases: &[(Pose, Vec<f64>)]) -> usize {
 
 #[test]
 fn heavy_cable_poses_from_widely_spread_lengths_are_accepted_taut() {
-    let sys = heavy(Some(5e7));
+    let sys = heavy();
     let cases = held_out(&sys, 64, 0.4, 2.2, 20);
     let slack = check(&sys, &cases);
     assert!(slack >= 5, "only {slack} cases with a slack pair");
@@ -131,7 +103,7 @@ fn heavy_cable_poses_from_widely_spread_lengths_are_accepted_taut() {
 
 #[test]
 fn rigid_heavy_cable_poses_from_widely_spread_lengths_are_accepted_taut() {
-    let sys = heavy(None);
+    let sys = heavy_with(None);
     let cases = held_out(&sys, 24, 0.4, 2.2, 21);
     check(&sys, &cases);
 }
@@ -147,7 +119,7 @@ fn fast_like_poses_around_the_cap_are_accepted_taut() {
 fn the_issues_heavy_pose_is_accepted() {
     // Issue 20: refused with "cable 3 would have to push … no continuation: the home pose
     // itself did not solve"; its equilibrium has these lengths (all H ≥ 11.5 kN, stable).
-    let sys = heavy(Some(5e7));
+    let sys = heavy();
     let l = [716.6158, 323.2904, 275.8834, 193.1418, 129.2733, 219.0994];
     let all = solve_forward_all(&sys, &l).expect("the issue's lengths have an equilibrium");
     let mut tried = 0;
@@ -208,7 +180,7 @@ fn rigid_multi_branch_poses_answer_the_taut_branch_and_list_both() {
     // Rigid heavy cables: held-out poses whose generating equilibrium is a long branch (its
     // total length exceeds the taut one's): the cold answer is the taut one and `solve_all`
     // lists the long branch too.
-    let sys = heavy(None);
+    let sys = heavy_with(None);
     let cases = held_out(&sys, 24, 0.4, 2.2, 21);
     let mut multi = 0;
     for (k, (pose, lengths)) in cases.iter().enumerate() {

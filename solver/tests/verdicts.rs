@@ -2,45 +2,15 @@
 //! (the held-out rule: no pose whose lengths lead `forward` back to it), impossible answers
 //! are flagged, refusals carry their evidence.
 
+mod common;
+use common::{Lcg, heavy};
+
 use feedtrack_solver::ViolationKind;
 use feedtrack_solver::fixtures::presets::fast_like;
-use feedtrack_solver::mechanics::cable::CableParams;
 use feedtrack_solver::{
-    Body, ForwardSolver, InverseSolver, Motion, Pose, SolverError, System, solve_forward,
-    solve_inverse,
+    ForwardSolver, InverseSolver, Motion, Pose, SolverError, System, solve_forward, solve_inverse,
 };
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
-
-/// Six heavy cables (14.6 N/m over ~320 m: each weighs about 70 % of the 690 kg body).
-fn heavy() -> System {
-    let mut sys = fast_like().system;
-    sys.name = "heavy".into();
-    sys.body = Body {
-        mass_kg: 690.0,
-        inertia_kg_m2: Some(Matrix3::from_diagonal(&Vector3::new(8e3, 8e3, 1.4e4))),
-    };
-    for c in &mut sys.cables {
-        c.params = CableParams {
-            weight_n_per_m: 14.6,
-            ea_n: Some(5e7),
-        };
-        c.tension_limits_n = None;
-    }
-    sys.reflector = None;
-    sys
-}
-
-/// A small deterministic generator (no dependency on a random crate's stream).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use nalgebra::{UnitQuaternion, Vector3};
 
 /// Equilibria found by the forward problem from perturbed lengths, kept when every cable is in
 /// tension and the equilibrium is stable: each is a pose the inverse must accept.

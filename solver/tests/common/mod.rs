@@ -4,8 +4,8 @@
 use feedtrack_solver::astro::sky::{Source, observe};
 use feedtrack_solver::astro::{EarthOrientation, Utc};
 use feedtrack_solver::fixtures::presets::fast_like;
-use feedtrack_solver::{Solution, System};
-use nalgebra::Vector3;
+use feedtrack_solver::{Body, CableParams, Solution, System};
+use nalgebra::{Matrix3, Vector3};
 
 /// The test's start time.
 pub const START: &str = "2026-12-12T22:00:00Z";
@@ -55,4 +55,46 @@ pub fn balance(sys: &System, s: &Solution) -> (f64, f64) {
     }
     let w = m * sys.gravity_m_s2;
     (f.norm() / w, mo.norm() / w)
+}
+
+/// The fast-like geometry with six heavy cables (14.6 N/m over ~320 m: each weighs about 70 %
+/// of the 690 kg body), no tension limits and no reflector; `ea_n: None` for inextensible ones.
+pub fn heavy_with(ea_n: Option<f64>) -> System {
+    let mut sys = fast_like().system;
+    sys.name = "heavy".into();
+    sys.body = Body {
+        mass_kg: 690.0,
+        inertia_kg_m2: Some(Matrix3::from_diagonal(&Vector3::new(8e3, 8e3, 1.4e4))),
+    };
+    for c in &mut sys.cables {
+        c.params = CableParams {
+            weight_n_per_m: 14.6,
+            ea_n,
+        };
+        c.tension_limits_n = None;
+    }
+    sys.reflector = None;
+    sys
+}
+
+/// [`heavy_with`] elastic: `EA` = 5e7 N.
+pub fn heavy() -> System {
+    heavy_with(Some(5e7))
+}
+
+/// A small deterministic generator (no dependency on a random crate's stream).
+pub struct Lcg(pub u64);
+impl Lcg {
+    /// The next number in [0, 1).
+    pub fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// The next number in [a, b).
+    pub fn u(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
 }
