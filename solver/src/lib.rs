@@ -27,6 +27,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod astro;
+pub mod dynamics;
 pub mod error;
 pub mod fixtures;
 pub mod mechanics;

@@ -98,3 +98,48 @@ impl Lcg {
         a + (b - a) * self.next()
     }
 }
+
+/// The frequency of the highest peak of `x(t)` (evenly sampled) in `[lo, hi]` Hz: the mean
+/// removed, a Hann window, the discrete-time Fourier transform's magnitude on a 1e-4 Hz grid,
+/// then refined by golden-section search to 1e-7 Hz. Applied the same way to feedtrack's and the
+/// reference's signals.
+pub fn peak_frequency(t: &[f64], x: &[f64], lo: f64, hi: f64) -> f64 {
+    let n = x.len();
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let w: Vec<f64> = (0..n)
+        .map(|k| {
+            let hann = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / (n - 1) as f64).cos();
+            (x[k] - mean) * hann
+        })
+        .collect();
+    let power = |f: f64| {
+        let (mut re, mut im) = (0.0, 0.0);
+        for k in 0..n {
+            let a = 2.0 * std::f64::consts::PI * f * (t[k] - t[0]);
+            re += w[k] * a.cos();
+            im += w[k] * a.sin();
+        }
+        re * re + im * im
+    };
+    let steps = ((hi - lo) / 1e-4).ceil() as usize;
+    let mut best = (lo, f64::NEG_INFINITY);
+    for i in 0..=steps {
+        let f = lo + (hi - lo) * i as f64 / steps as f64;
+        let p = power(f);
+        if p > best.1 {
+            best = (f, p);
+        }
+    }
+    let (mut a, mut b) = (best.0 - 1e-4, best.0 + 1e-4);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    while b - a > 1e-7 {
+        let c = b - g * (b - a);
+        let d = a + g * (b - a);
+        if power(c) > power(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    0.5 * (a + b)
+}

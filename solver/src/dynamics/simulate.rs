@@ -1,0 +1,583 @@
+//! A time-domain simulation of the cabin on its cables: the lumped model started at rest in its
+//! equilibrium, driven by the winches' commanded lengths (piecewise linear in time) and external
+//! loads on the cabin, integrated with generalised-α steps under error control, sampled at a
+//! fixed output step. Streams: [`SimulationRun`] yields one [`SimSample`] at a time.
+
+use nalgebra::{Vector3, Vector6};
+
+use crate::dynamics::build::{DEFAULT_DAMPING_RATIO, DEFAULT_SEGMENTS, Segments, lumped_at};
+use crate::dynamics::integrate::{Alpha, Drive, StepFailure, Tolerance, Work, step};
+use crate::dynamics::lumped::Lumped;
+use crate::dynamics::modes::{CoupledMode, ModesReport, coupled_modes};
+use crate::error::{FieldPath, Result, SolverError, finite, positive};
+use crate::mechanics::forward::ForwardSolver;
+use crate::mechanics::inverse::solve_inverse;
+use crate::system::{Motion, Pose, System};
+
+/// Piecewise-linear winch commands: at `t_s[k]` every cable's commanded unstretched length is
+/// `lengths_m[k]` (with a backstay: the span's length at the start's anchor tension); held
+/// before the first and after the last instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WinchSchedule {
+    /// Instants, s, strictly increasing.
+    pub t_s: Vec<f64>,
+    /// One row of lengths per instant, one length per cable, m.
+    pub lengths_m: Vec<Vec<f64>>,
+}
+
+/// A piecewise-linear external load on the cabin (world frame, about its centre of mass).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadSeries {
+    /// Instants, s, strictly increasing.
+    pub t_s: Vec<f64>,
+    /// Force at each instant, N.
+    pub force_n: Vec<Vector3<f64>>,
+    /// Moment at each instant, N·m.
+    pub moment_n_m: Vec<Vector3<f64>>,
+}
+
+/// What a simulation is asked to do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationSpec {
+    /// Where the search for the starting equilibrium begins (default: the system's home pose).
+    pub initial_pose: Option<Pose>,
+    /// Simulated time, s.
+    pub duration_s: f64,
+    /// Interval of the samples, s.
+    pub output_step_s: f64,
+    /// The winches (absent: the lengths of the initial pose's equilibrium, held).
+    pub winches: Option<WinchSchedule>,
+    /// External load on the cabin.
+    pub loads: Option<LoadSeries>,
+    /// Damping ratio of the segments' axial modes (structural damping; 0: none).
+    pub damping_ratio: f64,
+    /// Spectral radius of the integrator at infinite frequency (1: no numerical damping).
+    pub rho_inf: f64,
+    /// Segment counts.
+    pub segments: Segments,
+    /// Local error tolerances of the step control.
+    pub tolerance: Tolerance,
+    /// Largest step, s.
+    pub max_step_s: f64,
+    /// Whether samples carry every cable's node positions.
+    pub curves: bool,
+}
+
+/// The step control's default tolerances: 0.1 mm and 10 µrad of local error per step (the
+/// cabin's position then follows a converged run to about a millimetre over minutes: the
+/// dynamics tests).
+pub const DEFAULT_TOLERANCE: Tolerance = Tolerance {
+    position_m: 1e-4,
+    rotation_rad: 1e-5,
+};
+
+/// Longest simulated time, s.
+pub const DURATION_MAX_S: f64 = 3600.0;
+/// Most samples of one run.
+pub const SAMPLES_MAX: usize = 100_000;
+/// Smallest step the control may take, s (below it the run stops with an error).
+pub const STEP_MIN_S: f64 = 1e-5;
+/// Most integration steps of one run (the bound of its work).
+pub const STEPS_MAX: usize = 2_000_000;
+
+impl SimulationSpec {
+    /// The defaults around `duration_s` and `output_step_s`.
+    pub fn new(duration_s: f64, output_step_s: f64) -> Self {
+        SimulationSpec {
+            initial_pose: None,
+            duration_s,
+            output_step_s,
+            winches: None,
+            loads: None,
+            damping_ratio: DEFAULT_DAMPING_RATIO,
+            rho_inf: 0.9,
+            segments: DEFAULT_SEGMENTS,
+            tolerance: DEFAULT_TOLERANCE,
+            max_step_s: 0.05,
+            curves: false,
+        }
+    }
+
+    /// Number of samples (the first at 0, the last at or just before the end).
+    pub fn sample_count(&self) -> usize {
+        (self.duration_s / self.output_step_s * (1.0 + 1e-12)).floor() as usize + 1
+    }
+
+    /// Checks every number against `system` (errors name the field).
+    pub fn validate(&self, system: &System) -> Result<()> {
+        positive("duration_s", self.duration_s)?;
+        if self.duration_s > DURATION_MAX_S {
+            return Err(SolverError::invalid(
+                "duration_s",
+                format!("at most {DURATION_MAX_S} s"),
+            ));
+        }
+        positive("output_step_s", self.output_step_s)?;
+        if self.duration_s / self.output_step_s > (SAMPLES_MAX - 1) as f64 {
+            return Err(SolverError::invalid(
+                "output_step_s",
+                format!("gives more than {SAMPLES_MAX} samples over duration_s"),
+            ));
+        }
+        let n = system.cables.len();
+        if let Some(w) = &self.winches {
+            let at = FieldPath::new("winches");
+            series_times(&w.t_s, at.clone().key("t_s"))?;
+            if w.lengths_m.len() != w.t_s.len() {
+                return Err(SolverError::invalid(
+                    at.key("unstretched_lengths_m"),
+                    format!("needs one row per instant of t_s ({})", w.t_s.len()),
+                ));
+            }
+            for (k, row) in w.lengths_m.iter().enumerate() {
+                let f = at.clone().key("unstretched_lengths_m").at(k);
+                if row.len() != n {
+                    return Err(SolverError::invalid(
+                        f,
+                        format!("needs one length per cable ({n})"),
+                    ));
+                }
+                for (i, l) in row.iter().enumerate() {
+                    positive(f.clone().at(i), *l)?;
+                }
+            }
+        }
+        if let Some(l) = &self.loads {
+            let at = FieldPath::new("loads");
+            series_times(&l.t_s, at.clone().key("t_s"))?;
+            for (name, len) in [
+                ("force_n", l.force_n.len()),
+                ("moment_n_m", l.moment_n_m.len()),
+            ] {
+                if len != l.t_s.len() {
+                    return Err(SolverError::invalid(
+                        at.clone().key(name),
+                        format!("needs one vector per instant of t_s ({})", l.t_s.len()),
+                    ));
+                }
+            }
+            for (k, v) in l.force_n.iter().chain(&l.moment_n_m).enumerate() {
+                if !v.iter().all(|x| x.is_finite() && x.abs() <= 1e9) {
+                    let (name, i) = if k < l.force_n.len() {
+                        ("force_n", k)
+                    } else {
+                        ("moment_n_m", k - l.force_n.len())
+                    };
+                    return Err(SolverError::invalid(
+                        at.key(name).at(i),
+                        "must hold finite numbers of at most 1e9",
+                    ));
+                }
+            }
+        }
+        let d = FieldPath::new("damping");
+        finite(d.clone().key("structural_ratio"), self.damping_ratio)?;
+        if !(0.0..=10.0).contains(&self.damping_ratio) {
+            return Err(SolverError::invalid(
+                d.key("structural_ratio"),
+                "must lie in [0, 10]",
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.rho_inf) {
+            return Err(SolverError::invalid(
+                d.key("numerical_rho_inf"),
+                "must lie in [0, 1]",
+            ));
+        }
+        positive("max_step_s", self.max_step_s)?;
+        if self.max_step_s > 1.0 {
+            return Err(SolverError::invalid("max_step_s", "at most 1 s"));
+        }
+        if let Segments::Converged {
+            max_frequency_hz,
+            tolerance,
+        } = self.segments
+        {
+            positive("max_frequency_hz", max_frequency_hz)?;
+            positive("segment_tolerance", tolerance)?;
+        }
+        Ok(())
+    }
+}
+
+fn series_times(t: &[f64], at: FieldPath) -> Result<()> {
+    if t.is_empty() {
+        return Err(SolverError::invalid(at, "needs at least one instant"));
+    }
+    for (k, x) in t.iter().enumerate() {
+        finite(at.clone().at(k), *x)?;
+        if k > 0 && *x <= t[k - 1] {
+            return Err(SolverError::invalid(at.at(k), "instants must increase"));
+        }
+    }
+    Ok(())
+}
+
+/// Where `t` falls in `ts`: `(k, f)` with the value `(1 − f) y[k] + f y[k+1]`, and the slope's
+/// factor `1/(t_{k+1} − t_k)` (0 outside).
+fn locate(ts: &[f64], t: f64) -> (usize, f64, f64) {
+    let n = ts.len();
+    if n == 1 || t <= ts[0] {
+        return (0, 0.0, 0.0);
+    }
+    if t >= ts[n - 1] {
+        return (n - 1, 0.0, 0.0);
+    }
+    let k = ts.partition_point(|&x| x <= t).saturating_sub(1).min(n - 2);
+    let dt = ts[k + 1] - ts[k];
+    (k, (t - ts[k]) / dt, 1.0 / dt)
+}
+
+/// The winches and loads of a spec as a [`Drive`].
+#[derive(Debug)]
+struct Schedule {
+    winches: WinchSchedule,
+    loads: Option<LoadSeries>,
+}
+
+impl Drive for Schedule {
+    fn winches(&self, t: f64, lengths: &mut [f64], rates: &mut [f64]) {
+        let w = &self.winches;
+        let (k, f, inv) = locate(&w.t_s, t);
+        for i in 0..lengths.len() {
+            let a = w.lengths_m[k][i];
+            let b = w.lengths_m.get(k + 1).map_or(a, |r| r[i]);
+            lengths[i] = a + (b - a) * f;
+            rates[i] = (b - a) * inv;
+        }
+    }
+    fn load(&self, t: f64) -> Vector6<f64> {
+        let mut out = Vector6::zeros();
+        if let Some(l) = &self.loads {
+            let (k, f, _) = locate(&l.t_s, t);
+            let k1 = (k + 1).min(l.t_s.len() - 1);
+            let force = l.force_n[k] * (1.0 - f) + l.force_n[k1] * f;
+            let moment = l.moment_n_m[k] * (1.0 - f) + l.moment_n_m[k1] * f;
+            out.fixed_rows_mut::<3>(0).copy_from(&force);
+            out.fixed_rows_mut::<3>(3).copy_from(&moment);
+        }
+        out
+    }
+}
+
+/// One cable in a sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimCable {
+    /// The span's unstretched length, m (with a backstay: including what the pulley fed).
+    pub unstretched_length_m: f64,
+    /// Tension at the cabin, N.
+    pub tension_body_n: f64,
+    /// Tension at the anchor, N.
+    pub tension_anchor_n: f64,
+    /// Node positions from the cabin to the anchor, when asked for.
+    pub points_m: Option<Vec<Vector3<f64>>>,
+}
+
+/// One sample of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimSample {
+    /// Time, s.
+    pub t_s: f64,
+    /// The cabin's pose.
+    pub pose: Pose,
+    /// Its velocity, m/s.
+    pub velocity_m_s: Vector3<f64>,
+    /// Its angular velocity, world, rad/s.
+    pub angular_velocity_rad_s: Vector3<f64>,
+    /// Every cable.
+    pub cables: Vec<SimCable>,
+}
+
+/// How the run went so far.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunStats {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Steps rejected by the error control or for want of convergence.
+    pub rejected: usize,
+    /// Newton iterations over all accepted steps.
+    pub newton_iterations: usize,
+    /// Smallest and largest accepted step, s.
+    pub min_step_s: f64,
+    /// Largest accepted step, s.
+    pub max_step_s: f64,
+    /// Largest scaled local error estimate accepted (≤ 1).
+    pub max_error: f64,
+}
+
+/// A simulation in progress: an iterator of samples.
+#[derive(Debug)]
+pub struct SimulationRun {
+    model: Lumped,
+    drive: Schedule,
+    spec: SimulationSpec,
+    alpha: Alpha,
+    work: Work,
+    t: f64,
+    h: f64,
+    next: usize,
+    samples: usize,
+    stats: RunStats,
+    failed: bool,
+    /// The starting equilibrium's pose (the lumped model's own).
+    pub start: Pose,
+    /// Segment count of every cable at the start.
+    pub segments: Vec<usize>,
+}
+
+/// The stated approximations of the dynamic model (for answers).
+pub const APPROXIMATIONS: [&str; 6] = [
+    "cables as chains of lumped masses joined by axial spring-dampers that carry no \
+     compression (no bending or torsional stiffness), gravity on every node; no air drag or \
+     added mass",
+    "segment damping on the stretch rate, c = ζ·√(EA·μ) (MoorDyn's BA = −ζ)",
+    "a winch changes the anchor segment's unstretched length; the segment is split past 1.5 \
+     and merged below 0.5 nominal lengths; material fed in enters at rest (its momentum flux \
+     is neglected)",
+    "a backstay is a massless spring in series with the anchor segment: a commanded length is \
+     the span's unstretched length at the start's anchor tension",
+    "the cabin is a rigid body carrying the half segment at each attachment; within a step its \
+     rotation is a rotation vector about the step's start attitude (error of order h²·|ω|²)",
+    "generalised-α time steps (second order) with Newton on every step and step control on \
+     the cabin's local position and rotation error (Zienkiewicz–Xie estimate)",
+];
+
+impl SimulationRun {
+    /// Validates `spec`, finds the starting equilibrium and builds the model.
+    pub fn new(system: &System, spec: SimulationSpec) -> Result<Self> {
+        system.validate()?;
+        spec.validate(system)?;
+        let start_pose = spec
+            .initial_pose
+            .clone()
+            .unwrap_or_else(|| system.default_pose());
+        // The continuum equilibrium with the first commanded lengths.
+        let (winches, solution) = match &spec.winches {
+            Some(w) => {
+                let mut fwd = ForwardSolver::new(system.clone())?;
+                let sol = fwd
+                    .solve(&w.lengths_m[0], Some(&start_pose))
+                    .map_err(|e| e.under("winches"))?;
+                (w.clone(), sol)
+            }
+            None => {
+                let sol = solve_inverse(system, &start_pose, &Motion::default())
+                    .map_err(|e| e.under("initial_pose"))?;
+                let lengths = sol.unstretched_lengths_m();
+                (
+                    WinchSchedule {
+                        t_s: vec![0.0],
+                        lengths_m: vec![lengths],
+                    },
+                    sol,
+                )
+            }
+        };
+        let model = lumped_at(system, &solution, spec.segments, spec.damping_ratio)?;
+        let start = Pose {
+            position_m: model.body.p,
+            orientation: model.body.q,
+        };
+        let segments = model.cables.iter().map(|c| c.seg.len()).collect();
+        let samples = spec.sample_count();
+        Ok(SimulationRun {
+            drive: Schedule {
+                winches,
+                loads: spec.loads.clone(),
+            },
+            alpha: Alpha::new(spec.rho_inf),
+            h: spec.max_step_s.min(0.01),
+            spec,
+            model,
+            work: Work::default(),
+            t: 0.0,
+            next: 0,
+            samples,
+            stats: RunStats::default(),
+            failed: false,
+            start,
+            segments,
+        })
+    }
+
+    /// The model now.
+    pub fn model(&self) -> &Lumped {
+        &self.model
+    }
+
+    /// The run's statistics so far.
+    pub fn stats(&self) -> RunStats {
+        self.stats
+    }
+
+    /// Number of samples the run yields.
+    pub fn len(&self) -> usize {
+        self.samples
+    }
+
+    /// True when it yields none (never: the first sample is at 0).
+    pub fn is_empty(&self) -> bool {
+        self.samples == 0
+    }
+
+    /// The spec.
+    pub fn spec(&self) -> &SimulationSpec {
+        &self.spec
+    }
+
+    /// The sample of the current state.
+    fn sample(&self) -> SimSample {
+        let m = &self.model;
+        let cfg = m.config();
+        let mut lengths = vec![0.0; m.cables.len()];
+        let mut rates = vec![0.0; m.cables.len()];
+        self.drive.winches(self.t, &mut lengths, &mut rates);
+        let forces = m.evaluate(&cfg, &rates, self.spec.damping_ratio > 0.0, None);
+        let levers = m.levers(&m.body.q);
+        let cables = m
+            .cables
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let t = &forces.tension[i];
+                let ta = *t.last().unwrap_or(&0.0);
+                SimCable {
+                    unstretched_length_m: c.unstretched_length_m(ta),
+                    tension_body_n: t[0],
+                    tension_anchor_n: ta,
+                    points_m: self.spec.curves.then(|| {
+                        let mut pts = Vec::with_capacity(c.x.len() + 2);
+                        pts.push(m.body.p + levers[i]);
+                        pts.extend(c.x.iter().copied());
+                        pts.push(c.anchor);
+                        pts
+                    }),
+                }
+            })
+            .collect();
+        SimSample {
+            t_s: self.t,
+            pose: Pose {
+                position_m: m.body.p,
+                orientation: m.body.q,
+            },
+            velocity_m_s: m.body.v,
+            angular_velocity_rad_s: m.body.w,
+            cables,
+        }
+    }
+
+    /// Integrates up to `t_end`.
+    fn advance(&mut self, t_end: f64) -> Result<()> {
+        let damping = self.spec.damping_ratio > 0.0;
+        while self.t < t_end - 1e-12 {
+            if self.stats.steps + self.stats.rejected >= STEPS_MAX {
+                return Err(SolverError::Stopped {
+                    reason: format!(
+                        "the step control needed more than {STEPS_MAX} steps by t = {:.3} s",
+                        self.t
+                    ),
+                });
+            }
+            let h = self.h.min(t_end - self.t).min(self.spec.max_step_s);
+            let r = step(
+                &mut self.model,
+                self.t,
+                h,
+                &self.alpha,
+                &self.drive,
+                damping,
+                &self.spec.tolerance,
+                &mut self.work,
+            );
+            match r {
+                Ok(rep) if rep.error <= 1.0 => {
+                    self.t += h;
+                    let s = &mut self.stats;
+                    s.steps += 1;
+                    s.newton_iterations += rep.iterations;
+                    s.min_step_s = if s.steps == 1 { h } else { s.min_step_s.min(h) };
+                    s.max_step_s = s.max_step_s.max(h);
+                    s.max_error = s.max_error.max(rep.error);
+                    // Grow by at most 2 (a step cut short by an output instant keeps the old h).
+                    let grow = if rep.error > 0.0 {
+                        (0.9 * rep.error.powf(-1.0 / 3.0)).min(2.0)
+                    } else {
+                        2.0
+                    };
+                    self.h = (self.h.max(h) * grow.max(1.0)).min(self.spec.max_step_s);
+                    if rep.error > 0.5 {
+                        self.h = h * grow;
+                    }
+                }
+                Ok(rep) => {
+                    // Error too large: the step was undone; retried shorter.
+                    self.stats.rejected += 1;
+                    self.h = h * (0.9 * rep.error.powf(-1.0 / 3.0)).max(0.2);
+                    if self.h < STEP_MIN_S {
+                        return Err(SolverError::NoConvergence {
+                            reason: format!(
+                                "the simulation's error control needed a step below \
+                                 {STEP_MIN_S} s at t = {:.4} s",
+                                self.t
+                            ),
+                            residual: rep.error,
+                            iterations: self.stats.steps,
+                        });
+                    }
+                }
+                Err(StepFailure::NoConvergence) | Err(StepFailure::NotFinite) => {
+                    self.stats.rejected += 1;
+                    self.h = h * 0.25;
+                    if self.h < STEP_MIN_S {
+                        return Err(SolverError::NoConvergence {
+                            reason: format!(
+                                "the simulation's step did not converge at t = {:.4} s even \
+                                 with a {STEP_MIN_S} s step",
+                                self.t
+                            ),
+                            residual: 0.0,
+                            iterations: self.stats.steps,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Iterator for SimulationRun {
+    type Item = Result<SimSample>;
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.failed || self.next >= self.samples {
+            return None;
+        }
+        let t_out = self.next as f64 * self.spec.output_step_s;
+        if let Err(e) = self.advance(t_out) {
+            self.failed = true;
+            return Some(Err(e));
+        }
+        self.t = t_out;
+        self.next += 1;
+        Some(Ok(self.sample()))
+    }
+}
+
+/// The coupled modes of `system` at the equilibrium `solution` with the lumped model.
+pub fn modes_at(
+    system: &System,
+    solution: &impl crate::mechanics::body::Posed,
+    count: usize,
+    segments: Segments,
+) -> Result<(Vec<CoupledMode>, ModesReport, Vec<usize>)> {
+    let model = lumped_at(system, solution, segments, 0.0)?;
+    let segs = model.cables.iter().map(|c| c.seg.len()).collect();
+    let (modes, report) =
+        coupled_modes(&model, count).ok_or_else(|| SolverError::NoConvergence {
+            reason: "the dynamic model's modes did not converge".into(),
+            residual: 0.0,
+            iterations: 300,
+        })?;
+    Ok((modes, report, segs))
+}
