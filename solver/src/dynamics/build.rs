@@ -100,7 +100,7 @@ pub fn lumped_at(
             },
             mu,
             ea,
-            damping_n_s_m: damping_ratio * (ea * mu).sqrt(),
+            damping_n_s: damping_ratio * dl * (ea * mu).sqrt(),
             nominal_m: dl,
             seg: vec![dl; n],
             v: vec![Vector3::zeros(); x.len()],
@@ -133,7 +133,7 @@ pub fn lumped_at(
     })?;
     // Backstays hold the settled anchor tensions.
     let cfg = model.config();
-    let forces = model.evaluate(&cfg, &vec![0.0; model.cables.len()], false, None);
+    let forces = model.evaluate(&cfg, false, None);
     for ((c, spec), t) in model
         .cables
         .iter_mut()

@@ -99,7 +99,7 @@ const NEWTON_MAX: usize = 25;
 const NEWTON_TOL: f64 = 1e-9;
 
 /// Sets every cable's anchor segment to the commanded length at `t` (the other segments keep
-/// theirs), returning the rates.
+/// theirs).
 fn apply_winches(model: &mut Lumped, drive: &impl Drive, t: f64, work: &mut Work) {
     let n = model.cables.len();
     work.lengths.resize(n, 0.0);
@@ -164,7 +164,6 @@ fn step_inner(
     };
     // The winch at the intermediate time (its masses and rest lengths there).
     apply_winches(model, drive, tf, work);
-    let rates = work.rates.clone();
     let load = drive.load(tf);
     // Predictor: constant acceleration.
     let b0 = old.body;
@@ -220,7 +219,7 @@ fn step_inner(
             }
             node_acc.push(accs);
         }
-        let forces = model.evaluate(&cfg, &rates, damping, Some((coeff, &mut work.arrow)));
+        let forces = model.evaluate(&cfg, damping, Some((coeff, &mut work.arrow)));
         // Residual M a_m + gyro − F − load.
         let mut res = model.zeros();
         let mut acc_b = Vector6::zeros();
@@ -361,7 +360,6 @@ pub struct NoEquilibrium;
 /// configuration (the lengths as they are); velocities and accelerations are left zero.
 /// Returns the iterations.
 pub fn settle(model: &mut Lumped) -> Result<usize, NoEquilibrium> {
-    let rates = vec![0.0; model.cables.len()];
     let coeff = TangentCoefficients {
         cm: 0.0,
         ck: 1.0,
@@ -372,7 +370,7 @@ pub fn settle(model: &mut Lumped) -> Result<usize, NoEquilibrium> {
     let rigid = model.rigid();
     let residual = |model: &Lumped, arrow: &mut Arrow| -> (ArrowVec, f64) {
         let cfg = model.config();
-        let f = model.evaluate(&cfg, &rates, false, Some((coeff, arrow)));
+        let f = model.evaluate(&cfg, false, Some((coeff, arrow)));
         let mut r = model.zeros();
         r.body = f.body;
         r.nodes = f.nodes;

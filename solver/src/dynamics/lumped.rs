@@ -27,9 +27,9 @@ pub struct LumpedCable {
     pub mu: f64,
     /// Axial stiffness, N.
     pub ea: f64,
-    /// Damping coefficient of every segment on its stretch rate, N·s/m (MoorDyn's internal
-    /// damping `BA = −ζ`: `c = ζ √(EA μ)`).
-    pub damping_n_s_m: f64,
+    /// Internal damping of every segment on its strain rate, N·s (MoorDyn's `BA = −ζ`:
+    /// `B = ζ ΔL √(EA μ)` with the nominal `ΔL`; a segment's damping tension is `B ℓ̇ / l`).
+    pub damping_n_s: f64,
     /// Nominal segment length (the unstretched length at the start over the segment count), m:
     /// the anchor segment is split past 1.5 of it and merged below 0.5.
     pub nominal_m: f64,
@@ -45,8 +45,9 @@ pub struct LumpedCable {
     pub backstay: Option<(f64, f64)>,
 }
 
-/// The law of one segment at a configuration: tension `T = k (ℓ − r) + c (ℓ̇ − ṙ)` when
-/// `ℓ > r` (never negative), else 0.
+/// The law of one segment at a configuration: tension `T = k (ℓ − r) + c ℓ̇` when `ℓ > r`
+/// (never negative), else 0. The damping acts on the rate of the stretched length `ℓ̇` only, as
+/// MoorDyn's does: a winch's `ṙ` strains the whole cable, not its anchor segment alone.
 #[derive(Debug, Clone, Copy)]
 pub struct Law {
     /// Stiffness, N/m.
@@ -55,8 +56,6 @@ pub struct Law {
     pub rest: f64,
     /// Damping, N·s/m.
     pub c: f64,
-    /// Rate of the rest length (the winch), m/s.
-    pub rest_rate: f64,
 }
 
 impl LumpedCable {
@@ -81,23 +80,22 @@ impl LumpedCable {
     pub fn end_mass(&self) -> f64 {
         0.5 * self.mu * self.seg[0]
     }
-    /// The law of segment `k` with the winch paying out at `rate` m/s (the anchor segment's).
-    pub fn law(&self, k: usize, damping: bool, rate: f64) -> Law {
+    /// The law of segment `k` (with a backstay, the anchor segment's spring and damper are in
+    /// series with the backstay's).
+    pub fn law(&self, k: usize, damping: bool) -> Law {
         let l = self.seg[k];
         let last = k + 1 == self.seg.len();
-        let c = if damping { self.damping_n_s_m } else { 0.0 };
+        let b = if damping { self.damping_n_s } else { 0.0 };
         match (last, self.backstay) {
             (true, Some((lb, t0))) => Law {
                 k: self.ea / (l + lb),
                 rest: l - lb * t0 / self.ea,
-                c,
-                rest_rate: rate,
+                c: b / (l + lb),
             },
             _ => Law {
                 k: self.ea / l,
                 rest: l,
-                c,
-                rest_rate: if last { rate } else { 0.0 },
+                c: b / l,
             },
         }
     }
@@ -266,14 +264,13 @@ impl Lumped {
         out
     }
 
-    /// Forces at `cfg` (gravity and cables; `rates[i]` the winch rate of cable `i`), and with
+    /// Forces at `cfg` (gravity and cables), and with
     /// `tangent`, the Jacobian `cm·M + ck·K + cc·C` of the residual `M a − F` into `arrow` (its
     /// `cm·M` body block at `cfg`'s attitude). `K` is the tangent stiffness `−∂F/∂x` with the
     /// cables' moments under rotation; at an equilibrium it is symmetrised.
     pub fn evaluate(
         &self,
         cfg: &Config,
-        rates: &[f64],
         damping: bool,
         tangent: Option<(TangentCoefficients, &mut Arrow)>,
     ) -> Forces {
@@ -333,9 +330,9 @@ impl Lumped {
                 let d = xb - xa;
                 let len = d.norm();
                 let e = if len > 0.0 { d / len } else { Vector3::z() };
-                let law = c.law(k, damping, if k + 1 == n { rates[ci] } else { 0.0 });
+                let law = c.law(k, damping);
                 let taut = len > law.rest;
-                let stretch_rate = e.dot(&(vb - va)) - law.rest_rate;
+                let stretch_rate = e.dot(&(vb - va));
                 let t = if taut {
                     (law.k * (len - law.rest) + law.c * stretch_rate).max(0.0)
                 } else {
@@ -422,7 +419,7 @@ impl Lumped {
             for k in 0..n {
                 let xa = if k == 0 { pa } else { c.x[k - 1] };
                 let xb = if k + 1 == n { c.anchor } else { c.x[k] };
-                let law = c.law(k, false, 0.0);
+                let law = c.law(k, false);
                 let s = ((xb - xa).norm() - law.rest).max(0.0);
                 e += 0.5 * law.k * s * s;
             }

@@ -42,13 +42,11 @@ pub struct ModesReport {
 /// equilibrium: [`crate::dynamics::integrate::settle`]) as arrows; the stiffness's body block
 /// symmetrised, a point mass's rotation pinned (unit stiffness, zero mass).
 pub fn stiffness_and_mass(model: &Lumped) -> (Arrow, Arrow) {
-    let rates = vec![0.0; model.cables.len()];
     let cfg = model.config();
     let mut k = Arrow::default();
     let mut m = Arrow::default();
     model.evaluate(
         &cfg,
-        &rates,
         false,
         Some((
             TangentCoefficients {
@@ -61,7 +59,6 @@ pub fn stiffness_and_mass(model: &Lumped) -> (Arrow, Arrow) {
     );
     model.evaluate(
         &cfg,
-        &rates,
         false,
         Some((
             TangentCoefficients {

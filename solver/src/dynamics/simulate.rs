@@ -330,7 +330,8 @@ pub const APPROXIMATIONS: [&str; 6] = [
     "cables as chains of lumped masses joined by axial spring-dampers that carry no \
      compression (no bending or torsional stiffness), gravity on every node; no air drag or \
      added mass",
-    "segment damping on the stretch rate, c = ζ·√(EA·μ) (MoorDyn's BA = −ζ)",
+    "segment damping on the strain rate of the stretched length, B = ζ·ΔL·√(EA·μ) (MoorDyn's \
+     BA = −ζ), none while slack",
     "a winch changes the anchor segment's unstretched length; the segment is split past 1.5 \
      and merged below 0.5 nominal lengths; material fed in enters at rest (its momentum flux \
      is neglected)",
@@ -429,10 +430,7 @@ impl SimulationRun {
     fn sample(&self) -> SimSample {
         let m = &self.model;
         let cfg = m.config();
-        let mut lengths = vec![0.0; m.cables.len()];
-        let mut rates = vec![0.0; m.cables.len()];
-        self.drive.winches(self.t, &mut lengths, &mut rates);
-        let forces = m.evaluate(&cfg, &rates, self.spec.damping_ratio > 0.0, None);
+        let forces = m.evaluate(&cfg, self.spec.damping_ratio > 0.0, None);
         let levers = m.levers(&m.body.q);
         let cables = m
             .cables
