@@ -141,6 +141,7 @@ fn a_slow_winch_ramp_settles_on_the_forward_equilibrium() {
             })
             .collect();
         spec.winches = Some(WinchSchedule { t_s, lengths_m });
+        spec.commanded = true;
         let run = SimulationRun::new(&sys, spec).unwrap();
         let start = run.start.clone();
         let samples: Vec<_> = run.map(|s| s.unwrap()).collect();
@@ -165,6 +166,13 @@ fn a_slow_winch_ramp_settles_on_the_forward_equilibrium() {
             moved_fwd.norm()
         );
         assert!(moved_fwd.norm() > 0.05);
+        // The samples' commanded equilibrium (the viewer's ghost) is where the cabin settles.
+        let ghost = last.commanded.clone().expect("commanded equilibrium");
+        let ghost_off = (ghost.position_m - last.pose.position_m).norm();
+        assert!(
+            ghost_off <= 2e-3,
+            "the commanded equilibrium is {ghost_off} m off"
+        );
         assert!(abs <= 1e-3, "settled {abs} m from the forward equilibrium");
         assert!(
             rel <= 5e-4,

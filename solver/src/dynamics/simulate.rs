@@ -61,6 +61,11 @@ pub struct SimulationSpec {
     pub max_step_s: f64,
     /// Whether samples carry every cable's node positions.
     pub curves: bool,
+    /// Whether samples carry the commanded equilibrium: the catenary model's static
+    /// equilibrium for the commanded lengths at the sample's instant (the forward problem, warm
+    /// from the previous sample; with a backstay, the spans take in `(L_b/EA)(T − T₀)` as in
+    /// the dynamic model).
+    pub commanded: bool,
 }
 
 /// The step control's default tolerances: 0.1 mm and 10 µrad of local error per step (the
@@ -95,6 +100,7 @@ impl SimulationSpec {
             tolerance: DEFAULT_TOLERANCE,
             max_step_s: 0.05,
             curves: false,
+            commanded: false,
         }
     }
 
@@ -286,6 +292,9 @@ pub struct SimSample {
     pub angular_velocity_rad_s: Vector3<f64>,
     /// Every cable.
     pub cables: Vec<SimCable>,
+    /// The commanded equilibrium at this instant, when asked for (`None` also when the forward
+    /// problem found none: the commanded lengths hold no equilibrium near the last one).
+    pub commanded: Option<Pose>,
 }
 
 /// How the run went so far.
@@ -319,6 +328,7 @@ pub struct SimulationRun {
     samples: usize,
     stats: RunStats,
     failed: bool,
+    forward: Option<ForwardSolver>,
     /// The starting equilibrium's pose (the lumped model's own).
     pub start: Pose,
     /// Segment count of every cable at the start.
@@ -375,6 +385,13 @@ impl SimulationRun {
             }
         };
         let model = lumped_at(system, &solution, spec.segments, spec.damping_ratio)?;
+        let forward = if spec.commanded {
+            let mut f = ForwardSolver::new(system.clone())?;
+            f.solve(&winches.lengths_m[0], Some(&solution.pose))?;
+            Some(f)
+        } else {
+            None
+        };
         let start = Pose {
             position_m: model.body.p,
             orientation: model.body.q,
@@ -396,6 +413,7 @@ impl SimulationRun {
             samples,
             stats: RunStats::default(),
             failed: false,
+            forward,
             start,
             segments,
         })
@@ -427,7 +445,16 @@ impl SimulationRun {
     }
 
     /// The sample of the current state.
-    fn sample(&self) -> SimSample {
+    fn sample(&mut self) -> SimSample {
+        let commanded = match self.forward.as_mut() {
+            Some(f) => {
+                let n = self.model.cables.len();
+                let (mut l, mut r) = (vec![0.0; n], vec![0.0; n]);
+                self.drive.winches(self.t, &mut l, &mut r);
+                commanded_equilibrium(f, &self.model, &l)
+            }
+            None => None,
+        };
         let m = &self.model;
         let cfg = m.config();
         let forces = m.evaluate(&cfg, self.spec.damping_ratio > 0.0, None);
@@ -462,6 +489,7 @@ impl SimulationRun {
             velocity_m_s: m.body.v,
             angular_velocity_rad_s: m.body.w,
             cables,
+            commanded,
         }
     }
 
@@ -543,6 +571,30 @@ impl SimulationRun {
         }
         Ok(())
     }
+}
+
+/// The forward problem's equilibrium for commanded lengths `cmd`: with backstays, the spans'
+/// lengths `cmd + (L_b/EA)(T_anchor − T₀)` by fixed-point iteration on the anchor tensions
+/// (`L_b/EA` is about 10⁻⁶ per kN: three or four solves).
+fn commanded_equilibrium(f: &mut ForwardSolver, model: &Lumped, cmd: &[f64]) -> Option<Pose> {
+    let mut lengths = cmd.to_vec();
+    let mut pose = None;
+    for _ in 0..8 {
+        let sol = f.solve(&lengths, None).ok()?;
+        let mut change: f64 = 0.0;
+        for (i, c) in model.cables.iter().enumerate() {
+            if let Some((lb, t0)) = c.backstay {
+                let l = cmd[i] + lb / c.ea * (sol.cables[i].cable.tension_anchor_n() - t0);
+                change = change.max((l - lengths[i]).abs());
+                lengths[i] = l;
+            }
+        }
+        pose = Some(sol.pose);
+        if change < 1e-7 {
+            break;
+        }
+    }
+    pose
 }
 
 impl Iterator for SimulationRun {
