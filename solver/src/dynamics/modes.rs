@@ -153,7 +153,7 @@ pub fn coupled_modes(model: &Lumped, count: usize) -> Option<(Vec<CoupledMode>, 
         }
     }
     let op = Factor::new(&shifted(&k, &m, sigma), false)?;
-    let p = (2 * count + 4).min(dof);
+    let p = (count + 8).min(dof);
     let shape = ArrowVec::zeros_like(&k);
     let mut x: Vec<ArrowVec> = (0..p).map(|i| start_vector(&shape, i as u64)).collect();
     let mut values = vec![f64::INFINITY; p];
@@ -161,15 +161,22 @@ pub fn coupled_modes(model: &Lumped, count: usize) -> Option<(Vec<CoupledMode>, 
     let mut ritz: Vec<ArrowVec> = Vec::new();
     while iterations < 300 {
         iterations += 1;
-        // Y = (K − σ M)⁻¹ M X.
-        let y: Vec<ArrowVec> = x
-            .iter()
-            .map(|xi| op.solve(&k, &multiply(&m, xi)))
-            .collect::<Option<_>>()?;
-        let ky: Vec<ArrowVec> = y.iter().map(|yi| multiply(&k, yi)).collect();
+        // Y = (K − σ M)⁻¹ M X, so K Y = M X + σ M Y: the projections need no product with K.
+        let mx: Vec<ArrowVec> = x.iter().map(|xi| multiply(&m, xi)).collect();
+        let y: Vec<ArrowVec> = mx.iter().map(|b| op.solve(&k, b)).collect::<Option<_>>()?;
         let my: Vec<ArrowVec> = y.iter().map(|yi| multiply(&m, yi)).collect();
-        let kr = DMatrix::from_fn(p, p, |i, j| 0.5 * (y[i].dot(&ky[j]) + y[j].dot(&ky[i])));
-        let mr = DMatrix::from_fn(p, p, |i, j| 0.5 * (y[i].dot(&my[j]) + y[j].dot(&my[i])));
+        let mut mr = DMatrix::zeros(p, p);
+        let mut kr = DMatrix::zeros(p, p);
+        for i in 0..p {
+            for j in 0..=i {
+                let mij = y[i].dot(&my[j]);
+                let kij = 0.5 * (y[i].dot(&mx[j]) + y[j].dot(&mx[i])) + sigma * mij;
+                mr[(i, j)] = mij;
+                mr[(j, i)] = mij;
+                kr[(i, j)] = kij;
+                kr[(j, i)] = kij;
+            }
+        }
         let l = mr.clone().cholesky()?;
         let linv = l.l().try_inverse()?;
         let a = &linv * &kr * linv.transpose();
