@@ -204,3 +204,27 @@ fn the_segment_criterion_converges_the_modes() {
         );
     }
 }
+
+#[test]
+fn the_lowest_mode_lies_in_fasts_measured_band() {
+    // FAST's lowest structural mode: 0.12–0.2 Hz (physics.md, "Facts about FAST"); the zenith,
+    // and 40° from it at every 30° of azimuth.
+    let sys = fast();
+    let refl = sys.reflector.clone().unwrap();
+    let mut poses = vec![refl.focal_pose(0.0, 0.0)];
+    poses.extend(
+        (0..12).map(|k| refl.focal_pose((30.0 * k as f64).to_radians(), 40f64.to_radians())),
+    );
+    for pose in poses {
+        let sol = solve_inverse(&sys, &pose, &Motion::default()).unwrap();
+        let model = lumped_at(&sys, &sol, DEFAULT_SEGMENTS, 0.0).unwrap();
+        let (modes, report) = coupled_modes(&model, 3).unwrap();
+        assert_eq!(report.sturm_count, 3);
+        let f = modes[0].frequency_hz.unwrap();
+        assert!(
+            (0.12..=0.2).contains(&f),
+            "lowest mode {f} Hz at {:?}",
+            pose.position_m
+        );
+    }
+}
