@@ -113,16 +113,25 @@ fn free_decay_frequencies_agree_with_moordyn() {
             .filter(|(t, _, _)| keep(t))
             .map(|(t, p, _)| (*t, p[axis]))
             .unzip();
-        let f_ref = peak_frequency(&tr, &xr, 0.08, 0.6);
-        let f_ours = peak_frequency(&to, &xo, 0.08, 0.6);
-        eprintln!(
-            "{name}: MoorDyn {f_ref:.5} Hz, feedtrack {f_ours:.5} Hz ({:+.2} %)",
-            100.0 * (f_ours / f_ref - 1.0)
-        );
-        assert!(
-            (f_ours / f_ref - 1.0).abs() <= 0.03,
-            "{name}: MoorDyn {f_ref} Hz, feedtrack {f_ours} Hz"
-        );
+        // The cabin's modes below 0.5 Hz and, in the vertical cases, the strong mode near
+        // 0.6–0.7 Hz that the reference's fit also finds.
+        let bands: &[(f64, f64)] = if axis == 2 {
+            &[(0.08, 0.5), (0.5, 0.8)]
+        } else {
+            &[(0.08, 0.5)]
+        };
+        for &(lo, hi) in bands {
+            let f_ref = peak_frequency(&tr, &xr, lo, hi);
+            let f_ours = peak_frequency(&to, &xo, lo, hi);
+            eprintln!(
+                "{name} [{lo}, {hi}] Hz: MoorDyn {f_ref:.5} Hz, feedtrack {f_ours:.5} Hz ({:+.2} %)",
+                100.0 * (f_ours / f_ref - 1.0)
+            );
+            assert!(
+                (f_ours / f_ref - 1.0).abs() <= 0.03,
+                "{name}: MoorDyn {f_ref} Hz, feedtrack {f_ours} Hz"
+            );
+        }
     }
 }
 
