@@ -17,6 +17,8 @@ use serde_json::{Value, json};
 
 #[path = "console.rs"]
 mod console;
+#[path = "simulate.rs"]
+mod simulate;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -528,6 +530,30 @@ async fn viewer_webgpu_offline() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn viewer_webgpu_live() {
     viewer("webgpu", "live").await;
+}
+
+/// A simulation computed by the server, played back in the live page.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn simulation_playback_live() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, base, driver)) = browser_env().await else {
+        return;
+    };
+    simulate::playback(&driver, &base, "live").await;
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}
+
+/// A simulation computed in the page (wasm, no server), played back the same way.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn simulation_playback_offline() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, base, driver)) = browser_env().await else {
+        return;
+    };
+    simulate::playback(&driver, &base, "offline").await;
+    server.shutdown.cancel();
+    let _ = server.task.await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -272,8 +272,8 @@ def main():
         p, q = focal_pose(sysj["reflector"], az, zen)
         pose = {"position_m": p, "orientation": {"quaternion_wxyz": q}}
         inv = run(args.ref, "inverse", {"system": sysj, "pose": pose})
-        mod_b = run(args.ref, "modes", {"system": sysj, "pose": pose})
-        mod_n = run(args.ref, "modes", {"system": nob, "pose": pose})
+        mod_b = run(args.ref, "modes", {"system": sysj, "pose": pose, "cable_model": "quasi_static"})
+        mod_n = run(args.ref, "modes", {"system": nob, "pose": pose, "cable_model": "quasi_static"})
         pos = np.array(inv["pose"]["position_m"])
         qq = inv["pose"]["orientation"]["quaternion_wxyz"]
         rot = quat_matrix(qq)

@@ -67,7 +67,50 @@ INEXPRESSIBLE = {
     "but stateful runs fill the path from GET /presets through an inferred link, past the enum",
     r"^trajectory\.type$": "a track needs a system with a reflector and a site, a focal arc one with "
     "a reflector (the preset or system chosen in another field)",
+    r"^(winches|loads)\.t_s(\[\d+\])?$": "times strictly increasing (a relation between items)",
+    r"^winches\.unstretched_lengths_m(\[\d+\])?$": "one row per instant of t_s and one length per "
+    "cable of the chosen system (other fields); what the rows pay out within the model's segment bound "
+    "(their ratio to the starting equilibrium's lengths)",
+    r"^loads\.(force_n|moment_n_m)$": "one vector per instant of t_s (the length of another field)",
+    r"^segments$": "at most 2400 segments over all the cables of the chosen system (a product with "
+    "the cable count, another field)",
 }
+
+
+# A simulation's cost grows with its simulated time, samples, segments and steps; a schema-valid
+# one can take the server's whole budget (seconds of CPU, a 100 MB answer), which is what the
+# budget tests are for, not the contract check. Positive cases of POST /simulate are kept small
+# here: at most 5 s simulated and 51 samples, steps of at least 0.01 s, at most 20 segments per
+# cable (each number stays within its schema's range, so the case stays schema-valid). Negative
+# cases are left as generated.
+SIMULATE = "/api/v1/simulate"
+
+
+@schemathesis.hook
+def map_case(ctx, case):
+    meta = case.meta
+    if (
+        case.operation.path != SIMULATE
+        or meta is None
+        or not meta.generation.mode.is_positive
+        or not isinstance(case.body, dict)
+    ):
+        return case
+    body = case.body
+    number = lambda x: isinstance(x, (int, float)) and not isinstance(x, bool)
+    if number(body.get("duration_s")):
+        body["duration_s"] = min(body["duration_s"], 5)
+        if number(body.get("output_step_s")):
+            body["output_step_s"] = min(max(body["output_step_s"], body["duration_s"] / 50), 3600)
+    step = body.get("step")
+    if isinstance(step, dict) and number(step.get("max_step_s")):
+        step["max_step_s"] = max(step["max_step_s"], 0.01)
+    seg = body.get("segments")
+    if number(seg):
+        body["segments"] = min(seg, 20)
+    elif isinstance(seg, dict) and number(seg.get("max_frequency_hz")):
+        seg["max_frequency_hz"] = min(seg["max_frequency_hz"], 0.1)
+    return case
 
 
 def _allowed(status: int, body) -> bool:

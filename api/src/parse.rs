@@ -8,7 +8,7 @@ use serde::de::DeserializeOwned;
 use crate::error::ApiError;
 
 mod strict;
-use strict::Strict;
+pub(crate) use strict::Strict;
 pub(crate) use strict::object;
 
 /// Parses a request from JSON text; errors name the offending field. An array where an object

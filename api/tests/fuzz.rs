@@ -43,6 +43,23 @@ fn seeds() -> Vec<(&'static str, Value)> {
             {"source": {"ra_deg": 83.633, "dec_deg": 22.0145}, "start_utc": "2026-12-12T17:00:00Z", "duration_s": 600},
             {"source": {"ra_deg": 53.247, "dec_deg": 54.579}, "start_utc": "2026-12-12T18:00:00Z", "duration_s": 600}]}),
         ),
+        (
+            "modes",
+            json!({"preset": "fast-like", "pose": {"position_m": [10, -5, -161]},
+                   "count": 8, "segments": 10, "load": {"force_n": [2000, 0, 0]}}),
+        ),
+        (
+            "simulate",
+            json!({"preset": "fast-like", "duration_s": 2, "output_step_s": 0.5, "segments": 10,
+                   "winches": {"t_s": [0, 1], "unstretched_lengths_m": [
+                       [327.5, 327.5, 327.5, 327.5, 327.5, 327.5],
+                       [327.4, 327.5, 327.5, 327.5, 327.5, 327.5]]},
+                   "loads": {"t_s": [0, 1], "force_n": [[0, 0, 0], [1000, 0, 0]],
+                             "moment_n_m": [[0, 0, 0], [0, 0, 500]]},
+                   "damping": {"structural_ratio": 0.5, "numerical_rho_inf": 0.8},
+                   "step": {"max_step_s": 0.05, "position_tolerance_m": 1e-4},
+                   "initial_pose": {"position_m": [0, 0, -161.67]}}),
+        ),
     ]
 }
 
@@ -73,6 +90,15 @@ fn run(kind: &str, text: &[u8]) -> Result<Value, ApiError> {
                 return Ok(Value::Null);
             }
             v(ops::plan(&req)?)
+        }
+        "modes" => v(ops::modes(&parse(text)?)?),
+        "simulate" => {
+            let req: feedtrack_api::wire::SimulateRequest = parse(text)?;
+            let stream = ops::simulation_stream(&req)?;
+            v(stream.header().clone());
+            // Bounded work per case: the first samples only.
+            let samples: Vec<_> = stream.take(3).collect::<Result<_, _>>()?;
+            v(samples)
         }
         _ => unreachable!(),
     })
@@ -199,7 +225,7 @@ proptest! {
 
     #[test]
     fn mutated_requests_never_panic_nor_answer_non_finite(
-        which in 0usize..6,
+        which in 0usize..8,
         picks in prop::collection::vec((any::<prop::sample::Index>(), extreme()), 1..4),
     ) {
         let (kind, mut req) = seeds().swap_remove(which);
@@ -213,13 +239,13 @@ proptest! {
     }
 
     #[test]
-    fn arbitrary_json_never_panics(which in 0usize..6, v in arbitrary_json()) {
+    fn arbitrary_json_never_panics(which in 0usize..8, v in arbitrary_json()) {
         let (kind, _) = seeds().swap_remove(which);
         check(kind, v.to_string().as_bytes());
     }
 
     #[test]
-    fn arbitrary_bytes_never_panic(which in 0usize..6, bytes in prop::collection::vec(any::<u8>(), 0..256)) {
+    fn arbitrary_bytes_never_panic(which in 0usize..8, bytes in prop::collection::vec(any::<u8>(), 0..256)) {
         let (kind, _) = seeds().swap_remove(which);
         check(kind, &bytes);
     }

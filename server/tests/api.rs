@@ -417,13 +417,14 @@ fn the_document_states_the_token_the_errors_and_the_operation_ids() {
             }
         }
     }
-    assert_eq!(ids.len(), 19);
+    assert_eq!(ids.len(), 20);
     for id in [
         "createSchedule",
         "listSchedules",
         "getSchedule",
         "deleteSchedule",
         "solveInverse",
+        "solveSimulation",
     ] {
         assert!(ids.contains(id), "{id}");
     }
@@ -463,6 +464,37 @@ fn the_document_states_dates_durations_names_and_presets() {
         s["PlanRequest"]["properties"]["preset"]["enum"],
         json!(["fast-like"])
     );
+    // A simulation's bounds: the presets with elastic cables, the one cable model simulated,
+    // the time, the segments, the series.
+    let sim = &s["SimulateRequest"];
+    assert_eq!(
+        sim["oneOf"][0]["properties"]["preset"]["enum"],
+        json!(["fast-like"])
+    );
+    assert_eq!(sim["properties"]["cable_model"]["enum"], json!(["dynamic"]));
+    assert_eq!(sim["properties"]["duration_s"]["maximum"], 3600.0);
+    assert_eq!(sim["properties"]["duration_s"]["exclusiveMinimum"], 0.0);
+    assert_eq!(
+        (
+            &s["SegmentsJson"]["oneOf"][0]["minimum"],
+            &s["SegmentsJson"]["oneOf"][0]["maximum"]
+        ),
+        (&json!(4), &json!(200))
+    );
+    assert_eq!(
+        s["ConvergedSegmentsJson"]["properties"]["max_frequency_hz"]["maximum"],
+        5.0
+    );
+    assert_eq!(s["StepJson"]["properties"]["max_step_s"]["maximum"], 1.0);
+    assert_eq!(
+        s["LoadsJson"]["properties"]["force_n"]["items"]["maxItems"],
+        3
+    );
+    assert!(s["WinchesJson"]["properties"]["unstretched_lengths_m"]["items"]["items"]
+        ["exclusiveMinimum"]
+        .is_number());
+    assert_eq!(s["ModesRequest"]["properties"]["count"]["maximum"], 48);
+    assert_eq!(s["ModesRequest"]["allOf"].as_array().unwrap().len(), 4);
     let from = &doc["paths"]["/api/v1/telemetry"]["get"]["parameters"][0];
     assert_eq!(
         (&from["name"], &from["schema"]["format"]),

@@ -149,7 +149,9 @@ fn bench_prints_one_json_object_per_case() {
             "fast-like-inverse",
             "fast-like-forward",
             "fast-like-modes",
-            "fast-like-workspace-1deg"
+            "fast-like-workspace-1deg",
+            "fast-like-dynamic-modes",
+            "fast-like-simulate-600s"
         ]
     );
     assert!(

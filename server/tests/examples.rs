@@ -48,7 +48,15 @@ async fn every_example_request_succeeds_alike_on_the_server_and_the_command_line
     let s = Server::start(&[], &[]);
     let files = examples();
     let kinds: Vec<&str> = files.iter().map(|(k, _)| k.as_str()).collect();
-    for k in ["cable", "inverse", "forward", "trajectory", "plan", "modes"] {
+    for k in [
+        "cable",
+        "inverse",
+        "forward",
+        "trajectory",
+        "plan",
+        "modes",
+        "simulate",
+    ] {
         assert!(kinds.contains(&k), "no example for {k}");
     }
     for (kind, file) in &files {

@@ -377,7 +377,9 @@ async fn served_openapi_is_the_committed_one() {
         "/api/v1/cable",
         "/api/v1/inverse",
         "/api/v1/forward",
+        "/api/v1/modes",
         "/api/v1/trajectory",
+        "/api/v1/simulate",
     ] {
         assert!(served["paths"].get(p).is_some(), "{p} missing");
     }

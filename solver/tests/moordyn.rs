@@ -62,12 +62,7 @@ fn pose(case: &Value) -> Pose {
 type Sample = (f64, Vector3<f64>, Vec<(f64, f64)>);
 
 /// feedtrack's run of a reference case: the same winch schedule, segments and damping.
-fn run(
-    doc: &Value,
-    sys: &System,
-    case: &Value,
-    duration: f64,
-) -> Vec<Sample> {
+fn run(doc: &Value, sys: &System, case: &Value, duration: f64) -> Vec<Sample> {
     let model = &doc["model"];
     let mut spec = SimulationSpec::new(duration, 0.1);
     spec.initial_pose = Some(pose(case));

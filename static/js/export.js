@@ -5,6 +5,7 @@
 import { trajectory_csv, legend_gradient } from '../pkg/feedtrack_web.js';
 import { $, state, cableColor } from './state.js';
 import { notice } from './readouts.js';
+import { simSample } from './simulate.js';
 
 let wantShot = false;
 let transportMode = 'offline';
@@ -92,14 +93,31 @@ export function composite(canvas) {
   g.scale(dpr, dpr);
   drawOverlayOn(g);
   const top = canvas.height / dpr;
-  const f = state.frame;
+  if (state.sim && state.sim.active) {
+    // On the picture itself too: a simulation, not the live state.
+    g.strokeStyle = '#8f6bff';
+    g.lineWidth = 4;
+    g.strokeRect(2, 2, canvas.width / dpr - 4, top - 4);
+    g.font = '700 13px sans-serif';
+    const label = 'SIMULATION PLAYBACK — not the live state';
+    const w = g.measureText(label).width + 12;
+    g.fillStyle = 'rgba(106, 75, 216, 0.92)';
+    g.fillRect(8, 8, w, 20);
+    g.fillStyle = '#ffffff';
+    g.fillText(label, 14, 23);
+  }
+  const sim = state.sim && state.sim.active ? simSample() : null;
+  const f = sim ? null : state.frame;
   const scn = state.scenario;
-  g.fillStyle = '#dfe7f1';
+  g.fillStyle = sim ? '#c9b8ff' : '#dfe7f1';
   g.font = '600 14px sans-serif';
   const src = $('source-head').textContent || '';
-  g.fillText(`feedtrack · ${$('mode-badge').textContent || state.mode} · ${src}`.slice(0, 160), 10, top + 20);
+  const mode = sim ? 'SIMULATION PLAYBACK (not the live state)' : ($('mode-badge').textContent || state.mode);
+  g.fillText(`feedtrack · ${mode} · ${src}`.slice(0, 160), 10, top + 20);
   g.font = '12px ui-monospace, monospace';
-  g.fillText($('clock').textContent + ' · ' + $('wall').textContent + (state.stale ? ' · ' + $('age').textContent : ''), 10, top + 38);
+  g.fillStyle = '#dfe7f1';
+  g.fillText(sim ? 'simulated ' + $('sim-clock').textContent + ' · ' + $('wall').textContent
+    : $('clock').textContent + ' · ' + $('wall').textContent + (state.stale ? ' · ' + $('age').textContent : ''), 10, top + 38);
   // Tension legend (the viewer's colour scale) with the limits.
   const [lo, hi] = state.view.viewer.tension_range();
   const x0 = 10, y0 = top + 50, bw = 220;
@@ -121,7 +139,7 @@ export function composite(canvas) {
   g.font = '11px ui-monospace, monospace';
   const cx = 260;
   g.fillStyle = '#8fa1b6';
-  g.fillText('#   L0 m       dL0/dt mm/s  T anchor kN  state', cx, top + 54);
+  if (!sim) g.fillText('#   L0 m       dL0/dt mm/s  T anchor kN  state', cx, top + 54);
   (f ? f.cables : []).forEach((c, i) => {
     const y = top + 68 + 12 * i;
     g.fillStyle = cableColor(i);
@@ -129,6 +147,17 @@ export function composite(canvas) {
     g.fillStyle = '#dfe7f1';
     g.fillText(`${String(i + 1).padEnd(3)} ${c.unstretched_length_m.toFixed(3).padStart(9)}  ${(c.length_rate_m_s * 1000).toFixed(2).padStart(10)}  ${(c.tension_anchor_n / 1000).toFixed(2).padStart(10)}  ${c.within_limits ? 'ok' : 'LIMIT'}`, cx + 14, y);
   });
+  if (sim) {
+    g.fillStyle = '#8fa1b6';
+    g.fillText('#   L0 m       T body kN    T anchor kN  (simulated)', cx, top + 54);
+    sim.cables.forEach((c, i) => {
+      const y = top + 68 + 12 * i;
+      g.fillStyle = cableColor(i);
+      g.fillRect(cx, y - 9, 9, 9);
+      g.fillStyle = '#dfe7f1';
+      g.fillText(`${String(i + 1).padEnd(3)} ${c.unstretched_length_m.toFixed(3).padStart(9)}  ${(c.tension_body_n / 1000).toFixed(2).padStart(10)}  ${(c.tension_anchor_n / 1000).toFixed(2).padStart(10)}`, cx + 14, y);
+    });
+  }
   if (f && !f.cables.length) {
     g.fillStyle = '#ff8080';
     g.fillText(`no solution at this instant (${f.status}): the cabin is shown parked`, cx, top + 70);

@@ -12,6 +12,7 @@
 //   schedule.js   NOW / REPLAY badge, the active schedule's timeline, the measured cabin
 //   overlay.js    tower and cable numbers, north arrow, scale bar, cabin marker over the view
 //   sky.js        the source's pass and the zenith limit (az/el)
+//   simulate.js   a simulation (server or this page) and its playback in the view
 //   state.js      window.feedtrack, what the page shows (read by the browser tests)
 import init, { presets_json, run_bench } from '../pkg/feedtrack_web.js';
 import { params, state, NO_SOLUTION_WORDS } from './state.js';
@@ -25,6 +26,7 @@ import { setupExport, afterRender } from './export.js';
 import { showMode, showMeasured } from './schedule.js';
 import { drawOverlay } from './overlay.js';
 import { drawSky } from './sky.js';
+import { setupSimulation, simActive, simTick, simDeferScenario, simScenarioChanged } from './simulate.js';
 
 const { setError } = readouts;
 
@@ -39,6 +41,11 @@ let transport = null;          // live or offline, see transport.js
 let lastDom = 0;
 
 function onScenario(text) {
+  // During a simulation's playback the scene stays the simulated system's: applied after it.
+  if (simActive()) {
+    simDeferScenario(text);
+    return;
+  }
   view.viewer.set_scenario(text);
   // The static scene is drawn from the message's `scene` data: nothing is solved here.
   state.scenario_cpu_ms = view.viewer.set_scenario_ms();
@@ -50,6 +57,18 @@ function onScenario(text) {
   readouts.showAssumptions(m);
   resetPlots(m.system.cables.length, view.viewer.tension_limits());
   readouts.buildTable(m.system.cables.length);
+  simScenarioChanged();
+}
+
+/** Back from a playback: the scenario that came meanwhile, or the live plots and table. */
+function afterPlayback(pending) {
+  if (pending) {
+    onScenario(pending);
+  } else if (state.scenario) {
+    resetPlots(state.scenario.system.cables.length, view.viewer.tension_limits());
+    controls.showScenario(state.scenario);
+  }
+  lastDom = 0;
 }
 
 const mean = (m, x) => (m ? 0.95 * m + 0.05 * x : x);
@@ -57,7 +76,10 @@ const mean = (m, x) => (m ? 0.95 * m + 0.05 * x : x);
 function loop() {
   try {
     const viewer = view.viewer;
-    const next = transport.nextFrame();
+    const playing = simActive();
+    // During a playback live frames are still taken (and counted) but not drawn; the page's own
+    // run (offline) is not solved meanwhile.
+    const next = playing && transport.mode !== 'live' ? null : transport.nextFrame();
     let frameMs = 0;
     if (next && next.text && viewer.set_frame(next.text)) {
       frameMs = next.solveMs + viewer.set_frame_ms();
@@ -76,9 +98,12 @@ function loop() {
         state.last_frame_wall = Date.now();
       }
     }
+    if (playing) simTick(viewer);
     const drawMs = viewer.render();
     afterRender(view.canvas);
-    if (state.frame) {
+    if (playing) {
+      drawOverlay(viewer, view.canvas.clientWidth, view.canvas.clientHeight, '');
+    } else if (state.frame) {
       const f = state.frame;
       drawOverlay(viewer, view.canvas.clientWidth, view.canvas.clientHeight,
         f.cables.length ? '' : (NO_SOLUTION_WORDS[f.status] || f.status));
@@ -89,7 +114,10 @@ function loop() {
     const gpu = viewer.gpu_error();
     if (gpu) setError(gpu);
     const now = performance.now();
-    if (state.frame && now - lastDom > 200) {
+    if (playing && now - lastDom > 200) {
+      lastDom = now;
+      readouts.showStatus();
+    } else if (state.frame && now - lastDom > 200) {
       lastDom = now;
       readouts.showAge(now);
       if (transport.retryAt) {
@@ -134,6 +162,7 @@ async function main() {
     controls.setupControls(JSON.parse(presets_json()), transport);
     setupPlan(transport);
     setupExport(state.mode);
+    setupSimulation(transport, view, { leave: afterPlayback });
     transport.start();
     requestAnimationFrame(loop);
   } catch (e) {

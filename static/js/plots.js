@@ -3,15 +3,23 @@
 // its fixed colour (as the table's swatches and the 3-D labels), the cables after the third
 // dashed so that symmetric pairs stay visible, the tension limits as lines, a UTC axis when the
 // frames have one, a legend with the values under the cursor and a line at the shown frame.
+// A simulation's playback (showSimPlots) puts its whole run in them instead — tension at the
+// cabin, unstretched length, the cabin's offset from the commanded equilibrium — with a line at
+// the sample shown (setPlotMarker), until resetPlots.
 import { default_max_winch_speed_m_s } from '../pkg/feedtrack_web.js';
 import { $, state, cableColor } from './state.js';
 
-const plot = { x: [], tension: [], length: [], rate: [], u: [], cables: 0, utc: false, limits: null };
+const plot = { x: [], tension: [], length: [], rate: [], u: [], cables: 0, utc: false, limits: null, sim: false, marker: null };
 const maxPoints = 600;
 
 const utcLabel = (v) => new Date(v * 1000).toISOString().slice(11, 19);
 
-function makePlot(el, title, unit, n, fmt, lines, minSpan) {
+/** One series per cable, in the cable's colour (cables 4… dashed). */
+const cableSeries = (n) => Array.from({ length: n }, (_, i) => ({
+  label: String(i + 1), stroke: cableColor(i), width: i < 3 ? 2 : 1.6, dash: i < 3 ? undefined : [5, 3],
+}));
+
+function makePlot(el, title, unit, n, fmt, lines, minSpan, series = cableSeries(n)) {
   // The y range fits the data (so that the cables can be told apart), widened to a limit
   // that is near; a limit out of range is written at the edge it lies beyond.
   const range = (u, lo, hi) => {
@@ -65,9 +73,11 @@ function makePlot(el, title, unit, n, fmt, lines, minSpan) {
           ctx.font = `${10 * devicePixelRatio}px sans-serif`;
           ctx.fillText(label, u.bbox.left + 4, y - 3 * devicePixelRatio);
         }
-        // The shown frame.
-        if (state.frame && plot.x.length) {
-          const x = u.valToPos(plot.x[plot.x.length - 1], 'x', true);
+        // The shown frame (or the simulation's sample shown).
+        const shown = plot.sim ? plot.marker : (state.frame && plot.x.length ? plot.x[plot.x.length - 1] : null);
+        if (shown !== null && shown !== undefined) {
+          const x = u.valToPos(shown, 'x', true);
+          ctx.setLineDash([]);
           ctx.strokeStyle = '#ffb347';
           ctx.lineWidth = 1.5 * devicePixelRatio;
           ctx.beginPath();
@@ -95,16 +105,12 @@ function makePlot(el, title, unit, n, fmt, lines, minSpan) {
     ],
     series: [
       { label: plot.utc ? 'UTC' : 't', value: (u, v) => (v == null ? '—' : plot.utc ? utcLabel(v) : v.toFixed(1) + ' s') },
-      ...Array.from({ length: n }, (_, i) => ({
-        label: String(i + 1), stroke: cableColor(i), width: i < 3 ? 2 : 1.6,
-        dash: i < 3 ? undefined : [5, 3], points: { show: false },
-        value: (u, v) => (v == null ? '—' : fmt(v)),
-      })),
+      ...series.map((sr) => ({ ...sr, points: { show: false }, value: (u, v) => (v == null ? '—' : fmt(v)) })),
     ],
     legend: { show: true, live: true },
     cursor: { drag: { x: false, y: false } },
     plugins: [marks],
-  }, [[], ...Array.from({ length: n }, () => [])], el);
+  }, [[], ...series.map(() => [])], el);
 }
 
 /** The plans' winch-speed limit (POST /plan's default max_winch_speed_m_s, an assumption). */
@@ -117,6 +123,8 @@ const winchLimits = () => {
  * undefined: as before); `utc` sets the time axis (undefined: as before). */
 export function resetPlots(n, limits, utc) {
   plot.cables = n;
+  plot.sim = false;
+  plot.marker = null;
   if (limits !== undefined) plot.limits = limits && limits.length === 2 ? limits : null;
   if (utc !== undefined) plot.utc = utc;
   plot.x = [];
@@ -136,6 +144,7 @@ export function resetPlots(n, limits, utc) {
 /** Adds frame `f` (a new time); starts over when the time goes back (loop or seek). A frame
  * without a solution adds a gap. */
 export function pushPlot(f) {
+  if (plot.sim) return;       // a simulation's playback holds the plots
   const utc = !!f.utc;
   const x = utc ? Date.parse(f.utc) / 1000 : f.t_s;
   if (utc !== plot.utc) resetPlots(plot.cables, undefined, utc);
@@ -156,10 +165,44 @@ export function pushPlot(f) {
 }
 
 export function drawPlots() {
-  if (!plot.u.length) return;
+  if (!plot.u.length || plot.sim) return;
   plot.u[0].setData([plot.x, ...plot.tension]);
   plot.u[1].setData([plot.x, ...plot.length]);
   plot.u[2].setData([plot.x, ...plot.rate]);
   // The legend shows the latest values unless the cursor is over a plot (then its values).
   for (const u of plot.u) if (!(u.cursor.left >= 0) && plot.x.length) u.setLegend({ idx: plot.x.length - 1 });
+}
+
+/** A simulation's whole run in the plots (sample times `t`, s): `tension` and `length` per
+ * cable (kN, m), `offset` the cabin's offset {label, data: [mm]} series (x, y, z; from the
+ * commanded equilibrium, or from the start without it). */
+export function showSimPlots({ t, tension, length, offset, offsetTitle }) {
+  const n = tension.length;
+  plot.cables = n;
+  plot.utc = false;
+  for (const u of plot.u) u.destroy();
+  const lim = () => (plot.limits ? [[plot.limits[0] / 1000, `min ${plot.limits[0] / 1000} kN`], [plot.limits[1] / 1000, `max ${plot.limits[1] / 1000} kN`]] : []);
+  const axes = ['#ff6b6b', '#7ee787', '#5cc8ff'];
+  plot.u = [
+    makePlot($('plot-tension'), 'SIMULATED tension at the cabin', 'kN', n, (v) => v.toFixed(2), lim, 1),
+    makePlot($('plot-length'), 'SIMULATED unstretched length', 'm', n, (v) => v.toFixed(3), () => [], 0.1),
+    makePlot($('plot-rate'), offsetTitle, 'mm', offset.length, (v) => v.toFixed(1), () => [], 2,
+      offset.map((o, i) => ({ label: o.label, stroke: axes[i % axes.length], width: 1.8 }))),
+  ];
+  plot.sim = true;
+  plot.marker = t.length ? t[0] : null;
+  plot.u[0].setData([t, ...tension]);
+  plot.u[1].setData([t, ...length]);
+  plot.u[2].setData([t, ...offset.map((o) => o.data)]);
+  state.simPlot = { points: t.length, series: [n, n, offset.length] };
+}
+
+/** The simulation's sample shown: its line on the plots and its values in their legends. */
+export function setPlotMarker(t, idx) {
+  if (!plot.sim) return;
+  plot.marker = t;
+  for (const u of plot.u) {
+    if (!(u.cursor.left >= 0)) u.setLegend({ idx });
+    u.redraw(false);
+  }
 }

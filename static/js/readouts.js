@@ -28,7 +28,9 @@ export function showFrameCount() {
 }
 
 export function showStatus() {
-  if (!state.error) status.textContent = `${state.backend} · ${state.mode} · ${state.frames} frames`;
+  const playing = !!(state.sim && state.sim.active);
+  status.dataset.playback = String(playing);
+  if (!state.error) status.textContent = `${state.backend} · ${state.mode}${playing ? ' · SIMULATION PLAYBACK' : ''} · ${state.frames} frames`;
 }
 
 export function setConn(text, good) {

@@ -1,5 +1,7 @@
-//! What JavaScript sees: `Viewer` (the scene on a canvas), `OfflineRun` (the solver running a
-//! scenario in the page), `presets_json`, `legend_gradient`, `run_bench`.
+//! What JavaScript sees: `Viewer` (the scene on a canvas, and a simulation's playback on it),
+//! `OfflineRun` (the solver running a scenario in the page), `OfflineSimulation` (`POST
+//! /simulate` computed in the page, in pieces), `inverse_json`, `presets_json`,
+//! `legend_gradient`, `run_bench`.
 
 use std::collections::VecDeque;
 
@@ -11,6 +13,8 @@ use nalgebra::Vector3;
 use wasm_bindgen::prelude::*;
 
 use crate::camera::OrbitCamera;
+use crate::offline::ChunkedSimulation;
+use crate::playback::{Playback, build_sim_dynamic, without_path};
 use crate::render::Renderer;
 use crate::scene::{StaticScene, TRAIL, build_dynamic, build_static};
 
@@ -43,6 +47,8 @@ pub struct Viewer {
     /// From the last frame: where the cable numbers go, the cabin's centre and radius.
     labels: Vec<[f32; 3]>,
     cabin: Option<([f32; 3], f32)>,
+    /// A simulation being played back: while it is, live frames are kept, not drawn.
+    playback: Option<Playback>,
 }
 
 #[wasm_bindgen]
@@ -75,6 +81,7 @@ impl Viewer {
             static_ms: 0.0,
             labels: vec![],
             cabin: None,
+            playback: None,
         })
     }
 
@@ -114,6 +121,8 @@ impl Viewer {
         self.scenario_id = scn.scenario_id;
         self.system = Some(system);
         self.frame = None;
+        // A simulation of the last scenario's system is not drawn in another's scene.
+        self.playback = None;
         self.dirty = true;
         self.scenario_ms = now_ms() - t0;
         Ok(())
@@ -159,17 +168,104 @@ impl Viewer {
             }
             self.trail.push_back(p);
         }
-        let d = build_dynamic(system, &frame, &self.trail, &self.stat);
+        if self.playback.is_none() {
+            let d = build_dynamic(system, &frame, &self.trail, &self.stat);
+            self.r.set_dynamic(&d.segments, &d.mesh);
+            if self.follow {
+                self.camera.target = Vector3::from(d.cabin);
+            }
+            self.labels = d.cable_labels;
+            self.cabin = Some((d.cabin, d.cabin_radius));
+            self.dirty = true;
+        }
+        self.frame = Some(frame);
+        self.cpu_ms = now_ms() - t0;
+        Ok(true)
+    }
+
+    /// Starts playing a simulation of the current scenario's system back: `answer` is the JSON
+    /// of `POST /api/v1/simulate` (asked with `curves: true`), or the page's own
+    /// (`OfflineSimulation`). Draws its first sample, the live run's planned path hidden;
+    /// returns the number of samples. Live frames are kept but not drawn until
+    /// `leave_simulation`.
+    pub fn load_simulation(&mut self, answer: &str) -> Result<usize, JsValue> {
+        let Some(system) = &self.system else {
+            return Err(err("no scenario yet: nothing to simulate in"));
+        };
+        let pb = Playback::from_answer(answer, system.cables.len()).map_err(err)?;
+        let n = pb.len();
+        self.r.set_static(
+            without_path(&self.stat),
+            &self.stat.mesh,
+            &self.stat.transparent,
+        );
+        self.playback = Some(pb);
+        self.show_sim_sample(0, true)?;
+        Ok(n)
+    }
+
+    /// Draws the playback's sample `k` (with `ghost`: the commanded equilibrium, when the
+    /// sample has it). False when no simulation is loaded or `k` is past its end.
+    pub fn show_sim_sample(&mut self, k: usize, ghost: bool) -> Result<bool, JsValue> {
+        let t0 = now_ms();
+        let (Some(system), Some(pb)) = (&self.system, &self.playback) else {
+            return Ok(false);
+        };
+        if k >= pb.len() {
+            return Ok(false);
+        }
+        let d = build_sim_dynamic(system, pb, k, &self.stat, ghost);
         self.r.set_dynamic(&d.segments, &d.mesh);
         if self.follow {
             self.camera.target = Vector3::from(d.cabin);
         }
         self.labels = d.cable_labels;
         self.cabin = Some((d.cabin, d.cabin_radius));
-        self.frame = Some(frame);
         self.dirty = true;
         self.cpu_ms = now_ms() - t0;
         Ok(true)
+    }
+
+    /// Whether a simulation is being played back.
+    pub fn in_simulation(&self) -> bool {
+        self.playback.is_some()
+    }
+
+    /// Ends the playback: the live run's path comes back and its latest frame is drawn.
+    pub fn leave_simulation(&mut self) {
+        if self.playback.take().is_none() {
+            return;
+        }
+        self.r
+            .set_static(&self.stat.segments, &self.stat.mesh, &self.stat.transparent);
+        match (&self.system, &self.frame) {
+            (Some(system), Some(frame)) => {
+                let d = build_dynamic(system, frame, &self.trail, &self.stat);
+                self.r.set_dynamic(&d.segments, &d.mesh);
+                if self.follow {
+                    self.camera.target = Vector3::from(d.cabin);
+                }
+                self.labels = d.cable_labels;
+                self.cabin = Some((d.cabin, d.cabin_radius));
+            }
+            _ => {
+                self.r.set_dynamic(&[], &[]);
+                self.labels.clear();
+                self.cabin = None;
+            }
+        }
+        self.dirty = true;
+    }
+
+    /// Follows the cabin from `radii` cabin radii away (within the zoom limits).
+    pub fn focus_cabin(&mut self, radii: f32) {
+        if let Some((c, r)) = self.cabin {
+            self.follow = true;
+            self.camera.target = Vector3::from(c);
+            self.camera.distance = radii * r.max(1.0);
+            self.camera.zoom(1.0);
+            self.dirty = true;
+        }
     }
 
     /// Draws the current frame; returns the CPU time of the draw call, ms.
@@ -217,12 +313,9 @@ impl Viewer {
         self.follow = !self.follow;
         if !self.follow {
             self.camera.target = self.stat.center;
-        } else if let Some(f) = &self.frame {
-            self.camera.target = Vector3::new(
-                f.position_m[0] as f32,
-                f.position_m[1] as f32,
-                f.position_m[2] as f32,
-            );
+        } else if let Some((c, _)) = self.cabin {
+            // The cabin drawn: the frame's, or the simulated one in a playback.
+            self.camera.target = Vector3::from(c);
             self.camera.distance = self.camera.distance.min(0.6 * self.stat.radius.max(20.0));
         }
         self.dirty = true;
@@ -486,4 +579,65 @@ pub fn run_bench(case: &str, seconds: f64) -> Result<String, JsValue> {
         "solves": r.solves,
     })
     .to_string())
+}
+
+/// `POST /api/v1/inverse` in the page (the offline mode): the answer's JSON, or the error body's
+/// JSON as the thrown value.
+#[wasm_bindgen]
+pub fn inverse_json(request: &str) -> Result<String, JsValue> {
+    let body =
+        |e: feedtrack_api::ApiError| err(serde_json::to_string(&e.body()).unwrap_or_default());
+    let req: feedtrack_api::wire::InverseRequest = parse(request.as_bytes()).map_err(body)?;
+    let a = api::inverse(&req).map_err(body)?;
+    serde_json::to_string(&a).map_err(err)
+}
+
+/// `POST /api/v1/simulate` computed in the page, in pieces (the offline mode): the same code
+/// and the same JSON answer as the server's, so that live and offline share one playback.
+#[wasm_bindgen]
+pub struct OfflineSimulation {
+    sim: Option<ChunkedSimulation>,
+}
+
+#[wasm_bindgen]
+impl OfflineSimulation {
+    /// Checks `request` and builds the model (refused: the error body's JSON, as the server
+    /// sends it).
+    #[wasm_bindgen(constructor)]
+    pub fn new(request: &str) -> Result<OfflineSimulation, JsValue> {
+        let sim = ChunkedSimulation::new(request)
+            .map_err(|b| err(serde_json::to_string(&b).unwrap_or_default()))?;
+        Ok(OfflineSimulation { sim: Some(sim) })
+    }
+
+    /// Computes for about `budget_ms` of the page's time; returns whether the run has ended.
+    pub fn advance(&mut self, budget_ms: f64) -> bool {
+        let Some(sim) = &mut self.sim else {
+            return true;
+        };
+        let deadline = now_ms() + budget_ms;
+        sim.advance(&mut || now_ms() < deadline)
+    }
+
+    /// Samples computed so far.
+    pub fn samples_done(&self) -> usize {
+        self.sim.as_ref().map_or(0, ChunkedSimulation::emitted)
+    }
+
+    /// Samples of the whole run.
+    pub fn samples_total(&self) -> usize {
+        self.sim.as_ref().map_or(0, ChunkedSimulation::total)
+    }
+
+    /// The answer's JSON (once the run has ended; the run is then released).
+    pub fn answer_json(&mut self) -> Result<String, JsValue> {
+        match self.sim.take() {
+            Some(s) if s.is_done() => Ok(s.finish()),
+            Some(s) => {
+                self.sim = Some(s);
+                Err(err("the simulation has not ended yet"))
+            }
+            None => Err(err("the answer was already taken")),
+        }
+    }
 }

@@ -47,11 +47,11 @@ pub const CURVE_POINTS: usize = 48;
 /// Trail length, frames.
 pub const TRAIL: usize = 600;
 
-fn f3(v: &Vector3<f64>) -> [f32; 3] {
+pub(crate) fn f3(v: &Vector3<f64>) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
-fn seg(p0: [f32; 3], p1: [f32; 3], c0: [f32; 4], c1: [f32; 4], width: f32) -> Segment {
+pub(crate) fn seg(p0: [f32; 3], p1: [f32; 3], c0: [f32; 4], c1: [f32; 4], width: f32) -> Segment {
     Segment {
         p0,
         width,
@@ -62,8 +62,17 @@ fn seg(p0: [f32; 3], p1: [f32; 3], c0: [f32; 4], c1: [f32; 4], width: f32) -> Se
     }
 }
 
-fn rgba(c: [f32; 3], a: f32) -> [f32; 4] {
+pub(crate) fn rgba(c: [f32; 3], a: f32) -> [f32; 4] {
     [c[0], c[1], c[2], a]
+}
+
+/// Radius of the cabin's attachment ring (0 for a point mass), m.
+pub(crate) fn attachment_ring(system: &System) -> f64 {
+    system
+        .cables
+        .iter()
+        .map(|c| c.attachment_m.xy().norm())
+        .fold(0.0, f64::max)
 }
 
 /// The static part of a scenario's scene.
@@ -551,7 +560,7 @@ fn ghost(d: &mut DynamicScene, m: &feedtrack_api::wire::MeasuredJson, ring: f64)
     }
 }
 
-fn cylinder(
+pub(crate) fn cylinder(
     out: &mut Vec<MeshVertex>,
     pos: &Vector3<f64>,
     rot: &UnitQuaternion<f64>,

@@ -6,6 +6,7 @@
 
 mod number;
 pub mod plan;
+pub mod simulate;
 pub mod telemetry;
 
 pub use number::Num;

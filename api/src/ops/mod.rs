@@ -4,6 +4,7 @@
 mod live;
 mod plan;
 mod schedule;
+mod simulate;
 mod trajectory;
 
 pub use live::{
@@ -17,13 +18,22 @@ pub use schedule::{
     Measurement, ScheduleLive, Telemetry, check_schedule,
 };
 
+pub use simulate::{
+    INTEGRATOR, LINEARISED, MAX_CHECK_INTERVAL_S, MAX_MODEL_SEGMENTS, MAX_SEGMENT_STEPS,
+    MAX_SERIES_T_S, MAX_SIMULATION_BYTES, SimNext, SimulationStream, dynamic_modes_approximations,
+    simulate, simulation_stream, simulation_stream_within,
+};
+
 /// The budgets of one request that a front end may set (the defaults are the constants).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Budget {
-    /// Most samples one request may solve (a trajectory; a plan's tracks and slews).
+    /// Most samples one request may solve (a trajectory; a plan's tracks and slews; a
+    /// simulation's, within the solver's 100 000).
     pub max_samples: usize,
     /// Most samples a plan may keep in its answer.
     pub max_kept_samples: usize,
+    /// Most work of one simulation: its segments × its least number of integration steps.
+    pub max_segment_steps: usize,
 }
 
 impl Default for Budget {
@@ -31,6 +41,7 @@ impl Default for Budget {
         Budget {
             max_samples: MAX_TRAJECTORY_SAMPLES,
             max_kept_samples: MAX_KEPT_SAMPLES,
+            max_segment_steps: MAX_SEGMENT_STEPS,
         }
     }
 }
@@ -238,11 +249,57 @@ pub fn forward(req: &ForwardRequest) -> Result<SolveAnswer, ApiError> {
 /// cabin's weight, where small-motion stiffness means nothing anyway.
 pub const MAX_LOAD_N: f64 = 1e9;
 
-/// `POST /modes`: stiffness, modes and deflection at a pose.
+/// `POST /modes`: stiffness, modes and deflection at a pose; the modes of the coupled
+/// cabin–cable system (`cable_model: dynamic`, the default) or the quasi-static estimate.
 pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
+    use crate::wire::CableModel;
+    use crate::wire::modes::{DEFAULT_MODE_COUNT, MAX_MODE_COUNT};
     use feedtrack_solver::mechanics::stiffness;
     let sys = resolve(&req.preset, &req.system)?;
     let pose = req.pose.to_pose().map_err(|e| e.under("pose"))?;
+    // The dynamic model's bounds, before anything is solved.
+    let dynamic = match req.cable_model {
+        CableModel::QuasiStatic => {
+            for (name, given) in [
+                ("count", req.count.is_some()),
+                ("segments", req.segments.is_some()),
+            ] {
+                if given {
+                    return Err(SolverError::invalid(
+                        name,
+                        "is for cable_model \"dynamic\" (the quasi-static estimate gives one \
+                         mode per degree of freedom of the body)",
+                    )
+                    .into());
+                }
+            }
+            None
+        }
+        CableModel::Dynamic => {
+            if req.motion.is_some() {
+                return Err(SolverError::invalid(
+                    "motion",
+                    "the dynamic model's modes are about a static equilibrium: give no motion, \
+                     or ask for cable_model \"quasi_static\"",
+                )
+                .into());
+            }
+            let count = req.count.unwrap_or(DEFAULT_MODE_COUNT);
+            if !(1..=MAX_MODE_COUNT).contains(&count) {
+                return Err(SolverError::invalid(
+                    "count",
+                    format!("must be from 1 to {MAX_MODE_COUNT}, got {count}"),
+                )
+                .into());
+            }
+            let rule = match req.segments {
+                Some(s) => s.to_segments(&FieldPath::new("segments"))?,
+                None => feedtrack_solver::dynamics::build::DEFAULT_SEGMENTS,
+            };
+            simulate::check_elastic(&sys, req.preset.is_some())?;
+            Some((count, rule))
+        }
+    };
     let motion = req.motion.unwrap_or_default().to_motion();
     let mut solver = InverseSolver::new(sys.clone()).map_err(|e| e.under("system"))?;
     let sol = solver.solve(&pose, &motion)?;
@@ -254,18 +311,56 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
             .map(|i| a.row(i).iter().copied().collect())
             .collect()
     };
-    let modes = stiffness::modes(&k, &m)
-        .ok_or_else(|| ApiError::new(ErrorCode::NoEquilibrium, "the mass matrix is singular"))?
-        .into_iter()
-        .map(|md| ModeJson {
-            frequency_hz: md.frequency_hz,
-            period_s: md.frequency_hz.map(|f| 1.0 / f),
-            eigenvalue_s2: md.eigenvalue_s2,
-            unstable: md.unstable,
-            shape: md.shape,
-            dominant: stiffness::DOF_NAMES[md.dominant].into(),
-        })
-        .collect();
+    let (modes, dynamic_model) = match dynamic {
+        None => (
+            stiffness::modes(&k, &m)
+                .ok_or_else(|| {
+                    ApiError::new(ErrorCode::NoEquilibrium, "the mass matrix is singular")
+                })?
+                .into_iter()
+                .map(|md| ModeJson {
+                    frequency_hz: md.frequency_hz,
+                    period_s: md.frequency_hz.map(|f| 1.0 / f),
+                    eigenvalue_s2: md.eigenvalue_s2,
+                    unstable: md.unstable,
+                    shape: md.shape,
+                    dominant: stiffness::DOF_NAMES[md.dominant].into(),
+                    cable_energy_share: None,
+                })
+                .collect::<Vec<_>>(),
+            None,
+        ),
+        Some((count, rule)) => {
+            simulate::check_model_size(&simulate::segment_counts(&sys, &sol, rule))?;
+            let (list, report, segments) =
+                feedtrack_solver::dynamics::simulate::modes_at(&sys, &sol, count, rule)?;
+            let modes = list
+                .iter()
+                .map(|md| {
+                    let f = md.frequency_hz.filter(|f| f.is_finite() && *f > 0.0);
+                    ModeJson {
+                        frequency_hz: f,
+                        period_s: f.map(|f| 1.0 / f),
+                        eigenvalue_s2: md.eigenvalue_s2,
+                        unstable: f.is_none(),
+                        shape: md.body_shape[..dof].to_vec(),
+                        dominant: stiffness::DOF_NAMES[md.dominant.min(dof - 1)].into(),
+                        cable_energy_share: Some(md.cable_energy_share),
+                    }
+                })
+                .collect();
+            (
+                modes,
+                Some(crate::wire::DynamicModelJson {
+                    segments,
+                    dof: report.dof,
+                    sturm_count: report.sturm_count,
+                    iterations: report.iterations,
+                    approximations: simulate::dynamic_modes_approximations(),
+                }),
+            )
+        }
+    };
     let deflection = match &req.load {
         None => None,
         Some(l) => {
@@ -319,15 +414,27 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
         }
     };
     let s = SolutionJson::from_solution(&sol, 0, None);
-    let mut approximations = vec![
-        "small motions about the equilibrium with the unstretched lengths held (winches \
-         locked); no damping"
-            .to_string(),
-        "each cable's own mass enters the modes as if the cable kept its static shape while \
-         its end moves (Rayleigh's quasi-static estimate, the sag changing with the end); the \
-         cables' own transverse modes are not modelled"
-            .to_string(),
-    ];
+    let locked = "small motions about the equilibrium with the unstretched lengths held (winches \
+                  locked); no damping";
+    let mut approximations = match req.cable_model {
+        CableModel::QuasiStatic => vec![
+            locked.to_string(),
+            "each cable's own mass enters the modes as if the cable kept its static shape \
+             while its end moves (Rayleigh's quasi-static estimate, the sag changing with the \
+             end); the cables' own transverse modes are not modelled"
+                .to_string(),
+        ],
+        CableModel::Dynamic => vec![
+            locked.to_string(),
+            format!(
+                "modes: the cables' own inertia and transverse motion included — {LINEARISED} \
+                 (dynamic_model.approximations)"
+            ),
+            "stiffness, mass_matrix and deflection: the catenary model's, the mass_matrix with \
+             each cable's quasi-static mass (Rayleigh's estimate), which the modes do not use"
+                .to_string(),
+        ],
+    };
     if sys.cables.iter().any(|c| c.backstay_length_m.is_some()) {
         approximations.push(
             "each backstay (pulley to winch) stretches in series with its span, first order in \
@@ -343,7 +450,9 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
             .collect(),
         stiffness: rows(&k),
         mass_matrix: rows(&m),
+        cable_model: req.cable_model,
         modes,
+        dynamic_model,
         stability: s.stability,
         feasible: s.feasible,
         violations: s.violations,

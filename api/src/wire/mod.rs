@@ -9,6 +9,7 @@ pub mod pose;
 pub mod preset;
 pub mod sample;
 pub mod schedule;
+pub mod simulate;
 pub mod sky;
 pub mod solution;
 pub mod system;
@@ -33,6 +34,11 @@ pub use schedule::{
     ScheduleListJson, ScheduleRequest, ScheduleSummaryJson, TelemetryRecordJson, TelemetryRequest,
     TimelineItemJson, TimelineJson,
 };
+pub use simulate::{
+    CableModel, ConvergedSegmentsJson, DampingJson, DynamicModelJson, LoadsJson, SegmentsJson,
+    SimCableJson, SimSampleJson, SimulateAnswer, SimulateRequest, SimulationHeaderJson,
+    SimulationModelJson, SimulationSummaryJson, StepJson, ToleranceJson, WinchesJson,
+};
 pub use sky::{CatalogueEntry, SkyJson, WorkspaceJson, WorkspacePoint};
 pub use solution::{
     CableJson, Equilibria, ForwardRequest, InverseRequest, Limit, SearchJson, SolutionJson,
@@ -54,4 +60,14 @@ pub(crate) fn count<'de, D: serde::Deserializer<'de>>(d: D) -> Result<usize, D::
             "expected a whole number ≥ 0, got {x}"
         )))
     }
+}
+
+/// [`count`] of an optional field (`null` is absent).
+pub(crate) fn optional_count<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Option<usize>, D::Error> {
+    use serde::Deserialize;
+    #[derive(Deserialize)]
+    struct Count(#[serde(deserialize_with = "count")] usize);
+    Ok(Option::<Count>::deserialize(d)?.map(|c| c.0))
 }

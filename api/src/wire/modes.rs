@@ -1,11 +1,18 @@
-//! `POST /modes`: the stiffness of the body on its cables at a pose, its natural modes and its
-//! deflection under an extra load.
+//! `POST /modes`: the stiffness of the body on its cables at a pose, its natural modes (of the
+//! coupled cabin–cable system by default, or the quasi-static estimate) and its deflection under
+//! an extra load.
 
 use serde::{Deserialize, Serialize};
 
 use super::pose::{MotionJson, PoseJson};
+use super::simulate::{CableModel, DynamicModelJson, SegmentsJson};
 use super::solution::{StabilityJson, ViolationJson};
 use super::system::SystemJson;
+
+/// Modes `POST /modes` gives with the dynamic model by default.
+pub const DEFAULT_MODE_COUNT: usize = 12;
+/// Most modes it gives.
+pub const MAX_MODE_COUNT: usize = 48;
 
 /// `POST /modes`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -20,12 +27,29 @@ pub struct ModesRequest {
     pub system: Option<SystemJson>,
     /// The pose (solved with the inverse problem; the lengths are then held fixed).
     pub pose: PoseJson,
-    /// Velocities and accelerations for the equilibrium (default: static).
+    /// Velocities and accelerations for the equilibrium (default: static; `quasi_static`
+    /// only: the dynamic model's modes are about a static equilibrium).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub motion: Option<MotionJson>,
     /// An extra static load on the body (e.g. wind on the cabin) for `deflection`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub load: Option<LoadJson>,
+    /// `dynamic` (default): the modes of the coupled cabin–cable system (each cable a chain of
+    /// lumped masses, linearised about its static equilibrium); `quasi_static`: the fast
+    /// estimate, each cable keeping its static shape (Rayleigh), as many modes as the body has
+    /// degrees of freedom.
+    #[serde(default)]
+    pub cable_model: CableModel,
+    /// Number of modes, lowest first (`dynamic` only; default 12, at most 48; fewer when the
+    /// model has fewer degrees of freedom).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(deserialize_with = "super::optional_count")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 48))]
+    pub count: Option<usize>,
+    /// Segments per cable of the dynamic model (`dynamic` only; default: the criterion 0.5 Hz
+    /// within 0.2 %).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub segments: Option<SegmentsJson>,
 }
 
 /// An extra load on the body, at its centre of mass, world axes.
@@ -59,10 +83,17 @@ pub struct ModeJson {
     /// True when `ω² ≤ 0`: a displacement along this shape is not pulled back (the
     /// equilibrium is a saddle, or neutral, in this direction).
     pub unstable: bool,
-    /// Shape in the order of `dofs` (m and rad), unit length, largest component positive.
+    /// The cabin's shape in the order of `dofs` (m and rad). `quasi_static`: unit length,
+    /// largest component positive. `dynamic`: the cabin's part of the coupled shape, scaled so
+    /// that its largest component is +1; all zero when the cabin does not move (a mode of the
+    /// cables alone: `cable_energy_share` 1).
     pub shape: Vec<f64>,
-    /// The degree of freedom with the largest share of the mode's kinetic energy.
+    /// The degree of freedom with the largest share of the cabin's kinetic energy in this mode.
     pub dominant: String,
+    /// `dynamic` only: the share of the mode's kinetic energy in the cables (0 … 1; the rest is
+    /// the cabin's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cable_energy_share: Option<f64>,
 }
 
 /// Static deflection under `load`.
@@ -86,13 +117,21 @@ pub struct ModesAnswer {
     /// axes through the centre of mass, for a rigid body).
     pub dofs: Vec<String>,
     /// Tangent stiffness with the unstretched lengths held (winches locked), rows: N/m and N/rad
-    /// (force rows), N·m/m and N·m/rad (moment rows). Symmetric.
+    /// (force rows), N·m/m and N·m/rad (moment rows). Symmetric. The static stiffness of the
+    /// catenary model, whichever `cable_model` gives the modes.
     pub stiffness: Vec<Vec<f64>>,
     /// Mass matrix: the body's mass and world inertia, plus each cable's quasi-static mass at
-    /// its attachment (see `approximations`), kg, kg·m and kg·m².
+    /// its attachment (see `approximations`), kg, kg·m and kg·m². The quasi-static estimate,
+    /// whichever `cable_model` gives the modes (the `dynamic` modes carry the cables' own
+    /// inertia and do not use it).
     pub mass_matrix: Vec<Vec<f64>>,
+    /// Which model gives `modes`.
+    pub cable_model: CableModel,
     /// Natural modes, lowest first.
     pub modes: Vec<ModeJson>,
+    /// `dynamic` only: the lumped-mass model the modes are of.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dynamic_model: Option<DynamicModelJson>,
     /// Stability of the equilibrium.
     pub stability: StabilityJson,
     /// True when no verdict is broken at this pose.

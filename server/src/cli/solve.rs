@@ -1,9 +1,10 @@
-//! `feedtrack solve cable|inverse|forward|trajectory|modes`.
+//! `feedtrack solve cable|inverse|forward|trajectory|modes|simulate`.
 
 use std::process::ExitCode;
 
+use feedtrack_api::encode::simulate::write_simulation;
 use feedtrack_api::encode::{TrajectoryFormat, write_trajectory};
-use feedtrack_api::wire::TrajectoryRequest;
+use feedtrack_api::wire::{SimulateRequest, TrajectoryRequest};
 use feedtrack_api::{ApiError, ErrorCode, from_value, ops};
 use serde_json::Value;
 
@@ -31,8 +32,11 @@ enum Kind {
     Forward,
     /// Cable lengths, forces and winch speeds along a trajectory.
     Trajectory,
-    /// Stiffness, natural modes and deflection of the body at a pose.
+    /// Stiffness, natural modes (of the coupled cabin–cable system by default) and deflection
+    /// of the body at a pose.
     Modes,
+    /// The cabin on its cables in motion: winches, loads, the lumped-mass dynamic model.
+    Simulate,
 }
 
 /// Solves one request value; returns the answer as JSON.
@@ -46,6 +50,7 @@ fn solve_one(kind: Kind, value: Value, prefix: &str) -> Result<Value, ApiError> 
         Kind::Forward => enc(ops::forward(&from_value(value, prefix)?)?),
         Kind::Trajectory => enc(ops::trajectory(&from_value(value, prefix)?)?),
         Kind::Modes => enc(ops::modes(&from_value(value, prefix)?)?),
+        Kind::Simulate => enc(ops::simulate(&from_value(value, prefix)?)?),
     }
 }
 
@@ -67,6 +72,9 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
     if matches!(args.kind, Kind::Trajectory) && !args.pretty {
         return stream_trajectory(value, args.io.format);
     }
+    if matches!(args.kind, Kind::Simulate) && !args.pretty {
+        return stream_simulation(value, args.io.format);
+    }
     if args.io.format != Format::Json {
         return Err(format_error().into());
     }
@@ -78,7 +86,8 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
 fn format_error() -> CliError {
     CliError::input(ApiError::Shape {
         field: None,
-        message: "--format ndjson|csv is for one trajectory request (not an array, not --pretty)"
+        message: "--format ndjson|csv is for one trajectory or simulate request (not an array, \
+                  not --pretty)"
             .into(),
     })
 }
@@ -157,11 +166,7 @@ fn solve_array(kind: Kind, text: &[u8], pretty: bool) -> anyhow::Result<ExitCode
 fn stream_trajectory(value: Value, format: Format) -> anyhow::Result<ExitCode> {
     let req: TrajectoryRequest = from_value(value, "").map_err(CliError::answer)?;
     let stream = ops::trajectory_stream(&req).map_err(CliError::answer)?;
-    let format = match format {
-        Format::Json => TrajectoryFormat::Json,
-        Format::Ndjson => TrajectoryFormat::Ndjson,
-        Format::Csv => TrajectoryFormat::Csv,
-    };
+    let format = format_of(format);
     // Written as solved, in 64 KiB pieces; stops at the first failed write.
     let mut failure: Option<WriteError> = None;
     write_trajectory(
@@ -178,6 +183,42 @@ fn stream_trajectory(value: Value, format: Format) -> anyhow::Result<ExitCode> {
     );
     match failure {
         Some(e) => Err(e.into()),
+        None => Ok(ExitCode::SUCCESS),
+    }
+}
+
+fn format_of(format: Format) -> TrajectoryFormat {
+    match format {
+        Format::Json => TrajectoryFormat::Json,
+        Format::Ndjson => TrajectoryFormat::Ndjson,
+        Format::Csv => TrajectoryFormat::Csv,
+    }
+}
+
+/// A simulation written as it runs (64 KiB pieces, stopping at the first failed write). A run
+/// that fails mid-way ends its answer with the error, and the error goes to stderr too (exit 1).
+fn stream_simulation(value: Value, format: Format) -> anyhow::Result<ExitCode> {
+    let req: SimulateRequest = from_value(value, "").map_err(CliError::answer)?;
+    let stream = ops::simulation_stream(&req).map_err(CliError::answer)?;
+    let mut failure: Option<WriteError> = None;
+    let outcome =
+        write_simulation(
+            stream,
+            format_of(format),
+            64 * 1024,
+            &mut |chunk| match out::write(&chunk) {
+                Ok(()) => true,
+                Err(e) => {
+                    failure = Some(e);
+                    false
+                }
+            },
+        );
+    if let Some(e) = failure {
+        return Err(e.into());
+    }
+    match outcome.error {
+        Some(e) => Err(CliError::answer(e).into()),
         None => Ok(ExitCode::SUCCESS),
     }
 }

@@ -28,6 +28,7 @@ use super::transport::Limits;
 /// control_messages_per_s = 20      # per live connection
 /// max_samples = 1000000            # samples one request may solve
 /// max_kept_samples = 10000         # samples a plan may keep in its answer
+/// max_segment_steps = 50000000     # a simulation's segments × its least integration steps
 /// max_solve_s = 30                 # time one plan may take
 /// data_dir = "./feedtrack-data"    # schedules and telemetry (SQLite); ":memory:" keeps nothing
 /// telemetry_retention_days = 7     # measurements older than this are deleted
@@ -78,6 +79,8 @@ pub struct FileConfig {
     pub max_samples: Option<usize>,
     /// Most samples a plan may keep in its answer.
     pub max_kept_samples: Option<usize>,
+    /// Most work of one simulation (segments × least integration steps).
+    pub max_segment_steps: Option<usize>,
     /// Time one plan may take, s.
     pub max_solve_s: Option<f64>,
     /// Directory of the database.
@@ -292,6 +295,12 @@ pub fn load(
                 file.max_kept_samples,
                 10_000,
                 10_000_000,
+            )?,
+            max_segment_steps: count(
+                "max_segment_steps",
+                file.max_segment_steps,
+                feedtrack_api::ops::MAX_SEGMENT_STEPS,
+                10_000_000_000,
             )?,
         },
         max_solve: seconds("max_solve_s", file.max_solve_s, 30.0, 86_400.0)?,

@@ -6,12 +6,13 @@ use axum::body::Bytes;
 use axum::extract::{Path, State};
 use axum::http::{HeaderMap, HeaderValue, header};
 use axum::response::{IntoResponse, Response};
+use feedtrack_api::encode::simulate::SimulationEncoder;
 use feedtrack_api::encode::{TrajectoryEncoder, TrajectoryFormat, plan as plan_encode};
-use feedtrack_api::ops::{self, TrajectoryStream};
+use feedtrack_api::ops::{self, SimNext, SimulationStream, TrajectoryStream};
 use feedtrack_api::wire::{
     CableAnswer, CableRequest, CatalogueEntry, ForwardRequest, InverseRequest, ModesAnswer,
-    ModesRequest, PlanAnswer, PlanRequest, PresetJson, SampleJson, SolveAnswer, TrajectoryRequest,
-    TrajectorySummary, WorkspaceJson,
+    ModesRequest, PlanAnswer, PlanRequest, PresetJson, SampleJson, SimulateAnswer, SimulateRequest,
+    SolveAnswer, TrajectoryRequest, TrajectorySummary, WorkspaceJson,
 };
 use feedtrack_api::{ApiError, ErrorBody, ErrorCode};
 use serde::{Deserialize, Serialize};
@@ -308,8 +309,9 @@ pub async fn forward(
 #[utoipa::path(post, path = "/modes", tag = "solve", operation_id = "solveModes",
     request_body = ModesRequest,
     responses((status = 200, description = "The tangent stiffness (lengths held), the mass \
-                matrix, the natural modes lowest first, stability, and the deflection under \
-                `load`", body = ModesAnswer),
+                matrix, the natural modes lowest first (of the coupled cabin–cable system with \
+                `cable_model: dynamic`, the default; the quasi-static estimate with \
+                `quasi_static`), stability, and the deflection under `load`", body = ModesAnswer),
               (status = 400, description = "Malformed JSON", body = ErrorBody),
               (status = 404, description = "Unknown preset", body = ErrorBody),
               (status = 413, description = "Body too large", body = ErrorBody),
@@ -447,6 +449,96 @@ fn encode_pipelined(
         }
     });
 }
+
+#[utoipa::path(post, path = "/simulate", tag = "solve", operation_id = "solveSimulation",
+    request_body = SimulateRequest,
+    responses((status = 200, description = "The cabin on its cables in motion (the lumped-mass \
+                dynamic model), streamed as it runs: JSON (default: the model, the start, the \
+                samples, then the summary), NDJSON (`Accept: application/x-ndjson`: the header, \
+                one sample per line, `{\"summary\": …}`) or CSV (`Accept: text/csv`, one row per \
+                sample). A run that fails mid-way keeps its samples and ends with the error \
+                (JSON: `error` after `summary`; NDJSON: a last line `{\"error\": …}`; CSV: a \
+                last row with the code as `status` and its `message`).",
+                content((SimulateAnswer = "application/json"),
+                        (String = "application/x-ndjson"),
+                        (String = "text/csv"))),
+              (status = 400, description = "Malformed JSON", body = ErrorBody),
+              (status = 404, description = "Unknown preset", body = ErrorBody),
+              (status = 413, description = "Body too large", body = ErrorBody),
+              (status = 422, description = "Invalid input (named in `field`), no starting \
+                equilibrium, or a run over the budget before it starts: samples, integration \
+                steps, segments × steps or the answer's size (code `too_many_samples`)",
+                body = ErrorBody),
+              (status = 503, description = "Every stream or solve slot is taken, or the server \
+                is stopping (code `busy`): try again shortly", body = ErrorBody)))]
+pub async fn simulate(
+    State(app): State<AppState>,
+    headers: HeaderMap,
+    ApiJson(req): ApiJson<SimulateRequest>,
+) -> Result<Response, HttpError> {
+    let budget = app.config.budget;
+    let (format, mime) = negotiate(&headers);
+    let permit = app.pool.slot(&app.streams, "stream").await?;
+    // The checks, the starting equilibrium and the model (milliseconds) on the pool; every
+    // bound is checked before the first step.
+    let stream = app
+        .pool
+        .solve("simulate_start", move |_| {
+            ops::simulation_stream_within(&req, &budget)
+        })
+        .await?;
+    let body = app.pool.stream("simulate", permit, 4, move |cancel, send| {
+        stream_simulation(stream, format, cancel, send);
+    });
+    let mut resp = Response::new(body);
+    resp.headers_mut()
+        .insert(header::CONTENT_TYPE, HeaderValue::from_static(mime));
+    Ok(resp)
+}
+
+/// Runs a simulation on this thread, handing its answer to the body in pieces: at least every
+/// [`SIMULATION_FLUSH`] (a sample can take a while) or every 64 KiB. Between pieces of
+/// integration the run asks whether the client is still there (an empty piece) and stops when
+/// it has gone, or the server is stopping (cut without its summary, as a trajectory is).
+fn stream_simulation(
+    mut stream: SimulationStream,
+    format: TrajectoryFormat,
+    cancel: &super::pool::Cancel,
+    send: &super::pool::Piece<'_>,
+) {
+    const CHUNK: usize = 64 * 1024;
+    let fresh = || Vec::with_capacity(CHUNK + 16 * 1024);
+    let mut enc = SimulationEncoder::new(format, stream.cables());
+    let mut buf = fresh();
+    enc.start(&mut buf, stream.header());
+    let mut last: Option<std::time::Instant> = None;
+    let mut error = None;
+    loop {
+        let mut go_on = || !cancel.stopping() && send(Ok(Bytes::new()));
+        match stream.next_sample(&mut go_on) {
+            SimNext::Sample(s) => {
+                enc.sample(&mut buf, &s);
+                if buf.len() >= CHUNK || last.is_none_or(|t| t.elapsed() >= SIMULATION_FLUSH) {
+                    if !send(Ok(Bytes::from(std::mem::replace(&mut buf, fresh())))) {
+                        return;
+                    }
+                    last = Some(std::time::Instant::now());
+                }
+            }
+            SimNext::Failed(e) => {
+                error = Some(e);
+                break;
+            }
+            SimNext::Done => break,
+            SimNext::Stopped => return,
+        }
+    }
+    enc.finish(&mut buf, &stream.summary(), error.as_ref());
+    let _ = send(Ok(Bytes::from(buf)));
+}
+
+/// Longest a simulation's written samples wait before they are handed to the client.
+pub const SIMULATION_FLUSH: std::time::Duration = std::time::Duration::from_millis(100);
 
 #[utoipa::path(post, path = "/plan", tag = "solve", operation_id = "solvePlan",
     request_body = PlanRequest,

@@ -96,7 +96,7 @@ pub struct Services {
     pub started: Instant,
     /// The OpenAPI document, built once.
     pub openapi: bytes::Bytes,
-    /// Permits for trajectory answers being written.
+    /// Permits for streamed answers being written (trajectories, simulations).
     pub streams: Arc<tokio::sync::Semaphore>,
     /// Requests answered (for the periodic summary line).
     pub answered: Arc<std::sync::atomic::AtomicU64>,

@@ -47,6 +47,7 @@ pub fn api_routes() -> OpenApiRouter<AppState> {
         .routes(routes!(handlers::forward))
         .routes(routes!(handlers::modes))
         .routes(routes!(handlers::trajectory))
+        .routes(routes!(handlers::simulate))
         .routes(routes!(handlers::plan))
         .routes(routes!(schedules::create, schedules::list))
         .routes(routes!(schedules::get_one, schedules::delete))
@@ -193,6 +194,96 @@ fn shared_errors(doc: &mut Value) {
     }
 }
 
+/// What the dynamic cable model asks of `POST /simulate` and `POST /modes` (each enforced by
+/// the api too): elastic cables (the presets with `ea_n` on every cable; a system's cables each
+/// with `ea_n`), segment counts from 4 to 200, the winch and load series' ranges; for modes,
+/// `count` and `segments` only with the dynamic model, `motion` only with the quasi-static one.
+fn dynamic_requests(
+    schemas: &mut serde_json::Map<String, Value>,
+    presets: &[feedtrack_api::wire::PresetJson],
+) {
+    let elastic =
+        |p: &feedtrack_api::wire::PresetJson| p.system.cables.iter().all(|c| c.ea_n.is_some());
+    let names = |f: &dyn Fn(&feedtrack_api::wire::PresetJson) -> bool| -> Vec<String> {
+        presets
+            .iter()
+            .filter(|p| f(p))
+            .map(|p| p.name.clone())
+            .collect()
+    };
+    let elastic_names = names(&elastic);
+    let inelastic_names = names(&|p| !elastic(p));
+    let elastic_system = json!({"allOf": [
+        {"$ref": "#/components/schemas/SystemJson"},
+        {"properties": {"cables": {"items": {"required": ["ea_n"],
+            "properties": {"ea_n": {"type": "number"}}}}}}
+    ]});
+    let seconds = json!({"type": "number", "minimum": 0.0,
+        "maximum": feedtrack_api::ops::MAX_SERIES_T_S});
+    let vector = json!({"type": "array", "minItems": 3, "maxItems": 3,
+        "items": {"type": "number", "minimum": -1e9, "maximum": 1e9}});
+    if let Some(s) = schemas.get_mut("SegmentsJson")
+        && let Some(fixed) = s.pointer_mut("/oneOf/0")
+    {
+        fixed["minimum"] = json!(feedtrack_solver::dynamics::build::SEGMENTS_MIN);
+        fixed["maximum"] = json!(feedtrack_solver::dynamics::build::SEGMENTS_MAX);
+    }
+    if let Some(s) = schemas.get_mut("SimulateRequest") {
+        s["oneOf"] = exactly_one(
+            "preset",
+            json!({"type": "string", "enum": elastic_names}),
+            "system",
+            elastic_system,
+        );
+        s["properties"]["cable_model"] = json!({"type": "string", "enum": ["dynamic"],
+            "description": "The cable model: `dynamic` (the lumped-mass model), the default and \
+            so far the only one simulated (`quasi_static` is refused)."});
+    }
+    if let Some(p) = schemas
+        .get_mut("WinchesJson")
+        .and_then(|s| s.get_mut("properties"))
+    {
+        p["t_s"]["items"] = seconds.clone();
+        p["unstretched_lengths_m"]["items"] = json!({"type": "array", "minItems": 1,
+            "items": {"type": "number", "exclusiveMinimum": 0.0,
+                "maximum": feedtrack_api::ops::MAX_LENGTH_M}});
+    }
+    if let Some(p) = schemas
+        .get_mut("LoadsJson")
+        .and_then(|s| s.get_mut("properties"))
+    {
+        p["t_s"]["items"] = seconds;
+        for name in ["force_n", "moment_n_m"] {
+            p[name]["items"] = vector.clone();
+        }
+    }
+    if let Some(s) = schemas.get_mut("ModesRequest") {
+        let mut rules = vec![
+            // count and segments are the dynamic model's.
+            json!({"not": {"required": ["cable_model"],
+            "properties": {"cable_model": {"const": "quasi_static"}},
+            "anyOf": [
+                {"required": ["count"], "properties": {"count": {"type": "integer"}}},
+                {"required": ["segments"], "properties": {"segments": {"not": {"type": "null"}}}}
+            ]}}),
+            // The dynamic modes are about a static equilibrium (cable_model absent: dynamic).
+            json!({"not": {"required": ["motion"], "properties": {
+                "motion": {"type": "object"}, "cable_model": {"const": "dynamic"}}}}),
+            // The dynamic model needs elastic cables.
+            json!({"not": {"required": ["system"], "properties": {
+                "cable_model": {"const": "dynamic"},
+                "system": {"type": "object", "required": ["cables"], "properties": {"cables":
+                    {"contains": {"anyOf": [{"not": {"required": ["ea_n"]}},
+                        {"properties": {"ea_n": {"type": "null"}}}]}}}}}}}),
+        ];
+        if !inelastic_names.is_empty() {
+            rules.push(json!({"not": {"required": ["preset"], "properties": {
+                "preset": {"enum": inelastic_names}, "cable_model": {"const": "dynamic"}}}}));
+        }
+        s["allOf"] = json!(rules);
+    }
+}
+
 /// `{"oneOf": [ {a given, b absent or null}, {b given, a absent or null} ]}`.
 fn exactly_one(a: &str, a_schema: Value, b: &str, b_schema: Value) -> Value {
     json!([
@@ -247,6 +338,7 @@ fn tighten(doc: &mut Value) {
             );
         }
     }
+    dynamic_requests(schemas, &presets);
     // A stored schedule keeps its report without samples, has at most MAX_OBSERVATIONS, each
     // longer than 0 s; its name is shown to operators.
     if let Some(s) = schemas.get_mut("ScheduleRequest") {

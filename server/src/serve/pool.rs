@@ -20,7 +20,9 @@ pub const SLOT_WAIT: Duration = Duration::from_secs(2);
 pub const STREAM_SEND_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// What a streaming producer hands its pieces to: `false` when the answer is to stop (the
-/// client left or is too slow, or the server is stopping). An `Err` piece cuts the stream.
+/// client left or is too slow, or the server is stopping). An `Err` piece cuts the stream; an
+/// empty piece is not sent, only asks whether the client is still there (and the server not
+/// stopping), at no cost: a producer with long gaps between its pieces probes between them.
 pub type Piece<'a> = dyn Fn(Result<bytes::Bytes, std::io::Error>) -> bool + Sync + 'a;
 
 /// Answers larger than this are written in pieces while holding one of the slots of answers
@@ -204,6 +206,9 @@ impl Pool {
                     let send = |piece: Result<bytes::Bytes, std::io::Error>| -> bool {
                         if cancel.stopping() {
                             return false;
+                        }
+                        if matches!(&piece, Ok(b) if b.is_empty()) {
+                            return !tx.is_closed();
                         }
                         // (The timer is made inside the future: this thread has no runtime.)
                         let sent = handle.block_on(async {

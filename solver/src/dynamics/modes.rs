@@ -20,7 +20,8 @@ pub struct CoupledMode {
     /// The cabin's part of the shape (x, y, z in m, rx, ry, rz in rad), scaled so that its
     /// largest component is +1 … or all zero when the cabin does not move.
     pub body_shape: [f64; 6],
-    /// The cabin's degree of freedom with the largest share of the cabin's kinetic energy.
+    /// The cabin's degree of freedom with the largest share of the cabin's kinetic energy (0,
+    /// `x`, when the cabin does not move at all).
     pub dominant: usize,
     /// Share of the mode's kinetic energy in the cables (0 … 1).
     pub cable_energy_share: f64,
@@ -33,8 +34,8 @@ pub struct ModesReport {
     pub iterations: usize,
     /// Degrees of freedom of the model.
     pub dof: usize,
-    /// The Sturm count below (just above) the highest mode reported: equal to the number of
-    /// modes when none was missed.
+    /// The Sturm count just above the highest mode reported: the number of modes when none was
+    /// missed (one more when the highest reported is one of an equal pair, its twin cut off).
     pub sturm_count: usize,
 }
 

@@ -1,0 +1,664 @@
+//! `POST /simulate`: the cabin on its cables in motion (the solver's lumped-mass model), sample
+//! by sample, as a stream; and what `POST /modes` shares with it (the elastic-cable check, the
+//! segment counts and their bound, the approximations).
+//!
+//! Every bound is checked before the run's first step: the samples (the request's budget), the
+//! least number of integration steps (`duration_s / min(max_step_s, output_step_s)`), the
+//! segments (counted from the starting equilibrium, grown by what the winches pay out), the
+//! work (segments × least steps) and the answer's size.
+
+use feedtrack_solver::dynamics::build::{Segments, segment_count};
+use feedtrack_solver::dynamics::integrate::Tolerance;
+use feedtrack_solver::dynamics::simulate::{
+    APPROXIMATIONS, DURATION_MAX_S, LoadSeries, SAMPLES_MAX, STEPS_MAX, SimSample, SimulationRun,
+    SimulationSpec, WinchSchedule,
+};
+use feedtrack_solver::{
+    FieldPath, ForwardSolver, InverseSolver, Motion, Solution, SolverError, System,
+};
+use nalgebra::Vector3;
+
+use super::{Budget, resolve};
+use crate::error::{ApiError, ErrorCode, finite};
+use crate::wire::simulate::{
+    CableModel, SimCableJson, SimSampleJson, SimulateRequest, SimulationHeaderJson,
+    SimulationModelJson, SimulationSummaryJson, ToleranceJson,
+};
+use crate::wire::{OrientationJson, PoseJson};
+
+/// Most segments of all cables together in one dynamic model (modes or simulation): twice the
+/// fast-like preset's six cables at 200 segments each.
+pub const MAX_MODEL_SEGMENTS: usize = 2_400;
+/// The default work budget of one simulation: segments × least integration steps (about 15 s
+/// of CPU; the fast-like preset at the default segments is 228 segments, 72 000 steps per hour
+/// simulated).
+pub const MAX_SEGMENT_STEPS: usize = 50_000_000;
+/// Largest answer of one simulation, estimated before the run, bytes.
+pub const MAX_SIMULATION_BYTES: usize = 256 * 1024 * 1024;
+/// Longest simulated time between two checks that the reader is still there, s: a longer
+/// `output_step_s` is run in pieces of at most this (the samples in between are not written).
+pub const MAX_CHECK_INTERVAL_S: f64 = 1.0;
+/// Latest instant of a winch or load series, s.
+pub const MAX_SERIES_T_S: f64 = 1e6;
+/// The integrator, as the answers name it.
+pub const INTEGRATOR: &str =
+    "generalised-α (Chung–Hulbert) with Newton, step control on the cabin's local error";
+/// What the dynamic modes add to the model's approximations.
+pub const LINEARISED: &str = "modes of the lumped-mass model linearised about its own static \
+                              equilibrium (which lies within about a millimetre of the catenary \
+                              model's); undamped";
+
+/// The approximations of the dynamic modes.
+pub fn dynamic_modes_approximations() -> Vec<String> {
+    APPROXIMATIONS
+        .iter()
+        .map(|s| s.to_string())
+        .chain(std::iter::once(LINEARISED.to_string()))
+        .collect()
+}
+
+/// The dynamic model needs every cable elastic: a preset's inelastic cable is the request's
+/// `cable_model` to blame, a full system's its `system.cables[i].ea_n`.
+pub(crate) fn check_elastic(system: &System, from_preset: bool) -> Result<(), ApiError> {
+    let Some(i) = system.cables.iter().position(|c| c.params.ea_n.is_none()) else {
+        return Ok(());
+    };
+    let message = format!(
+        "the dynamic cable model (cable_model \"dynamic\", the default) needs elastic cables: \
+         cable {} has no ea_n{}",
+        i + 1,
+        if from_preset {
+            format!(
+                " in preset {}; ask for cable_model \"quasi_static\"",
+                system.name
+            )
+        } else {
+            "; give each cable's ea_n, or ask for cable_model \"quasi_static\"".into()
+        }
+    );
+    let field = if from_preset {
+        FieldPath::new("cable_model")
+    } else {
+        FieldPath::new("system").key("cables").at(i).key("ea_n")
+    };
+    Err(SolverError::invalid(field, message).into())
+}
+
+/// Each cable's segment count for `rule` at the catenary equilibrium `solution` (as the solver
+/// counts them when it builds the model).
+pub(crate) fn segment_counts(system: &System, solution: &Solution, rule: Segments) -> Vec<usize> {
+    system
+        .cables
+        .iter()
+        .zip(&solution.cables)
+        .map(|(spec, c)| {
+            let mu = spec.params.weight_n_per_m / system.gravity_m_s2;
+            segment_count(
+                rule,
+                c.cable.unstretched_length_m,
+                c.cable.tension_min_n(),
+                mu,
+            )
+        })
+        .collect()
+}
+
+/// `counts` within [`MAX_MODEL_SEGMENTS`] (a refusal names `segments`).
+pub(crate) fn check_model_size(counts: &[usize]) -> Result<(), ApiError> {
+    let total: usize = counts.iter().sum();
+    if total > MAX_MODEL_SEGMENTS {
+        return Err(SolverError::invalid(
+            "segments",
+            format!(
+                "the dynamic model would have {total} segments over {} cables; at most \
+                 {MAX_MODEL_SEGMENTS} in all (ask for fewer per cable)",
+                counts.len()
+            ),
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// The spec of a request, every field checked (errors name it as the request does).
+fn spec_of(req: &SimulateRequest) -> Result<SimulationSpec, ApiError> {
+    if req.cable_model == CableModel::QuasiStatic {
+        return Err(ApiError::Shape {
+            field: Some("cable_model".into()),
+            message: "\"quasi_static\" is not implemented for simulate yet: the only cable model \
+                      simulated is \"dynamic\" (the lumped-mass model)"
+                .into(),
+        });
+    }
+    if req.output_step_s > DURATION_MAX_S {
+        return Err(SolverError::invalid(
+            "output_step_s",
+            format!(
+                "at most {DURATION_MAX_S} s (the longest run), got {}",
+                req.output_step_s
+            ),
+        )
+        .into());
+    }
+    let mut spec = SimulationSpec::new(req.duration_s, req.output_step_s);
+    if let Some(p) = &req.initial_pose {
+        spec.initial_pose = Some(p.to_pose().map_err(|e| e.under("initial_pose"))?);
+    }
+    if let Some(w) = &req.winches {
+        series_times(&w.t_s, "winches")?;
+        for (k, row) in w.unstretched_lengths_m.iter().enumerate() {
+            for (i, l) in row.iter().enumerate() {
+                if !(*l > 0.0 && *l <= super::MAX_LENGTH_M) {
+                    return Err(SolverError::invalid(
+                        FieldPath::new("winches")
+                            .key("unstretched_lengths_m")
+                            .at(k)
+                            .at(i),
+                        format!("must be in (0, {}] m, got {l}", super::MAX_LENGTH_M),
+                    )
+                    .into());
+                }
+            }
+        }
+        spec.winches = Some(WinchSchedule {
+            t_s: w.t_s.clone(),
+            lengths_m: w.unstretched_lengths_m.clone(),
+        });
+    }
+    if let Some(l) = &req.loads {
+        series_times(&l.t_s, "loads")?;
+        let series = |v: &Option<Vec<[f64; 3]>>| -> Vec<Vector3<f64>> {
+            match v {
+                Some(v) => v.iter().map(|a| Vector3::new(a[0], a[1], a[2])).collect(),
+                None => vec![Vector3::zeros(); l.t_s.len()],
+            }
+        };
+        spec.loads = Some(LoadSeries {
+            t_s: l.t_s.clone(),
+            force_n: series(&l.force_n),
+            moment_n_m: series(&l.moment_n_m),
+        });
+    }
+    let damping = req.damping.unwrap_or_default();
+    spec.damping_ratio = damping.structural_ratio;
+    spec.rho_inf = damping.numerical_rho_inf;
+    if let Some(s) = req.segments {
+        spec.segments = s.to_segments(&FieldPath::new("segments"))?;
+    }
+    let step = req.step.unwrap_or_default();
+    let at = |name: &'static str| FieldPath::new("step").key(name);
+    if !(step.max_step_s > 0.0 && step.max_step_s <= 1.0) {
+        return Err(SolverError::invalid(
+            at("max_step_s"),
+            format!("must be > 0 and at most 1 s, got {}", step.max_step_s),
+        )
+        .into());
+    }
+    for (name, x) in [
+        ("position_tolerance_m", step.position_tolerance_m),
+        ("rotation_tolerance_rad", step.rotation_tolerance_rad),
+    ] {
+        if !(1e-9..=1.0).contains(&x) {
+            return Err(
+                SolverError::invalid(at(name), format!("must be from 1e-9 to 1, got {x}")).into(),
+            );
+        }
+    }
+    spec.max_step_s = step.max_step_s;
+    spec.tolerance = Tolerance {
+        position_m: step.position_tolerance_m,
+        rotation_rad: step.rotation_tolerance_rad,
+    };
+    spec.curves = req.curves;
+    spec.commanded = req.commanded;
+    Ok(spec)
+}
+
+/// A winch or load series' instants within [0, [`MAX_SERIES_T_S`]] (their order is the
+/// solver's to check).
+fn series_times(t: &[f64], what: &'static str) -> Result<(), ApiError> {
+    for (k, x) in t.iter().enumerate() {
+        if !(0.0..=MAX_SERIES_T_S).contains(x) {
+            return Err(SolverError::invalid(
+                FieldPath::new(what).key("t_s").at(k),
+                format!("must be from 0 to {MAX_SERIES_T_S:e} s, got {x}"),
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// The samples of `duration_s` every `output_step_s` (as the solver counts them), as a float
+/// (no overflow).
+fn sample_count(duration_s: f64, output_step_s: f64) -> f64 {
+    (duration_s / output_step_s * (1.0 + 1e-12)).floor() + 1.0
+}
+
+/// The least number of integration steps of a run (every step is at most `max_step_s` and
+/// ends at each output instant).
+fn least_steps(spec: &SimulationSpec) -> f64 {
+    (spec.duration_s
+        / spec
+            .max_step_s
+            .min(spec.output_step_s)
+            .min(MAX_CHECK_INTERVAL_S))
+    .ceil()
+}
+
+/// The budget checks that need no solve: samples and steps.
+fn check_counts(spec: &SimulationSpec, budget: &Budget) -> Result<(), ApiError> {
+    let (d, o) = (spec.duration_s, spec.output_step_s);
+    if !(d > 0.0 && d <= DURATION_MAX_S && o > 0.0 && o.is_finite()) {
+        // The solver's refusal names the field.
+        return Ok(());
+    }
+    let n = sample_count(d, o);
+    let limit = budget.max_samples.min(SAMPLES_MAX);
+    if n > limit as f64 {
+        return Err(ApiError::TooManySamples {
+            requested: n.min(usize::MAX as f64) as usize,
+            limit,
+            field: "output_step_s".into(),
+        });
+    }
+    let steps = least_steps(spec);
+    if steps > STEPS_MAX as f64 {
+        let field = if spec.max_step_s <= o {
+            "step.max_step_s"
+        } else {
+            "output_step_s"
+        };
+        return Err(ApiError::Other {
+            code: ErrorCode::TooManySamples,
+            field: Some(field.into()),
+            message: format!(
+                "the run needs at least {steps} integration steps (duration_s / min(max_step_s, \
+                 output_step_s)); one run takes at most {STEPS_MAX}"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Per cable, the most segments the run may reach: the start's, grown in proportion to the
+/// longest length the winches command (the solver splits a segment paid out past 1.5 nominal).
+fn segment_bound(counts: &[usize], start: &Solution, spec: &SimulationSpec) -> Vec<usize> {
+    counts
+        .iter()
+        .enumerate()
+        .map(|(i, &n)| {
+            let l0 = start.cables[i].cable.unstretched_length_m;
+            let longest = spec
+                .winches
+                .iter()
+                .flat_map(|w| w.lengths_m.iter().map(move |r| r[i]))
+                .fold(l0, f64::max);
+            let grown = (n as f64 * longest / l0).ceil() + 1.0;
+            if grown.is_finite() && grown < 1e9 {
+                (grown as usize).max(n)
+            } else {
+                usize::MAX / 1024
+            }
+        })
+        .collect()
+}
+
+/// The answer's size estimate: the numbers of a sample, with its curves.
+fn answer_bytes(samples: f64, cables: usize, points: usize, curves: bool) -> f64 {
+    let per = 450.0 + 120.0 * cables as f64 + if curves { 60.0 * points as f64 } else { 0.0 };
+    samples * per
+}
+
+/// The budget checks at the starting equilibrium: segments, work, answer size.
+fn check_work(
+    spec: &SimulationSpec,
+    counts: &[usize],
+    bound: &[usize],
+    budget: &Budget,
+) -> Result<(), ApiError> {
+    check_model_size(counts)?;
+    let most: usize = bound.iter().fold(0usize, |a, b| a.saturating_add(*b));
+    if most > MAX_MODEL_SEGMENTS {
+        return Err(SolverError::invalid(
+            FieldPath::new("winches").key("unstretched_lengths_m"),
+            format!(
+                "the winches pay out so much that the model could grow to {most} segments; at \
+                 most {MAX_MODEL_SEGMENTS} in all"
+            ),
+        )
+        .into());
+    }
+    let steps = least_steps(spec);
+    let work = steps * most as f64;
+    if work > budget.max_segment_steps as f64 {
+        return Err(ApiError::Other {
+            code: ErrorCode::TooManySamples,
+            field: Some("duration_s".into()),
+            message: format!(
+                "the run would take at least {work:.3e} segment-steps ({most} segments × \
+                 {steps} integration steps); the limit is {:.3e} per request (a shorter \
+                 duration_s, fewer segments, or a longer step.max_step_s)",
+                budget.max_segment_steps as f64
+            ),
+        });
+    }
+    let n = sample_count(spec.duration_s, spec.output_step_s);
+    let points = most + 2 * counts.len();
+    let bytes = answer_bytes(n, counts.len(), points, spec.curves);
+    if bytes > MAX_SIMULATION_BYTES as f64 {
+        let field = if spec.curves
+            && answer_bytes(n, counts.len(), points, false) <= MAX_SIMULATION_BYTES as f64
+        {
+            "curves"
+        } else {
+            "output_step_s"
+        };
+        return Err(ApiError::Other {
+            code: ErrorCode::TooManySamples,
+            field: Some(field.into()),
+            message: format!(
+                "the answer would be about {:.0} MiB ({n} samples{}); at most {} MiB",
+                bytes / 1048576.0,
+                if spec.curves {
+                    format!(" with up to {points} curve points each")
+                } else {
+                    String::new()
+                },
+                MAX_SIMULATION_BYTES >> 20
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The catenary equilibrium the run starts from (as [`SimulationRun::new`] finds it).
+fn start_solution(system: &System, spec: &SimulationSpec) -> Result<Solution, ApiError> {
+    let pose = spec
+        .initial_pose
+        .clone()
+        .unwrap_or_else(|| system.default_pose());
+    Ok(match &spec.winches {
+        Some(w) => ForwardSolver::new(system.clone())
+            .map_err(|e| e.under("system"))?
+            .solve(&w.lengths_m[0], Some(&pose))
+            .map_err(|e| e.under("winches"))?,
+        // (The system's own refusals under `system`, as `POST /inverse` names them.)
+        None => InverseSolver::new(system.clone())
+            .map_err(|e| e.under("system"))?
+            .solve(&pose, &Motion::default())?,
+    })
+}
+
+/// What [`SimulationStream::next_sample`] gives.
+#[derive(Debug)]
+pub enum SimNext {
+    /// The next sample.
+    Sample(Box<SimSampleJson>),
+    /// The run failed here (the samples before stand); nothing follows.
+    Failed(ApiError),
+    /// Every sample has been given.
+    Done,
+    /// The caller's `go_on` said stop.
+    Stopped,
+}
+
+/// A simulation being run, sample by sample (for streaming).
+pub struct SimulationStream {
+    run: SimulationRun,
+    header: SimulationHeaderJson,
+    /// Internal samples per output sample (> 1 for an output step over
+    /// [`MAX_CHECK_INTERVAL_S`]).
+    every: usize,
+    output_step_s: f64,
+    samples: usize,
+    emitted: usize,
+    internal: usize,
+    ended: bool,
+    failed: bool,
+    start_m: Vector3<f64>,
+    tension_range_n: Vec<[f64; 2]>,
+    max_displacement_m: f64,
+}
+
+impl SimulationStream {
+    /// The header (model, start, assumptions).
+    pub fn header(&self) -> &SimulationHeaderJson {
+        &self.header
+    }
+
+    /// Number of samples of the whole run.
+    pub fn len(&self) -> usize {
+        self.samples
+    }
+
+    /// True when it has none (never: the first is at 0).
+    pub fn is_empty(&self) -> bool {
+        self.samples == 0
+    }
+
+    /// Number of cables.
+    pub fn cables(&self) -> usize {
+        self.tension_range_n.len()
+    }
+
+    /// The next sample; `go_on` is asked before every piece of integration (at most
+    /// [`MAX_CHECK_INTERVAL_S`] of simulated time), and [`SimNext::Stopped`] given when it says
+    /// no.
+    pub fn next_sample(&mut self, go_on: &mut dyn FnMut() -> bool) -> SimNext {
+        if self.ended || self.emitted >= self.samples {
+            return SimNext::Done;
+        }
+        loop {
+            if !go_on() {
+                return SimNext::Stopped;
+            }
+            let s = match self.run.next() {
+                Some(Ok(s)) => s,
+                Some(Err(e)) => return self.fail(e.into()),
+                None => {
+                    return self.fail(ApiError::new(
+                        ErrorCode::Internal,
+                        "the simulation ended before its last sample",
+                    ));
+                }
+            };
+            let k = self.internal;
+            self.internal += 1;
+            if !k.is_multiple_of(self.every) {
+                continue;
+            }
+            let t_s = self.emitted as f64 * self.output_step_s;
+            let json = match finite(sample_json(&s, t_s)) {
+                Ok(j) => j,
+                Err(e) => return self.fail(e),
+            };
+            self.count(&s);
+            self.emitted += 1;
+            return SimNext::Sample(Box::new(json));
+        }
+    }
+
+    fn fail(&mut self, e: ApiError) -> SimNext {
+        self.ended = true;
+        self.failed = true;
+        let t = self.emitted.saturating_sub(1) as f64 * self.output_step_s;
+        let message = format!(
+            "the simulation stopped after the sample at t = {t} s ({} of {} samples): {e}",
+            self.emitted, self.samples
+        );
+        SimNext::Failed(match e {
+            ApiError::Solver(s) => ApiError::Other {
+                code: ErrorCode::of_solver(&s),
+                message,
+                field: None,
+            },
+            other => ApiError::Other {
+                code: other.code(),
+                message,
+                field: other.field(),
+            },
+        })
+    }
+
+    fn count(&mut self, s: &SimSample) {
+        for (r, c) in self.tension_range_n.iter_mut().zip(&s.cables) {
+            let (lo, hi) = (
+                c.tension_body_n.min(c.tension_anchor_n),
+                c.tension_body_n.max(c.tension_anchor_n),
+            );
+            r[0] = r[0].min(lo);
+            r[1] = r[1].max(hi);
+        }
+        self.max_displacement_m = self
+            .max_displacement_m
+            .max((s.pose.position_m - self.start_m).norm());
+    }
+
+    /// The totals over the samples given so far.
+    pub fn summary(&self) -> SimulationSummaryJson {
+        let st = self.run.stats();
+        SimulationSummaryJson {
+            sample_count: self.emitted,
+            completed: !self.failed && self.emitted == self.samples,
+            steps: st.steps,
+            rejected_steps: st.rejected,
+            newton_iterations: st.newton_iterations,
+            min_step_s: st.min_step_s,
+            max_step_s: st.max_step_s,
+            max_error: st.max_error,
+            tension_range_n: self
+                .tension_range_n
+                .iter()
+                .map(|r| if r[0].is_finite() { *r } else { [0.0, 0.0] })
+                .collect(),
+            max_displacement_m: self.max_displacement_m,
+        }
+    }
+}
+
+impl Iterator for SimulationStream {
+    type Item = Result<SimSampleJson, ApiError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        match self.next_sample(&mut || true) {
+            SimNext::Sample(s) => Some(Ok(*s)),
+            SimNext::Failed(e) => Some(Err(e)),
+            SimNext::Done | SimNext::Stopped => None,
+        }
+    }
+}
+
+fn sample_json(s: &SimSample, t_s: f64) -> SimSampleJson {
+    let q = s.pose.orientation;
+    let a3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
+    SimSampleJson {
+        t_s,
+        pose: PoseJson {
+            position_m: a3(&s.pose.position_m),
+            orientation: Some(OrientationJson {
+                quaternion_wxyz: Some([q.w, q.i, q.j, q.k]),
+                ..Default::default()
+            }),
+        },
+        velocity_m_s: a3(&s.velocity_m_s),
+        angular_velocity_rad_s: a3(&s.angular_velocity_rad_s),
+        cables: s
+            .cables
+            .iter()
+            .enumerate()
+            .map(|(i, c)| SimCableJson {
+                cable: i + 1,
+                unstretched_length_m: c.unstretched_length_m,
+                tension_body_n: c.tension_body_n,
+                tension_anchor_n: c.tension_anchor_n,
+                points_m: c.points_m.as_ref().map(|p| p.iter().map(a3).collect()),
+            })
+            .collect(),
+        commanded: s.commanded.as_ref().map(PoseJson::from_pose),
+    }
+}
+
+/// Starts `POST /simulate` within the default budget.
+pub fn simulation_stream(req: &SimulateRequest) -> Result<SimulationStream, ApiError> {
+    simulation_stream_within(req, &Budget::default())
+}
+
+/// Starts `POST /simulate` within `budget`: checks every field and bound, finds the starting
+/// equilibrium and builds the model (milliseconds); the run itself goes as the stream is read.
+pub fn simulation_stream_within(
+    req: &SimulateRequest,
+    budget: &Budget,
+) -> Result<SimulationStream, ApiError> {
+    let sys = resolve(&req.preset, &req.system)?;
+    let mut spec = spec_of(req)?;
+    check_counts(&spec, budget)?;
+    // Its errors name the request's fields (duration_s, winches.…, loads.…, damping.…).
+    spec.validate(&sys)?;
+    check_elastic(&sys, req.preset.is_some())?;
+    let start = start_solution(&sys, &spec)?;
+    let counts = segment_counts(&sys, &start, spec.segments);
+    let bound = segment_bound(&counts, &start, &spec);
+    check_work(&spec, &counts, &bound, budget)?;
+    // An output step longer than the check interval is run in pieces.
+    let output_step_s = spec.output_step_s;
+    let samples = spec.sample_count();
+    let every = (output_step_s / MAX_CHECK_INTERVAL_S).ceil().max(1.0) as usize;
+    spec.output_step_s = output_step_s / every as f64;
+    let run = SimulationRun::new(&sys, spec)?;
+    let model = run.model();
+    let spec = run.spec();
+    let header = SimulationHeaderJson {
+        model: SimulationModelJson {
+            cable_model: CableModel::Dynamic,
+            segments: run.segments.clone(),
+            dof: 6 + 3 * model.cables.iter().map(|c| c.x.len()).sum::<usize>(),
+            integrator: INTEGRATOR.into(),
+            rho_inf: spec.rho_inf,
+            structural_damping_ratio: spec.damping_ratio,
+            max_step_s: spec.max_step_s,
+            tolerance: ToleranceJson {
+                position_m: spec.tolerance.position_m,
+                rotation_rad: spec.tolerance.rotation_rad,
+            },
+            approximations: APPROXIMATIONS.iter().map(|s| s.to_string()).collect(),
+        },
+        start: PoseJson::from_pose(&run.start),
+        assumptions: sys.assumptions.clone(),
+    };
+    let header = finite(header)?;
+    let start_m = run.start.position_m;
+    Ok(SimulationStream {
+        run,
+        header,
+        every,
+        output_step_s,
+        samples,
+        emitted: 0,
+        internal: 0,
+        ended: false,
+        failed: false,
+        start_m,
+        tension_range_n: vec![[f64::INFINITY, 0.0]; sys.cables.len()],
+        max_displacement_m: 0.0,
+    })
+}
+
+/// `POST /simulate`, the whole JSON answer at once (as a JSON value); a run that fails mid-way
+/// is its error.
+pub fn simulate(req: &SimulateRequest) -> Result<serde_json::Value, ApiError> {
+    let stream = simulation_stream(req)?;
+    let mut bytes = Vec::new();
+    let outcome = crate::encode::simulate::write_simulation(
+        stream,
+        crate::encode::TrajectoryFormat::Json,
+        usize::MAX,
+        &mut |b| {
+            bytes.extend_from_slice(&b);
+            true
+        },
+    );
+    if let Some(e) = outcome.error {
+        return Err(e);
+    }
+    serde_json::from_slice(&bytes).map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))
+}
