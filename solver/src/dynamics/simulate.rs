@@ -190,17 +190,27 @@ impl SimulationSpec {
                 "must lie in [0, 1]",
             ));
         }
-        positive("max_step_s", self.max_step_s)?;
+        let step = FieldPath::new("step");
+        positive(step.clone().key("max_step_s"), self.max_step_s)?;
         if self.max_step_s > 1.0 {
-            return Err(SolverError::invalid("max_step_s", "at most 1 s"));
+            return Err(SolverError::invalid(step.key("max_step_s"), "at most 1 s"));
         }
+        positive(
+            step.clone().key("position_tolerance_m"),
+            self.tolerance.position_m,
+        )?;
+        positive(
+            step.clone().key("rotation_tolerance_rad"),
+            self.tolerance.rotation_rad,
+        )?;
         if let Segments::Converged {
             max_frequency_hz,
             tolerance,
         } = self.segments
         {
-            positive("max_frequency_hz", max_frequency_hz)?;
-            positive("segment_tolerance", tolerance)?;
+            let seg = FieldPath::new("segments");
+            positive(seg.clone().key("max_frequency_hz"), max_frequency_hz)?;
+            positive(seg.key("tolerance"), tolerance)?;
         }
         Ok(())
     }
