@@ -617,3 +617,27 @@ fn samples_carry_the_commanded_equilibrium_when_asked() {
         "the ghost did not follow the winch: {g0:?} → {g4:?}"
     );
 }
+
+#[test]
+fn the_work_is_metered_not_only_priced() {
+    // Priced at its least steps (2 s / 0.05 s = 40) the run fits the budget; its tight
+    // tolerances and a sharp push need more steps than the budget pays for: it stops with an
+    // error at the end of the stream instead of running on.
+    let req = json!({"preset": "fast-like", "duration_s": 2, "output_step_s": 1, "segments": 4,
+                     "step": {"max_step_s": 0.05, "position_tolerance_m": 1e-9,
+                              "rotation_tolerance_rad": 1e-9},
+                     "loads": {"t_s": [0.5, 0.51, 0.52], "force_n": [[0, 0, 0], [2e5, 0, 0], [0, 0, 0]]}});
+    let budget = Budget {
+        max_segment_steps: 40 * 30 * 2,
+        ..Budget::default()
+    };
+    let items: Vec<_> = start_within(&req, &budget).unwrap().collect();
+    let err = items
+        .last()
+        .unwrap()
+        .as_ref()
+        .expect_err("the run should have been stopped");
+    assert!(err.to_string().contains("steps"), "{err}");
+    // With the default budget the same run completes.
+    assert!(start(&req).unwrap().all(|s| s.is_ok()));
+}

@@ -228,3 +228,57 @@ fn the_lowest_mode_lies_in_fasts_measured_band() {
         );
     }
 }
+
+#[test]
+fn tiny_steps_leave_no_slivers_and_short_pulses_are_felt() {
+    // A step bound that does not divide the output step (rounding once left 2e-12 s slivers
+    // whose β h² turned noise into 1e10 m/s² and stopped the run).
+    let sys = fast();
+    let home = sys.home_pose.clone().unwrap();
+    let l0 = solve_inverse(&sys, &home, &Motion::default())
+        .unwrap()
+        .unstretched_lengths_m();
+    let mut l1 = l0.clone();
+    l1[0] -= 0.5;
+    let mut spec = SimulationSpec::new(10.0, 1.0);
+    spec.winches = Some(WinchSchedule {
+        t_s: vec![5.0, 25.0],
+        lengths_m: vec![l0, l1],
+    });
+    spec.segments = Segments::Fixed(4);
+    spec.max_step_s = 1e-4;
+    let mut run = SimulationRun::new(&sys, spec).unwrap();
+    for s in run.by_ref() {
+        s.unwrap();
+    }
+    assert!(
+        run.stats().min_step_s > 1e-6,
+        "a sliver step of {} s",
+        run.stats().min_step_s
+    );
+    // A 4 ms, 200 kN push: the steps end at its knots, so it moves the cabin (≈ 3 mm).
+    let mut spec = SimulationSpec::new(3.0, 1.0);
+    spec.loads = Some(LoadSeries {
+        t_s: vec![1.0, 1.002, 1.004],
+        force_n: vec![Vector3::zeros(), Vector3::x() * 200_000.0, Vector3::zeros()],
+        moment_n_m: vec![Vector3::zeros(); 3],
+    });
+    let run = SimulationRun::new(&sys, spec).unwrap();
+    let start = run.start.clone();
+    let moved = run
+        .map(|s| (s.unwrap().pose.position_m - start.position_m).norm())
+        .fold(0.0f64, f64::max);
+    assert!(moved > 1e-3, "the pulse moved the cabin by {moved} m");
+}
+
+#[test]
+fn the_step_cap_stops_a_run_with_an_error() {
+    let sys = fast();
+    let mut spec = SimulationSpec::new(10.0, 1.0);
+    spec.loads = Some(pulse(Vector3::x(), 20_000.0));
+    spec.max_steps = 50;
+    let run = SimulationRun::new(&sys, spec).unwrap();
+    let last = run.last().unwrap();
+    let err = last.unwrap_err().to_string();
+    assert!(err.contains("more than 50 steps"), "{err}");
+}

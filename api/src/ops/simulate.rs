@@ -599,6 +599,15 @@ pub fn simulation_stream_within(
     let counts = segment_counts(&sys, &start, spec.segments);
     let bound = segment_bound(&counts, &start, &spec);
     check_work(&spec, &counts, &bound, budget)?;
+    // The work is metered too: the step control may need more steps than the least count
+    // priced above (tight tolerances, fast loads); past the budget's steps the run stops with
+    // an error at the end of its stream.
+    let most = bound
+        .iter()
+        .fold(0usize, |a, b| a.saturating_add(*b))
+        .max(1);
+    spec.max_steps = ((budget.max_segment_steps as f64 / most as f64).floor() as usize)
+        .clamp(1, feedtrack_solver::dynamics::simulate::STEPS_MAX);
     // An output step longer than the check interval is run in pieces.
     let output_step_s = spec.output_step_s;
     let samples = spec.sample_count();

@@ -61,6 +61,9 @@ pub struct SimulationSpec {
     pub max_step_s: f64,
     /// Whether samples carry every cable's node positions.
     pub curves: bool,
+    /// Most integration steps (accepted and rejected) the run may take: past them it stops with
+    /// an error (the metered bound of its work; at most [`STEPS_MAX`]).
+    pub max_steps: usize,
     /// Whether samples carry the commanded equilibrium: the catenary model's static
     /// equilibrium for the commanded lengths at the sample's instant (the forward problem, warm
     /// from the previous sample; with a backstay, the spans take in `(L_b/EA)(T − T₀)` as in
@@ -100,6 +103,7 @@ impl SimulationSpec {
             tolerance: DEFAULT_TOLERANCE,
             max_step_s: 0.05,
             curves: false,
+            max_steps: STEPS_MAX,
             commanded: false,
         }
     }
@@ -249,6 +253,23 @@ fn locate(ts: &[f64], t: f64) -> (usize, f64, f64) {
 struct Schedule {
     winches: WinchSchedule,
     loads: Option<LoadSeries>,
+}
+
+impl Schedule {
+    /// The first instant after `t` (by more than a nanosecond) where a winch command or a load
+    /// changes slope: steps end there, so that no pulse falls between two steps.
+    fn next_knot(&self, t: f64) -> Option<f64> {
+        let after = |ts: &[f64]| {
+            let k = ts.partition_point(|&x| x <= t + 1e-9);
+            ts.get(k).copied()
+        };
+        let w = after(&self.winches.t_s);
+        let l = self.loads.as_ref().and_then(|l| after(&l.t_s));
+        match (w, l) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
 }
 
 impl Drive for Schedule {
@@ -506,16 +527,39 @@ impl SimulationRun {
     /// Integrates up to `t_end`.
     fn advance(&mut self, t_end: f64) -> Result<()> {
         let damping = self.spec.damping_ratio > 0.0;
-        while self.t < t_end - 1e-12 {
-            if self.stats.steps + self.stats.rejected >= STEPS_MAX {
+        let cap = self.spec.max_steps.min(STEPS_MAX);
+        // Within a nanosecond (relative to the instant) is on it: no sliver steps, whose
+        // β h² would turn rounding into accelerations.
+        let eps = 1e-9 * t_end.abs().max(1.0);
+        while t_end - self.t > eps {
+            if self.stats.steps + self.stats.rejected >= cap {
                 return Err(SolverError::Stopped {
                     reason: format!(
-                        "the step control needed more than {STEPS_MAX} steps by t = {:.3} s",
+                        "the step control needed more than {cap} steps by t = {:.3} s (looser \
+                         step tolerances, a shorter duration_s or fewer segments)",
                         self.t
                     ),
                 });
             }
-            let h = self.h.min(t_end - self.t).min(self.spec.max_step_s);
+            let remaining = t_end - self.t;
+            let mut h = self.h.min(self.spec.max_step_s);
+            // Steps end at the inputs' knots, and never leave a sliver before an instant.
+            // (A gap just over one step is split in two rather than leaving a sliver.)
+            let fit = |h: f64, gap: f64| {
+                if gap <= h {
+                    gap
+                } else if gap < 1.1 * h {
+                    0.5 * gap
+                } else {
+                    h
+                }
+            };
+            if let Some(k) = self.drive.next_knot(self.t)
+                && k < t_end - eps
+            {
+                h = fit(h, k - self.t);
+            }
+            h = fit(h, remaining);
             let r = step(
                 &mut self.model,
                 self.t,
@@ -529,6 +573,9 @@ impl SimulationRun {
             match r {
                 Ok(rep) if rep.error <= 1.0 => {
                     self.t += h;
+                    if (t_end - self.t).abs() <= eps {
+                        self.t = t_end;
+                    }
                     let s = &mut self.stats;
                     s.steps += 1;
                     s.newton_iterations += rep.iterations;
