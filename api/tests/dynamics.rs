@@ -641,3 +641,33 @@ fn the_work_is_metered_not_only_priced() {
     // With the default budget the same run completes.
     assert!(start(&req).unwrap().all(|s| s.is_ok()));
 }
+
+#[test]
+fn a_run_beyond_the_cables_limits_says_so() {
+    // At rest every cable stays within its limits; 3 MN pressing the cabin down (ten times its
+    // weight) pulls every cable past its 800 kN.
+    let quiet =
+        start(&json!({"preset": "fast-like", "duration_s": 2, "output_step_s": 1})).unwrap();
+    let mut quiet = quiet;
+    for s in quiet.by_ref() {
+        s.unwrap();
+    }
+    assert_eq!(quiet.summary().warnings, Vec::<String>::new());
+    let req = json!({"preset": "fast-like", "duration_s": 8, "output_step_s": 1,
+                     "loads": {"t_s": [0, 5], "force_n": [[0, 0, 0], [0, 0, -3e6]]}});
+    let mut run = start(&req).unwrap();
+    for s in run.by_ref() {
+        s.unwrap();
+    }
+    let summary = run.summary();
+    assert!(summary.completed);
+    assert!(
+        summary
+            .warnings
+            .iter()
+            .any(|w| w.starts_with("cable 1: tension above its 800 kN limit")),
+        "{:?} {:?}",
+        summary.warnings,
+        summary.tension_range_n
+    );
+}

@@ -331,6 +331,7 @@ function start(text, answer, req, meta) {
   const note = [];
   const summary = answer.summary || {};
   if (answer.error) note.push(`the run stopped early: ${answer.error.message}`);
+  if (summary.warnings && summary.warnings.length) note.push(`limits broken: ${summary.warnings.join('; ')}`);
   if (meta.commandedRefused) note.push(`${meta.source === 'server' ? 'this server' : "this page's solver"} does not compute the commanded equilibrium yet: no ghost`);
   else if (!asked) note.push('no commanded equilibrium asked for: no ghost');
   else if (!withCommanded) note.push('the answer carries no commanded equilibrium: no ghost');

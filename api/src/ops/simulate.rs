@@ -419,6 +419,21 @@ pub struct SimulationStream {
     start_m: Vector3<f64>,
     tension_range_n: Vec<[f64; 2]>,
     max_displacement_m: f64,
+    /// Per cable its limits, and (first time, worst value) above the maximum, below the
+    /// minimum (any segment) and slack (a segment at 0 N).
+    limits: Vec<Option<(f64, f64)>>,
+    above: Vec<Option<(f64, f64)>>,
+    below: Vec<Option<(f64, f64)>>,
+    slack: Vec<Option<(f64, f64)>>,
+}
+
+/// Keeps the first time and the worst value (`worse(new, old)`) of an event.
+fn note(slot: &mut Option<(f64, f64)>, t: f64, v: f64, worse: fn(f64, f64) -> bool) {
+    match slot {
+        None => *slot = Some((t, v)),
+        Some((_, w)) if worse(v, *w) => *w = v,
+        _ => {}
+    }
 }
 
 impl SimulationStream {
@@ -473,7 +488,7 @@ impl SimulationStream {
                 Ok(j) => j,
                 Err(e) => return self.fail(e),
             };
-            self.count(&s);
+            self.count(&s, t_s);
             self.emitted += 1;
             return SimNext::Sample(Box::new(json));
         }
@@ -501,7 +516,22 @@ impl SimulationStream {
         })
     }
 
-    fn count(&mut self, s: &SimSample) {
+    fn count(&mut self, s: &SimSample, t: f64) {
+        for (i, c) in s.cables.iter().enumerate() {
+            let hi = c.tension_body_n.max(c.tension_anchor_n);
+            let lo = c.min_segment_tension_n;
+            if lo <= 0.0 {
+                note(&mut self.slack[i], t, lo, |a, b| a < b);
+            }
+            if let Some(Some((min, max))) = self.limits.get(i) {
+                if hi > *max {
+                    note(&mut self.above[i], t, hi, |a, b| a > b);
+                }
+                if lo < *min {
+                    note(&mut self.below[i], t, lo, |a, b| a < b);
+                }
+            }
+        }
         for (r, c) in self.tension_range_n.iter_mut().zip(&s.cables) {
             let (lo, hi) = (
                 c.tension_body_n.min(c.tension_anchor_n),
@@ -533,7 +563,41 @@ impl SimulationStream {
                 .map(|r| if r[0].is_finite() { *r } else { [0.0, 0.0] })
                 .collect(),
             max_displacement_m: self.max_displacement_m,
+            warnings: self.warnings(),
         }
+    }
+
+    fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for i in 0..self.limits.len() {
+            let kn = |v: f64| v / 1000.0;
+            if let (Some((t, v)), Some((_, max))) = (self.above[i], self.limits[i]) {
+                out.push(format!(
+                    "cable {}: tension above its {:.0} kN limit from t = {t} s (up to {:.1} kN)",
+                    i + 1,
+                    kn(max),
+                    kn(v)
+                ));
+            }
+            if let (Some((t, v)), Some((min, _))) = (self.below[i], self.limits[i])
+                && v > 0.0
+            {
+                out.push(format!(
+                    "cable {}: a segment below its {:.0} kN minimum from t = {t} s (down to \
+                     {:.1} kN)",
+                    i + 1,
+                    kn(min),
+                    kn(v)
+                ));
+            }
+            if let Some((t, _)) = self.slack[i] {
+                out.push(format!(
+                    "cable {}: slack (a segment without tension) from t = {t} s",
+                    i + 1
+                ));
+            }
+        }
+        out
     }
 }
 
@@ -649,6 +713,10 @@ pub fn simulation_stream_within(
         start_m,
         tension_range_n: vec![[f64::INFINITY, 0.0]; sys.cables.len()],
         max_displacement_m: 0.0,
+        limits: sys.cables.iter().map(|c| c.tension_limits_n).collect(),
+        above: vec![None; sys.cables.len()],
+        below: vec![None; sys.cables.len()],
+        slack: vec![None; sys.cables.len()],
     })
 }
 

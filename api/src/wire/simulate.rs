@@ -464,6 +464,11 @@ pub struct SimulationSummaryJson {
     pub tension_range_n: Vec<[f64; 2]>,
     /// Largest distance of the cabin's centre of mass from `start` over the samples, m.
     pub max_displacement_m: f64,
+    /// What the samples broke, one line per cable and kind (a tension above the cable's
+    /// limit, a segment below its minimum, a slack segment), each with its worst value and
+    /// the first sample's time; empty when every sample kept every cable within its limits.
+    /// The run's other checks (clearance, the cabin's tilt) are not made on simulations yet.
+    pub warnings: Vec<String>,
 }
 
 /// The answer of `POST /simulate` as one JSON document (written as the run goes: the header's

@@ -306,6 +306,8 @@ pub struct SimCable {
     pub tension_body_n: f64,
     /// Tension at the anchor, N.
     pub tension_anchor_n: f64,
+    /// Smallest tension of any of its segments, N (0: slack somewhere along the cable).
+    pub min_segment_tension_n: f64,
     /// Node positions from the cabin to the anchor, when asked for.
     pub points_m: Option<Vec<Vector3<f64>>>,
 }
@@ -501,6 +503,7 @@ impl SimulationRun {
                     unstretched_length_m: c.unstretched_length_m(ta),
                     tension_body_n: t[0],
                     tension_anchor_n: ta,
+                    min_segment_tension_n: t.iter().fold(f64::INFINITY, |m, x| m.min(*x)),
                     points_m: self.spec.curves.then(|| {
                         let mut pts = Vec::with_capacity(c.x.len() + 2);
                         pts.push(m.body.p + levers[i]);
