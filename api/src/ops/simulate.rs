@@ -11,11 +11,9 @@ use feedtrack_solver::dynamics::build::{Segments, segment_count};
 use feedtrack_solver::dynamics::integrate::Tolerance;
 use feedtrack_solver::dynamics::simulate::{
     APPROXIMATIONS, DURATION_MAX_S, LoadSeries, SAMPLES_MAX, STEPS_MAX, SimSample, SimulationRun,
-    SimulationSpec, WinchSchedule,
+    SimulationSpec, WinchSchedule, start_solution,
 };
-use feedtrack_solver::{
-    FieldPath, ForwardSolver, InverseSolver, Motion, Solution, SolverError, System,
-};
+use feedtrack_solver::{FieldPath, Solution, SolverError, System};
 use nalgebra::Vector3;
 
 use super::{Budget, resolve};
@@ -372,24 +370,6 @@ fn check_work(
     Ok(())
 }
 
-/// The catenary equilibrium the run starts from (as [`SimulationRun::new`] finds it).
-fn start_solution(system: &System, spec: &SimulationSpec) -> Result<Solution, ApiError> {
-    let pose = spec
-        .initial_pose
-        .clone()
-        .unwrap_or_else(|| system.default_pose());
-    Ok(match &spec.winches {
-        Some(w) => ForwardSolver::new(system.clone())
-            .map_err(|e| e.under("system"))?
-            .solve(&w.lengths_m[0], Some(&pose))
-            .map_err(|e| e.under("winches"))?,
-        // (The system's own refusals under `system`, as `POST /inverse` names them.)
-        None => InverseSolver::new(system.clone())
-            .map_err(|e| e.under("system"))?
-            .solve(&pose, &Motion::default())?,
-    })
-}
-
 /// What [`SimulationStream::next_sample`] gives.
 #[derive(Debug)]
 pub enum SimNext {
@@ -677,7 +657,7 @@ pub fn simulation_stream_within(
     let samples = spec.sample_count();
     let every = (output_step_s / MAX_CHECK_INTERVAL_S).ceil().max(1.0) as usize;
     spec.output_step_s = output_step_s / every as f64;
-    let run = SimulationRun::new(&sys, spec)?;
+    let run = SimulationRun::from_start(&sys, spec, &start)?;
     let model = run.model();
     let spec = run.spec();
     let header = SimulationHeaderJson {

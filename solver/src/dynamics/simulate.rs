@@ -11,7 +11,8 @@ use crate::dynamics::lumped::Lumped;
 use crate::dynamics::modes::{CoupledMode, ModesReport, coupled_modes};
 use crate::error::{FieldPath, Result, SolverError, finite, positive};
 use crate::mechanics::forward::ForwardSolver;
-use crate::mechanics::inverse::solve_inverse;
+use crate::mechanics::inverse::InverseSolver;
+use crate::mechanics::solution::Solution;
 use crate::system::{Motion, Pose, System};
 
 /// Piecewise-linear winch commands: at `t_s[k]` every cable's commanded unstretched length is
@@ -386,38 +387,45 @@ pub const APPROXIMATIONS: [&str; 6] = [
      the cabin's local position and rotation error (Zienkiewicz–Xie estimate)",
 ];
 
+/// The catenary model's equilibrium a run starts from: the forward problem for the first
+/// commanded lengths from `initial_pose` (default the system's home pose); without winches, the
+/// inverse problem at `initial_pose`. A system's own refusals name `system`, the forward
+/// problem's `winches`.
+pub fn start_solution(system: &System, spec: &SimulationSpec) -> Result<Solution> {
+    let pose = spec
+        .initial_pose
+        .clone()
+        .unwrap_or_else(|| system.default_pose());
+    match &spec.winches {
+        Some(w) => ForwardSolver::new(system.clone())
+            .map_err(|e| e.under("system"))?
+            .solve(&w.lengths_m[0], Some(&pose))
+            .map_err(|e| e.under("winches")),
+        None => InverseSolver::new(system.clone())
+            .map_err(|e| e.under("system"))?
+            .solve(&pose, &Motion::default()),
+    }
+}
+
 impl SimulationRun {
-    /// Validates `spec`, finds the starting equilibrium and builds the model.
+    /// Validates `spec`, finds the starting equilibrium ([`start_solution`]) and builds the
+    /// model.
     pub fn new(system: &System, spec: SimulationSpec) -> Result<Self> {
         system.validate()?;
         spec.validate(system)?;
-        let start_pose = spec
-            .initial_pose
-            .clone()
-            .unwrap_or_else(|| system.default_pose());
-        // The continuum equilibrium with the first commanded lengths.
-        let (winches, solution) = match &spec.winches {
-            Some(w) => {
-                let mut fwd = ForwardSolver::new(system.clone())?;
-                let sol = fwd
-                    .solve(&w.lengths_m[0], Some(&start_pose))
-                    .map_err(|e| e.under("winches"))?;
-                (w.clone(), sol)
-            }
-            None => {
-                let sol = solve_inverse(system, &start_pose, &Motion::default())
-                    .map_err(|e| e.under("initial_pose"))?;
-                let lengths = sol.unstretched_lengths_m();
-                (
-                    WinchSchedule {
-                        t_s: vec![0.0],
-                        lengths_m: vec![lengths],
-                    },
-                    sol,
-                )
-            }
-        };
-        let model = lumped_at(system, &solution, spec.segments, spec.damping_ratio)?;
+        let solution = start_solution(system, &spec)?;
+        Self::from_start(system, spec, &solution)
+    }
+
+    /// [`SimulationRun::new`] from the catenary equilibrium `solution` that
+    /// [`start_solution`] found for `system` and `spec` (both already validated): for a caller
+    /// that needed the start first (to bound the work).
+    pub fn from_start(system: &System, spec: SimulationSpec, solution: &Solution) -> Result<Self> {
+        let winches = spec.winches.clone().unwrap_or_else(|| WinchSchedule {
+            t_s: vec![0.0],
+            lengths_m: vec![solution.unstretched_lengths_m()],
+        });
+        let model = lumped_at(system, solution, spec.segments, spec.damping_ratio)?;
         let forward = if spec.commanded {
             let mut f = ForwardSolver::new(system.clone())?;
             f.solve(&winches.lengths_m[0], Some(&solution.pose))?;
