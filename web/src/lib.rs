@@ -13,6 +13,7 @@ pub mod camera;
 pub mod colormap;
 pub mod offline;
 pub mod playback;
+pub mod primitives;
 pub mod scene;
 mod turbo_table;
 
