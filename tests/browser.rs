@@ -211,9 +211,18 @@ async fn t_s(c: &Client) -> f64 {
 }
 
 async fn wait_for(c: &Client, script: &str, what: &str) {
-    let deadline = Instant::now() + Duration::from_secs(20);
+    wait_within(c, script, what, 20, "return null").await;
+}
+
+/// Polls `script` until it returns true, for at most `secs`; on a timeout the failure shows
+/// what `context` (a script) returns.
+async fn wait_within(c: &Client, script: &str, what: &str, secs: u64, context: &str) {
+    let deadline = Instant::now() + Duration::from_secs(secs);
     while js(c, script).await != json!(true) {
-        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        if Instant::now() >= deadline {
+            let ctx = js(c, context).await;
+            panic!("timed out waiting for {what}: {ctx}");
+        }
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
 }

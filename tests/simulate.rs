@@ -12,21 +12,26 @@ use base64::Engine as _;
 use fantoccini::{Client, Locator};
 use serde_json::{Value, json};
 
-use super::{Driver, api_requests, decode_png, js, session, wait_frames};
+use super::{Driver, api_requests, decode_png, js, session, wait_frames, wait_within};
 
 async fn wait_js(c: &Client, script: &str, what: &str, secs: u64) {
-    let deadline = Instant::now() + Duration::from_secs(secs);
-    loop {
-        if js(c, script).await == json!(true) {
-            return;
-        }
-        let sim = js(c, "return window.feedtrack.sim").await;
-        assert!(
-            Instant::now() < deadline,
-            "timed out waiting for {what}: sim {sim}"
-        );
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
+    wait_within(c, script, what, secs, "return window.feedtrack.sim").await;
+}
+
+/// Pauses the playback (its Play/Pause button) and waits until the page says it is paused.
+async fn pause(c: &Client) {
+    js(
+        c,
+        "document.getElementById('sim-play').click(); return true",
+    )
+    .await;
+    wait_js(
+        c,
+        "return window.feedtrack.sim.paused === true",
+        "the pause",
+        10,
+    )
+    .await;
 }
 
 /// Near-white pixels (the commanded ghost, scene COMMANDED; grid, cap and cables are not).
@@ -233,18 +238,7 @@ pub async fn playback(driver: &Driver, base: &str, mode: &str) {
     )
     .await;
     // Pause: the clock holds; the readouts show the sample drawn.
-    js(
-        &c,
-        "document.getElementById('sim-play').click(); return true",
-    )
-    .await;
-    wait_js(
-        &c,
-        "return window.feedtrack.sim.paused === true",
-        "the pause",
-        10,
-    )
-    .await;
+    pause(&c).await;
     let a = js(&c, "return window.feedtrack.sim.t_s").await;
     tokio::time::sleep(Duration::from_millis(600)).await;
     let both = js(
@@ -343,18 +337,7 @@ pub async fn playback(driver: &Driver, base: &str, mode: &str) {
             20,
         )
         .await;
-        js(
-            &c,
-            "document.getElementById('sim-play').click(); return true",
-        )
-        .await;
-        wait_js(
-            &c,
-            "return window.feedtrack.sim.paused === true",
-            "the pause",
-            10,
-        )
-        .await;
+        pause(&c).await;
         let note = js(&c, "return document.getElementById('sim-note').textContent").await;
         assert_eq!(note, "", "{label}: nothing missing now");
         let (on, off) = ghost_difference(&c, mode).await;
