@@ -18,8 +18,8 @@ use crate::dynamics::lumped::{Config, Lumped, TangentCoefficients};
 /// What drives the model: the winches' commanded unstretched lengths and an external load.
 pub trait Drive {
     /// Commanded unstretched length of every cable at `t` (with a backstay: the span's length
-    /// at the start's anchor tension), m, and its rate, m/s, into `lengths` and `rates`.
-    fn winches(&self, t: f64, lengths: &mut [f64], rates: &mut [f64]);
+    /// at the start's anchor tension), m, into `lengths`.
+    fn winches(&self, t: f64, lengths: &mut [f64]);
     /// External force and moment (about the centre of mass) on the body at `t`, world, N and N·m.
     fn load(&self, t: f64) -> Vector6<f64>;
 }
@@ -81,7 +81,6 @@ pub struct Work {
     arrow: Arrow,
     factor: Factor,
     lengths: Vec<f64>,
-    rates: Vec<f64>,
 }
 
 /// Tolerances of the step control: the body's local position and rotation error per step.
@@ -103,8 +102,7 @@ const NEWTON_TOL: f64 = 1e-9;
 fn apply_winches(model: &mut Lumped, drive: &impl Drive, t: f64, work: &mut Work) {
     let n = model.cables.len();
     work.lengths.resize(n, 0.0);
-    work.rates.resize(n, 0.0);
-    drive.winches(t, &mut work.lengths, &mut work.rates);
+    drive.winches(t, &mut work.lengths);
     for (c, &l) in model.cables.iter_mut().zip(&work.lengths) {
         let k = c.seg.len() - 1;
         let others: f64 = c.seg[..k].iter().sum();

@@ -234,19 +234,17 @@ fn series_times(t: &[f64], at: FieldPath) -> Result<()> {
     Ok(())
 }
 
-/// Where `t` falls in `ts`: `(k, f)` with the value `(1 − f) y[k] + f y[k+1]`, and the slope's
-/// factor `1/(t_{k+1} − t_k)` (0 outside).
-fn locate(ts: &[f64], t: f64) -> (usize, f64, f64) {
+/// Where `t` falls in `ts`: `(k, f)` with the value `(1 − f) y[k] + f y[k+1]` (held outside).
+fn locate(ts: &[f64], t: f64) -> (usize, f64) {
     let n = ts.len();
     if n == 1 || t <= ts[0] {
-        return (0, 0.0, 0.0);
+        return (0, 0.0);
     }
     if t >= ts[n - 1] {
-        return (n - 1, 0.0, 0.0);
+        return (n - 1, 0.0);
     }
     let k = ts.partition_point(|&x| x <= t).saturating_sub(1).min(n - 2);
-    let dt = ts[k + 1] - ts[k];
-    (k, (t - ts[k]) / dt, 1.0 / dt)
+    (k, (t - ts[k]) / (ts[k + 1] - ts[k]))
 }
 
 /// The winches and loads of a spec as a [`Drive`].
@@ -274,20 +272,19 @@ impl Schedule {
 }
 
 impl Drive for Schedule {
-    fn winches(&self, t: f64, lengths: &mut [f64], rates: &mut [f64]) {
+    fn winches(&self, t: f64, lengths: &mut [f64]) {
         let w = &self.winches;
-        let (k, f, inv) = locate(&w.t_s, t);
+        let (k, f) = locate(&w.t_s, t);
         for i in 0..lengths.len() {
             let a = w.lengths_m[k][i];
             let b = w.lengths_m.get(k + 1).map_or(a, |r| r[i]);
             lengths[i] = a + (b - a) * f;
-            rates[i] = (b - a) * inv;
         }
     }
     fn load(&self, t: f64) -> Vector6<f64> {
         let mut out = Vector6::zeros();
         if let Some(l) = &self.loads {
-            let (k, f, _) = locate(&l.t_s, t);
+            let (k, f) = locate(&l.t_s, t);
             let k1 = (k + 1).min(l.t_s.len() - 1);
             let force = l.force_n[k] * (1.0 - f) + l.force_n[k1] * f;
             let moment = l.moment_n_m[k] * (1.0 - f) + l.moment_n_m[k1] * f;
@@ -490,8 +487,8 @@ impl SimulationRun {
         let commanded = match self.forward.as_mut() {
             Some(f) => {
                 let n = self.model.cables.len();
-                let (mut l, mut r) = (vec![0.0; n], vec![0.0; n]);
-                self.drive.winches(self.t, &mut l, &mut r);
+                let mut l = vec![0.0; n];
+                self.drive.winches(self.t, &mut l);
                 commanded_equilibrium(f, &self.model, &l)
             }
             None => None,
