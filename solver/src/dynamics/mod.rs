@@ -14,7 +14,10 @@
 
 pub mod arrow;
 pub mod build;
+pub mod closed_loop;
 pub mod integrate;
 pub mod lumped;
 pub mod modes;
+pub mod servo;
 pub mod simulate;
+pub mod wind;

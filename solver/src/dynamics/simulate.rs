@@ -252,6 +252,8 @@ fn locate(ts: &[f64], t: f64) -> (usize, f64) {
 struct Schedule {
     winches: WinchSchedule,
     loads: Option<LoadSeries>,
+    /// A second load added to `loads` (the closed loop's wind).
+    extra: Option<LoadSeries>,
 }
 
 impl Schedule {
@@ -262,13 +264,27 @@ impl Schedule {
             let k = ts.partition_point(|&x| x <= t + 1e-9);
             ts.get(k).copied()
         };
-        let w = after(&self.winches.t_s);
-        let l = self.loads.as_ref().and_then(|l| after(&l.t_s));
-        match (w, l) {
-            (Some(a), Some(b)) => Some(a.min(b)),
-            (a, b) => a.or(b),
-        }
+        [
+            after(&self.winches.t_s),
+            self.loads.as_ref().and_then(|l| after(&l.t_s)),
+            self.extra.as_ref().and_then(|l| after(&l.t_s)),
+        ]
+        .into_iter()
+        .flatten()
+        .reduce(f64::min)
     }
+}
+
+/// The value of the piecewise-linear `series` at `t` (force, moment).
+fn series_at(l: &LoadSeries, t: f64) -> Vector6<f64> {
+    let mut out = Vector6::zeros();
+    let (k, f) = locate(&l.t_s, t);
+    let k1 = (k + 1).min(l.t_s.len() - 1);
+    let force = l.force_n[k] * (1.0 - f) + l.force_n[k1] * f;
+    let moment = l.moment_n_m[k] * (1.0 - f) + l.moment_n_m[k1] * f;
+    out.fixed_rows_mut::<3>(0).copy_from(&force);
+    out.fixed_rows_mut::<3>(3).copy_from(&moment);
+    out
 }
 
 impl Drive for Schedule {
@@ -283,13 +299,8 @@ impl Drive for Schedule {
     }
     fn load(&self, t: f64) -> Vector6<f64> {
         let mut out = Vector6::zeros();
-        if let Some(l) = &self.loads {
-            let (k, f) = locate(&l.t_s, t);
-            let k1 = (k + 1).min(l.t_s.len() - 1);
-            let force = l.force_n[k] * (1.0 - f) + l.force_n[k1] * f;
-            let moment = l.moment_n_m[k] * (1.0 - f) + l.moment_n_m[k1] * f;
-            out.fixed_rows_mut::<3>(0).copy_from(&force);
-            out.fixed_rows_mut::<3>(3).copy_from(&moment);
+        for l in self.loads.iter().chain(&self.extra) {
+            out += series_at(l, t);
         }
         out
     }
@@ -440,6 +451,7 @@ impl SimulationRun {
             drive: Schedule {
                 winches,
                 loads: spec.loads.clone(),
+                extra: None,
             },
             alpha: Alpha::new(spec.rho_inf),
             h: spec.max_step_s.min(0.01),
@@ -480,6 +492,70 @@ impl SimulationRun {
     /// The spec.
     pub fn spec(&self) -> &SimulationSpec {
         &self.spec
+    }
+
+    /// The model, to set its state before the first step (a run that starts in motion).
+    pub fn model_mut(&mut self) -> &mut Lumped {
+        &mut self.model
+    }
+
+    /// The simulated time reached, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Adds `load` to the spec's loads (a second piecewise-linear series: the closed loop's
+    /// wind; its instants end steps as the spec's do).
+    pub fn with_extra_load(mut self, load: LoadSeries) -> Self {
+        self.drive.extra = Some(load);
+        self
+    }
+
+    /// Commands every winch to `lengths` at `t` (after the last commanded instant: later
+    /// than it by more than a nanosecond, else `Err`), linearly from the last command: for a
+    /// caller that decides the commands as the run goes (the closed loop). Commands must be
+    /// given ahead of [`SimulationRun::advance_to`].
+    pub fn command(&mut self, t: f64, lengths: &[f64]) -> Result<()> {
+        let w = &mut self.drive.winches;
+        let last = w.t_s.last().copied().unwrap_or(f64::NEG_INFINITY);
+        if !(t > last + 1e-9) || lengths.len() != self.model.cables.len() {
+            return Err(SolverError::invalid(
+                "winches",
+                format!("a command at t = {t} s must follow the last one (t = {last} s)"),
+            ));
+        }
+        if !lengths.iter().all(|l| l.is_finite() && *l > 0.0) {
+            return Err(SolverError::invalid(
+                "winches",
+                format!("commanded lengths must be positive at t = {t} s"),
+            ));
+        }
+        w.t_s.push(t);
+        w.lengths_m.push(lengths.to_vec());
+        Ok(())
+    }
+
+    /// Integrates up to `t` (at or after [`SimulationRun::time`]); after an error the run
+    /// stays failed.
+    pub fn advance_to(&mut self, t: f64) -> Result<()> {
+        if self.failed {
+            return Err(SolverError::Stopped {
+                reason: "the simulation failed earlier".into(),
+            });
+        }
+        let r = self.advance(t);
+        if r.is_err() {
+            self.failed = true;
+        } else {
+            self.t = t.max(self.t);
+        }
+        r
+    }
+
+    /// The sample of the current state (for a caller stepping with
+    /// [`SimulationRun::advance_to`]).
+    pub fn snapshot(&mut self) -> SimSample {
+        self.sample()
     }
 
     /// The sample of the current state.
