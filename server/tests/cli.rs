@@ -151,7 +151,8 @@ fn bench_prints_one_json_object_per_case() {
             "fast-like-modes",
             "fast-like-workspace-1deg",
             "fast-like-dynamic-modes",
-            "fast-like-simulate-600s"
+            "fast-like-simulate-600s",
+            "fast-like-closed-loop-600s"
         ]
     );
     assert!(

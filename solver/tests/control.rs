@@ -3,6 +3,7 @@
 //! measurement, feedback beats feedforward severalfold, the same for the same seeds; a winch
 //! speed limit below what a move needs is a budget violation, not a failure.
 
+use feedtrack_solver::System;
 use feedtrack_solver::astro::iers::EopChoice;
 use feedtrack_solver::astro::sky::{Source, observe};
 use feedtrack_solver::astro::utc::Utc;
@@ -13,7 +14,6 @@ use feedtrack_solver::dynamics::simulate::SimulationSpec;
 use feedtrack_solver::dynamics::wind::Wind;
 use feedtrack_solver::fixtures::presets::fast_like;
 use feedtrack_solver::ops::trajectory::{TimedPose, Trajectory};
-use feedtrack_solver::System;
 
 /// A source near the zenith at `start` (its right ascension searched by the sky model itself:
 /// the one at the smallest zenith angle with the site's declination).
@@ -92,8 +92,14 @@ fn feedforward_tracks_a_sidereal_track_without_disturbance() {
 #[test]
 fn feedback_beats_feedforward_in_gusty_wind() {
     let sys = fast_like().system;
-    let (ff, _) = run(&sys, spec(&sys, ControlMode::Feedforward, Some(gusty()), 600.0));
-    let (fb, _) = run(&sys, spec(&sys, ControlMode::Feedback, Some(gusty()), 600.0));
+    let (ff, _) = run(
+        &sys,
+        spec(&sys, ControlMode::Feedforward, Some(gusty()), 600.0),
+    );
+    let (fb, _) = run(
+        &sys,
+        spec(&sys, ControlMode::Feedback, Some(gusty()), 600.0),
+    );
     // 19.9 mm against 13.3 mm RMS (the issue asks for 3×: missed, see physics.md — the loop
     // removes the mean drag and the slow gusts, not the sway's resonance).
     assert!(
@@ -103,7 +109,6 @@ fn feedback_beats_feedforward_in_gusty_wind() {
         ff.feed_error_rms_m * 1e3
     );
 }
-
 
 #[test]
 fn the_same_seeds_give_the_same_run_and_others_another() {

@@ -8,19 +8,26 @@
 //! work (segments × least steps) and the answer's size.
 
 use feedtrack_solver::dynamics::build::{Segments, segment_count};
+use feedtrack_solver::dynamics::closed_loop::{
+    CONTROL_ASSUMPTIONS, ClosedLoopRun, ClosedLoopSpec, ControlMode, ControlSpec, Gains,
+    LoopSample, Measurement,
+};
 use feedtrack_solver::dynamics::integrate::Tolerance;
+use feedtrack_solver::dynamics::servo::{SERVO_ASSUMPTIONS, Servo};
 use feedtrack_solver::dynamics::simulate::{
     APPROXIMATIONS, DURATION_MAX_S, LoadSeries, SAMPLES_MAX, STEPS_MAX, SimSample, SimulationRun,
     SimulationSpec, WinchSchedule, start_solution,
 };
+use feedtrack_solver::dynamics::wind::{WIND_ASSUMPTIONS, Wind};
 use feedtrack_solver::{FieldPath, Solution, SolverError, System};
 use nalgebra::Vector3;
 
 use super::{Budget, resolve};
 use crate::error::{ApiError, ErrorCode, finite};
 use crate::wire::simulate::{
-    CableModel, SimCableJson, SimSampleJson, SimulateRequest, SimulationHeaderJson,
-    SimulationModelJson, SimulationSummaryJson, ToleranceJson,
+    BudgetVerdict, CableModel, ControlModeJson, ErrorStatsJson, LoopSampleJson, LoopWinchJson,
+    SimCableJson, SimSampleJson, SimulateRequest, SimulationHeaderJson, SimulationModelJson,
+    SimulationSummaryJson, TiltStatsJson, ToleranceJson, TrackingSummaryJson,
 };
 use crate::wire::{OrientationJson, PoseJson};
 
@@ -36,6 +43,9 @@ pub const MAX_SIMULATION_BYTES: usize = 256 * 1024 * 1024;
 /// Longest simulated time between two checks that the reader is still there, s: a longer
 /// `output_step_s` is run in pieces of at most this (the samples in between are not written).
 pub const MAX_CHECK_INTERVAL_S: f64 = 1.0;
+/// Most controller updates of one closed-loop run (`duration_s × control.rate_hz`: an hour at
+/// 10 Hz; each solves the inverse problem and the cabin's quasi-static modes).
+pub const MAX_CONTROL_UPDATES: usize = 36_000;
 /// Latest instant of a winch or load series, s.
 pub const MAX_SERIES_T_S: f64 = 1e6;
 /// The integrator, as the answers name it.
@@ -212,6 +222,109 @@ fn spec_of(req: &SimulateRequest) -> Result<SimulationSpec, ApiError> {
     Ok(spec)
 }
 
+/// The closed loop of a request with a `trajectory` (`None` without one); its fields checked
+/// (errors name them as the request does).
+fn closed_loop_of(
+    req: &SimulateRequest,
+    sys: &System,
+    sim: &SimulationSpec,
+) -> Result<Option<ClosedLoopSpec>, ApiError> {
+    let Some(traj) = &req.trajectory else {
+        for (present, name) in [
+            (req.control.is_some(), "control"),
+            (req.disturbances.is_some(), "disturbances"),
+            (req.budget.is_some(), "budget"),
+        ] {
+            if present {
+                return Err(SolverError::invalid(
+                    name,
+                    "belongs to a closed loop: give a trajectory (instead of winches)",
+                )
+                .into());
+            }
+        }
+        return Ok(None);
+    };
+    if req.winches.is_some() {
+        return Err(SolverError::invalid(
+            "winches",
+            "give either winches (open loop) or a trajectory (closed loop), not both",
+        )
+        .into());
+    }
+    if req.initial_pose.is_some() {
+        return Err(SolverError::invalid(
+            "initial_pose",
+            "a closed loop starts in its trajectory's first pose: leave initial_pose out",
+        )
+        .into());
+    }
+    // Its errors name `trajectory.…` as the request does.
+    let trajectory = traj.to_trajectory(sys)?;
+    let mut control = ControlSpec::default();
+    if let Some(c) = &req.control {
+        control.mode = match c.mode {
+            ControlModeJson::Feedforward => ControlMode::Feedforward,
+            ControlModeJson::Feedback => ControlMode::Feedback,
+        };
+        control.rate_hz = c.rate_hz;
+        control.max_correction_m = c.max_correction_m;
+        if let Some(g) = c.gains {
+            control.gains = Gains {
+                proportional: g.proportional,
+                damping_ratio: g.damping_ratio,
+                integral_ratio: g.integral_ratio,
+            };
+        }
+        if let Some(w) = c.winch {
+            control.servo = Servo {
+                bandwidth_hz: w.bandwidth_hz,
+                max_speed_m_s: w.max_speed_m_s,
+                max_acceleration_m_s2: w.max_acceleration_m_s2,
+                encoder_resolution_m: w.encoder_resolution_m,
+            };
+        }
+    }
+    let mut wind = None;
+    if let Some(d) = &req.disturbances {
+        if let Some(m) = d.measurement {
+            control.measurement = Measurement {
+                rate_hz: m.rate_hz,
+                noise_m: m.noise_mm / 1e3,
+                latency_s: m.latency_s,
+                seed: m.seed,
+            };
+        }
+        wind = d.wind.map(|w| Wind {
+            mean_speed_m_s: w.mean_speed_m_s,
+            direction_deg: w.direction_deg,
+            turbulence_intensity: w.turbulence_intensity,
+            seed: w.seed,
+        });
+    }
+    let budget_m = req.budget.map_or(100.0, |b| b.feed_error_mm) / 1e3;
+    let spec = ClosedLoopSpec {
+        trajectory,
+        control,
+        wind,
+        budget_m,
+        sim: sim.clone(),
+    };
+    // The rates first (the update count below divides by nothing they have not passed).
+    spec.validate()?;
+    let updates = sim.duration_s * spec.control.rate_hz;
+    if updates > MAX_CONTROL_UPDATES as f64 {
+        return Err(ApiError::Other {
+            code: ErrorCode::TooManySamples,
+            field: Some("control.rate_hz".into()),
+            message: format!(
+                "the loop would make {updates:.0} controller updates (duration_s × rate_hz);                  at most {MAX_CONTROL_UPDATES} per run"
+            ),
+        });
+    }
+    Ok(Some(spec))
+}
+
 /// A winch or load series' instants within [0, [`MAX_SERIES_T_S`]] (their order is the
 /// solver's to check).
 fn series_times(t: &[f64], what: &'static str) -> Result<(), ApiError> {
@@ -242,6 +355,14 @@ fn least_steps(spec: &SimulationSpec) -> f64 {
             .min(spec.output_step_s)
             .min(MAX_CHECK_INTERVAL_S))
     .ceil()
+}
+
+/// The longest step a closed loop can take: its winch commands end a step every
+/// `min(1/rate_hz, 0.05 s)`.
+fn least_step_of_loop(spec: &SimulationSpec, rate_hz: f64) -> f64 {
+    (1.0 / rate_hz)
+        .min(feedtrack_solver::dynamics::closed_loop::KNOT_MAX_S)
+        .min(spec.max_step_s)
 }
 
 /// The budget checks that need no solve: samples and steps.
@@ -383,9 +504,30 @@ pub enum SimNext {
     Stopped,
 }
 
+/// The run behind a stream: the winches' schedule, or the closed loop.
+enum Runner {
+    Open(Box<SimulationRun>),
+    Closed(Box<ClosedLoopRun>),
+}
+
+impl Runner {
+    fn sim(&self) -> &SimulationRun {
+        match self {
+            Runner::Open(r) => r,
+            Runner::Closed(c) => c.simulation(),
+        }
+    }
+    fn next(&mut self) -> Option<Result<(SimSample, Option<LoopSample>), SolverError>> {
+        match self {
+            Runner::Open(r) => r.next().map(|x| x.map(|s| (s, None))),
+            Runner::Closed(c) => c.next().map(|x| x.map(|l| (l.sim.clone(), Some(l)))),
+        }
+    }
+}
+
 /// A simulation being run, sample by sample (for streaming).
 pub struct SimulationStream {
-    run: SimulationRun,
+    run: Runner,
     header: SimulationHeaderJson,
     /// Internal samples per output sample (> 1 for an output step over
     /// [`MAX_CHECK_INTERVAL_S`]).
@@ -448,7 +590,7 @@ impl SimulationStream {
             if !go_on() {
                 return SimNext::Stopped;
             }
-            let s = match self.run.next() {
+            let (s, control) = match self.run.next() {
                 Some(Ok(s)) => s,
                 Some(Err(e)) => return self.fail(e.into()),
                 None => {
@@ -464,7 +606,7 @@ impl SimulationStream {
                 continue;
             }
             let t_s = self.emitted as f64 * self.output_step_s;
-            let json = match finite(sample_json(&s, t_s)) {
+            let json = match finite(sample_json(&s, control.as_ref(), t_s)) {
                 Ok(j) => j,
                 Err(e) => return self.fail(e),
             };
@@ -527,7 +669,20 @@ impl SimulationStream {
 
     /// The totals over the samples given so far.
     pub fn summary(&self) -> SimulationSummaryJson {
-        let st = self.run.stats();
+        let st = self.run.sim().stats();
+        let tracking = match &self.run {
+            Runner::Closed(c) => Some(tracking_json(c)),
+            Runner::Open(_) => None,
+        };
+        let mut warnings = self.warnings();
+        if let Some(t) = &tracking
+            && t.verdict == BudgetVerdict::OverBudget
+        {
+            warnings.push(format!(
+                "the feed left its {:.0} mm budget: up to {:.1} mm",
+                t.budget_mm, t.feed_error_mm.max
+            ));
+        }
         SimulationSummaryJson {
             sample_count: self.emitted,
             completed: !self.failed && self.emitted == self.samples,
@@ -543,7 +698,8 @@ impl SimulationStream {
                 .map(|r| if r[0].is_finite() { *r } else { [0.0, 0.0] })
                 .collect(),
             max_displacement_m: self.max_displacement_m,
-            warnings: self.warnings(),
+            warnings,
+            tracking,
         }
     }
 
@@ -592,7 +748,41 @@ impl Iterator for SimulationStream {
     }
 }
 
-fn sample_json(s: &SimSample, t_s: f64) -> SimSampleJson {
+/// The closed loop's totals as the answer gives them.
+fn tracking_json(c: &ClosedLoopRun) -> TrackingSummaryJson {
+    let t = c.summary();
+    let deg = |r: f64| r.to_degrees();
+    TrackingSummaryJson {
+        mode: match c.spec().control.mode {
+            ControlMode::Feedforward => ControlModeJson::Feedforward,
+            ControlMode::Feedback => ControlModeJson::Feedback,
+        },
+        updates: t.ticks,
+        feed_error_mm: ErrorStatsJson {
+            rms: t.feed_error_rms_m * 1e3,
+            max: t.feed_error_max_m * 1e3,
+            p95: t.feed_error_p95_m * 1e3,
+        },
+        tilt_error_deg: TiltStatsJson {
+            rms: deg(t.tilt_error_rms_rad),
+            max: deg(t.tilt_error_max_rad),
+        },
+        winch_peak_speed_m_s: t.winch_peak_speed_m_s,
+        winch_peak_acceleration_m_s2: t.winch_peak_acceleration_m_s2,
+        at_speed_limit_s: t.at_speed_limit_s,
+        at_acceleration_limit_s: t.at_acceleration_limit_s,
+        held_updates: t.held,
+        clamped_updates: t.clamped,
+        budget_mm: t.budget_m * 1e3,
+        verdict: if t.within_budget {
+            BudgetVerdict::WithinBudget
+        } else {
+            BudgetVerdict::OverBudget
+        },
+    }
+}
+
+fn sample_json(s: &SimSample, control: Option<&LoopSample>, t_s: f64) -> SimSampleJson {
     let q = s.pose.orientation;
     let a3 = |v: &Vector3<f64>| [v.x, v.y, v.z];
     SimSampleJson {
@@ -619,6 +809,20 @@ fn sample_json(s: &SimSample, t_s: f64) -> SimSampleJson {
             })
             .collect(),
         commanded: s.commanded.as_ref().map(PoseJson::from_pose),
+        control: control.map(|l| LoopSampleJson {
+            commanded_pose: PoseJson::from_pose(&l.commanded_pose),
+            feed_error_mm: l.feed_error_m * 1e3,
+            tilt_error_deg: l.tilt_error_rad.to_degrees(),
+            winches: (0..l.winch_lengths_m.len())
+                .map(|i| LoopWinchJson {
+                    cable: i + 1,
+                    commanded_length_m: l.commanded_lengths_m[i],
+                    length_m: l.winch_lengths_m[i],
+                    speed_m_s: l.winch_speeds_m_s[i],
+                    correction_m: l.corrections_m[i],
+                })
+                .collect(),
+        }),
     }
 }
 
@@ -639,10 +843,37 @@ pub fn simulation_stream_within(
     // Its errors name the request's fields (duration_s, winches.…, loads.…, damping.…).
     spec.validate(&sys)?;
     check_elastic(&sys, req.preset.is_some())?;
-    let start = start_solution(&sys, &spec)?;
+    let closed = closed_loop_of(req, &sys, &spec)?;
+    let start = match &closed {
+        Some(c) => {
+            let mut inv =
+                feedtrack_solver::InverseSolver::new(sys.clone()).map_err(|e| e.under("system"))?;
+            let (pose, _, sky) = c.trajectory.at_sky(0.0);
+            let (sol, _) = feedtrack_solver::ops::trajectory::solve_at(
+                &mut inv,
+                &c.trajectory,
+                &pose,
+                &feedtrack_solver::Motion::default(),
+                sky,
+            );
+            sol.map_err(|e| e.under("trajectory"))?
+        }
+        None => start_solution(&sys, &spec)?,
+    };
     let counts = segment_counts(&sys, &start, spec.segments);
-    let bound = segment_bound(&counts, &start, &spec);
-    check_work(&spec, &counts, &bound, budget)?;
+    // A closed loop's winches follow its trajectory: priced as if every cable could double.
+    let bound = match &closed {
+        Some(_) => counts.iter().map(|n| 2 * n + 1).collect(),
+        None => segment_bound(&counts, &start, &spec),
+    };
+    let mut priced = spec.clone();
+    if let Some(c) = &closed {
+        // The knots of the winch commands end steps too.
+        priced.max_step_s = priced
+            .max_step_s
+            .min(least_step_of_loop(&spec, c.control.rate_hz));
+    }
+    check_work(&priced, &counts, &bound, budget)?;
     // The work is metered too: the step control may need more steps than the least count
     // priced above (tight tolerances, fast loads); past the budget's steps the run stops with
     // an error at the end of its stream.
@@ -657,13 +888,32 @@ pub fn simulation_stream_within(
     let samples = spec.sample_count();
     let every = (output_step_s / MAX_CHECK_INTERVAL_S).ceil().max(1.0) as usize;
     spec.output_step_s = output_step_s / every as f64;
-    let run = SimulationRun::from_start(&sys, spec, &start)?;
-    let model = run.model();
-    let spec = run.spec();
+    let mut approximations: Vec<String> = APPROXIMATIONS.iter().map(|s| s.to_string()).collect();
+    let run = match closed {
+        Some(mut c) => {
+            c.sim = spec;
+            approximations.extend(
+                CONTROL_ASSUMPTIONS
+                    .iter()
+                    .chain(&SERVO_ASSUMPTIONS)
+                    .chain(if c.wind.is_some() {
+                        &WIND_ASSUMPTIONS[..]
+                    } else {
+                        &[]
+                    })
+                    .map(|s| s.to_string()),
+            );
+            Runner::Closed(Box::new(ClosedLoopRun::new(&sys, c)?))
+        }
+        None => Runner::Open(Box::new(SimulationRun::from_start(&sys, spec, &start)?)),
+    };
+    let sim = run.sim();
+    let model = sim.model();
+    let spec = sim.spec();
     let header = SimulationHeaderJson {
         model: SimulationModelJson {
             cable_model: CableModel::Dynamic,
-            segments: run.segments.clone(),
+            segments: sim.segments.clone(),
             dof: 6 + 3 * model.cables.iter().map(|c| c.x.len()).sum::<usize>(),
             integrator: INTEGRATOR.into(),
             rho_inf: spec.rho_inf,
@@ -673,13 +923,13 @@ pub fn simulation_stream_within(
                 position_m: spec.tolerance.position_m,
                 rotation_rad: spec.tolerance.rotation_rad,
             },
-            approximations: APPROXIMATIONS.iter().map(|s| s.to_string()).collect(),
+            approximations,
         },
-        start: PoseJson::from_pose(&run.start),
+        start: PoseJson::from_pose(&sim.start),
         assumptions: sys.assumptions.clone(),
     };
     let header = finite(header)?;
-    let start_m = run.start.position_m;
+    let start_m = run.sim().start.position_m;
     Ok(SimulationStream {
         run,
         header,

@@ -245,6 +245,306 @@ pub struct SimulateRequest {
     /// dynamic model). About 25 µs per sample. JSON and NDJSON only.
     #[serde(default)]
     pub commanded: bool,
+    /// Closed loop: the trajectory the cabin is to follow (any kind `POST /trajectory` takes;
+    /// its `step_s` is not used: the controller samples it at `control.rate_hz`), instead of
+    /// `winches`. The run starts in the trajectory's first pose, moving as it does.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub trajectory: Option<super::trajectory::TrajectoryJson>,
+    /// Closed loop: the controller and the winches' servos (default: feedback at 10 Hz).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<ControlJson>,
+    /// Closed loop: wind and the pose measurement.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbances: Option<DisturbancesJson>,
+    /// Closed loop: the feed error budget (default 100 mm, the cable stage's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub budget: Option<BudgetJson>,
+}
+
+/// How the closed loop makes its winch commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum ControlModeJson {
+    /// The inverse problem with the trajectory's motion only (the paper's method).
+    Feedforward,
+    /// Feedforward plus corrections from the measured pose.
+    #[default]
+    Feedback,
+}
+
+/// The controller (physics.md, "Tracking control").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ControlJson {
+    /// `feedforward` or `feedback` (default).
+    #[serde(default)]
+    pub mode: ControlModeJson,
+    /// Controller updates per second (default 10; at most 100).
+    #[serde(default = "default_rate_hz")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 100.0))]
+    pub rate_hz: f64,
+    /// Feedback gains (default: proportional 0.3, damping ratio 0, integral ratio 0.05).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gains: Option<GainsJson>,
+    /// Every winch's servo (default: assumed 2 Hz, 0.5 m/s, 0.5 m/s², 0.1 mm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub winch: Option<WinchServoJson>,
+    /// Largest correction of one cable's length, m (default 0.5; clamped past it, the integral
+    /// held).
+    #[serde(default = "default_max_correction_m")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 100.0))]
+    pub max_correction_m: f64,
+}
+
+fn default_control() -> feedtrack_solver::dynamics::closed_loop::ControlSpec {
+    feedtrack_solver::dynamics::closed_loop::ControlSpec::default()
+}
+fn default_rate_hz() -> f64 {
+    default_control().rate_hz
+}
+fn default_max_correction_m() -> f64 {
+    default_control().max_correction_m
+}
+
+/// Feedback gains per quasi-static mode of the cabin at the commanded pose.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct GainsJson {
+    /// Fraction of the measured error corrected through the statics, 0 to 10 (default 0.3).
+    #[serde(default = "default_kp")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 10.0))]
+    pub proportional: f64,
+    /// Damping ratio aimed at per mode through a derivative, 0 to 2 (default 0: on the
+    /// fast-like preset every derivative gain tried destabilised the loop).
+    #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 2.0))]
+    pub damping_ratio: f64,
+    /// The integral's rate as a fraction of the mode's closed-loop frequency, 0 to 1 (default
+    /// 0.05).
+    #[serde(default = "default_ri")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
+    pub integral_ratio: f64,
+}
+fn default_kp() -> f64 {
+    default_control().gains.proportional
+}
+fn default_ri() -> f64 {
+    default_control().gains.integral_ratio
+}
+
+/// One servo model for every winch (assumed numbers: FAST's are not published).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct WinchServoJson {
+    /// Velocity-loop bandwidth, Hz (default 2; at most 50).
+    #[serde(default = "default_bw")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 50.0))]
+    pub bandwidth_hz: f64,
+    /// Speed limit, m/s (default 0.5; at most 100).
+    #[serde(default = "default_vmax")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 100.0))]
+    pub max_speed_m_s: f64,
+    /// Acceleration limit, m/s² (default 0.5; at most 1000).
+    #[serde(default = "default_amax")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 1000.0))]
+    pub max_acceleration_m_s2: f64,
+    /// Encoder resolution, m (default 1e-4; 0 to 0.1).
+    #[serde(default = "default_res")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 0.1))]
+    pub encoder_resolution_m: f64,
+}
+fn default_bw() -> f64 {
+    default_control().servo.bandwidth_hz
+}
+fn default_vmax() -> f64 {
+    default_control().servo.max_speed_m_s
+}
+fn default_amax() -> f64 {
+    default_control().servo.max_acceleration_m_s2
+}
+fn default_res() -> f64 {
+    default_control().servo.encoder_resolution_m
+}
+
+/// What disturbs the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct DisturbancesJson {
+    /// Wind on the cabin (absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind: Option<WindJson>,
+    /// The pose measurement (default: 10 Hz, 2 mm, 0.1 s, seed 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measurement: Option<MeasurementJson>,
+}
+
+/// Wind: mean speed, direction and gusts from the Kaimal spectrum (assumed drag numbers).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct WindJson {
+    /// Mean speed at the cabin, m/s (0 to 60).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 60.0))]
+    pub mean_speed_m_s: f64,
+    /// Where it comes from, compass degrees from north through east (default 0: from the
+    /// north).
+    #[serde(default)]
+    #[cfg_attr(feature = "openapi", schema(minimum = -360.0, maximum = 360.0))]
+    pub direction_deg: f64,
+    /// Turbulence intensity σ_u/U (default 0.15; 0 to 1).
+    #[serde(default = "default_ti")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
+    pub turbulence_intensity: f64,
+    /// Seed of the gusts (default 0).
+    #[serde(default)]
+    pub seed: u64,
+}
+fn default_ti() -> f64 {
+    0.15
+}
+
+/// The pose measurement (laser trackers / total stations).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct MeasurementJson {
+    /// Measurements per second (default 10; at most 100).
+    #[serde(default = "default_mrate")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 100.0))]
+    pub rate_hz: f64,
+    /// Noise of each position coordinate (standard deviation), mm (default 2; 0 to 1000).
+    #[serde(default = "default_noise")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1000.0))]
+    pub noise_mm: f64,
+    /// Delay to the controller, s (default 0.1; 0 to 10).
+    #[serde(default = "default_latency")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 10.0))]
+    pub latency_s: f64,
+    /// Seed of the noise (default 0).
+    #[serde(default)]
+    pub seed: u64,
+}
+fn default_mrate() -> f64 {
+    default_control().measurement.rate_hz
+}
+fn default_noise() -> f64 {
+    default_control().measurement.noise_m * 1e3
+}
+fn default_latency() -> f64 {
+    default_control().measurement.latency_s
+}
+
+/// The feed error budget.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct BudgetJson {
+    /// Largest feed error, mm (default 100; the verdict compares the run's largest).
+    #[serde(default = "default_budget")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 1e6))]
+    pub feed_error_mm: f64,
+}
+fn default_budget() -> f64 {
+    100.0
+}
+
+/// A closed-loop sample's control part.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct LoopSampleJson {
+    /// The trajectory's pose at this instant.
+    pub commanded_pose: PoseJson,
+    /// Distance of the feed (the cabin's reference point) from its commanded position, mm.
+    pub feed_error_mm: f64,
+    /// Angle between the cabin's and the commanded attitude, deg.
+    pub tilt_error_deg: f64,
+    /// Per winch: commanded and reached length, speed, the feedback's correction.
+    pub winches: Vec<LoopWinchJson>,
+}
+
+/// One winch in a closed-loop sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct LoopWinchJson {
+    /// Cable number, from 1.
+    pub cable: usize,
+    /// The controller's command (feedforward + correction), m (with a backstay: the span's
+    /// length at the start's anchor tension).
+    pub commanded_length_m: f64,
+    /// The length the winch has reached, m (same convention).
+    pub length_m: f64,
+    /// Its speed, m/s.
+    pub speed_m_s: f64,
+    /// The feedback's part of the command, m.
+    pub correction_m: f64,
+}
+
+/// RMS, largest and 95th percentile.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct ErrorStatsJson {
+    /// Root mean square.
+    pub rms: f64,
+    /// Largest.
+    pub max: f64,
+    /// 95th percentile.
+    pub p95: f64,
+}
+
+/// RMS and largest.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct TiltStatsJson {
+    /// Root mean square.
+    pub rms: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+/// Whether the run kept the feed within its budget.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum BudgetVerdict {
+    /// The largest feed error is within the budget.
+    WithinBudget,
+    /// It is not.
+    OverBudget,
+}
+
+/// The tracking's totals over every controller update (not only the samples written).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct TrackingSummaryJson {
+    /// `feedforward` or `feedback`.
+    pub mode: ControlModeJson,
+    /// Controller updates counted.
+    pub updates: usize,
+    /// The feed's position error, mm.
+    pub feed_error_mm: ErrorStatsJson,
+    /// The attitude error, deg.
+    pub tilt_error_deg: TiltStatsJson,
+    /// Per winch, its largest |speed|, m/s.
+    pub winch_peak_speed_m_s: Vec<f64>,
+    /// Per winch, its largest |acceleration|, m/s².
+    pub winch_peak_acceleration_m_s2: Vec<f64>,
+    /// Per winch, time at its speed limit, s.
+    pub at_speed_limit_s: Vec<f64>,
+    /// Per winch, time at its acceleration limit, s.
+    pub at_acceleration_limit_s: Vec<f64>,
+    /// Updates at which the trajectory had no solution (the last command held).
+    pub held_updates: usize,
+    /// Updates at which a correction was clamped.
+    pub clamped_updates: usize,
+    /// The budget, mm.
+    pub budget_mm: f64,
+    /// The verdict on the largest feed error.
+    pub verdict: BudgetVerdict,
 }
 
 /// Piecewise-linear winch commands: at `t_s[k]` cable `i` is commanded to
@@ -438,6 +738,9 @@ pub struct SimSampleJson {
     /// commanded lengths hold no equilibrium near the previous one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub commanded: Option<PoseJson>,
+    /// Closed loop: the commanded pose, the feed's error and the winches.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<LoopSampleJson>,
 }
 
 /// After a simulation's samples: how the integration went and the extremes over the samples.
@@ -469,6 +772,9 @@ pub struct SimulationSummaryJson {
     /// the first sample's time; empty when every sample kept every cable within its limits.
     /// The run's other checks (clearance, the cabin's tilt) are not made on simulations yet.
     pub warnings: Vec<String>,
+    /// Closed loop: the tracking's totals and the verdict against the budget.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking: Option<TrackingSummaryJson>,
 }
 
 /// The answer of `POST /simulate` as one JSON document (written as the run goes: the header's

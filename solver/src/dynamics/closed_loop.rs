@@ -203,7 +203,11 @@ impl ClosedLoopSpec {
         c.servo.validate(&ctl.clone().key("winch"))?;
         let d = FieldPath::new("disturbances").key("measurement");
         rate(d.clone().key("rate_hz"), c.measurement.rate_hz)?;
-        within(d.clone().key("noise_mm"), c.measurement.noise_m * 1e3, 1000.0)?;
+        within(
+            d.clone().key("noise_mm"),
+            c.measurement.noise_m * 1e3,
+            1000.0,
+        )?;
         within(d.key("latency_s"), c.measurement.latency_s, 10.0)?;
         if !(c.max_correction_m.is_finite()
             && c.max_correction_m > 0.0
@@ -219,8 +223,11 @@ impl ClosedLoopSpec {
         }
         if !(self.budget_m.is_finite() && self.budget_m > 0.0 && self.budget_m <= 1e3) {
             return Err(SolverError::invalid(
-                "budget.feed_error_mm",
-                format!("must be > 0 and at most 1e6 mm, got {}", self.budget_m * 1e3),
+                FieldPath::new("budget").key("feed_error_mm"),
+                format!(
+                    "must be > 0 and at most 1e6 mm, got {}",
+                    self.budget_m * 1e3
+                ),
             ));
         }
         Ok(())
@@ -461,6 +468,13 @@ impl ClosedLoopRun {
             .iter()
             .map(|c| c.backstay.map(|(lb, t0)| (lb / c.ea, t0)))
             .collect();
+        // The winches already turning at the trajectory's first speeds (as the model moves).
+        let (pose0, motion0, sky0) = spec.trajectory.at_sky(0.0);
+        let speeds = match solve_at(&mut inverse, &spec.trajectory, &pose0, &motion0, sky0).0 {
+            Ok(_) => exact_rates(&inverse, &spec.trajectory, 0.0, &motion0),
+            Err(_) => None,
+        };
+        let speeds = speeds.unwrap_or_else(|| vec![0.0; lengths.len()]);
         let dof = system.body.dof();
         let n = system.cables.len();
         let c = &spec.control;
@@ -479,8 +493,10 @@ impl ClosedLoopRun {
             delay_limit_rad_s: DELAY_PHASE_RAD / delay,
             winches: lengths
                 .iter()
-                .map(|&l| WinchState {
+                .zip(&speeds)
+                .map(|(&l, &v)| WinchState {
                     length_m: l,
+                    speed_m_s: v,
                     ..Default::default()
                 })
                 .collect(),
@@ -629,7 +645,7 @@ impl ClosedLoopRun {
             let phi = DVector::from_column_slice(&mode.shape);
             let mphi = &m * &phi;
             let norm = phi.dot(&mphi);
-            if !(norm > 0.0) {
+            if norm.is_nan() || norm <= 0.0 {
                 continue;
             }
             // Projector on the mode: φ (φᵀ M e) / (φᵀ M φ).
@@ -686,7 +702,13 @@ impl ClosedLoopRun {
         s.tilt_error_rms_rad += tilt * tilt;
         s.tilt_error_max_rad = s.tilt_error_max_rad.max(tilt);
         // Feedforward: the inverse problem with the trajectory's motion.
-        let (sol, _) = solve_at(&mut self.inverse, &self.spec.trajectory, &pose, &motion, sky);
+        let (sol, _) = solve_at(
+            &mut self.inverse,
+            &self.spec.trajectory,
+            &pose,
+            &motion,
+            sky,
+        );
         let mut speeds = vec![0.0; self.feedforward_m.len()];
         let mut gains = None;
         match sol {

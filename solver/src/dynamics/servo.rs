@@ -82,7 +82,12 @@ impl Servo {
         };
         check("bandwidth_hz", self.bandwidth_hz, 0.0, 50.0)?;
         check("max_speed_m_s", self.max_speed_m_s, 0.0, 100.0)?;
-        check("max_acceleration_m_s2", self.max_acceleration_m_s2, 0.0, 1000.0)?;
+        check(
+            "max_acceleration_m_s2",
+            self.max_acceleration_m_s2,
+            0.0,
+            1000.0,
+        )?;
         let r = self.encoder_resolution_m;
         if !(r.is_finite() && (0.0..=0.1).contains(&r)) {
             return Err(SolverError::invalid(
@@ -165,7 +170,10 @@ mod tests {
         let mut stats = ServoStats::default();
         // 2 m away: the speed limit (0.5 m/s) binds; ~4 s of travel plus the lag.
         s.advance(&mut st, 302.0, 0.0, 10.0, &mut stats);
-        assert!((st.length_m - 302.0).abs() <= s.encoder_resolution_m, "{st:?}");
+        assert!(
+            (st.length_m - 302.0).abs() <= s.encoder_resolution_m,
+            "{st:?}"
+        );
         assert!(stats.peak_speed_m_s <= s.max_speed_m_s + 1e-12);
         assert!(stats.peak_acceleration_m_s2 <= s.max_acceleration_m_s2 + 1e-9);
         assert!(stats.at_speed_limit_s > 1.0, "{stats:?}");

@@ -518,7 +518,7 @@ impl SimulationRun {
     pub fn command(&mut self, t: f64, lengths: &[f64]) -> Result<()> {
         let w = &mut self.drive.winches;
         let last = w.t_s.last().copied().unwrap_or(f64::NEG_INFINITY);
-        if !(t > last + 1e-9) || lengths.len() != self.model.cables.len() {
+        if t.is_nan() || t <= last + 1e-9 || lengths.len() != self.model.cables.len() {
             return Err(SolverError::invalid(
                 "winches",
                 format!("a command at t = {t} s must follow the last one (t = {last} s)"),

@@ -198,7 +198,10 @@ mod tests {
         assert!((var / expect - 1.0).abs() < 1e-9, "{var} vs {expect}");
         // And the spectrum's variance is σ² up to what lies above 2 Hz and below 1/600 Hz.
         let sigma2 = (0.15f64 * 8.0).powi(2);
-        assert!(expect > 0.85 * sigma2 && expect < sigma2, "{expect} vs {sigma2}");
+        assert!(
+            expect > 0.85 * sigma2 && expect < sigma2,
+            "{expect} vs {sigma2}"
+        );
     }
 
     #[test]
