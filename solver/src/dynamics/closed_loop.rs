@@ -474,7 +474,13 @@ impl ClosedLoopRun {
             Ok(_) => exact_rates(&inverse, &spec.trajectory, 0.0, &motion0),
             Err(_) => None,
         };
-        let speeds = speeds.unwrap_or_else(|| vec![0.0; lengths.len()]);
+        // (Within the servo's limit: a faster start is the servo's to catch up with.)
+        let vmax = spec.control.servo.max_speed_m_s;
+        let speeds: Vec<f64> = speeds
+            .unwrap_or_else(|| vec![0.0; lengths.len()])
+            .iter()
+            .map(|v| v.clamp(-vmax, vmax))
+            .collect();
         let dof = system.body.dof();
         let n = system.cables.len();
         let c = &spec.control;
@@ -689,7 +695,8 @@ impl ClosedLoopRun {
     /// One controller update at `t`: scores the model against the command, makes the next
     /// interval's winch commands and runs the servos over it.
     fn update(&mut self, t: f64) -> Result<()> {
-        let dt = 1.0 / self.spec.control.rate_hz;
+        // The last interval ends with the run.
+        let dt = (1.0 / self.spec.control.rate_hz).min(self.spec.sim.duration_s - t);
         // The score: the true cabin against the trajectory.
         let now = self.run.snapshot();
         let (pose, motion, sky) = self.spec.trajectory.at_sky(t);
@@ -781,6 +788,9 @@ impl ClosedLoopRun {
             self.last_used = Some(m);
         }
         // The servos over the interval, their lengths handed to the model.
+        if dt <= 1e-9 {
+            return Ok(());
+        }
         let knots = (dt / KNOT_MAX_S).ceil().max(1.0) as usize;
         let h = dt / knots as f64;
         let servo = self.spec.control.servo;
