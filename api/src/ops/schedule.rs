@@ -3,6 +3,7 @@
 
 use feedtrack_solver::astro::Utc;
 use feedtrack_solver::ops::schedule::{self, Activity, ScheduleItem, ScheduleRun};
+use feedtrack_solver::ops::trajectory::Trajectory;
 use feedtrack_solver::{ForwardSolver, Pose, SolverError, fixtures::presets};
 
 use super::Budget;
@@ -211,6 +212,17 @@ impl ScheduleLive {
                     source_name: i.source_name.clone(),
                     start_utc: i.start.to_iso(),
                     end_utc: i.end().to_iso(),
+                    source: match &i.trajectory {
+                        Trajectory::Track { source, .. } if i.activity == Activity::Track => {
+                            Some(SourceJson {
+                                ra_deg: source.ra_deg,
+                                dec_deg: source.dec_deg,
+                                // Named by `source_name` already (the message is bounded).
+                                name: None,
+                            })
+                        }
+                        _ => None,
+                    },
                 })
                 .collect(),
         };

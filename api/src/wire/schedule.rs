@@ -122,6 +122,10 @@ pub struct TimelineItemJson {
     pub start_utc: String,
     /// End.
     pub end_utc: String,
+    /// A track's source (ICRS), so that a viewer can say when it is within the zenith limit
+    /// during the item and draw its pass; absent for a slew.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<super::SourceJson>,
 }
 
 /// The active schedule, as the `scenario` message carries it in `now` mode.
