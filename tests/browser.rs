@@ -507,10 +507,14 @@ async fn viewer(backend: &str, mode: &str) {
             format!("{:.2}", c1["tension_anchor_n"].as_f64().unwrap() / 1000.0),
             "{label}: tension readout"
         );
+        // The frame's azimuth is from +x (east) counter-clockwise; the table's the compass's.
         assert_eq!(
             row[7],
-            format!("{:.2}", c1["anchor_azimuth_deg"].as_f64().unwrap()),
-            "{label}: azimuth readout"
+            format!(
+                "{:.2}",
+                (90.0 - c1["anchor_azimuth_deg"].as_f64().unwrap()).rem_euclid(360.0)
+            ),
+            "{label}: azimuth readout (compass)"
         );
         js(&c, "document.getElementById('play').click(); return true").await;
         tokio::time::sleep(Duration::from_millis(300)).await;
@@ -572,6 +576,17 @@ async fn now_mode_in_the_live_page() {
         return;
     };
     now_mode_in_the_page(&driver, &base, &server.addr.to_string()).await;
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn parked_item_in_the_live_page() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, base, driver)) = browser_env().await else {
+        return;
+    };
+    parked_item_in_the_page(&driver, &base).await;
     server.shutdown.cancel();
     let _ = server.task.await;
 }
@@ -771,6 +786,40 @@ async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str) {
         "REPLAY",
     )
     .await;
+    // In a replay a measurement is compared with the replayed frame while fresh; once the
+    // encoders stop it no longer applies: cleared, never a red "no telemetry" alarm.
+    let f = server_frame(addr).await;
+    let lengths: Vec<f64> = f["cables"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["unstretched_length_m"].as_f64().unwrap())
+        .collect();
+    let r = http
+        .post(format!("{base}/api/v1/telemetry"))
+        .json(&json!({"utc": f["utc"], "unstretched_lengths_m": lengths}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    wait_for(
+        &c,
+        "return document.getElementById('measured').dataset.state === 'fresh'",
+        "the measured readout in the replay",
+    )
+    .await;
+    wait_within(
+        &c,
+        "return window.feedtrack.frame.measured && window.feedtrack.frame.measured.age_s > 3.5",
+        "the replay's measurement to age",
+        20,
+        "return window.feedtrack.frame.measured",
+    )
+    .await;
+    let m = js(&c, "const m = document.getElementById('measured'); return [m.dataset.state, m.textContent, m.className]").await;
+    assert_eq!(m[0], "none", "a measurement that no longer applies: {m}");
+    assert!(!m[1].as_str().unwrap().contains("no telemetry for"), "{m}");
+    assert_ne!(m[2], "bad", "{m}");
     tokio::time::sleep(Duration::from_millis(700)).await;
     click(&c, "now").await;
     wait_for(
@@ -779,5 +828,127 @@ async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str) {
         "NOW again",
     )
     .await;
+    // The schedule deleted: REPLAY, and no telemetry alarm left from now mode.
+    let r = http
+        .delete(format!("{base}/api/v1/schedules/{id}"))
+        .send()
+        .await
+        .unwrap();
+    assert!(r.status().is_success(), "{}", r.status());
+    wait_for(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'replay'",
+        "REPLAY after the deletion",
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let m = js(
+        &c,
+        "const m = document.getElementById('measured'); return [m.dataset.state, m.textContent]",
+    )
+    .await;
+    assert_eq!(m[0], "none", "{m}");
+    c.close().await.unwrap();
+}
+
+/// A schedule whose first source is beyond the zenith limit now: the panel and the header say
+/// parked and until when (never "tracking"), the timeline marks the item in the plan editor's
+/// warning colour, and the sky panel draws the source's pass in now mode too.
+async fn parked_item_in_the_page(driver: &Driver, base: &str) {
+    let c = session(driver, "webgl").await;
+    c.goto(&format!("{base}/?backend=webgl&mode=live"))
+        .await
+        .unwrap();
+    wait_frames(&c, 10.0).await;
+    let mut plan = zenith_plan();
+    let obs = plan["plan"]["observations"].as_array_mut().unwrap();
+    // The first observation's source 180° of RA away: below the horizon now, at any hour.
+    let ra = obs[0]["source"]["ra_deg"].as_f64().unwrap();
+    obs[0]["source"]["ra_deg"] = json!((ra + 180.0) % 360.0);
+    obs[0]["source"]["name"] = json!("Down");
+    let http = reqwest::Client::new();
+    let r = http
+        .post(format!("{base}/api/v1/schedules"))
+        .json(&plan)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "stored with its warnings");
+    let created: Value = r.json().await.unwrap();
+    let id = created["id"].as_i64().unwrap();
+    let r = http
+        .post(format!("{base}/api/v1/schedules/{id}/activate"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    wait_within(
+        &c,
+        "return document.getElementById('now-source').dataset.parked === 'true'",
+        "the parked item said as parked",
+        20,
+        "return document.getElementById('now-source').textContent",
+    )
+    .await;
+    let v = js(&c, "const t = window.feedtrack.timeline; return [document.getElementById('now-source').textContent, document.getElementById('source-head').textContent, t.map(i => i.ok), new Date(t[0].end_ms).toISOString().slice(11, 16), window.feedtrack.frame.status]").await;
+    let panel = v[0].as_str().unwrap();
+    let head = v[1].as_str().unwrap();
+    assert_eq!(v[4], "not_observable", "{v}");
+    assert!(
+        panel.starts_with("parked (beyond the zenith limit until ")
+            && panel.contains(v[3].as_str().unwrap()),
+        "{v}"
+    );
+    assert!(
+        !panel.contains("tracking") && !head.contains("tracking"),
+        "{v}"
+    );
+    assert!(head.starts_with("parked"), "{v}");
+    let oks = v[2].as_array().unwrap();
+    assert_eq!(oks.first(), Some(&json!(false)), "{v}");
+    assert_eq!(oks.last(), Some(&json!(true)), "{v}");
+    // The timeline's mark (the plan editor's colour for an item with warnings) and the pass.
+    let count = |id: &str, rgb: [u8; 3]| {
+        format!(
+            "const cv = document.getElementById('{id}'); const d = cv.getContext('2d').getImageData(0, 0, cv.width, cv.height).data; let n = 0; for (let i = 0; i < d.length; i += 4) n += Math.abs(d[i] - {}) < 8 && Math.abs(d[i + 1] - {}) < 8 && Math.abs(d[i + 2] - {}) < 8; return n",
+            rgb[0], rgb[1], rgb[2]
+        )
+    };
+    // The plots say there is no data, with neither limit lines nor their labels.
+    wait_for(
+        &c,
+        "return (window.feedtrack.plotNoData || '').startsWith('no data — parked')",
+        "no data — parked",
+    )
+    .await;
+    let p = js(
+        &c,
+        "return window.feedtrack.plotLayout().map(p => p.labels.length + p.outNote.length)",
+    )
+    .await;
+    assert_eq!(p, json!([0, 0, 0]), "no limits drawn without data");
+    let marked = js(&c, &count("schedule-timeline", [0xc0, 0x40, 0x8a])).await;
+    assert!(
+        marked.as_f64().unwrap() > 100.0,
+        "timeline mark: {marked} pixels"
+    );
+    let pass = js(&c, &count("sky", [0x5c, 0xc8, 0xff])).await;
+    assert!(
+        pass.as_f64().unwrap() > 30.0,
+        "the pass in now mode: {pass} pixels"
+    );
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS") {
+        std::fs::write(
+            Path::new(&dir).join("now-parked.png"),
+            c.screenshot().await.unwrap(),
+        )
+        .unwrap();
+    }
+    let r = http
+        .delete(format!("{base}/api/v1/schedules/{id}"))
+        .send()
+        .await
+        .unwrap();
+    assert!(r.status().is_success());
     c.close().await.unwrap();
 }

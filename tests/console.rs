@@ -10,7 +10,7 @@ use feedtrack_solver::astro::Utc;
 use feedtrack_solver::astro::sky::{self, Source};
 use serde_json::json;
 
-use super::{Driver, decode_png, js, root, session, wait_for, wait_frames};
+use super::{Driver, decode_png, js, root, session, wait_for, wait_frames, wait_within};
 
 fn now_utc() -> Utc {
     let ms = std::time::SystemTime::now()
@@ -133,9 +133,58 @@ pub async fn plan_checks(c: &Client, label: &str) {
     assert!(text.as_str().unwrap().contains("⚠ 1."), "{label}: {text}");
 }
 
+/// The plots show their data: no limit label in the newest 20 % of a plotting area (a limit
+/// beyond the range is said under the title), and time labels that never touch, at three
+/// widths of the plots' strip.
+pub async fn plot_checks(c: &Client, label: &str) {
+    for width in [700, 1050, 1400] {
+        js(
+            c,
+            &format!("document.getElementById('plots').style.width = '{width}px'; return true"),
+        )
+        .await;
+        wait_within(
+            c,
+            &format!("const l = window.feedtrack.plotLayout(); return l.length === 3 && l.every(p => Math.abs(p.width - ({width} / 3 - 8)) < 12 && p.ticks.length >= 1)"),
+            "the plots at the new width",
+            20,
+            "return window.feedtrack.plotLayout().map(p => [p.width, p.ticks.length])",
+        )
+        .await;
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        let layout = js(c, "return window.feedtrack.plotLayout()").await;
+        for (k, p) in layout.as_array().unwrap().iter().enumerate() {
+            let ticks = p["ticks"].as_array().unwrap();
+            for pair in ticks.windows(2) {
+                let (a, b) = (&pair[0], &pair[1]);
+                let gap = (b["x"].as_f64().unwrap() - b["w"].as_f64().unwrap() / 2.0)
+                    - (a["x"].as_f64().unwrap() + a["w"].as_f64().unwrap() / 2.0);
+                assert!(
+                    gap >= 4.0,
+                    "{label}: plot {k} at {width} px: ticks {a} and {b} {gap:.1} px apart"
+                );
+            }
+            let area = &p["area"];
+            let newest = area["left"].as_f64().unwrap() + 0.8 * area["width"].as_f64().unwrap();
+            for l in p["labels"].as_array().unwrap() {
+                assert!(
+                    l["right"].as_f64().unwrap() <= newest,
+                    "{label}: plot {k} at {width} px: a label over the newest data: {p}"
+                );
+            }
+        }
+    }
+    js(
+        c,
+        "document.getElementById('plots').style.width = ''; return true",
+    )
+    .await;
+}
+
 /// Legends, colours, the source in the header, a refused track, the composited screenshot,
 /// the CSV, the keyboard and paused rates: in one page, for `mode` (live or offline).
 pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
+    plot_checks(c, label).await;
     // The tension legend: fixed by the limits (0 … 1.15 × 800 kN), both limits marked.
     let lg = js(c, "const $ = (i) => document.getElementById(i); return [$('legend-lo').textContent, $('legend-hi').textContent, $('limit-min').dataset.n, $('limit-max').dataset.n, $('limit-min').hidden, $('cap-legend').hidden, $('limit-max').getBoundingClientRect().left - $('legend-bar').getBoundingClientRect().left, $('legend-bar').getBoundingClientRect().width]").await;
     assert_eq!(lg[0], "0.0 kN", "{label}: {lg}");
@@ -182,6 +231,30 @@ pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
     assert_eq!(distinct.len(), 6, "{label}: {colours}");
     for k in 1..4 {
         assert_eq!(colours[k], colours[0], "{label}: colours differ: {colours}");
+    }
+    // One azimuth convention: the table's is the compass's (from north through east), as the
+    // header's and the sky panel's, and says so. Cable 1 pulls its anchor towards the cabin:
+    // its azimuth is that of the anchor seen from the cabin.
+    let az = js(c, "const f = window.feedtrack.frame, a = window.feedtrack.scenario.system.cables[0].anchor_m, p = f.position_m; return [document.querySelector('#cables thead th:nth-child(8)').textContent, [...document.querySelectorAll('#cables tbody tr')].map(r => +r.cells[7].textContent), (Math.atan2(a[0] - p[0], a[1] - p[1]) * 180 / Math.PI + 360) % 360, f.cables.length]").await;
+    assert!(az[0].as_str().unwrap().contains("N→E"), "{label}: {az}");
+    if az[3].as_u64() > Some(0) {
+        let table: Vec<f64> = az[1]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert!(
+            table.iter().all(|a| (0.0..360.0).contains(a)),
+            "{label}: {az}"
+        );
+        let expect = az[2].as_f64().unwrap();
+        let d = (table[0] - expect + 540.0) % 360.0 - 180.0;
+        assert!(
+            d.abs() < 3.0,
+            "{label}: cable 1 at {} in the table, its anchor at {expect}° from the cabin",
+            table[0]
+        );
     }
     let head = js(c, "return [document.getElementById('source-head').dataset.source, document.getElementById('source-head').textContent, window.feedtrack.scenario.source ? window.feedtrack.scenario.source.name : '']").await;
     if mode == "live" {
@@ -498,16 +571,31 @@ pub async fn stale_and_reconnect(driver: &Driver, backend: &str) {
         la < 0.7 * lb,
         "{label}: the view is not dimmed ({lb:.1} → {la:.1})"
     );
-    // A server on the same address: the page reconnects and is live again.
+    // Down long enough that the socket's backoff has grown past 3 s (the next attempt at
+    // least that far off)…
+    wait_within(
+        &c,
+        "return window.feedtrack.transport.retryAt - performance.now() > 3000",
+        "the backoff to grow",
+        30,
+        "return window.feedtrack.connection",
+    )
+    .await;
+    // … then a server on the same address: the page is live again within 2 s (it probes
+    // /health while backing off).
     let server = start(addr).await;
-    let deadline = Instant::now() + Duration::from_secs(45);
+    let answering = Instant::now();
+    let deadline = answering + Duration::from_secs(45);
     while js(&c, "return document.getElementById('age').dataset.stale").await != json!("false") {
         assert!(
             Instant::now() < deadline,
             "{label}: not live again after 45 s"
         );
-        tokio::time::sleep(Duration::from_millis(200)).await;
+        tokio::time::sleep(Duration::from_millis(50)).await;
     }
+    let back = answering.elapsed().as_secs_f64();
+    eprintln!("{label}: live again {back:.2} s after the server answered");
+    assert!(back <= 2.0, "{label}: live again only after {back:.2} s");
     let n0 = js(
         &c,
         "return +document.getElementById('status').dataset.frames",

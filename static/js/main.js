@@ -23,7 +23,7 @@ import * as controls from './controls.js';
 import { resetPlots, pushPlot, drawPlots } from './plots.js';
 import { setupPlan } from './plan.js';
 import { setupExport, afterRender } from './export.js';
-import { showMode, showMeasured } from './schedule.js';
+import { showMode, showMeasured, measuredApplies, nowPass } from './schedule.js';
 import { drawOverlay } from './overlay.js';
 import { drawSky } from './sky.js';
 import { setupSimulation, simActive, simTick, simDeferScenario, simScenarioChanged } from './simulate.js';
@@ -81,9 +81,11 @@ function loop() {
     // run (offline) is not solved meanwhile.
     const next = playing && transport.mode !== 'live' ? null : transport.nextFrame();
     let frameMs = 0;
-    if (next && next.text && viewer.set_frame(next.text)) {
+    const f = next && next.text ? JSON.parse(next.text) : null;
+    // A measurement that no longer applies is neither said nor drawn (no ghost ring).
+    const text = f && f.measured && !measuredApplies(f) ? JSON.stringify({ ...f, measured: undefined }) : next && next.text;
+    if (f && viewer.set_frame(text)) {
       frameMs = next.solveMs + viewer.set_frame_ms();
-      const f = JSON.parse(next.text);
       const fresh = !state.frame || f.t_s !== state.frame.t_s || f.seq !== state.frame.seq;
       state.frame = f;
       state.t_s = f.t_s;
@@ -130,7 +132,9 @@ function loop() {
         showMode(state.frame);
         showMeasured(state.frame);
         readouts.showSourceHead(state.scenario, state.frame);
-        drawSky(state.scenario, state.frame);
+        // Now mode: the pass of the source the schedule follows (or goes to next).
+        const sf = state.frame;
+        drawSky(sf.mode === 'now' && state.scenario ? { ...state.scenario, source: nowPass(state.scenario, sf) } : state.scenario, sf);
         drawPlots();
       }
       readouts.showStatus();

@@ -7,12 +7,24 @@
 // cabin, unstretched length, the cabin's offset from the commanded equilibrium — with a line at
 // the sample shown (setPlotMarker), until resetPlots.
 import { default_max_winch_speed_m_s } from '../pkg/feedtrack_web.js';
-import { $, state, cableColor } from './state.js';
+import { $, state, cableColor, NO_SOLUTION_WORDS } from './state.js';
 
-const plot = { x: [], tension: [], length: [], rate: [], u: [], cables: 0, utc: false, limits: null, sim: false, marker: null };
+const plot = { x: [], tension: [], length: [], rate: [], u: [], cables: 0, utc: false, limits: null, sim: false, marker: null, noData: '' };
 const maxPoints = 600;
 
 const utcLabel = (v) => new Date(v * 1000).toISOString().slice(11, 19);
+
+/** The axes' font (CSS px at devicePixelRatio 1). */
+const AXIS_FONT = '11px ui-monospace, monospace';
+let measureCtx = null;
+/** Width of `text` in the axes' font, CSS px. */
+function textWidth(text) {
+  measureCtx = measureCtx || document.createElement('canvas').getContext('2d');
+  measureCtx.font = AXIS_FONT;
+  return measureCtx.measureText(text).width;
+}
+/** Least distance between two time ticks, CSS px: the widest label and a gap. */
+const tickSpace = (utc) => textWidth(utc ? '00:00:00' : '-00000.0') + 24;
 
 /** One series per cable, in the cable's colour (cables 4… dashed). */
 const cableSeries = (n) => Array.from({ length: n }, (_, i) => ({
@@ -42,44 +54,64 @@ function makePlot(el, title, unit, n, fmt, lines, minSpan, series = cableSeries(
     hooks: {
       draw: [(u) => {
         const ctx = u.ctx;
+        const dpr = devicePixelRatio;
         ctx.save();
         ctx.textAlign = 'left';
         ctx.textBaseline = 'alphabetic';
-        // Limit lines (dashed red) with their values.
-        for (const [v, label] of lines()) {
+        const labels = [];
+        const out = [];
+        const empty = !!plot.noData && !plot.sim;
+        if (empty) {
+          // No solution over the whole window (parked): said, instead of empty axes and limits.
+          ctx.fillStyle = '#8fa1b6';
+          ctx.font = `${13 * dpr}px sans-serif`;
+          ctx.textAlign = 'center';
+          ctx.fillText(plot.noData, u.bbox.left + u.bbox.width / 2, u.bbox.top + u.bbox.height / 2);
+          ctx.textAlign = 'left';
+        }
+        // Limit lines (dashed red), their values written at the left end, over the oldest data
+        // (the newest is at the right); a limit beyond the range is said beside the title.
+        for (const [v, label] of empty ? [] : lines()) {
           const y = u.valToPos(v, 'y', true);
-          ctx.fillStyle = '#ff8080';
-          ctx.font = `${10 * devicePixelRatio}px sans-serif`;
-          // A limit beyond the range: said in a box at the right, off the data lines.
-          const out = y < u.bbox.top ? `↑ ${label}: above the plot` : y > u.bbox.top + u.bbox.height ? `↓ ${label}: below the plot` : '';
-          if (out) {
-            const tw = ctx.measureText(out).width + 6 * devicePixelRatio;
-            const bx = u.bbox.left + u.bbox.width - tw - 2, by = y < u.bbox.top ? u.bbox.top + 1 : u.bbox.top + u.bbox.height - 14 * devicePixelRatio;
-            ctx.fillStyle = 'rgba(22, 32, 46, 0.9)';
-            ctx.fillRect(bx, by, tw, 13 * devicePixelRatio);
-            ctx.fillStyle = '#ff8080';
-            ctx.fillText(out, bx + 3 * devicePixelRatio, by + 10 * devicePixelRatio);
-            continue;
-          }
+          if (y < u.bbox.top) { out.push(`↑ ${label} above`); continue; }
+          if (y > u.bbox.top + u.bbox.height) { out.push(`↓ ${label} below`); continue; }
           ctx.strokeStyle = '#ff5c5c';
-          ctx.setLineDash([6 * devicePixelRatio, 4 * devicePixelRatio]);
-          ctx.lineWidth = 1.5 * devicePixelRatio;
+          ctx.setLineDash([6 * dpr, 4 * dpr]);
+          ctx.lineWidth = 1.5 * dpr;
           ctx.beginPath();
           ctx.moveTo(u.bbox.left, y);
           ctx.lineTo(u.bbox.left + u.bbox.width, y);
           ctx.stroke();
           ctx.setLineDash([]);
+          ctx.font = `${10 * dpr}px sans-serif`;
+          const tw = ctx.measureText(label).width;
+          const ty = y - 3 * dpr < u.bbox.top + 10 * dpr ? y + 11 * dpr : y - 3 * dpr;
+          ctx.fillStyle = 'rgba(22, 32, 46, 0.55)';
+          ctx.fillRect(u.bbox.left + 2, ty - 9 * dpr, tw + 4, 11 * dpr);
           ctx.fillStyle = '#ff8080';
-          ctx.font = `${10 * devicePixelRatio}px sans-serif`;
-          ctx.fillText(label, u.bbox.left + 4, y - 3 * devicePixelRatio);
+          ctx.fillText(label, u.bbox.left + 4, ty);
+          labels.push({ left: (u.bbox.left + 2) / dpr, right: (u.bbox.left + 6 + tw) / dpr });
+        }
+        u.limitLabels = labels;
+        // A limit beyond the range: said under the title, outside the plotting area.
+        const note = out.join(' · ');
+        if (u.outNote !== note) {
+          u.outNote = note;
+          let el = u.root.querySelector('.limits-out');
+          if (!el) {
+            el = document.createElement('span');
+            el.className = 'limits-out';
+            u.root.querySelector('.u-title').appendChild(el);
+          }
+          el.textContent = note;
         }
         // The shown frame (or the simulation's sample shown).
         const shown = plot.sim ? plot.marker : (state.frame && plot.x.length ? plot.x[plot.x.length - 1] : null);
-        if (shown !== null && shown !== undefined) {
+        if (shown !== null && shown !== undefined && !empty) {
           const x = u.valToPos(shown, 'x', true);
           ctx.setLineDash([]);
           ctx.strokeStyle = '#ffb347';
-          ctx.lineWidth = 1.5 * devicePixelRatio;
+          ctx.lineWidth = 1.5 * dpr;
           ctx.beginPath();
           ctx.moveTo(x, u.bbox.top);
           ctx.lineTo(x, u.bbox.top + u.bbox.height);
@@ -97,11 +129,14 @@ function makePlot(el, title, unit, n, fmt, lines, minSpan, series = cableSeries(
       y: { range },
     },
     axes: [
-      // Whole seconds, minutes and hours only, so that no two ticks read the same.
-      { stroke: '#8fa1b6', label: plot.utc ? 'UTC' : 't (s)', size: 34, labelSize: 14,
+      // Whole seconds, minutes and hours only, so that no two ticks read the same; ticks at
+      // least a label's width and a gap apart, so that no two labels touch at any width.
+      { stroke: '#8fa1b6', label: plot.utc ? 'UTC' : 't (s)', size: 34, labelSize: 14, font: AXIS_FONT,
+        space: () => tickSpace(plot.utc),
         incrs: [1, 2, 5, 10, 15, 30, 60, 120, 300, 600, 900, 1800, 3600, 7200, 10800, 21600, 43200, 86400],
         values: plot.utc ? (u, splits) => splits.map(utcLabel) : undefined },
-      { stroke: '#8fa1b6', label: unit, size: 58, labelSize: 14, space: 18 },
+      { stroke: '#8fa1b6', label: unit, size: 58, labelSize: 14, space: 18, font: AXIS_FONT,
+        values: (u, splits) => (plot.noData && !plot.sim ? splits.map(() => '') : splits.map((v) => +v.toFixed(6))) },
     ],
     series: [
       { label: plot.utc ? 'UTC' : 't', value: (u, v) => (v == null ? '—' : plot.utc ? utcLabel(v) : v.toFixed(1) + ' s') },
@@ -166,6 +201,11 @@ export function pushPlot(f) {
 
 export function drawPlots() {
   if (!plot.u.length || plot.sim) return;
+  // Not one solved instant in the window: no data to plot (the cabin is parked).
+  const none = plot.x.length > 0 && plot.tension.every((a) => a.every((v) => v === null));
+  const f = state.frame;
+  plot.noData = none ? `no data — parked${f && f.status ? ` (${NO_SOLUTION_WORDS[f.status] || f.status})` : ''}` : '';
+  state.plotNoData = plot.noData;
   plot.u[0].setData([plot.x, ...plot.tension]);
   plot.u[1].setData([plot.x, ...plot.length]);
   plot.u[2].setData([plot.x, ...plot.rate]);
@@ -206,3 +246,26 @@ export function setPlotMarker(t, idx) {
     u.redraw(false);
   }
 }
+
+// The plots follow their panel's width.
+new ResizeObserver(() => {
+  for (const u of plot.u) {
+    const w = Math.max(200, u.root.parentElement.clientWidth - 8);
+    if (Math.abs(u.width - w) > 1) u.setSize({ width: w, height: u.height });
+  }
+}).observe($('plots'));
+
+/** For the tests: per plot, the time axis's labels (text, centre and width in CSS px) and the
+ * limit labels drawn in the plotting area (their left and right, and the area's). */
+state.plotLayout = () => plot.u.map((u) => {
+  const ax = u.axes[0];
+  const splits = ax._splits || [];
+  const values = ax._values || [];
+  return {
+    width: u.width,
+    ticks: splits.map((v, i) => ({ text: String(values[i]), x: u.valToPos(v, 'x'), w: textWidth(String(values[i])) })),
+    labels: u.limitLabels || [],
+    area: { left: u.bbox.left / devicePixelRatio, width: u.bbox.width / devicePixelRatio },
+    outNote: u.outNote || '',
+  };
+});

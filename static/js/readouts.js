@@ -1,7 +1,8 @@
 // What the page shows as text: the status line (with its data-* attributes for the tests), the
 // connection line, the header's source and data age, the cabin's pose, the per-cable table,
 // the clock, the assumptions and the notices.
-import { $, state, cableColor, hhmmss, duration, STALE_MS, NO_SOLUTION_WORDS } from './state.js';
+import { $, state, cableColor, hhmmss, duration, STALE_MS, NO_SOLUTION_WORDS, compassDeg } from './state.js';
+import { nowActivity } from './schedule.js';
 
 const status = $('status');
 
@@ -102,7 +103,7 @@ export function showFrame(f) {
     }
     const v = [c.unstretched_length_m.toFixed(3), (c.length_rate_m_s * 1000).toFixed(2),
       kN(c.tension_body_n), kN(c.tension_anchor_n), kN(c.horizontal_tension_n),
-      kN(c.vertical_force_anchor_n), c.anchor_azimuth_deg.toFixed(2), c.within_limits ? 'ok' : 'LIMIT'];
+      kN(c.vertical_force_anchor_n), compassDeg(c.anchor_azimuth_deg).toFixed(2), c.within_limits ? 'ok' : 'LIMIT'];
     v.forEach((x, k) => { r.cells[k + 1].textContent = x; });
     r.cells[8].className = c.within_limits ? '' : 'bad';
   }
@@ -146,7 +147,8 @@ export function showSourceHead(scn, f) {
   let name = '', text = '';
   if (f.mode === 'now') {
     name = (f.schedule && f.schedule.source_name) || '';
-    text = name ? `${f.schedule.item_kind === 'slew' ? 'slewing to' : f.schedule.item_kind === 'idle' ? 'idle, next' : 'tracking'} ${name}` : 'schedule: idle';
+    const act = nowActivity(scn, f);
+    text = act.parked ? `${act.text}${name ? ' — ' + name : ''}` : (name ? act.text : 'schedule: idle');
   } else if (scn && scn.source) {
     name = scn.source.name;
     text = 'tracking ' + name;

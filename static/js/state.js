@@ -27,6 +27,10 @@ window.feedtrack = state;
 
 export const hhmmss = (iso) => (iso || '').slice(11, 19);
 
+/** A frame's `anchor_azimuth_deg` (from +x, east, counter-clockwise) as a compass azimuth
+ * (from north through east, 0…360°): the one convention of every panel (header, sky, table). */
+export const compassDeg = (fromXCcwDeg) => ((90 - fromXCcwDeg) % 360 + 360) % 360;
+
 /** Why a frame has no solution (its `status`), in words: the cabin is shown parked. */
 export const NO_SOLUTION_WORDS = {
   not_observable: 'source beyond the zenith limit',

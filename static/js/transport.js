@@ -17,10 +17,10 @@
 import { OfflineRun, plan_json } from '../pkg/feedtrack_web.js';
 
 /** Whether the page is served by `feedtrack serve` (its API answers). */
-export async function probeLive() {
+export async function probeLive(timeoutMs = 1500) {
   try {
     const ctl = new AbortController();
-    const timer = setTimeout(() => ctl.abort(), 1500);
+    const timer = setTimeout(() => ctl.abort(), timeoutMs);
     const r = await fetch('api/v1/health', { signal: ctl.signal, cache: 'no-store' });
     clearTimeout(timer);
     return r.ok && (await r.json()).status === 'ok';
@@ -28,6 +28,9 @@ export async function probeLive() {
     return false;
   }
 }
+
+/** While disconnected, /health is asked this often, ms (and each probe waits at most this). */
+export const PROBE_MS = 500;
 
 export function createTransport(mode, handlers, options = {}) {
   return mode === 'live' ? new LiveTransport(handlers, options) : new OfflineTransport(handlers, options);
@@ -81,14 +84,46 @@ class LiveTransport {
     };
     ws.onclose = () => {
       this.ws = null;
-      // Exponential backoff with jitter: 0.5 s, 1 s, 2 s … up to 30 s, ×(0.5…1).
+      // Exponential backoff with jitter: 0.5 s, 1 s, 2 s … up to 30 s, ×(0.5…1); meanwhile
+      // /health is probed (cheap, no socket slot) so that the page is back within about a
+      // second of the server answering, whatever the backoff has grown to.
       const base = Math.min(30000, 500 * 2 ** this.reconnect.attempts++);
       const delay = base * (0.5 + Math.random() / 2);
       this.retryAt = performance.now() + delay;
       this.on.onStatus('disconnected — retrying in ' + (delay / 1000).toFixed(1) + ' s', false);
       clearTimeout(this.reconnect.timer);
-      this.reconnect.timer = setTimeout(() => this.connect(), delay);
+      this.reconnect.timer = setTimeout(() => this.retry(), delay);
+      this.probe(base);
     };
+  }
+
+  /** The next connection attempt (the backoff's, or the probe's), once. */
+  retry() {
+    clearTimeout(this.reconnect.timer);
+    clearTimeout(this.reconnect.probe);
+    this.reconnect.probe = null;
+    if (this.ws) return;
+    this.lastAttempt = performance.now();
+    this.connect();
+  }
+
+  /** Probes /health every PROBE_MS while disconnected; a healthy answer connects at once —
+   * unless the last attempt was under min(backoff, 1.5 s) ago (a server that answers /health
+   * but refuses the socket is not hammered). */
+  probe(base) {
+    clearTimeout(this.reconnect.probe);
+    const tick = async () => {
+      if (this.ws) return;
+      const ok = await probeLive(PROBE_MS);
+      if (this.ws) return;
+      const since = performance.now() - (this.lastAttempt || 0);
+      if (ok && since >= Math.min(base, 1500)) {
+        this.retry();
+        return;
+      }
+      this.reconnect.probe = setTimeout(tick, PROBE_MS);
+    };
+    this.reconnect.probe = setTimeout(tick, PROBE_MS);
   }
 
   send(op) {
