@@ -795,17 +795,27 @@ async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str) {
         .iter()
         .map(|c| c["unstretched_length_m"].as_f64().unwrap())
         .collect();
+    // Measured now (the encoders' clock is the wall clock, not the replayed instant).
+    let wall = feedtrack_solver::astro::Utc::from_unix_ms(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_secs_f64()
+            * 1e3,
+    );
     let r = http
         .post(format!("{base}/api/v1/telemetry"))
-        .json(&json!({"utc": f["utc"], "unstretched_lengths_m": lengths}))
+        .json(&json!({"utc": wall.to_iso(), "unstretched_lengths_m": lengths}))
         .send()
         .await
         .unwrap();
     assert_eq!(r.status().as_u16(), 200);
-    wait_for(
+    wait_within(
         &c,
         "return document.getElementById('measured').dataset.state === 'fresh'",
         "the measured readout in the replay",
+        20,
+        "return [document.getElementById('measured').textContent, window.feedtrack.frame.measured]",
     )
     .await;
     wait_within(
