@@ -962,3 +962,242 @@ async fn parked_item_in_the_page(driver: &Driver, base: &str) {
     assert!(r.status().is_success());
     c.close().await.unwrap();
 }
+
+/// The Schedules panel: the plan editor's plan stored, activated, deactivated and deleted from
+/// the page — with the token asked once when the server has one —, "Now" offered only while a
+/// schedule is active, an ended schedule not offered for activation, a refusal said in words.
+async fn schedules_in_the_page(driver: &Driver, token: Option<&str>) {
+    let mut cfg = config::load(
+        None,
+        Some("127.0.0.1:0".parse().unwrap()),
+        Some(root().join("static")),
+        Some(":memory:".into()),
+    )
+    .unwrap();
+    cfg.token = token.map(String::from);
+    let server = serve::start(cfg).await.unwrap();
+    let base = format!("http://{}", server.addr);
+    let label = if token.is_some() {
+        "schedules/token"
+    } else {
+        "schedules"
+    };
+    let c = session(driver, "webgl").await;
+    c.goto(&format!("{base}/?backend=webgl&mode=live"))
+        .await
+        .unwrap();
+    wait_frames(&c, 10.0).await;
+    js(&c, "window.confirm = () => true; document.getElementById('schedules-box').open = true; return true").await;
+    wait_for(
+        &c,
+        "return Array.isArray(window.feedtrack.schedules)",
+        "the list",
+    )
+    .await;
+    let v = js(&c, "return [document.getElementById('now').hidden, window.feedtrack.schedules.length, document.getElementById('sched-empty').hidden]").await;
+    assert_eq!(
+        v,
+        json!([true, 0, false]),
+        "{label}: no schedule, no Now: {v}"
+    );
+    // The plan editor's plan (a source at the zenith now) stored under a name.
+    let plan = zenith_plan();
+    let script = format!(
+        "document.getElementById('plan-request').value = {}; document.getElementById('sched-name').value = 'from the page'; document.getElementById('sched-store').click(); return true",
+        json!(serde_json::to_string(&plan["plan"]).unwrap())
+    );
+    js(&c, &script).await;
+    if let Some(t) = token {
+        wait_for(
+            &c,
+            "return !document.getElementById('sched-token').hidden",
+            "the token asked",
+        )
+        .await;
+        let s = format!(
+            "const i = document.getElementById('sched-token-input'); i.value = {}; document.getElementById('sched-token-use').click(); return true",
+            json!(t)
+        );
+        js(&c, &s).await;
+    }
+    wait_within(
+        &c,
+        "return window.feedtrack.schedules.length === 1 && window.feedtrack.schedules[0].name === 'from the page'",
+        "the stored schedule in the list",
+        30,
+        "return [document.getElementById('sched-status').textContent, window.feedtrack.schedules]",
+    )
+    .await;
+    let row = "document.querySelector('#sched-list tbody tr')";
+    let v = js(&c, &format!("const r = {row}; return [r.cells[2].textContent, r.cells[3].textContent, [...r.querySelectorAll('button')].map(b => b.textContent)]")).await;
+    assert!(
+        v[0].as_str().unwrap().ends_with("UTC"),
+        "{label}: the window: {v}"
+    );
+    assert_eq!(v[1], "none", "{label}: its warnings: {v}");
+    assert_eq!(v[2], json!(["Activate", "Delete"]), "{label}: {v}");
+    assert_eq!(
+        js(
+            &c,
+            "return getComputedStyle(document.getElementById('sched-token')).display"
+        )
+        .await,
+        "none",
+        "{label}: the token field gone once used"
+    );
+    // Activate: NOW; Replay leaves it and Now is offered; Deactivate: REPLAY, no Now.
+    let press = |what: &str| {
+        format!(
+            "[...{row}.querySelectorAll('button')].find(b => b.textContent === '{what}').click(); return true"
+        )
+    };
+    js(&c, &press("Activate")).await;
+    wait_for(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'now'",
+        "NOW",
+    )
+    .await;
+    wait_for(
+        &c,
+        &format!("return {row}.dataset.active === 'true'"),
+        "the row active",
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(700)).await;
+    click(&c, "replay").await;
+    wait_within(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'replay' && !document.getElementById('now').hidden",
+        "Now offered while active",
+        20,
+        "return [document.getElementById('mode-badge').dataset.mode, window.feedtrack.scheduleActive, document.getElementById('notice-text').textContent, document.getElementById('sched-status').textContent]",
+    )
+    .await;
+    js(&c, &press("Deactivate")).await;
+    wait_for(
+        &c,
+        &format!(
+            "return {row}.dataset.active === 'false' && document.getElementById('now').hidden"
+        ),
+        "deactivated, no Now",
+    )
+    .await;
+    // An ended schedule: listed as ended, not offered for activation.
+    let http = reqwest::Client::new();
+    let mut past = zenith_plan();
+    past["name"] = json!("yesterday");
+    for o in past["plan"]["observations"].as_array_mut().unwrap() {
+        let t = feedtrack_solver::astro::Utc::parse(o["start_utc"].as_str().unwrap(), "t").unwrap();
+        o["start_utc"] = json!(t.plus_seconds(-86400.0).to_iso());
+    }
+    let mut req = http.post(format!("{base}/api/v1/schedules")).json(&past);
+    if let Some(t) = token {
+        req = req.bearer_auth(t);
+    }
+    assert_eq!(req.send().await.unwrap().status().as_u16(), 201);
+    js(
+        &c,
+        "document.getElementById('sched-prev').click(); return true",
+    )
+    .await;
+    wait_within(
+        &c,
+        "return window.feedtrack.schedules.length === 2",
+        "two schedules",
+        20,
+        "return window.feedtrack.schedules",
+    )
+    .await;
+    let v = js(&c, &format!("const r = {row}; return [r.cells[1].textContent, r.cells[4].textContent, [...r.querySelectorAll('button')].map(b => b.textContent)]")).await;
+    assert_eq!(v, json!(["yesterday", "ended", ["Delete"]]), "{label}: {v}");
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS")
+        && let Ok(png) = c.screenshot().await
+    {
+        std::fs::write(
+            Path::new(&dir).join(format!("{}.png", label.replace('/', "-"))),
+            png,
+        )
+        .unwrap();
+    }
+    // Refusals in words: a plan the server refuses (its field named), and the rate limit's
+    // and an ended schedule's wording (the server's timing is not the test's to control).
+    js(&c, "const ta = document.getElementById('plan-request'); const p = JSON.parse(ta.value); p.observations[0].duration_s = -5; ta.value = JSON.stringify(p); document.getElementById('sched-store').click(); return true").await;
+    wait_within(
+        &c,
+        "return document.getElementById('sched-status').dataset.kind === 'error' && document.getElementById('sched-status').textContent.includes('refused: the plan (plan.observations[0]')",
+        "the refused plan said",
+        30,
+        "return [document.getElementById('sched-status').textContent, window.feedtrack.schedulesRefused]",
+    )
+    .await;
+    let words = c
+        .execute_async(
+            "const done = arguments[arguments.length - 1]; import('./js/schedules.js').then(m => done([m.refusalText(429, {code: 'rate_limited', message: 'm'}), m.refusalText(422, {code: 'invalid_input', field: 'end_utc', message: 'ended'})]));",
+            vec![],
+        )
+        .await
+        .unwrap();
+    assert!(
+        words[0].as_str().unwrap().contains("too many changes"),
+        "{label}: {words}"
+    );
+    assert!(
+        words[1].as_str().unwrap().contains("already ended"),
+        "{label}: {words}"
+    );
+    assert_eq!(
+        js(&c, "return window.feedtrack.schedules.length").await,
+        2,
+        "{label}: nothing stored"
+    );
+    // Delete both: the list is empty again.
+    tokio::time::sleep(Duration::from_millis(700)).await;
+    for _ in 0..2 {
+        let n = js(&c, "return window.feedtrack.schedules.length").await;
+        js(&c, &press("Delete")).await;
+        wait_within(
+            &c,
+            &format!("return window.feedtrack.schedules.length < {n}"),
+            "the deletion",
+            20,
+            "return [document.getElementById('sched-status').textContent, window.feedtrack.schedules]",
+        )
+        .await;
+    }
+    wait_for(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'replay'",
+        "REPLAY after the active schedule was deleted",
+    )
+    .await;
+    let v = js(&c, "return [window.feedtrack.tokenAsked || 0, location.href, JSON.stringify(localStorage) + JSON.stringify(sessionStorage), document.getElementById('now').hidden, document.getElementById('mode-badge').dataset.mode]").await;
+    assert_eq!(
+        v[0],
+        json!(if token.is_some() { 1 } else { 0 }),
+        "{label}: the token asked once: {v}"
+    );
+    if let Some(t) = token {
+        assert!(
+            !v[1].as_str().unwrap().contains(t) && !v[2].as_str().unwrap().contains(t),
+            "{label}: the token kept out of the URL and storage: {v}"
+        );
+    }
+    assert_eq!(v[3], true, "{label}: {v}");
+    assert_eq!(v[4], "replay", "{label}: {v}");
+    c.close().await.unwrap();
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn schedules_panel_live() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, _, driver)) = browser_env().await else {
+        return;
+    };
+    server.shutdown.cancel();
+    let _ = server.task.await;
+    schedules_in_the_page(&driver, None).await;
+    schedules_in_the_page(&driver, Some("s3cret-token")).await;
+}

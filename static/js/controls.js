@@ -84,8 +84,8 @@ export function setupControls(presets, transport) {
   };
   $('play').addEventListener('click', togglePlay);
   $('speed').addEventListener('change', () => transport.setSpeed(Number($('speed').value)));
-  // Now / Replay: only the server has schedules.
-  for (const id of ['now', 'replay']) $(id).hidden = transport.mode !== 'live';
+  // Now / Replay: only the server has schedules; Now is offered only when one is active
+  // (schedule.js's showMode shows each when it applies).
   $('now').addEventListener('click', () => transport.followNow());
   $('replay').addEventListener('click', () => transport.replay());
   // The slider is the time since the trajectory's start, 0 … duration_s.

@@ -10,6 +10,7 @@
 //   plan.js       observation plan and its timeline
 //   export.js     PNG screenshot and CSV download
 //   schedule.js   NOW / REPLAY badge, the active schedule's timeline, the measured cabin
+//   schedules.js  the Schedules panel: stored schedules, store / activate / deactivate / delete
 //   overlay.js    tower and cable numbers, north arrow, scale bar, cabin marker over the view
 //   sky.js        the source's pass and the zenith limit (az/el)
 //   simulate.js   a simulation (server or this page) and its playback in the view
@@ -22,6 +23,7 @@ import * as readouts from './readouts.js';
 import * as controls from './controls.js';
 import { resetPlots, pushPlot, drawPlots } from './plots.js';
 import { setupPlan } from './plan.js';
+import { setupSchedules, refresh as refreshSchedules } from './schedules.js';
 import { setupExport, afterRender } from './export.js';
 import { showMode, showMeasured, measuredApplies, nowPass } from './schedule.js';
 import { drawOverlay } from './overlay.js';
@@ -58,6 +60,9 @@ function onScenario(text) {
   resetPlots(m.system.cables.length, view.viewer.tension_limits());
   readouts.buildTable(m.system.cables.length);
   simScenarioChanged();
+  // A change of the live run (a schedule activated, deactivated, Now, Replay): the list's
+  // states follow at once.
+  if (state.mode === 'live') refreshSchedules();
 }
 
 /** Back from a playback: the scenario that came meanwhile, or the live plots and table. */
@@ -165,6 +170,7 @@ async function main() {
     Object.defineProperty(state, 'transport', { value: transport, enumerable: false });
     controls.setupControls(JSON.parse(presets_json()), transport);
     setupPlan(transport);
+    setupSchedules(state.mode, () => {});
     setupExport(state.mode);
     setupSimulation(transport, view, { leave: afterPlayback });
     transport.start();

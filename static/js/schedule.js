@@ -107,6 +107,9 @@ export function showMode(f) {
     el.disabled = now;
     el.title = now ? 'in now mode the live run follows the schedule: press Replay first' : el.dataset.title0;
   }
+  // Now only when a schedule is active (and not already followed), Replay only in now mode.
+  $('now').hidden = now || !state.scheduleActive || state.mode !== 'live';
+  $('replay').hidden = !now;
   $('now-panel').hidden = !now;
   if (!now) return;
   const s = f.schedule || {};

@@ -15,6 +15,7 @@
 // connection line, onServerError(detail) for a control message or scenario refused (`detail`:
 // the error body's `error`: code, message, field, next_window).
 import { OfflineRun, plan_json } from '../pkg/feedtrack_web.js';
+import { getToken, setToken } from './auth.js';
 
 /** Whether the page is served by `feedtrack serve` (its API answers). */
 export async function probeLive(timeoutMs = 1500) {
@@ -47,7 +48,7 @@ class LiveTransport {
   constructor(handlers, { token = '' } = {}) {
     this.mode = 'live';
     this.on = handlers;
-    this.token = token || '';
+    if (token) setToken(token);
     this.ws = null;
     this.pending = null;        // latest frame text, not yet taken (latest wins)
     this.reconnect = { attempts: 0, timer: null };
@@ -61,7 +62,7 @@ class LiveTransport {
   connect() {
     const url = (location.protocol === 'https:' ? 'wss://' : 'ws://') + location.host +
       location.pathname.replace(/[^/]*$/, '') + 'api/v1/live' +
-      (this.token ? '?token=' + encodeURIComponent(this.token) : '');
+      (getToken() ? '?token=' + encodeURIComponent(getToken()) : '');
     this.on.onStatus('connecting…', false);
     const ws = new WebSocket(url);
     this.ws = ws;
@@ -127,7 +128,9 @@ class LiveTransport {
   }
 
   send(op) {
-    if (this.ws && this.ws.readyState === WebSocket.OPEN) this.ws.send(JSON.stringify(op));
+    // The token (when one was given) with each change: the socket may have opened without it.
+    const t = getToken();
+    if (this.ws && this.ws.readyState === WebSocket.OPEN) this.ws.send(JSON.stringify(t && op.op !== 'subscribe' ? { ...op, token: t } : op));
   }
 
   nextFrame() {
