@@ -131,6 +131,36 @@ pub async fn plan_checks(c: &Client, label: &str) {
     )
     .await;
     assert!(text.as_str().unwrap().contains("⚠ 1."), "{label}: {text}");
+    // The rows follow the JSON; the unobservable row offers its next window, which fixes it.
+    wait_within(
+        c,
+        "const r = document.querySelector('#plan-rows tbody tr'); return !!r && r.dataset.ok === 'false' && !!r.querySelector('button.move')",
+        "the row's warning and its next window",
+        20,
+        "return [document.querySelectorAll('#plan-rows tbody tr').length, document.querySelector('#plan-rows tbody tr') && document.querySelector('#plan-rows tbody tr').textContent]",
+    )
+    .await;
+    let n = js(c, "return [document.querySelectorAll('#plan-rows tbody tr').length, JSON.parse(document.getElementById('plan-request').value).observations.length]").await;
+    assert_eq!(n[0], n[1], "{label}: one row per observation: {n}");
+    js(
+        c,
+        "document.querySelector('#plan-rows tbody tr button.move').click(); return true",
+    )
+    .await;
+    wait_for(
+        c,
+        "return window.feedtrack.planCheck[0].ok === true && document.querySelector('#plan-rows tbody tr').dataset.ok === 'true'",
+        "the observation moved into its window",
+    )
+    .await;
+    // A row edited as a person does (the duration, in minutes): the JSON follows.
+    js(c, "const d = document.querySelector('#plan-rows tbody tr .dur'); d.value = '12'; d.dispatchEvent(new Event('input')); return true").await;
+    wait_for(
+        c,
+        "return JSON.parse(document.getElementById('plan-request').value).observations[0].duration_s === 720",
+        "the JSON in step with the rows",
+    )
+    .await;
 }
 
 /// The plots show their data: no limit label in the newest 20 % of a plotting area (a limit
@@ -305,6 +335,16 @@ pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
         "{label}: {head}"
     );
     assert_eq!(head[1], up, "{label}: the Track menu says what runs");
+    // The sky panel's hour labels cover neither the pass nor the now-point.
+    let labels = js(c, "return window.feedtrack.skyLabels || null").await;
+    let labels = labels.as_array().expect("the sky's labels placed");
+    for l in labels {
+        assert_eq!(
+            l["now"], false,
+            "{label}: a sky label on the now-point: {l}"
+        );
+        assert_eq!(l["pass"], 0, "{label}: a sky label on the pass: {l}");
+    }
     assert!(
         head[2].as_str().unwrap().contains("observable"),
         "{label}: {head}"
@@ -318,6 +358,9 @@ pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
         "the refusal",
     )
     .await;
+    // The notice covers neither the legends nor the north arrow.
+    let cover = js(c, "const r = (i) => document.getElementById(i).getBoundingClientRect(); const n = r('notice'); return ['legend', 'compass'].filter(i => { const b = r(i); return !(n.right <= b.left || b.right <= n.left || n.bottom <= b.top || b.bottom <= n.top); })").await;
+    assert_eq!(cover, json!([]), "{label}: the notice covers {cover}");
     let n = js(c, "return [document.getElementById('notice-text').textContent, document.getElementById('notice-action').hidden, document.getElementById('notice-action').textContent, window.feedtrack.scenario.source.name, window.feedtrack.refused.code]").await;
     assert!(
         n[0].as_str().unwrap().contains("next observable"),

@@ -66,19 +66,151 @@ export function checkPlan(text) {
   });
 }
 
+/** The next window (from `fromMs`, within 24 h) in which the source stays within the limit
+ * for `durationS`: its start (ms), or null. */
+export function nextWindow(ra, dec, fromMs, durationS) {
+  let p;
+  try {
+    p = pass(ra, dec, new Date(fromMs).toISOString(), 24 * 3600);
+  } catch (_) {
+    return null;
+  }
+  for (const w of p.windows) {
+    const a = Math.max(fromMs, Date.parse(w.start_utc)), b = Date.parse(w.end_utc);
+    if (b - a >= durationS * 1000 + 2000) return Math.ceil((a + 1000) / 60e3) * 60e3;
+  }
+  return null;
+}
+
 function showCheck() {
   const list = checkPlan($('plan-request').value);
   state.planCheck = list;
   $('plan-check').replaceChildren(...list.map((c) => Object.assign(document.createElement('li'), {
     className: c.ok ? 'ok' : 'warn', textContent: (c.ok ? '✓ ' : '⚠ ') + c.text,
   })));
+  showRowChecks(list);
+}
+
+// --- The rows: one observation a row, in step with the JSON (the advanced view). ---
+
+const catalogue = () => (catalogueCache = catalogueCache || JSON.parse(catalogue_json()));
+let catalogueCache = null;
+const isoOf = (ms) => new Date(ms).toISOString().slice(0, 19).replace('T', ' ');
+const msOf = (text) => Date.parse(String(text).trim().replace(' ', 'T') + (/[zZ]|[+-]\d\d:?\d\d$/.test(text) ? '' : 'Z'));
+
+function planOf() {
+  try {
+    const p = JSON.parse($('plan-request').value);
+    return p && typeof p === 'object' && !Array.isArray(p) ? p : null;
+  } catch (_) {
+    return null;
+  }
+}
+
+/** The JSON from the rows (every other field of the advanced view kept). */
+function writeRows() {
+  const p = planOf() || { preset: 'fast-like', step_s: 60 };
+  p.observations = [...$('plan-rows').tBodies[0].rows].map((r) => {
+    const v = (cls) => r.querySelector('.' + cls).value;
+    const cat = catalogue().find((c) => c.name === v('src'));
+    const ra = cat ? cat.ra_deg : Number(v('ra')), dec = cat ? cat.dec_deg : Number(v('dec'));
+    const name = cat ? cat.name : (v('name').trim() || undefined);
+    const start = msOf(v('utc'));
+    return { source: { ra_deg: ra, dec_deg: dec, ...(name ? { name } : {}) },
+      start_utc: isFinite(start) ? new Date(start).toISOString() : v('utc'), duration_s: Math.round(Number(v('dur')) * 60) };
+  });
+  $('plan-request').value = JSON.stringify(p, null, 1);
+  showCheck();
+}
+
+function rowFor(o) {
+  const tr = document.createElement('tr');
+  const cat = o.source && catalogue().find((c) => c.name === o.source.name && Math.abs(c.ra_deg - o.source.ra_deg) < 1e-6 && Math.abs(c.dec_deg - o.source.dec_deg) < 1e-6);
+  const sel = document.createElement('select');
+  sel.className = 'src';
+  sel.setAttribute('aria-label', 'source');
+  sel.append(new Option('RA/Dec:', ''), ...catalogue().map((c) => new Option(c.name, c.name)));
+  sel.value = cat ? cat.name : '';
+  const input = (cls, value, label) => Object.assign(document.createElement('input'), { className: cls, value: value ?? '', ariaLabel: label });
+  const ra = input('ra num', o.source ? o.source.ra_deg : '', 'right ascension, degrees (J2000)');
+  const dec = input('dec num', o.source ? o.source.dec_deg : '', 'declination, degrees (J2000)');
+  const name = input('name', o.source && !cat ? (o.source.name || '') : '', 'name of the source');
+  name.placeholder = 'name';
+  const t = msOf(o.start_utc);
+  const utc = input('utc', isFinite(t) ? isoOf(t) : (o.start_utc || ''), 'start, UTC (YYYY-MM-DD HH:MM:SS)');
+  const dur = input('dur', o.duration_s ? +(o.duration_s / 60).toFixed(2) : '', 'duration, minutes');
+  const custom = () => { ra.disabled = dec.disabled = !!sel.value; name.hidden = !!sel.value; };
+  custom();
+  const del = Object.assign(document.createElement('button'), { type: 'button', textContent: '×', title: 'remove this observation' });
+  del.addEventListener('click', () => { tr.remove(); writeRows(); });
+  const check = Object.assign(document.createElement('td'), { className: 'check' });
+  const td = (...els) => { const c = document.createElement('td'); c.append(...els); return c; };
+  tr.append(td(sel, name), td(ra), td(dec), td(utc), td(dur), td(del), check);
+  sel.addEventListener('change', () => {
+    const c = catalogue().find((x) => x.name === sel.value);
+    if (c) { ra.value = c.ra_deg; dec.value = c.dec_deg; }
+    custom();
+    writeRows();
+  });
+  for (const el of [ra, dec, name, utc, dur]) el.addEventListener('input', () => { clearTimeout(rowTimer); rowTimer = setTimeout(writeRows, 300); });
+  return tr;
+}
+let rowTimer = null;
+
+/** The rows from the JSON (after an edit of the advanced view, or at start). */
+function readRows() {
+  const p = planOf();
+  if (!p || !Array.isArray(p.observations)) return;
+  $('plan-rows').tBodies[0].replaceChildren(...p.observations.map(rowFor));
+}
+
+/** Each row's check beside it; an unobservable one gets its next window as a button. */
+function showRowChecks(list) {
+  const rows = $('plan-rows').tBodies[0].rows;
+  const p = planOf();
+  const obs = p && Array.isArray(p.observations) ? p.observations : [];
+  for (let i = 0; i < rows.length; i++) {
+    const cell = rows[i].cells[6];
+    const c = list[i];
+    cell.className = 'check' + (c && c.ok ? '' : ' warn');
+    cell.replaceChildren(c ? (c.ok ? '✓ up throughout' : '⚠ ' + c.text.replace(/^\d+\.\s*[^:]*:\s*/, '')) : '');
+    const o = obs[i];
+    rows[i].dataset.ok = String(!!(c && c.ok));
+    if (c && !c.ok && o && o.source && isFinite(o.source.ra_deg) && isFinite(Date.parse(o.start_utc)) && o.duration_s > 0) {
+      const at = nextWindow(o.source.ra_deg, o.source.dec_deg, Date.parse(o.start_utc), o.duration_s);
+      rows[i].dataset.suggest = at ? new Date(at).toISOString() : '';
+      if (at) {
+        const b = Object.assign(document.createElement('button'), { type: 'button', className: 'move', textContent: `move to ${isoOf(at).slice(11, 16)} UTC`,
+          title: `the next window in which the source stays within the limit for the whole observation (${isoOf(at)} UTC)` });
+        b.addEventListener('click', () => { rows[i].querySelector('.utc').value = isoOf(at); writeRows(); });
+        cell.append(' ', b);
+      } else {
+        cell.append(' (not up long enough in the next 24 h)');
+      }
+    }
+  }
+  // The row checks solved: the plan's own report per observation (tension, winch speed).
+  state.planRows = [...rows].map((r) => ({ ok: r.dataset.ok === 'true', suggest: r.dataset.suggest || '' }));
 }
 
 export function setupPlan(transport) {
   $('plan-request').value = JSON.stringify(defaultPlan(), null, 1);
+  readRows();
   let timer = null;
-  $('plan-request').addEventListener('input', () => { clearTimeout(timer); timer = setTimeout(showCheck, 300); });
+  $('plan-request').addEventListener('input', () => {
+    clearTimeout(timer);
+    timer = setTimeout(() => { readRows(); showCheck(); }, 300);
+  });
   $('plan-box').addEventListener('toggle', showCheck);
+  $('plan-add').addEventListener('click', () => {
+    const p = planOf();
+    const obs = p && Array.isArray(p.observations) ? p.observations : [];
+    const last = obs[obs.length - 1];
+    const from = last ? Date.parse(last.start_utc) + 1000 * (last.duration_s || 0) + 600e3 : Date.now() + 60e3;
+    const c = catalogue()[0];
+    $('plan-rows').tBodies[0].appendChild(rowFor({ source: { ra_deg: c.ra_deg, dec_deg: c.dec_deg, name: c.name }, start_utc: new Date(Math.ceil(from / 60e3) * 60e3).toISOString(), duration_s: 1800 }));
+    writeRows();
+  });
   $('plan-run').addEventListener('click', () => runPlan(transport));
 }
 
@@ -99,6 +231,28 @@ async function runPlan(transport) {
   }
   state.plan = answer;
   drawPlan(answer);
+  showSolvedRows(answer);
+}
+
+/** The solved plan in each observation's row: its highest tension and winch speed, and the
+ * limits it breaks (from the plan's report; nothing is computed here). */
+function showSolvedRows(answer) {
+  const rows = $('plan-rows').tBodies[0].rows;
+  for (const it of answer.items) {
+    if (it.kind !== 'observation' || !rows[it.index]) continue;
+    const tmax = Math.max(...it.cables.map((c) => (c.tension_max_n == null ? -Infinity : c.tension_max_n)));
+    const parts = [];
+    if (isFinite(tmax)) parts.push(`T ≤ ${(tmax / 1000).toFixed(0)} kN`);
+    if (it.max_winch_speed_m_s != null) parts.push(`winch ≤ ${(it.max_winch_speed_m_s * 1000).toFixed(1)} mm/s`);
+    const kinds = [...new Set(it.warnings.map((w) => w.kind))];
+    const el = Object.assign(document.createElement('div'), {
+      className: 'solved' + (kinds.length ? ' warn' : ''),
+      textContent: (kinds.length ? '⚠ ' + kinds.join(', ') + ' · ' : 'solved: ') + parts.join(' · '),
+    });
+    const cell = rows[it.index].cells[6];
+    cell.querySelector('.solved')?.remove();
+    cell.append(el);
+  }
 }
 
 const label = (it) => (it.kind === 'slew' || it.name.startsWith(it.kind) ? it.name : `${it.kind} ${it.name}`);
