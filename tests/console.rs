@@ -153,6 +153,16 @@ pub async fn plan_checks(c: &Client, label: &str) {
         "the observation moved into its window",
     )
     .await;
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS")
+        && let Ok(el) = c.find(Locator::Id("plan-box")).await
+        && let Ok(png) = el.screenshot().await
+    {
+        std::fs::write(
+            std::path::Path::new(&dir).join(format!("plan-{}.png", label.replace('/', "-"))),
+            png,
+        )
+        .unwrap();
+    }
     // A row edited as a person does (the duration, in minutes): the JSON follows.
     js(c, "const d = document.querySelector('#plan-rows tbody tr .dur'); d.value = '12'; d.dispatchEvent(new Event('input')); return true").await;
     wait_for(

@@ -62,7 +62,7 @@ function onScenario(text) {
   simScenarioChanged();
   // A change of the live run (a schedule activated, deactivated, Now, Replay): the list's
   // states follow at once.
-  if (state.mode === 'live') refreshSchedules();
+  if (state.mode === 'live' && state.frames > 0) refreshSchedules();
 }
 
 /** Back from a playback: the scenario that came meanwhile, or the live plots and table. */

@@ -225,6 +225,9 @@ export function setupSchedules(mode, activeChanged) {
     pages.index++;
     refresh();
   });
-  refresh();
-  setInterval(() => { if (!document.hidden) refresh(); }, REFRESH_MS);
+  // Not before the live run's first frame: the page's first requests are its own (the
+  // connections they hold would delay the socket's upgrade by seconds).
+  const first = () => (state.frames > 0 ? refresh() : setTimeout(first, 300));
+  first();
+  setInterval(() => { if (!document.hidden && state.frames > 0) refresh(); }, REFRESH_MS);
 }
