@@ -91,6 +91,10 @@ async fn a_schedule_runs_at_the_wall_clock_and_survives_sigkill() {
             .collect::<Vec<_>>(),
         ["track", "slew", "track"]
     );
+    // A track carries its source (a viewer checks its window and draws its pass), a slew none.
+    assert!(items[0]["source"]["ra_deg"].is_f64(), "{}", items[0]);
+    assert!(items[0]["source"]["dec_deg"].is_f64(), "{}", items[0]);
+    assert!(items[1].get("source").is_none(), "{}", items[1]);
     let f = next_of(&mut ws, "frame").await;
     assert_eq!(f["mode"], "now", "{f}");
     let utc = Utc::parse(f["utc"].as_str().unwrap(), "utc").unwrap();
