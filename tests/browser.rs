@@ -507,10 +507,14 @@ async fn viewer(backend: &str, mode: &str) {
             format!("{:.2}", c1["tension_anchor_n"].as_f64().unwrap() / 1000.0),
             "{label}: tension readout"
         );
+        // The frame's azimuth is from +x (east) counter-clockwise; the table's the compass's.
         assert_eq!(
             row[7],
-            format!("{:.2}", c1["anchor_azimuth_deg"].as_f64().unwrap()),
-            "{label}: azimuth readout"
+            format!(
+                "{:.2}",
+                (90.0 - c1["anchor_azimuth_deg"].as_f64().unwrap()).rem_euclid(360.0)
+            ),
+            "{label}: azimuth readout (compass)"
         );
         js(&c, "document.getElementById('play').click(); return true").await;
         tokio::time::sleep(Duration::from_millis(300)).await;
@@ -572,6 +576,17 @@ async fn now_mode_in_the_live_page() {
         return;
     };
     now_mode_in_the_page(&driver, &base, &server.addr.to_string()).await;
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn parked_item_in_the_live_page() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, base, driver)) = browser_env().await else {
+        return;
+    };
+    parked_item_in_the_page(&driver, &base).await;
     server.shutdown.cancel();
     let _ = server.task.await;
 }
@@ -771,6 +786,50 @@ async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str) {
         "REPLAY",
     )
     .await;
+    // In a replay a measurement is compared with the replayed frame while fresh; once the
+    // encoders stop it no longer applies: cleared, never a red "no telemetry" alarm.
+    let f = server_frame(addr).await;
+    let lengths: Vec<f64> = f["cables"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["unstretched_length_m"].as_f64().unwrap())
+        .collect();
+    // Measured now (the encoders' clock is the wall clock, not the replayed instant).
+    let wall = feedtrack_solver::astro::Utc::from_unix_ms(
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_secs_f64()
+            * 1e3,
+    );
+    let r = http
+        .post(format!("{base}/api/v1/telemetry"))
+        .json(&json!({"utc": wall.to_iso(), "unstretched_lengths_m": lengths}))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    wait_within(
+        &c,
+        "return document.getElementById('measured').dataset.state === 'fresh'",
+        "the measured readout in the replay",
+        20,
+        "return [document.getElementById('measured').textContent, window.feedtrack.frame.measured]",
+    )
+    .await;
+    wait_within(
+        &c,
+        "return window.feedtrack.frame.measured && window.feedtrack.frame.measured.age_s > 3.5",
+        "the replay's measurement to age",
+        20,
+        "return window.feedtrack.frame.measured",
+    )
+    .await;
+    let m = js(&c, "const m = document.getElementById('measured'); return [m.dataset.state, m.textContent, m.className]").await;
+    assert_eq!(m[0], "none", "a measurement that no longer applies: {m}");
+    assert!(!m[1].as_str().unwrap().contains("no telemetry for"), "{m}");
+    assert_ne!(m[2], "bad", "{m}");
     tokio::time::sleep(Duration::from_millis(700)).await;
     click(&c, "now").await;
     wait_for(
@@ -779,5 +838,366 @@ async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str) {
         "NOW again",
     )
     .await;
+    // The schedule deleted: REPLAY, and no telemetry alarm left from now mode.
+    let r = http
+        .delete(format!("{base}/api/v1/schedules/{id}"))
+        .send()
+        .await
+        .unwrap();
+    assert!(r.status().is_success(), "{}", r.status());
+    wait_for(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'replay'",
+        "REPLAY after the deletion",
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let m = js(
+        &c,
+        "const m = document.getElementById('measured'); return [m.dataset.state, m.textContent]",
+    )
+    .await;
+    assert_eq!(m[0], "none", "{m}");
     c.close().await.unwrap();
+}
+
+/// A schedule whose first source is beyond the zenith limit now: the panel and the header say
+/// parked and until when (never "tracking"), the timeline marks the item in the plan editor's
+/// warning colour, and the sky panel draws the source's pass in now mode too.
+async fn parked_item_in_the_page(driver: &Driver, base: &str) {
+    let c = session(driver, "webgl").await;
+    c.goto(&format!("{base}/?backend=webgl&mode=live"))
+        .await
+        .unwrap();
+    wait_frames(&c, 10.0).await;
+    let mut plan = zenith_plan();
+    let obs = plan["plan"]["observations"].as_array_mut().unwrap();
+    // The first observation's source 180° of RA away: below the horizon now, at any hour.
+    let ra = obs[0]["source"]["ra_deg"].as_f64().unwrap();
+    obs[0]["source"]["ra_deg"] = json!((ra + 180.0) % 360.0);
+    obs[0]["source"]["name"] = json!("Down");
+    let http = reqwest::Client::new();
+    let r = http
+        .post(format!("{base}/api/v1/schedules"))
+        .json(&plan)
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 201, "stored with its warnings");
+    let created: Value = r.json().await.unwrap();
+    let id = created["id"].as_i64().unwrap();
+    let r = http
+        .post(format!("{base}/api/v1/schedules/{id}/activate"))
+        .send()
+        .await
+        .unwrap();
+    assert_eq!(r.status().as_u16(), 200);
+    wait_within(
+        &c,
+        "return document.getElementById('now-source').dataset.parked === 'true'",
+        "the parked item said as parked",
+        20,
+        "return document.getElementById('now-source').textContent",
+    )
+    .await;
+    let v = js(&c, "const t = window.feedtrack.timeline; return [document.getElementById('now-source').textContent, document.getElementById('source-head').textContent, t.map(i => i.ok), new Date(t[0].end_ms).toISOString().slice(11, 16), window.feedtrack.frame.status]").await;
+    let panel = v[0].as_str().unwrap();
+    let head = v[1].as_str().unwrap();
+    assert_eq!(v[4], "not_observable", "{v}");
+    assert!(
+        panel.starts_with("parked (beyond the zenith limit until ")
+            && panel.contains(v[3].as_str().unwrap()),
+        "{v}"
+    );
+    assert!(
+        !panel.contains("tracking") && !head.contains("tracking"),
+        "{v}"
+    );
+    assert!(head.starts_with("parked"), "{v}");
+    let oks = v[2].as_array().unwrap();
+    assert_eq!(oks.first(), Some(&json!(false)), "{v}");
+    assert_eq!(oks.last(), Some(&json!(true)), "{v}");
+    // The timeline's mark (the plan editor's colour for an item with warnings) and the pass.
+    let count = |id: &str, rgb: [u8; 3]| {
+        format!(
+            "const cv = document.getElementById('{id}'); const d = cv.getContext('2d').getImageData(0, 0, cv.width, cv.height).data; let n = 0; for (let i = 0; i < d.length; i += 4) n += Math.abs(d[i] - {}) < 8 && Math.abs(d[i + 1] - {}) < 8 && Math.abs(d[i + 2] - {}) < 8; return n",
+            rgb[0], rgb[1], rgb[2]
+        )
+    };
+    // The plots say there is no data, with neither limit lines nor their labels.
+    wait_for(
+        &c,
+        "return (window.feedtrack.plotNoData || '').startsWith('no data — parked')",
+        "no data — parked",
+    )
+    .await;
+    let p = js(
+        &c,
+        "return window.feedtrack.plotLayout().map(p => p.labels.length + p.outNote.length)",
+    )
+    .await;
+    assert_eq!(p, json!([0, 0, 0]), "no limits drawn without data");
+    let marked = js(&c, &count("schedule-timeline", [0xc0, 0x40, 0x8a])).await;
+    assert!(
+        marked.as_f64().unwrap() > 100.0,
+        "timeline mark: {marked} pixels"
+    );
+    let pass = js(&c, &count("sky", [0x5c, 0xc8, 0xff])).await;
+    assert!(
+        pass.as_f64().unwrap() > 30.0,
+        "the pass in now mode: {pass} pixels"
+    );
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS") {
+        std::fs::write(
+            Path::new(&dir).join("now-parked.png"),
+            c.screenshot().await.unwrap(),
+        )
+        .unwrap();
+    }
+    let r = http
+        .delete(format!("{base}/api/v1/schedules/{id}"))
+        .send()
+        .await
+        .unwrap();
+    assert!(r.status().is_success());
+    c.close().await.unwrap();
+}
+
+/// The Schedules panel: the plan editor's plan stored, activated, deactivated and deleted from
+/// the page — with the token asked once when the server has one —, "Now" offered only while a
+/// schedule is active, an ended schedule not offered for activation, a refusal said in words.
+async fn schedules_in_the_page(driver: &Driver, token: Option<&str>) {
+    let mut cfg = config::load(
+        None,
+        Some("127.0.0.1:0".parse().unwrap()),
+        Some(root().join("static")),
+        Some(":memory:".into()),
+    )
+    .unwrap();
+    cfg.token = token.map(String::from);
+    let server = serve::start(cfg).await.unwrap();
+    let base = format!("http://{}", server.addr);
+    let label = if token.is_some() {
+        "schedules/token"
+    } else {
+        "schedules"
+    };
+    let c = session(driver, "webgl").await;
+    c.goto(&format!("{base}/?backend=webgl&mode=live"))
+        .await
+        .unwrap();
+    wait_frames(&c, 10.0).await;
+    js(&c, "window.confirm = () => true; document.getElementById('schedules-box').open = true; return true").await;
+    wait_for(
+        &c,
+        "return Array.isArray(window.feedtrack.schedules)",
+        "the list",
+    )
+    .await;
+    let v = js(&c, "return [document.getElementById('now').hidden, window.feedtrack.schedules.length, document.getElementById('sched-empty').hidden]").await;
+    assert_eq!(
+        v,
+        json!([true, 0, false]),
+        "{label}: no schedule, no Now: {v}"
+    );
+    // The plan editor's plan (a source at the zenith now) stored under a name.
+    let plan = zenith_plan();
+    let script = format!(
+        "document.getElementById('plan-request').value = {}; document.getElementById('sched-name').value = 'from the page'; document.getElementById('sched-store').click(); return true",
+        json!(serde_json::to_string(&plan["plan"]).unwrap())
+    );
+    js(&c, &script).await;
+    if let Some(t) = token {
+        wait_for(
+            &c,
+            "return !document.getElementById('sched-token').hidden",
+            "the token asked",
+        )
+        .await;
+        let s = format!(
+            "const i = document.getElementById('sched-token-input'); i.value = {}; document.getElementById('sched-token-use').click(); return true",
+            json!(t)
+        );
+        js(&c, &s).await;
+    }
+    wait_within(
+        &c,
+        "return window.feedtrack.schedules.length === 1 && window.feedtrack.schedules[0].name === 'from the page'",
+        "the stored schedule in the list",
+        30,
+        "return [document.getElementById('sched-status').textContent, window.feedtrack.schedules]",
+    )
+    .await;
+    let row = "document.querySelector('#sched-list tbody tr')";
+    let v = js(&c, &format!("const r = {row}; return [r.cells[2].textContent, r.cells[3].textContent, [...r.querySelectorAll('button')].map(b => b.textContent)]")).await;
+    assert!(
+        v[0].as_str().unwrap().ends_with("UTC"),
+        "{label}: the window: {v}"
+    );
+    assert_eq!(v[1], "none", "{label}: its warnings: {v}");
+    assert_eq!(v[2], json!(["Activate", "Delete"]), "{label}: {v}");
+    assert_eq!(
+        js(
+            &c,
+            "return getComputedStyle(document.getElementById('sched-token')).display"
+        )
+        .await,
+        "none",
+        "{label}: the token field gone once used"
+    );
+    // Activate: NOW; Replay leaves it and Now is offered; Deactivate: REPLAY, no Now.
+    let press = |what: &str| {
+        format!(
+            "[...{row}.querySelectorAll('button')].find(b => b.textContent === '{what}').click(); return true"
+        )
+    };
+    js(&c, &press("Activate")).await;
+    wait_for(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'now'",
+        "NOW",
+    )
+    .await;
+    wait_for(
+        &c,
+        &format!("return {row}.dataset.active === 'true'"),
+        "the row active",
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(700)).await;
+    click(&c, "replay").await;
+    wait_within(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'replay' && !document.getElementById('now').hidden",
+        "Now offered while active",
+        20,
+        "return [document.getElementById('mode-badge').dataset.mode, window.feedtrack.scheduleActive, document.getElementById('notice-text').textContent, document.getElementById('sched-status').textContent]",
+    )
+    .await;
+    js(&c, &press("Deactivate")).await;
+    wait_for(
+        &c,
+        &format!(
+            "return {row}.dataset.active === 'false' && document.getElementById('now').hidden"
+        ),
+        "deactivated, no Now",
+    )
+    .await;
+    // An ended schedule: listed as ended, not offered for activation.
+    let http = reqwest::Client::new();
+    let mut past = zenith_plan();
+    past["name"] = json!("yesterday");
+    for o in past["plan"]["observations"].as_array_mut().unwrap() {
+        let t = feedtrack_solver::astro::Utc::parse(o["start_utc"].as_str().unwrap(), "t").unwrap();
+        o["start_utc"] = json!(t.plus_seconds(-86400.0).to_iso());
+    }
+    let mut req = http.post(format!("{base}/api/v1/schedules")).json(&past);
+    if let Some(t) = token {
+        req = req.bearer_auth(t);
+    }
+    assert_eq!(req.send().await.unwrap().status().as_u16(), 201);
+    js(
+        &c,
+        "document.getElementById('sched-prev').click(); return true",
+    )
+    .await;
+    wait_within(
+        &c,
+        "return window.feedtrack.schedules.length === 2",
+        "two schedules",
+        20,
+        "return window.feedtrack.schedules",
+    )
+    .await;
+    let v = js(&c, &format!("const r = {row}; return [r.cells[1].textContent, r.cells[4].textContent, [...r.querySelectorAll('button')].map(b => b.textContent)]")).await;
+    assert_eq!(v, json!(["yesterday", "ended", ["Delete"]]), "{label}: {v}");
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS")
+        && let Ok(png) = c.screenshot().await
+    {
+        std::fs::write(
+            Path::new(&dir).join(format!("{}.png", label.replace('/', "-"))),
+            png,
+        )
+        .unwrap();
+    }
+    // Refusals in words: a plan the server refuses (its field named), and the rate limit's
+    // and an ended schedule's wording (the server's timing is not the test's to control).
+    js(&c, "const ta = document.getElementById('plan-request'); const p = JSON.parse(ta.value); p.observations[0].duration_s = -5; ta.value = JSON.stringify(p); document.getElementById('sched-store').click(); return true").await;
+    wait_within(
+        &c,
+        "return document.getElementById('sched-status').dataset.kind === 'error' && document.getElementById('sched-status').textContent.includes('refused: the plan (plan.observations[0]')",
+        "the refused plan said",
+        30,
+        "return [document.getElementById('sched-status').textContent, window.feedtrack.schedulesRefused]",
+    )
+    .await;
+    let words = c
+        .execute_async(
+            "const done = arguments[arguments.length - 1]; import('./js/schedules.js').then(m => done([m.refusalText(429, {code: 'rate_limited', message: 'm'}), m.refusalText(422, {code: 'invalid_input', field: 'end_utc', message: 'ended'})]));",
+            vec![],
+        )
+        .await
+        .unwrap();
+    assert!(
+        words[0].as_str().unwrap().contains("too many changes"),
+        "{label}: {words}"
+    );
+    assert!(
+        words[1].as_str().unwrap().contains("already ended"),
+        "{label}: {words}"
+    );
+    assert_eq!(
+        js(&c, "return window.feedtrack.schedules.length").await,
+        2,
+        "{label}: nothing stored"
+    );
+    // Delete both: the list is empty again.
+    tokio::time::sleep(Duration::from_millis(700)).await;
+    for _ in 0..2 {
+        let n = js(&c, "return window.feedtrack.schedules.length").await;
+        js(&c, &press("Delete")).await;
+        wait_within(
+            &c,
+            &format!("return window.feedtrack.schedules.length < {n}"),
+            "the deletion",
+            20,
+            "return [document.getElementById('sched-status').textContent, window.feedtrack.schedules]",
+        )
+        .await;
+    }
+    wait_for(
+        &c,
+        "return document.getElementById('mode-badge').dataset.mode === 'replay'",
+        "REPLAY after the active schedule was deleted",
+    )
+    .await;
+    let v = js(&c, "return [window.feedtrack.tokenAsked || 0, location.href, JSON.stringify(localStorage) + JSON.stringify(sessionStorage), document.getElementById('now').hidden, document.getElementById('mode-badge').dataset.mode]").await;
+    assert_eq!(
+        v[0],
+        json!(if token.is_some() { 1 } else { 0 }),
+        "{label}: the token asked once: {v}"
+    );
+    if let Some(t) = token {
+        assert!(
+            !v[1].as_str().unwrap().contains(t) && !v[2].as_str().unwrap().contains(t),
+            "{label}: the token kept out of the URL and storage: {v}"
+        );
+    }
+    assert_eq!(v[3], true, "{label}: {v}");
+    assert_eq!(v[4], "replay", "{label}: {v}");
+    c.close().await.unwrap();
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn schedules_panel_live() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, _, driver)) = browser_env().await else {
+        return;
+    };
+    server.shutdown.cancel();
+    let _ = server.task.await;
+    schedules_in_the_page(&driver, None).await;
+    schedules_in_the_page(&driver, Some("s3cret-token")).await;
 }

@@ -10,7 +10,7 @@ use feedtrack_solver::astro::Utc;
 use feedtrack_solver::astro::sky::{self, Source};
 use serde_json::json;
 
-use super::{Driver, decode_png, js, root, session, wait_for, wait_frames};
+use super::{Driver, decode_png, js, root, session, wait_for, wait_frames, wait_within};
 
 fn now_utc() -> Utc {
     let ms = std::time::SystemTime::now()
@@ -131,11 +131,100 @@ pub async fn plan_checks(c: &Client, label: &str) {
     )
     .await;
     assert!(text.as_str().unwrap().contains("⚠ 1."), "{label}: {text}");
+    // The rows follow the JSON; the unobservable row offers its next window, which fixes it.
+    wait_within(
+        c,
+        "const r = document.querySelector('#plan-rows tbody tr'); return !!r && r.dataset.ok === 'false' && !!r.querySelector('button.move')",
+        "the row's warning and its next window",
+        20,
+        "return [document.querySelectorAll('#plan-rows tbody tr').length, document.querySelector('#plan-rows tbody tr') && document.querySelector('#plan-rows tbody tr').textContent]",
+    )
+    .await;
+    let n = js(c, "return [document.querySelectorAll('#plan-rows tbody tr').length, JSON.parse(document.getElementById('plan-request').value).observations.length]").await;
+    assert_eq!(n[0], n[1], "{label}: one row per observation: {n}");
+    js(
+        c,
+        "document.querySelector('#plan-rows tbody tr button.move').click(); return true",
+    )
+    .await;
+    wait_for(
+        c,
+        "return window.feedtrack.planCheck[0].ok === true && document.querySelector('#plan-rows tbody tr').dataset.ok === 'true'",
+        "the observation moved into its window",
+    )
+    .await;
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS")
+        && let Ok(el) = c.find(Locator::Id("plan-box")).await
+        && let Ok(png) = el.screenshot().await
+    {
+        std::fs::write(
+            std::path::Path::new(&dir).join(format!("plan-{}.png", label.replace('/', "-"))),
+            png,
+        )
+        .unwrap();
+    }
+    // A row edited as a person does (the duration, in minutes): the JSON follows.
+    js(c, "const d = document.querySelector('#plan-rows tbody tr .dur'); d.value = '12'; d.dispatchEvent(new Event('input')); return true").await;
+    wait_for(
+        c,
+        "return JSON.parse(document.getElementById('plan-request').value).observations[0].duration_s === 720",
+        "the JSON in step with the rows",
+    )
+    .await;
+}
+
+/// The plots show their data: no limit label in the newest 20 % of a plotting area (a limit
+/// beyond the range is said under the title), and time labels that never touch, at three
+/// widths of the plots' strip.
+pub async fn plot_checks(c: &Client, label: &str) {
+    for width in [700, 1050, 1400] {
+        js(
+            c,
+            &format!("document.getElementById('plots').style.width = '{width}px'; return true"),
+        )
+        .await;
+        wait_within(
+            c,
+            &format!("const l = window.feedtrack.plotLayout(); return l.length === 3 && l.every(p => Math.abs(p.width - ({width} / 3 - 8)) < 12 && p.ticks.length >= 1)"),
+            "the plots at the new width",
+            20,
+            "return window.feedtrack.plotLayout().map(p => [p.width, p.ticks.length])",
+        )
+        .await;
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        let layout = js(c, "return window.feedtrack.plotLayout()").await;
+        for (k, p) in layout.as_array().unwrap().iter().enumerate() {
+            let ticks = p["ticks"].as_array().unwrap();
+            for pair in ticks.windows(2) {
+                let (a, b) = (&pair[0], &pair[1]);
+                let gap = (b["x"].as_f64().unwrap() - b["w"].as_f64().unwrap() / 2.0)
+                    - (a["x"].as_f64().unwrap() + a["w"].as_f64().unwrap() / 2.0);
+                assert!(
+                    gap >= 4.0,
+                    "{label}: plot {k} at {width} px: ticks {a} and {b} {gap:.1} px apart"
+                );
+            }
+            let area = &p["area"];
+            let newest = area["left"].as_f64().unwrap() + 0.8 * area["width"].as_f64().unwrap();
+            for l in p["labels"].as_array().unwrap() {
+                assert!(
+                    l["right"].as_f64().unwrap() <= newest,
+                    "{label}: plot {k} at {width} px: a label over the newest data: {p}"
+                );
+            }
+        }
+    }
+    js(
+        c,
+        "document.getElementById('plots').style.width = ''; return true",
+    )
+    .await;
 }
 
 /// Legends, colours, the source in the header, a refused track, the composited screenshot,
 /// the CSV, the keyboard and paused rates: in one page, for `mode` (live or offline).
 pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
+    plot_checks(c, label).await;
     // The tension legend: fixed by the limits (0 … 1.15 × 800 kN), both limits marked.
     let lg = js(c, "const $ = (i) => document.getElementById(i); return [$('legend-lo').textContent, $('legend-hi').textContent, $('limit-min').dataset.n, $('limit-max').dataset.n, $('limit-min').hidden, $('cap-legend').hidden, $('limit-max').getBoundingClientRect().left - $('legend-bar').getBoundingClientRect().left, $('legend-bar').getBoundingClientRect().width]").await;
     assert_eq!(lg[0], "0.0 kN", "{label}: {lg}");
@@ -182,6 +271,30 @@ pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
     assert_eq!(distinct.len(), 6, "{label}: {colours}");
     for k in 1..4 {
         assert_eq!(colours[k], colours[0], "{label}: colours differ: {colours}");
+    }
+    // One azimuth convention: the table's is the compass's (from north through east), as the
+    // header's and the sky panel's, and says so. Cable 1 pulls its anchor towards the cabin:
+    // its azimuth is that of the anchor seen from the cabin.
+    let az = js(c, "const f = window.feedtrack.frame, a = window.feedtrack.scenario.system.cables[0].anchor_m, p = f.position_m; return [document.querySelector('#cables thead th:nth-child(8)').textContent, [...document.querySelectorAll('#cables tbody tr')].map(r => +r.cells[7].textContent), (Math.atan2(a[0] - p[0], a[1] - p[1]) * 180 / Math.PI + 360) % 360, f.cables.length]").await;
+    assert!(az[0].as_str().unwrap().contains("N→E"), "{label}: {az}");
+    if az[3].as_u64() > Some(0) {
+        let table: Vec<f64> = az[1]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert!(
+            table.iter().all(|a| (0.0..360.0).contains(a)),
+            "{label}: {az}"
+        );
+        let expect = az[2].as_f64().unwrap();
+        let d = (table[0] - expect + 540.0) % 360.0 - 180.0;
+        assert!(
+            d.abs() < 3.0,
+            "{label}: cable 1 at {} in the table, its anchor at {expect}° from the cabin",
+            table[0]
+        );
     }
     let head = js(c, "return [document.getElementById('source-head').dataset.source, document.getElementById('source-head').textContent, window.feedtrack.scenario.source ? window.feedtrack.scenario.source.name : '']").await;
     if mode == "live" {
@@ -232,6 +345,16 @@ pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
         "{label}: {head}"
     );
     assert_eq!(head[1], up, "{label}: the Track menu says what runs");
+    // The sky panel's hour labels cover neither the pass nor the now-point.
+    let labels = js(c, "return window.feedtrack.skyLabels || null").await;
+    let labels = labels.as_array().expect("the sky's labels placed");
+    for l in labels {
+        assert_eq!(
+            l["now"], false,
+            "{label}: a sky label on the now-point: {l}"
+        );
+        assert_eq!(l["pass"], 0, "{label}: a sky label on the pass: {l}");
+    }
     assert!(
         head[2].as_str().unwrap().contains("observable"),
         "{label}: {head}"
@@ -245,6 +368,9 @@ pub async fn console_checks(c: &Client, label: &str, mode: &str, base: &str) {
         "the refusal",
     )
     .await;
+    // The notice covers neither the legends nor the north arrow.
+    let cover = js(c, "const r = (i) => document.getElementById(i).getBoundingClientRect(); const n = r('notice'); return ['legend', 'compass'].filter(i => { const b = r(i); return !(n.right <= b.left || b.right <= n.left || n.bottom <= b.top || b.bottom <= n.top); })").await;
+    assert_eq!(cover, json!([]), "{label}: the notice covers {cover}");
     let n = js(c, "return [document.getElementById('notice-text').textContent, document.getElementById('notice-action').hidden, document.getElementById('notice-action').textContent, window.feedtrack.scenario.source.name, window.feedtrack.refused.code]").await;
     assert!(
         n[0].as_str().unwrap().contains("next observable"),
@@ -498,16 +624,31 @@ pub async fn stale_and_reconnect(driver: &Driver, backend: &str) {
         la < 0.7 * lb,
         "{label}: the view is not dimmed ({lb:.1} → {la:.1})"
     );
-    // A server on the same address: the page reconnects and is live again.
+    // Down long enough that the socket's backoff has grown past 3 s (the next attempt at
+    // least that far off)…
+    wait_within(
+        &c,
+        "return window.feedtrack.transport.retryAt - performance.now() > 3000",
+        "the backoff to grow",
+        30,
+        "return window.feedtrack.connection",
+    )
+    .await;
+    // … then a server on the same address: the page is live again within 2 s (it probes
+    // /health while backing off).
     let server = start(addr).await;
-    let deadline = Instant::now() + Duration::from_secs(45);
+    let answering = Instant::now();
+    let deadline = answering + Duration::from_secs(45);
     while js(&c, "return document.getElementById('age').dataset.stale").await != json!("false") {
         assert!(
             Instant::now() < deadline,
             "{label}: not live again after 45 s"
         );
-        tokio::time::sleep(Duration::from_millis(200)).await;
+        tokio::time::sleep(Duration::from_millis(50)).await;
     }
+    let back = answering.elapsed().as_secs_f64();
+    eprintln!("{label}: live again {back:.2} s after the server answered");
+    assert!(back <= 2.0, "{label}: live again only after {back:.2} s");
     let n0 = js(
         &c,
         "return +document.getElementById('status').dataset.frames",

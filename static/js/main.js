@@ -10,6 +10,7 @@
 //   plan.js       observation plan and its timeline
 //   export.js     PNG screenshot and CSV download
 //   schedule.js   NOW / REPLAY badge, the active schedule's timeline, the measured cabin
+//   schedules.js  the Schedules panel: stored schedules, store / activate / deactivate / delete
 //   overlay.js    tower and cable numbers, north arrow, scale bar, cabin marker over the view
 //   sky.js        the source's pass and the zenith limit (az/el)
 //   simulate.js   a simulation (server or this page) and its playback in the view
@@ -22,8 +23,9 @@ import * as readouts from './readouts.js';
 import * as controls from './controls.js';
 import { resetPlots, pushPlot, drawPlots } from './plots.js';
 import { setupPlan } from './plan.js';
+import { setupSchedules, refresh as refreshSchedules } from './schedules.js';
 import { setupExport, afterRender } from './export.js';
-import { showMode, showMeasured } from './schedule.js';
+import { showMode, showMeasured, measuredApplies, nowPass } from './schedule.js';
 import { drawOverlay } from './overlay.js';
 import { drawSky } from './sky.js';
 import { setupSimulation, simActive, simTick, simDeferScenario, simScenarioChanged } from './simulate.js';
@@ -58,6 +60,9 @@ function onScenario(text) {
   resetPlots(m.system.cables.length, view.viewer.tension_limits());
   readouts.buildTable(m.system.cables.length);
   simScenarioChanged();
+  // A change of the live run (a schedule activated, deactivated, Now, Replay): the list's
+  // states follow at once.
+  if (state.mode === 'live' && state.frames > 0) refreshSchedules();
 }
 
 /** Back from a playback: the scenario that came meanwhile, or the live plots and table. */
@@ -81,9 +86,11 @@ function loop() {
     // run (offline) is not solved meanwhile.
     const next = playing && transport.mode !== 'live' ? null : transport.nextFrame();
     let frameMs = 0;
-    if (next && next.text && viewer.set_frame(next.text)) {
+    const f = next && next.text ? JSON.parse(next.text) : null;
+    // A measurement that no longer applies is neither said nor drawn (no ghost ring).
+    const text = f && f.measured && !measuredApplies(f) ? JSON.stringify({ ...f, measured: undefined }) : next && next.text;
+    if (f && viewer.set_frame(text)) {
       frameMs = next.solveMs + viewer.set_frame_ms();
-      const f = JSON.parse(next.text);
       const fresh = !state.frame || f.t_s !== state.frame.t_s || f.seq !== state.frame.seq;
       state.frame = f;
       state.t_s = f.t_s;
@@ -130,7 +137,9 @@ function loop() {
         showMode(state.frame);
         showMeasured(state.frame);
         readouts.showSourceHead(state.scenario, state.frame);
-        drawSky(state.scenario, state.frame);
+        // Now mode: the pass of the source the schedule follows (or goes to next).
+        const sf = state.frame;
+        drawSky(sf.mode === 'now' && state.scenario ? { ...state.scenario, source: nowPass(state.scenario, sf) } : state.scenario, sf);
         drawPlots();
       }
       readouts.showStatus();
@@ -161,6 +170,7 @@ async function main() {
     Object.defineProperty(state, 'transport', { value: transport, enumerable: false });
     controls.setupControls(JSON.parse(presets_json()), transport);
     setupPlan(transport);
+    setupSchedules(state.mode, () => {});
     setupExport(state.mode);
     setupSimulation(transport, view, { leave: afterPlayback });
     transport.start();
