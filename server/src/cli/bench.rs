@@ -39,6 +39,14 @@ enum Case {
     /// fast-like 1° × 1° workspace map with verdicts and lowest mode (time per map).
     #[value(name = "fast-like-workspace-1deg")]
     FastLikeWorkspace1deg,
+    /// fast-like coupled cabin–cable modes (dynamic stiffness) at a solved pose.
+    FastLikeDynamicModes,
+    /// 600 s of the fast-like cabin, a winch ramp (time per run).
+    #[value(name = "fast-like-simulate-600s")]
+    FastLikeSimulate600s,
+    /// 600 s of closed-loop tracking in a gusty wind (time per run).
+    #[value(name = "fast-like-closed-loop-600s")]
+    FastLikeClosedLoop600s,
 }
 
 impl Case {
@@ -50,6 +58,9 @@ impl Case {
             Case::FastLikeForward => "fast-like-forward",
             Case::FastLikeModes => "fast-like-modes",
             Case::FastLikeWorkspace1deg => "fast-like-workspace-1deg",
+            Case::FastLikeDynamicModes => "fast-like-dynamic-modes",
+            Case::FastLikeSimulate600s => "fast-like-simulate-600s",
+            Case::FastLikeClosedLoop600s => "fast-like-closed-loop-600s",
         }
     }
 }
