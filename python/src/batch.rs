@@ -1,0 +1,498 @@
+//! The batch operations: N poses (inverse) or N sets of lengths (forward) from NumPy arrays,
+//! solved on every core (`feedtrack_solver::parallel::map`) with the GIL released, answered as
+//! a dict of arrays.
+//!
+//! The poses are cut into contiguous pieces (a few per core). In a piece each pose is solved
+//! warm from the one before (as a trajectory is: the equilibrium continuous with it), the first
+//! cold (the API's whole search, its taut equilibrium); `warm=False` solves every pose cold,
+//! exactly as `POST /inverse` does one. Forward solves are cold by default (from the system's
+//! home pose, or `initial_pose`, as `POST /forward`).
+//!
+//! Every input is checked before anything is solved (the API's pose validation, each error
+//! naming its row: `quaternions[17]`); a pose the physics refuses (infeasible, no equilibrium,
+//! a vertical cable) is a row with that error code as its `status`, zeros in its numbers and
+//! its message in `errors`. No answer holds NaN or infinity: a row that would is `not_finite`.
+
+use std::collections::BTreeMap;
+
+use feedtrack_api::wire::{OrientationJson, PoseJson, SystemJson};
+use feedtrack_api::{ApiError, ErrorCode, MAX_TRAJECTORY_SAMPLES, ops, parse};
+use feedtrack_solver::{
+    FieldPath, ForwardSolver, InverseSolver, Motion, Pose, Solution, SolverError, System,
+    ViolationKind,
+};
+use nalgebra::Vector3;
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use serde::Deserialize;
+
+use crate::error::to_py;
+
+/// The columns of `violations`, in order (the API's `violations[].kind`).
+pub const VIOLATION_KINDS: [&str; 4] = ["min_tension", "max_tension", "clearance", "unstable"];
+/// A row's `status` besides an error code: solved and feasible, or solved with a verdict broken.
+pub const STATUSES: [&str; 2] = ["ok", "limits"];
+
+fn kind_column(k: ViolationKind) -> usize {
+    match k {
+        ViolationKind::MinTension => 0,
+        ViolationKind::MaxTension => 1,
+        ViolationKind::Clearance => 2,
+        ViolationKind::Unstable => 3,
+    }
+}
+
+/// `{"preset": …}` or `{"system": {…}}`: the system of a batch, parsed as a request's.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SystemRef {
+    #[serde(default)]
+    preset: Option<String>,
+    #[serde(default)]
+    system: Option<SystemJson>,
+}
+
+fn system_of(text: &str) -> Result<System, ApiError> {
+    let r: SystemRef = parse(text.as_bytes())?;
+    ops::resolve(&r.preset, &r.system)
+}
+
+fn invalid(field: FieldPath, message: impl Into<String>) -> ApiError {
+    SolverError::invalid(field, message).into()
+}
+
+/// The array's rows of `width` numbers, or an error naming `name`.
+fn rows(
+    name: &'static str,
+    a: &PyReadonlyArray2<'_, f64>,
+    n: Option<usize>,
+    width: usize,
+) -> Result<Vec<f64>, ApiError> {
+    let shape = a.shape();
+    if shape[1] != width || n.is_some_and(|n| shape[0] != n) {
+        let rows = n.map_or("N".to_string(), |n| n.to_string());
+        return Err(invalid(
+            FieldPath::new(name),
+            format!("must have shape ({rows}, {width}), got {shape:?}"),
+        ));
+    }
+    if shape[0] > MAX_TRAJECTORY_SAMPLES {
+        return Err(ApiError::TooManySamples {
+            requested: shape[0],
+            limit: MAX_TRAJECTORY_SAMPLES,
+            field: name.into(),
+        });
+    }
+    Ok(a.as_array().iter().copied().collect())
+}
+
+/// The optional (N, 3) motion arrays, each row finite.
+fn motion_rows(
+    name: &'static str,
+    a: &Option<PyReadonlyArray2<'_, f64>>,
+    n: usize,
+) -> Result<Option<Vec<f64>>, ApiError> {
+    let Some(a) = a else { return Ok(None) };
+    let v = rows(name, a, Some(n), 3)?;
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(invalid(
+            FieldPath::new(name).at(i / 3),
+            format!("must be finite numbers, got {}", v[i]),
+        ));
+    }
+    Ok(Some(v))
+}
+
+/// The validated poses: each through the API's own [`PoseJson::to_pose`], errors naming the
+/// row (`positions[i]` or `quaternions[i]`).
+fn poses(positions: &[f64], quaternions: Option<&[f64]>) -> Result<Vec<Pose>, ApiError> {
+    let n = positions.len() / 3;
+    (0..n)
+        .map(|i| {
+            let p = &positions[3 * i..3 * i + 3];
+            let pose = PoseJson {
+                position_m: [p[0], p[1], p[2]],
+                orientation: quaternions.map(|q| OrientationJson {
+                    quaternion_wxyz: Some([q[4 * i], q[4 * i + 1], q[4 * i + 2], q[4 * i + 3]]),
+                    ..Default::default()
+                }),
+            };
+            pose.to_pose().map_err(|e| {
+                let name = match &e {
+                    SolverError::InvalidInput { field, .. }
+                        if field.to_string().starts_with("orientation") =>
+                    {
+                        "quaternions"
+                    }
+                    _ => "positions",
+                };
+                let message = match e {
+                    SolverError::InvalidInput { reason, .. } => reason,
+                    other => other.to_string(),
+                };
+                invalid(FieldPath::new(name).at(i), message)
+            })
+        })
+        .collect()
+}
+
+/// Per-row answers of one piece, in row order.
+#[derive(Default)]
+struct Rows {
+    cables: usize,
+    /// Whether the rows carry winch speeds (a moving pose).
+    has_rates: bool,
+    /// Per pose × cable, row-major, one vector per column of [`CABLE_COLUMNS`].
+    per_cable: Vec<Vec<f64>>,
+    rates: Vec<f64>,
+    position: Vec<f64>,
+    quaternion: Vec<f64>,
+    feasible: Vec<bool>,
+    violations: Vec<bool>,
+    iterations: Vec<u64>,
+    residual: Vec<f64>,
+    status: Vec<&'static str>,
+    errors: Vec<(usize, String)>,
+}
+
+/// The per-cable columns, with the API's names (`cables[].…`).
+const CABLE_COLUMNS: [&str; 9] = [
+    "unstretched_length_m",
+    "horizontal_tension_n",
+    "vertical_force_body_n",
+    "vertical_force_anchor_n",
+    "anchor_azimuth_deg",
+    "tension_body_n",
+    "tension_anchor_n",
+    "tension_max_n",
+    "tension_min_n",
+];
+
+impl Rows {
+    fn new(cables: usize, has_rates: bool, capacity: usize) -> Self {
+        Rows {
+            cables,
+            has_rates,
+            per_cable: (0..CABLE_COLUMNS.len())
+                .map(|_| Vec::with_capacity(capacity * cables))
+                .collect(),
+            ..Default::default()
+        }
+    }
+
+    /// Appends a solved row, or a `not_finite` one when a number is not finite.
+    fn push(&mut self, row: usize, s: &Solution, rates: Option<&[f64]>) {
+        let mut values: Vec<[f64; CABLE_COLUMNS.len()]> = Vec::with_capacity(self.cables);
+        for c in &s.cables {
+            let k = &c.cable;
+            values.push([
+                k.unstretched_length_m,
+                k.horizontal_tension_n,
+                k.vertical_force_body_n,
+                k.vertical_force_anchor_n(),
+                c.azimuth_deg(),
+                k.tension_body_n(),
+                k.tension_anchor_n(),
+                k.tension_max_n(),
+                k.tension_min_n(),
+            ]);
+        }
+        let p = &s.pose;
+        let q = p.orientation;
+        let pose = [
+            p.position_m.x,
+            p.position_m.y,
+            p.position_m.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+        ];
+        let finite = values.iter().flatten().all(|x| x.is_finite())
+            && pose.iter().all(|x| x.is_finite())
+            && s.residual_n.is_finite()
+            && rates.is_none_or(|r| r.iter().all(|x| x.is_finite()));
+        if !finite {
+            self.push_error(
+                row,
+                ErrorCode::NotFinite,
+                "the answer holds a number that is not finite".into(),
+                rates.is_some(),
+            );
+            return;
+        }
+        for v in &values {
+            for (col, x) in self.per_cable.iter_mut().zip(v) {
+                col.push(*x);
+            }
+        }
+        if let Some(r) = rates {
+            self.rates.extend_from_slice(r);
+        }
+        self.position.extend_from_slice(&pose[..3]);
+        self.quaternion.extend_from_slice(&pose[3..]);
+        let mut kinds = [false; 4];
+        for v in &s.verdicts.violations {
+            kinds[kind_column(v.kind)] = true;
+        }
+        self.violations.extend_from_slice(&kinds);
+        let feasible = s.feasible();
+        self.feasible.push(feasible);
+        self.iterations.push(s.iterations as u64);
+        self.residual.push(s.residual_n);
+        self.status.push(if feasible { "ok" } else { "limits" });
+    }
+
+    /// Appends a row the solver refused: zeros, its code as the status, its message kept.
+    fn push_error(&mut self, row: usize, code: ErrorCode, message: String, rates: bool) {
+        for col in &mut self.per_cable {
+            col.extend(std::iter::repeat_n(0.0, self.cables));
+        }
+        if rates {
+            self.rates.extend(std::iter::repeat_n(0.0, self.cables));
+        }
+        self.position.extend_from_slice(&[0.0; 3]);
+        self.quaternion.extend_from_slice(&[0.0; 4]);
+        self.violations.extend_from_slice(&[false; 4]);
+        self.feasible.push(false);
+        self.iterations.push(0);
+        self.residual.push(0.0);
+        self.status.push(code.as_str());
+        self.errors.push((row, message));
+    }
+
+    fn push_solver_error(&mut self, row: usize, e: SolverError, rates: bool) {
+        let e = ApiError::from(e);
+        self.push_error(row, e.code(), e.to_string(), rates);
+    }
+
+    fn append(&mut self, mut other: Rows) {
+        for (a, b) in self.per_cable.iter_mut().zip(other.per_cable.iter_mut()) {
+            a.append(b);
+        }
+        self.rates.append(&mut other.rates);
+        self.position.append(&mut other.position);
+        self.quaternion.append(&mut other.quaternion);
+        self.feasible.append(&mut other.feasible);
+        self.violations.append(&mut other.violations);
+        self.iterations.append(&mut other.iterations);
+        self.residual.append(&mut other.residual);
+        self.status.append(&mut other.status);
+        self.errors.append(&mut other.errors);
+    }
+
+    /// The dict of arrays. `pose`: include the (found) pose columns (the forward problem).
+    fn into_dict<'py>(self, py: Python<'py>, pose: bool) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.feasible.len();
+        let c = self.cables;
+        let d = PyDict::new(py);
+        if pose {
+            d.set_item(
+                "position_m",
+                PyArray1::from_vec(py, self.position).reshape([n, 3])?,
+            )?;
+            d.set_item(
+                "quaternion_wxyz",
+                PyArray1::from_vec(py, self.quaternion).reshape([n, 4])?,
+            )?;
+        }
+        for (name, col) in CABLE_COLUMNS.iter().zip(self.per_cable) {
+            d.set_item(*name, PyArray1::from_vec(py, col).reshape([n, c])?)?;
+        }
+        if self.has_rates {
+            d.set_item(
+                "length_rate_m_s",
+                PyArray1::from_vec(py, self.rates).reshape([n, c])?,
+            )?;
+        }
+        d.set_item("feasible", PyArray1::from_vec(py, self.feasible))?;
+        let v: Bound<'py, PyArray2<bool>> =
+            PyArray1::from_vec(py, self.violations).reshape([n, 4])?;
+        d.set_item("violations", v)?;
+        d.set_item("violation_kinds", VIOLATION_KINDS.to_vec())?;
+        d.set_item("iterations", PyArray1::from_vec(py, self.iterations))?;
+        d.set_item("residual_n", PyArray1::from_vec(py, self.residual))?;
+        d.set_item("status", self.status)?;
+        let errors: BTreeMap<usize, String> = self.errors.into_iter().collect();
+        d.set_item("errors", errors)?;
+        Ok(d)
+    }
+}
+
+/// Contiguous pieces of `0..n`: a few per core, so that uneven pieces balance, but not so
+/// many that the cold start of each piece (the whole search, ~1 ms) counts.
+fn pieces(n: usize) -> Vec<std::ops::Range<usize>> {
+    let threads = feedtrack_solver::parallel::threads();
+    let count = (threads * 4).clamp(1, n.max(1));
+    let size = n.div_ceil(count).max(1);
+    (0..n).step_by(size).map(|a| a..(a + size).min(n)).collect()
+}
+
+/// `inverse_batch(system_json, positions, …)`: see the module's documentation and
+/// `feedtrack.inverse`.
+#[pyfunction]
+#[pyo3(signature = (system, positions, quaternions=None, velocities=None, accelerations=None,
+    angular_velocities=None, angular_accelerations=None, warm=true))]
+#[allow(clippy::too_many_arguments)]
+pub fn inverse_batch<'py>(
+    py: Python<'py>,
+    system: &str,
+    positions: PyReadonlyArray2<'py, f64>,
+    quaternions: Option<PyReadonlyArray2<'py, f64>>,
+    velocities: Option<PyReadonlyArray2<'py, f64>>,
+    accelerations: Option<PyReadonlyArray2<'py, f64>>,
+    angular_velocities: Option<PyReadonlyArray2<'py, f64>>,
+    angular_accelerations: Option<PyReadonlyArray2<'py, f64>>,
+    warm: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let checked = (|| {
+        let sys = system_of(system)?;
+        let p = rows("positions", &positions, None, 3)?;
+        let n = p.len() / 3;
+        let q = match &quaternions {
+            Some(q) => Some(rows("quaternions", q, Some(n), 4)?),
+            None => None,
+        };
+        let poses = poses(&p, q.as_deref())?;
+        let motion = [
+            motion_rows("velocities", &velocities, n)?,
+            motion_rows("accelerations", &accelerations, n)?,
+            motion_rows("angular_velocities", &angular_velocities, n)?,
+            motion_rows("angular_accelerations", &angular_accelerations, n)?,
+        ];
+        // The system checked once (and named), before the pieces each build their solver.
+        InverseSolver::new(sys.clone()).map_err(|e| ApiError::from(e.under("system")))?;
+        Ok::<_, ApiError>((sys, poses, motion))
+    })();
+    let (sys, poses, motion) = checked.map_err(|e| to_py(py, &e))?;
+    let moving = motion[0].is_some() || motion[2].is_some();
+    let motion_at = |i: usize| {
+        let v = |m: &Option<Vec<f64>>| {
+            m.as_ref().map_or(Vector3::zeros(), |m| {
+                Vector3::new(m[3 * i], m[3 * i + 1], m[3 * i + 2])
+            })
+        };
+        Motion {
+            velocity_m_s: v(&motion[0]),
+            acceleration_m_s2: v(&motion[1]),
+            angular_velocity_rad_s: v(&motion[2]),
+            angular_acceleration_rad_s2: v(&motion[3]),
+        }
+    };
+    let cables = sys.cables.len();
+    let answer = py.detach(|| {
+        let pieces = pieces(poses.len());
+        let parts = feedtrack_solver::parallel::map(pieces.len(), |k| {
+            let range = pieces[k].clone();
+            let mut out = Rows::new(cables, moving, range.len());
+            let Ok(mut solver) = InverseSolver::new(sys.clone()) else {
+                // Checked above; kept total rather than unwrapped.
+                for i in range {
+                    out.push_error(i, ErrorCode::Internal, "the system".into(), moving);
+                }
+                return out;
+            };
+            for i in range {
+                if !warm {
+                    solver.reset();
+                }
+                let m = motion_at(i);
+                match solver.solve(&poses[i], &m) {
+                    Ok(s) => {
+                        // Winch speeds for a moving pose, as POST /inverse gives them: exact
+                        // for its velocities, the load held steady.
+                        let rates = if moving {
+                            solver.length_rates(&m, Default::default())
+                        } else {
+                            None
+                        };
+                        match (moving, rates) {
+                            (true, None) => out.push_error(
+                                i,
+                                ErrorCode::NoEquilibrium,
+                                "the equilibrium matrix is singular: no winch speeds".into(),
+                                true,
+                            ),
+                            (_, r) => out.push(i, &s, r.as_deref()),
+                        }
+                    }
+                    Err(e) => out.push_solver_error(i, e, moving),
+                }
+            }
+            out
+        });
+        let mut all = Rows::new(cables, moving, 0);
+        for p in parts {
+            all.append(p);
+        }
+        all
+    });
+    answer.into_dict(py, false)
+}
+
+/// `forward_batch(system_json, lengths, initial_pose_json=None, warm=False)`: see
+/// `feedtrack.forward`.
+#[pyfunction]
+#[pyo3(signature = (system, lengths, initial_pose=None, warm=false))]
+pub fn forward_batch<'py>(
+    py: Python<'py>,
+    system: &str,
+    lengths: PyReadonlyArray2<'py, f64>,
+    initial_pose: Option<&str>,
+    warm: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let checked = (|| {
+        let sys = system_of(system)?;
+        let l = rows("lengths", &lengths, None, sys.cables.len())?;
+        let init = match initial_pose {
+            Some(text) => {
+                let p: PoseJson = feedtrack_api::from_value(
+                    serde_json::from_str(text)
+                        .map_err(|e| ApiError::MalformedJson(e.to_string()))?,
+                    "initial_pose.",
+                )?;
+                Some(p.to_pose().map_err(|e| e.under("initial_pose"))?)
+            }
+            None => None,
+        };
+        ForwardSolver::new(sys.clone()).map_err(|e| ApiError::from(e.under("system")))?;
+        Ok::<_, ApiError>((sys, l, init))
+    })();
+    let (sys, l, init) = checked.map_err(|e| to_py(py, &e))?;
+    let cables = sys.cables.len();
+    let moving = false;
+    let n = l.len().checked_div(cables).unwrap_or(0);
+    let answer = py.detach(|| {
+        let pieces = pieces(n);
+        let parts = feedtrack_solver::parallel::map(pieces.len(), |k| {
+            let range = pieces[k].clone();
+            let mut out = Rows::new(cables, moving, range.len());
+            let Ok(mut solver) = ForwardSolver::new(sys.clone()) else {
+                for i in range {
+                    out.push_error(i, ErrorCode::Internal, "the system".into(), false);
+                }
+                return out;
+            };
+            for i in range {
+                if !warm {
+                    solver.reset();
+                }
+                match solver.solve(&l[i * cables..(i + 1) * cables], init.as_ref()) {
+                    Ok(s) => out.push(i, &s, None),
+                    Err(e) => {
+                        solver.reset();
+                        out.push_solver_error(i, e, false)
+                    }
+                }
+            }
+            out
+        });
+        let mut all = Rows::new(cables, moving, 0);
+        for p in parts {
+            all.append(p);
+        }
+        all
+    });
+    answer.into_dict(py, true)
+}
