@@ -144,6 +144,7 @@ def inverse(
     angular_velocities: Any = None,
     angular_accelerations: Any = None,
     warm: bool = True,
+    verdicts: bool = True,
 ) -> Dict[str, Any]:
     """Solves the inverse problem at N poses (``POST /inverse`` for each), on every core.
 
@@ -164,6 +165,12 @@ def inverse(
     ``warm=True`` (default) solves each pose from the previous one in its piece of the array,
     as a trajectory is solved (the equilibrium continuous with it; fast); ``warm=False`` runs
     the API's whole cold search at every pose, as ``POST /inverse`` does for one (~1 ms each).
+    ``verdicts=False`` skips the verdicts (tension limits, the exact clearance of every cable
+    above the reflector, stability), which take most of a solve's time (tens to hundreds of
+    µs a pose against about one for the equilibrium itself): the same numbers, without
+    ``feasible``, ``violations`` and ``violation_kinds``, and ``status`` ``solved`` for a
+    solved pose.
+
     An input the API would refuse raises ``FeedtrackError`` naming its row
     (``quaternions[17]``). At most ``MAX_POSES`` poses.
     """
@@ -176,7 +183,9 @@ def inverse(
         "angular_accelerations": (angular_accelerations, 3),
     }
     given = {k: None if a is None else _array2(k, a, w) for k, (a, w) in arrays.items()}
-    out = _feedtrack.inverse_batch(_dumps(_system_fields(system)), p, warm=bool(warm), **given)
+    out = _feedtrack.inverse_batch(
+        _dumps(_system_fields(system)), p, warm=bool(warm), verdicts=bool(verdicts), **given
+    )
     out["status"] = np.asarray(out["status"])
     return out
 

@@ -40,6 +40,7 @@ def inverse(
     angular_velocities: Optional[ArrayLike] = ...,
     angular_accelerations: Optional[ArrayLike] = ...,
     warm: bool = ...,
+    verdicts: bool = ...,
 ) -> Dict[str, Any]:
     """N poses → dict of arrays: (N, C) ``unstretched_length_m``, ``horizontal_tension_n``,
     ``vertical_force_body_n``, ``vertical_force_anchor_n``, ``anchor_azimuth_deg``,

@@ -29,6 +29,7 @@ def inverse_batch(
     angular_velocities: Optional[npt.NDArray[np.float64]] = ...,
     angular_accelerations: Optional[npt.NDArray[np.float64]] = ...,
     warm: bool = ...,
+    verdicts: bool = ...,
 ) -> Dict[str, Any]: ...
 def forward_batch(
     system: str,

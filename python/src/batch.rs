@@ -18,8 +18,8 @@ use std::collections::BTreeMap;
 use feedtrack_api::wire::{OrientationJson, PoseJson, SystemJson};
 use feedtrack_api::{ApiError, ErrorCode, MAX_TRAJECTORY_SAMPLES, ops, parse};
 use feedtrack_solver::{
-    FieldPath, ForwardSolver, InverseSolver, Motion, Pose, Solution, SolverError, System,
-    ViolationKind,
+    CableResult, FieldPath, ForwardSolver, InverseSolver, Motion, Pose, Solution, SolverError,
+    System, Verdicts, ViolationKind,
 };
 use nalgebra::Vector3;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
@@ -32,7 +32,8 @@ use crate::error::to_py;
 /// The columns of `violations`, in order (the API's `violations[].kind`).
 pub const VIOLATION_KINDS: [&str; 4] = ["min_tension", "max_tension", "clearance", "unstable"];
 /// A row's `status` besides an error code: solved and feasible, or solved with a verdict broken.
-pub const STATUSES: [&str; 2] = ["ok", "limits"];
+/// (`solved`: not judged, `verdicts=False`).
+pub const STATUSES: [&str; 3] = ["ok", "limits", "solved"];
 
 fn kind_column(k: ViolationKind) -> usize {
     match k {
@@ -137,6 +138,14 @@ fn poses(positions: &[f64], quaternions: Option<&[f64]>) -> Result<Vec<Pose>, Ap
         .collect()
 }
 
+/// The numbers of a solved row (a judged [`Solution`] or an [`Unjudged`] one).
+struct Solved<'a> {
+    cables: &'a [CableResult],
+    pose: &'a Pose,
+    residual_n: f64,
+    iterations: usize,
+}
+
 /// Per-row answers of one piece, in row order.
 #[derive(Default)]
 struct Rows {
@@ -181,10 +190,28 @@ impl Rows {
         }
     }
 
-    /// Appends a solved row, or a `not_finite` one when a number is not finite.
+    /// Appends a judged solution's row (see [`Rows::push_cables`]).
     fn push(&mut self, row: usize, s: &Solution, rates: Option<&[f64]>) {
+        let solved = Solved {
+            cables: &s.cables,
+            pose: &s.pose,
+            residual_n: s.residual_n,
+            iterations: s.iterations,
+        };
+        self.push_cables(row, &solved, Some(&s.verdicts), rates);
+    }
+
+    /// Appends a solved row (with its verdicts, or `None`: not judged, status `solved`), or a
+    /// `not_finite` one when a number is not finite.
+    fn push_cables(
+        &mut self,
+        row: usize,
+        s: &Solved<'_>,
+        verdicts: Option<&Verdicts>,
+        rates: Option<&[f64]>,
+    ) {
         let mut values: Vec<[f64; CABLE_COLUMNS.len()]> = Vec::with_capacity(self.cables);
-        for c in &s.cables {
+        for c in s.cables {
             let k = &c.cable;
             values.push([
                 k.unstretched_length_m,
@@ -198,7 +225,7 @@ impl Rows {
                 k.tension_min_n(),
             ]);
         }
-        let p = &s.pose;
+        let p = s.pose;
         let q = p.orientation;
         let pose = [
             p.position_m.x,
@@ -233,15 +260,24 @@ impl Rows {
         self.position.extend_from_slice(&pose[..3]);
         self.quaternion.extend_from_slice(&pose[3..]);
         let mut kinds = [false; 4];
-        for v in &s.verdicts.violations {
-            kinds[kind_column(v.kind)] = true;
-        }
+        let status = match verdicts {
+            Some(v) => {
+                for x in &v.violations {
+                    kinds[kind_column(x.kind)] = true;
+                }
+                if v.violations.is_empty() {
+                    "ok"
+                } else {
+                    "limits"
+                }
+            }
+            None => "solved",
+        };
         self.violations.extend_from_slice(&kinds);
-        let feasible = s.feasible();
-        self.feasible.push(feasible);
+        self.feasible.push(status == "ok");
         self.iterations.push(s.iterations as u64);
         self.residual.push(s.residual_n);
-        self.status.push(if feasible { "ok" } else { "limits" });
+        self.status.push(status);
     }
 
     /// Appends a row the solver refused: zeros, its code as the status, its message kept.
@@ -283,7 +319,13 @@ impl Rows {
     }
 
     /// The dict of arrays. `pose`: include the (found) pose columns (the forward problem).
-    fn into_dict<'py>(self, py: Python<'py>, pose: bool) -> PyResult<Bound<'py, PyDict>> {
+    /// `judged`: include `feasible` and `violations` (not when the verdicts were not asked).
+    fn into_dict<'py>(
+        self,
+        py: Python<'py>,
+        pose: bool,
+        judged: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
         let n = self.feasible.len();
         let c = self.cables;
         let d = PyDict::new(py);
@@ -306,11 +348,13 @@ impl Rows {
                 PyArray1::from_vec(py, self.rates).reshape([n, c])?,
             )?;
         }
-        d.set_item("feasible", PyArray1::from_vec(py, self.feasible))?;
-        let v: Bound<'py, PyArray2<bool>> =
-            PyArray1::from_vec(py, self.violations).reshape([n, 4])?;
-        d.set_item("violations", v)?;
-        d.set_item("violation_kinds", VIOLATION_KINDS.to_vec())?;
+        if judged {
+            d.set_item("feasible", PyArray1::from_vec(py, self.feasible))?;
+            let v: Bound<'py, PyArray2<bool>> =
+                PyArray1::from_vec(py, self.violations).reshape([n, 4])?;
+            d.set_item("violations", v)?;
+            d.set_item("violation_kinds", VIOLATION_KINDS.to_vec())?;
+        }
         d.set_item("iterations", PyArray1::from_vec(py, self.iterations))?;
         d.set_item("residual_n", PyArray1::from_vec(py, self.residual))?;
         d.set_item("status", self.status)?;
@@ -333,7 +377,7 @@ fn pieces(n: usize) -> Vec<std::ops::Range<usize>> {
 /// `feedtrack.inverse`.
 #[pyfunction]
 #[pyo3(signature = (system, positions, quaternions=None, velocities=None, accelerations=None,
-    angular_velocities=None, angular_accelerations=None, warm=true))]
+    angular_velocities=None, angular_accelerations=None, warm=true, verdicts=true))]
 #[allow(clippy::too_many_arguments)]
 pub fn inverse_batch<'py>(
     py: Python<'py>,
@@ -345,6 +389,7 @@ pub fn inverse_batch<'py>(
     angular_velocities: Option<PyReadonlyArray2<'py, f64>>,
     angular_accelerations: Option<PyReadonlyArray2<'py, f64>>,
     warm: bool,
+    verdicts: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let checked = (|| {
         let sys = system_of(system)?;
@@ -398,26 +443,46 @@ pub fn inverse_batch<'py>(
                     solver.reset();
                 }
                 let m = motion_at(i);
-                match solver.solve(&poses[i], &m) {
-                    Ok(s) => {
-                        // Winch speeds for a moving pose, as POST /inverse gives them: exact
-                        // for its velocities, the load held steady.
-                        let rates = if moving {
-                            solver.length_rates(&m, Default::default())
-                        } else {
-                            None
-                        };
-                        match (moving, rates) {
-                            (true, None) => out.push_error(
-                                i,
-                                ErrorCode::NoEquilibrium,
-                                "the equilibrium matrix is singular: no winch speeds".into(),
-                                true,
-                            ),
-                            (_, r) => out.push(i, &s, r.as_deref()),
-                        }
+                // Winch speeds for a moving pose, as POST /inverse gives them: exact for its
+                // velocities, the load held steady.
+                let rates = |solver: &InverseSolver| -> Result<Option<Vec<f64>>, ()> {
+                    match moving {
+                        true => solver
+                            .length_rates(&m, Default::default())
+                            .map(Some)
+                            .ok_or(()),
+                        false => Ok(None),
                     }
-                    Err(e) => out.push_solver_error(i, e, moving),
+                };
+                let singular = "the equilibrium matrix is singular: no winch speeds";
+                if verdicts {
+                    match solver.solve(&poses[i], &m) {
+                        Ok(s) => match rates(&solver) {
+                            Ok(r) => out.push(i, &s, r.as_deref()),
+                            Err(()) => {
+                                out.push_error(i, ErrorCode::NoEquilibrium, singular.into(), true)
+                            }
+                        },
+                        Err(e) => out.push_solver_error(i, e, moving),
+                    }
+                } else {
+                    match solver.solve_unjudged(&poses[i], &m) {
+                        Ok(u) => match rates(&solver) {
+                            Ok(r) => {
+                                let solved = Solved {
+                                    cables: &u.cables,
+                                    pose: &poses[i],
+                                    residual_n: u.residual_n,
+                                    iterations: u.iterations,
+                                };
+                                out.push_cables(i, &solved, None, r.as_deref())
+                            }
+                            Err(()) => {
+                                out.push_error(i, ErrorCode::NoEquilibrium, singular.into(), true)
+                            }
+                        },
+                        Err(e) => out.push_solver_error(i, e, moving),
+                    }
                 }
             }
             out
@@ -428,7 +493,7 @@ pub fn inverse_batch<'py>(
         }
         all
     });
-    answer.into_dict(py, false)
+    answer.into_dict(py, false, verdicts)
 }
 
 /// `forward_batch(system_json, lengths, initial_pose_json=None, warm=False)`: see
@@ -494,5 +559,5 @@ pub fn forward_batch<'py>(
         }
         all
     });
-    answer.into_dict(py, true)
+    answer.into_dict(py, true, true)
 }

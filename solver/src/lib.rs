@@ -44,6 +44,6 @@ pub use mechanics::forward_all::{
     ForwardSet, SearchBudget, SearchReport, solve_forward_all, solve_forward_set,
 };
 pub use mechanics::inverse::{InverseSolver, solve_inverse};
-pub use mechanics::solution::Solution;
+pub use mechanics::solution::{Solution, Unjudged};
 pub use mechanics::verdict::{Verdicts, Violation, ViolationKind};
 pub use system::{Body, CableParams, CableSpec, Motion, Pose, Reflector, Site, System};

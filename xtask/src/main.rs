@@ -7,7 +7,7 @@
 //! * `cargo xtask run [ARGS]` runs `dist`, then `feedtrack serve [ARGS]` (release).
 //! * `cargo xtask test [ARGS]` runs `dist`, then `cargo test --workspace [ARGS]` (the browser
 //!   tests need the built site), then `tools/openapi_check.sh` (openapi-spec-validator and
-//!   Schemathesis against the built server).
+//!   Schemathesis against the built server), then the Python package's tests ([`python_tests`]).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -161,6 +161,73 @@ fn contract_check(root: &Path) -> Result<(), String> {
         .args(["50", "1"]))
 }
 
+/// The Python package (`python/`): built by maturin and installed into a virtual environment
+/// under the target directory (`python-venv`, with the system's site packages: numpy, pytest,
+/// matplotlib, moorpy and maturin as `.ci/run` installs them; no build isolation, so nothing
+/// is downloaded), then its pytest suite against the command line built by `cargo test`, and
+/// the example script headless. Skipped with a note when Python or maturin is missing, except
+/// in CI (`CI=true`), where that is an error.
+fn python_tests(root: &Path) -> Result<(), String> {
+    let have = |module: &str| {
+        Command::new("python3")
+            .args(["-c", &format!("import {module}")])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    let missing: Vec<&str> = ["maturin", "numpy", "pytest", "matplotlib"]
+        .into_iter()
+        .filter(|m| !have(m))
+        .collect();
+    if !missing.is_empty() {
+        let msg = format!(
+            "the Python package's tests need `pip install {}` (see .ci/run for the versions)",
+            missing.join(" ")
+        );
+        if std::env::var("CI").is_ok_and(|v| v == "true") {
+            return Err(msg);
+        }
+        eprintln!("xtask: skipped: {msg}");
+        return Ok(());
+    }
+    let target = target_dir(root);
+    let venv = target.join("python-venv");
+    let python = venv.join("bin/python");
+    if !python.exists() {
+        run(Command::new("python3")
+            .args(["-m", "venv", "--system-site-packages"])
+            .arg(&venv))?;
+    }
+    eprintln!(
+        "xtask: pip install ./python (maturin, release) into {}",
+        venv.display()
+    );
+    run(Command::new(&python)
+        .current_dir(root)
+        // The lock file holds, as for every other build of the workspace.
+        .env("MATURIN_PEP517_ARGS", "--locked")
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-build-isolation",
+            "--force-reinstall",
+            "--no-deps",
+            "./python",
+        ]))?;
+    eprintln!("xtask: pytest python/tests");
+    run(Command::new(&python)
+        .current_dir(root)
+        .env("FEEDTRACK_BIN", target.join("debug/feedtrack"))
+        .args(["-m", "pytest", "-q", "python/tests"]))?;
+    eprintln!("xtask: the example script, headless");
+    run(Command::new(&python)
+        .current_dir(root)
+        .env("MPLBACKEND", "Agg")
+        .arg("python/examples/workspace_map.py")
+        .arg(target.join("workspace_map.png")))
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let root = root();
@@ -179,10 +246,11 @@ fn main() -> ExitCode {
                     .args(["test", "--workspace"])
                     .args(&args[1..]))
             })
-            .and_then(|_| contract_check(&root)),
+            .and_then(|_| contract_check(&root))
+            .and_then(|_| python_tests(&root)),
         _ => {
             eprintln!(
-                "usage: cargo xtask <command>\n\n  dist   build the viewer into static/ (wasm + bindgen)\n  run    dist, then `feedtrack serve` (release) with the remaining arguments\n  test   dist, then `cargo test --workspace` with the remaining arguments, then the\n         OpenAPI/Schemathesis contract check (tools/openapi_check.sh)"
+                "usage: cargo xtask <command>\n\n  dist   build the viewer into static/ (wasm + bindgen)\n  run    dist, then `feedtrack serve` (release) with the remaining arguments\n  test   dist, then `cargo test --workspace` with the remaining arguments, then the\n         OpenAPI/Schemathesis contract check (tools/openapi_check.sh), then the Python\n         package's pytest suite (python/tests)"
             );
             return ExitCode::from(2);
         }

@@ -31,7 +31,7 @@ use crate::error::{Result, SolverError};
 use crate::mechanics::body::{CableGeometry, cable_geometry, eliminate, external_load};
 use crate::mechanics::cable::{VERTICAL_SPAN_M, closure, inextensible_from_h};
 use crate::mechanics::linalg::{M6, V6};
-use crate::mechanics::solution::{Solution, assemble};
+use crate::mechanics::solution::{Solution, Unjudged, assemble, unjudged};
 use crate::system::{Motion, Pose, System};
 
 const MAX_ITER: usize = 60;
@@ -187,6 +187,21 @@ impl InverseSolver {
     pub fn solve(&mut self, pose: &Pose, motion: &Motion) -> Result<Solution> {
         let iterations = self.solve_state(pose, motion)?;
         Ok(assemble(
+            &self.system,
+            pose,
+            motion,
+            &self.state,
+            iterations,
+        ))
+    }
+
+    /// [`InverseSolver::solve`] without the verdicts: the same cables and residuals (the same
+    /// code, so the same numbers), with no tension-limit, clearance or stability judgement.
+    /// A warm solve is then about a microsecond; the verdicts, the exact clearance of every
+    /// cable above all, take tens to hundreds of microseconds more.
+    pub fn solve_unjudged(&mut self, pose: &Pose, motion: &Motion) -> Result<Unjudged> {
+        let iterations = self.solve_state(pose, motion)?;
+        Ok(unjudged(
             &self.system,
             pose,
             motion,

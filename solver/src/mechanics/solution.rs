@@ -59,14 +59,32 @@ impl Solution {
     }
 }
 
-/// Builds the full solution from converged per-cable states `(H, V, L0)`, and judges it.
-pub(crate) fn assemble(
+/// A converged equilibrium before its verdicts are judged: every cable and the balance
+/// residuals, the numbers of [`Solution`] without its [`Verdicts`] (which cost most of a warm
+/// solve: the exact clearance of every cable). For callers that ask for lengths and forces
+/// only ([`crate::InverseSolver::solve_unjudged`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unjudged {
+    /// Every cable.
+    pub cables: Vec<CableResult>,
+    /// Norm of the force balance residual, N.
+    pub residual_n: f64,
+    /// Norm of the moment balance residual, N·m (0 for a point mass).
+    pub moment_residual_n_m: f64,
+    /// Largest cable closure residual, m.
+    pub closure_residual_m: f64,
+    /// Newton iterations.
+    pub iterations: usize,
+}
+
+/// The cables and residuals of converged per-cable states `(H, V, L0)`.
+pub(crate) fn unjudged(
     system: &System,
     pose: &Pose,
     motion: &Motion,
     states: &[(f64, f64, f64)],
     iterations: usize,
-) -> Solution {
+) -> Unjudged {
     let (f_ext, m_ext) = external_load(system, pose, motion);
     let mut force = f_ext;
     let mut moment = m_ext;
@@ -97,16 +115,7 @@ pub(crate) fn assemble(
             cable,
         });
     }
-    let verdicts = judge(
-        system,
-        &crate::mechanics::body::AtPose {
-            pose,
-            cables: &cables,
-        },
-    );
-    Solution {
-        pose: pose.clone(),
-        motion: *motion,
+    Unjudged {
         cables,
         residual_n: force.norm(),
         moment_residual_n_m: if system.body.is_point_mass() {
@@ -115,6 +124,33 @@ pub(crate) fn assemble(
             moment.norm()
         },
         closure_residual_m: closure_res,
+        iterations,
+    }
+}
+
+/// Builds the full solution from converged per-cable states `(H, V, L0)`, and judges it.
+pub(crate) fn assemble(
+    system: &System,
+    pose: &Pose,
+    motion: &Motion,
+    states: &[(f64, f64, f64)],
+    iterations: usize,
+) -> Solution {
+    let u = unjudged(system, pose, motion, states, iterations);
+    let verdicts = judge(
+        system,
+        &crate::mechanics::body::AtPose {
+            pose,
+            cables: &u.cables,
+        },
+    );
+    Solution {
+        pose: pose.clone(),
+        motion: *motion,
+        cables: u.cables,
+        residual_n: u.residual_n,
+        moment_residual_n_m: u.moment_residual_n_m,
+        closure_residual_m: u.closure_residual_m,
         iterations,
         verdicts,
     }
