@@ -29,7 +29,7 @@ t0 = time.perf_counter()
 answer = ft.inverse("fast-like", positions)
 seconds = time.perf_counter() - t0
 print(f"{len(positions)} poses solved in {seconds * 1e3:.0f} ms "
-      f"({len(positions) / seconds / 1e3:.0f} k/s)")
+      f"({len(positions) / seconds / 1e3:.1f} k/s)")
 
 # The smallest margin to either tension limit, over the six cables, kN.
 lo, hi = np.array([c["tension_limits_n"] for c in system["cables"]]).T

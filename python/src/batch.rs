@@ -2,7 +2,7 @@
 //! solved on every core (`feedtrack_solver::parallel::map`) with the GIL released, answered as
 //! a dict of arrays.
 //!
-//! The poses are cut into contiguous pieces (a few per core). In a piece each pose is solved
+//! The poses are cut into contiguous pieces (one per core when warm). In a piece each pose is solved
 //! warm from the one before (as a trajectory is: the equilibrium continuous with it), the first
 //! cold (the API's whole search, its taut equilibrium); `warm=False` solves every pose cold,
 //! exactly as `POST /inverse` does one. Forward solves are cold by default (from the system's
@@ -364,13 +364,19 @@ impl Rows {
     }
 }
 
-/// Contiguous pieces of `0..n`: a few per core, so that uneven pieces balance, but not so
-/// many that the cold start of each piece (the whole search, ~1 ms) counts.
-fn pieces(n: usize) -> Vec<std::ops::Range<usize>> {
+/// Contiguous pieces of `0..n`. Warm: one per core, since each piece starts with a cold solve
+/// (the whole search: 0.5 to 40 ms at fast-like poses, against ~1 µs for a warm one), and the
+/// warm solves cost alike. Cold (every pose searched): a few per core, so that uneven pieces
+/// balance.
+fn pieces(n: usize, warm: bool) -> Vec<std::ops::Range<usize>> {
     let threads = feedtrack_solver::parallel::threads();
-    let count = (threads * 4).clamp(1, n.max(1));
+    let per_core = if warm { 1 } else { 4 };
+    let count = (threads * per_core).clamp(1, n.max(1));
     let size = n.div_ceil(count).max(1);
-    (0..n).step_by(size).map(|a| a..(a + size).min(n)).collect()
+    (0..n)
+        .step_by(size)
+        .map(|a| a..(a + size).min(n))
+        .collect()
 }
 
 /// `inverse_batch(system_json, positions, …)`: see the module's documentation and
@@ -427,7 +433,7 @@ pub fn inverse_batch<'py>(
     };
     let cables = sys.cables.len();
     let answer = py.detach(|| {
-        let pieces = pieces(poses.len());
+        let pieces = pieces(poses.len(), warm);
         let parts = feedtrack_solver::parallel::map(pieces.len(), |k| {
             let range = pieces[k].clone();
             let mut out = Rows::new(cables, moving, range.len());
@@ -529,7 +535,7 @@ pub fn forward_batch<'py>(
     let moving = false;
     let n = l.len().checked_div(cables).unwrap_or(0);
     let answer = py.detach(|| {
-        let pieces = pieces(n);
+        let pieces = pieces(n, warm);
         let parts = feedtrack_solver::parallel::map(pieces.len(), |k| {
             let range = pieces[k].clone();
             let mut out = Rows::new(cables, moving, range.len());

@@ -9,6 +9,7 @@ answers, and the net force it finds there is checked (MoorPy's catenary agrees t
 lengths hold the cabin). Skipped with a note when MoorPy is not installed.
 """
 
+import os
 import time
 
 import numpy as np
@@ -25,13 +26,26 @@ def report(capsys, text):
         print(f"\n[bench] {text}")
 
 
+def cpu_s():
+    t = os.times()
+    return t.user + t.system
+
+
 def best_of(f, rounds=3):
+    """(best wall s, median wall s, the answer); the CPU seconds of every thread of the best
+    round in LAST_CPU_S (on a machine shared with other builds, wall time includes waiting)."""
+    global LAST_CPU_S
     times = []
     for _ in range(rounds):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), cpu_s()
         out = f()
-        times.append(time.perf_counter() - t0)
-    return min(times), sorted(times)[len(times) // 2], out
+        times.append((time.perf_counter() - t0, cpu_s() - c0))
+    LAST_CPU_S = min(times)[1]
+    walls = sorted(t for t, _ in times)
+    return walls[0], walls[len(walls) // 2], out
+
+
+LAST_CPU_S = 0.0
 
 
 # 100 000 poses over the focal cap to 30° from the zenith, raster ordered: every one has an
@@ -46,7 +60,9 @@ def test_bench_inverse_100k(capsys):
     assert (out["status"] == "solved").all()
     report(capsys, f"feedtrack.inverse fast-like, {N} poses, verdicts=False (lengths, tensions, "
                    f"anchor forces): best {best * 1e3:.0f} ms = {N / best / 1e3:.0f} k solves/s, "
-                   f"median {median * 1e3:.0f} ms = {N / median / 1e3:.0f} k/s")
+                   f"median {median * 1e3:.0f} ms = {N / median / 1e3:.0f} k/s; CPU {LAST_CPU_S / N * 1e6:.2f} "
+                   f"µs a pose over all threads, load average {os.getloadavg()[0]:.1f} on "
+                   f"{os.cpu_count()} cores")
     best, _, judged = best_of(lambda: ft.inverse("fast-like", POSES), rounds=1)
     np.testing.assert_array_equal(judged["unstretched_length_m"], out["unstretched_length_m"])
     ok = int((judged["status"] == "ok").sum())
@@ -77,29 +93,30 @@ def test_bench_beside_moorpy(capsys):
         ms.addLine(300.0, "c", pointA=pid - 1, pointB=pid)
     ms.initialize()
 
-    def moorpy_forces(i):
+    def moorpy_forces(i, tol):
         for line, length in zip(ms.lineList, inv["unstretched_length_m"][i]):
             line.setL(length)
         body.setPosition([*pos[i], 0, 0, 0])
         for line in ms.lineList:
-            line.staticSolve(tol=1e-8)
+            line.staticSolve(tol=tol)
         return body.getForces()
 
     weight = sysd["body"]["mass_kg"] * g
-    worst = max(np.linalg.norm(moorpy_forces(i)[:3]) for i in range(len(pos)))
+    worst = max(np.linalg.norm(moorpy_forces(i, 1e-8)[:3]) for i in range(len(pos)))
     # MoorPy's catenary at feedtrack's lengths: the cabin is in balance to a small fraction of
     # its weight (the two catenaries agree to 1e-6, README).
     assert worst < 1e-4 * weight, worst
-    reps = 5
+    # Timed at MoorPy's default catenary tolerance (1e-4 m), its usual setting.
+    reps = 3
     t0 = time.perf_counter()
     for _ in range(reps):
         for i in range(len(pos)):
-            moorpy_forces(i)
+            moorpy_forces(i, 1e-4)
     m_us = (time.perf_counter() - t0) / (reps * len(pos)) * 1e6
     best, _, _ = best_of(lambda: ft.inverse("fast-like", POSES, verdicts=False))
     f_us = best / N * 1e6
-    report(capsys, f"MoorPy {mp.__version__ if hasattr(mp, '__version__') else ''} one force "
-                   f"evaluation at a pose (6 catenaries to 1e-8 m + Body.getForces): {m_us:.0f} µs; "
+    report(capsys, f"MoorPy one force "
+                   f"evaluation at a pose (6 catenaries at its default 1e-4 m + Body.getForces): {m_us:.0f} µs; "
                    f"feedtrack.inverse whole solve (verdicts=False, 100 000 poses): {f_us:.2f} µs "
                    f"per pose (wall, every core) "
                    f"— ratio {m_us / f_us:.0f}× (worst MoorPy net force at feedtrack's lengths "

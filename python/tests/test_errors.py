@@ -77,7 +77,7 @@ def test_a_system_error_names_its_field():
 
 
 def test_a_refused_pose_is_a_status_with_its_message():
-    pos = np.array([[0, 0, -161.67], [0, 0, -5000.0], [0, 0, -150.0]])
+    pos = np.array([[0, 0, -161.67], [0, 0, 10.0], [0, 0, -150.0]])  # 10 m: above the anchors
     out = ft.inverse("fast-like", pos)
     assert out["status"][0] == "ok" and out["status"][2] in ("ok", "limits")
     assert out["status"][1] not in ("ok", "limits")
@@ -85,6 +85,6 @@ def test_a_refused_pose_is_a_status_with_its_message():
     assert not out["feasible"][1]
     assert (out["unstretched_length_m"][1] == 0).all()
     # The message is the API's for that pose alone.
-    e = raised(ft.request, "inverse", {"preset": "fast-like", "pose": {"position_m": [0, 0, -5000.0]}})
+    e = raised(ft.request, "inverse", {"preset": "fast-like", "pose": {"position_m": [0, 0, 10.0]}})
     assert out["status"][1] == e.code
     assert out["errors"][1] == e.message
