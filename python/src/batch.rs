@@ -373,10 +373,7 @@ fn pieces(n: usize, warm: bool) -> Vec<std::ops::Range<usize>> {
     let per_core = if warm { 1 } else { 4 };
     let count = (threads * per_core).clamp(1, n.max(1));
     let size = n.div_ceil(count).max(1);
-    (0..n)
-        .step_by(size)
-        .map(|a| a..(a + size).min(n))
-        .collect()
+    (0..n).step_by(size).map(|a| a..(a + size).min(n)).collect()
 }
 
 /// `inverse_batch(system_json, positions, …)`: see the module's documentation and

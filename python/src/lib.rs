@@ -23,22 +23,57 @@ use feedtrack_api::wire::{
     CableRequest, ForwardRequest, InverseRequest, ModesRequest, PlanRequest, SimulateRequest,
     TrajectoryRequest,
 };
-use feedtrack_api::{ApiError, ErrorCode, ops, parse};
+use feedtrack_api::{ApiError, ErrorCode, from_value, ops, parse};
 
 fn to_json<T: serde::Serialize>(v: &T) -> Result<String, ApiError> {
     serde_json::to_string(v).map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))
 }
 
-/// One request of the JSON API, as `feedtrack solve <op>` (or `feedtrack plan`) answers it.
+/// One request of the JSON API, as `feedtrack solve <op>` (or `feedtrack plan`) answers it: the
+/// text read as a JSON value, then the request from it (`from_value`, as the command line
+/// does, so that error messages are its own), and trajectories and simulations written by the
+/// same encoders as its streams (not through a `serde_json::Value`, whose float parsing can
+/// move a number by an ulp).
 fn answer(op: &str, text: &[u8]) -> Result<String, ApiError> {
+    use feedtrack_api::encode::simulate::write_simulation;
+    use feedtrack_api::encode::{TrajectoryFormat, write_trajectory};
+    // `feedtrack plan` parses its text with `parse` (line and column in its messages).
+    if op == "plan" {
+        return to_json(&ops::plan(&parse::<PlanRequest>(text)?)?);
+    }
+    let value: serde_json::Value =
+        serde_json::from_slice(text).map_err(|e| ApiError::MalformedJson(e.to_string()))?;
+    let text = |bytes: Vec<u8>| {
+        String::from_utf8(bytes).map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))
+    };
     match op {
-        "cable" => to_json(&ops::cable(&parse::<CableRequest>(text)?)?),
-        "inverse" => to_json(&ops::inverse(&parse::<InverseRequest>(text)?)?),
-        "forward" => to_json(&ops::forward(&parse::<ForwardRequest>(text)?)?),
-        "modes" => to_json(&ops::modes(&parse::<ModesRequest>(text)?)?),
-        "trajectory" => to_json(&ops::trajectory(&parse::<TrajectoryRequest>(text)?)?),
-        "simulate" => to_json(&ops::simulate(&parse::<SimulateRequest>(text)?)?),
-        "plan" => to_json(&ops::plan(&parse::<PlanRequest>(text)?)?),
+        "cable" => to_json(&ops::cable(&from_value::<CableRequest>(value, "")?)?),
+        "inverse" => to_json(&ops::inverse(&from_value::<InverseRequest>(value, "")?)?),
+        "forward" => to_json(&ops::forward(&from_value::<ForwardRequest>(value, "")?)?),
+        "modes" => to_json(&ops::modes(&from_value::<ModesRequest>(value, "")?)?),
+        "trajectory" => {
+            let req: TrajectoryRequest = from_value(value, "")?;
+            let stream = ops::trajectory_stream(&req)?;
+            let mut bytes = Vec::new();
+            write_trajectory(stream, TrajectoryFormat::Json, usize::MAX, &mut |b| {
+                bytes.extend_from_slice(&b);
+                true
+            });
+            text(bytes)
+        }
+        "simulate" => {
+            let req: SimulateRequest = from_value(value, "")?;
+            let stream = ops::simulation_stream(&req)?;
+            let mut bytes = Vec::new();
+            let outcome = write_simulation(stream, TrajectoryFormat::Json, usize::MAX, &mut |b| {
+                bytes.extend_from_slice(&b);
+                true
+            });
+            match outcome.error {
+                Some(e) => Err(e),
+                None => text(bytes),
+            }
+        }
         other => Err(ApiError::Other {
             code: ErrorCode::InvalidRequest,
             message: format!(

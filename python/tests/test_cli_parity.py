@@ -54,8 +54,11 @@ def test_inverse_arrays_are_the_command_line(cli, name):
     if o is not None:
         # The CLI's answer carries the quaternion of whatever orientation form was asked.
         q = [want["pose"]["orientation"]["quaternion_wxyz"]]
-    got = ft.inverse(req["preset"], [pose["position_m"]], quaternions=q)
-    for f in CABLE_FIELDS:
+    motion = req.get("motion", {})
+    v = [motion["velocity_m_s"]] if "velocity_m_s" in motion else None
+    got = ft.inverse(req["preset"], [pose["position_m"]], quaternions=q, velocities=v)
+    fields = CABLE_FIELDS + (["length_rate_m_s"] if v else [])
+    for f in fields:
         np.testing.assert_allclose(got[f][0], table(want, f), rtol=1e-12, atol=1e-9, err_msg=f)
     assert got["feasible"][0] == want["feasible"]
     kinds = {v["kind"] for v in want["violations"]}
