@@ -18,7 +18,7 @@ fn unjudged_is_the_solution_without_its_verdicts() {
         let centre = if name == "fast-like" { -161.67 } else { 0.0 };
         for i in 0..40 {
             let a = i as f64 * 0.15;
-            let r = 2.0 * i as f64;
+            let r = 0.5 * i as f64;
             let pose = Pose::at(Vector3::new(
                 r * a.cos(),
                 r * a.sin(),
