@@ -14,6 +14,7 @@
 
 pub mod arrow;
 pub mod build;
+pub mod dynstiff;
 pub mod integrate;
 pub mod lumped;
 pub mod modes;

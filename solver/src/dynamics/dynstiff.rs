@@ -1,0 +1,769 @@
+//! Coupled cabin–cable modes by dynamic stiffness (physics.md, "Cable dynamics", "Modes by
+//! dynamic stiffness"): each cable, linearised about the catenary, condensed onto its end as a
+//! 3×3 function of `λ = ω²`, the cabin's 6×6 `D(λ) = Σ Tᵢᵀ Dᵢ(λ) Tᵢ + K_geom − λ M_cabin`,
+//! the modes the `λ` where `D(λ)` is singular, counted with Wittrick–Williams.
+//!
+//! A static cable lies in the vertical plane through its ends, and so does its linearisation:
+//! the in-plane motion (along the horizontal `u` and `e_z`, 2 dof per node) and the
+//! out-of-plane motion (along `n`, 1 dof per node) decouple. Each plane is a chain of `N`
+//! two-node elements along the unstretched length — per element the tangent of the lumped
+//! model (`k e eᵀ + (T/ℓ)(I − e eᵀ)`, `k = EA/ΔL`, `T` the catenary's tension at the element's
+//! middle, a backstay in series with the anchor element) and the *mixed* mass
+//! `μΔL/12 [[5, 1], [1, 5]]` (the mean of the lumped and the consistent mass, whose
+//! second-order dispersion errors cancel: a string's frequencies come out within
+//! `(κΔ)⁴/480`) — eliminated from the anchor toward the cabin in `O(N)` per `λ`.
+//!
+//! The count (Wittrick–Williams, here exactly Sylvester's law of inertia for the assembled
+//! chains and cabin): the number of eigenvalues below `λ` is the negative pivots of the chains'
+//! eliminations (the cables' modes with the cabin held, `J₀`) plus the negative eigenvalues of
+//! `D(λ)`. Between two poles the sorted eigenvalues of `D(λ)` fall monotonically
+//! (`D′(λ) = −Φᵀ M Φ` is negative definite), so the `k`-th mode is the zero of the
+//! `(k − J₀)`-th of them, found by Newton within a bracket kept by the count (bisection when a
+//! step leaves it). The mode's kinetic energy is `−vᵀ D′(λ) v`, the cabin's part `vᵀ M_cabin v`.
+
+use nalgebra::{DMatrix, Matrix2, Matrix3, Matrix6, SymmetricEigen, Vector2, Vector3, Vector6};
+
+use crate::dynamics::build::{SEGMENTS_MAX, SEGMENTS_MIN, Segments};
+use crate::dynamics::modes::{CoupledMode, ModesReport};
+use crate::error::{FieldPath, Result, SolverError};
+use crate::mechanics::body::Posed;
+use crate::system::System;
+
+/// One element of a cable's chain.
+#[derive(Debug, Clone, Copy)]
+struct Element {
+    /// In-plane tangent stiffness (coordinates `u`, `z`), N/m.
+    k_in: Matrix2<f64>,
+    /// Out-of-plane stiffness `T/ℓ`, N/m.
+    k_out: f64,
+    /// Mass `μ ΔL`, kg.
+    mass: f64,
+}
+
+/// One cable, ready to be condensed at any `λ`.
+#[derive(Debug, Clone)]
+struct Chain {
+    /// Body side first.
+    el: Vec<Element>,
+    /// `[u, e_z, n]`: the cable's frame (columns).
+    frame: Matrix3<f64>,
+    /// The attachment's offset from the centre of mass, world (zero for a point mass).
+    r: Vector3<f64>,
+}
+
+/// Diagonal and off-diagonal weights of the element mass: `(5/12, 1/12)` mixed.
+const MASS_DIAG: f64 = 5.0 / 12.0;
+const MASS_OFF: f64 = 1.0 / 12.0;
+
+/// The condensed end of one cable at one `λ`.
+struct Condensed {
+    /// 3×3 end stiffness in the cable frame, and its `λ`-derivative.
+    d: Matrix3<f64>,
+    dd: Matrix3<f64>,
+    /// Negative pivots of the elimination (the cable's modes below `λ`, its end held), in
+    /// plane and out of it.
+    neg_in: usize,
+    neg_out: usize,
+    /// Node 1's pivot (in plane a 2×2) and its derivative: it turns singular at the cable's
+    /// modes with its end held.
+    p1_in: (Matrix2<f64>, Matrix2<f64>),
+    p1_out: (f64, f64),
+}
+
+/// Negative eigenvalues of a symmetric 2×2.
+fn negatives2(s: &Matrix2<f64>) -> usize {
+    let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
+    if det < 0.0 {
+        1
+    } else if s[(0, 0)] + s[(1, 1)] < 0.0 {
+        2
+    } else {
+        0
+    }
+}
+
+impl Chain {
+    fn condense(&self, lambda: f64) -> Option<Condensed> {
+        let n = self.el.len();
+        // S_j = A_j − C_j S_{j+1}⁻¹ C_jᵀ from the last interior node (n − 1) to the end node 0
+        // (node n, the anchor, is fixed); in-plane 2×2 blocks, out-of-plane scalars. With each
+        // S_j its λ-derivative. `next` holds node j + 1's S⁻¹ and S′.
+        let (mut neg_in, mut neg_out) = (0, 0);
+        let mut p1_in = (Matrix2::zeros(), Matrix2::zeros());
+        let mut p1_out = (0.0, 0.0);
+        let mut next: Option<(Matrix2<f64>, Matrix2<f64>, f64, f64)> = None;
+        for j in (0..n).rev() {
+            // Node j sits between element j − 1 (absent for j = 0) and element j.
+            let e = &self.el[j];
+            let (mut a_in, mut a_out, mut m) = (e.k_in, e.k_out, MASS_DIAG * e.mass);
+            if j > 0 {
+                let p = &self.el[j - 1];
+                a_in += p.k_in;
+                a_out += p.k_out;
+                m += MASS_DIAG * p.mass;
+            }
+            let mut si = a_in - Matrix2::identity() * (lambda * m);
+            let mut dsi = -Matrix2::identity() * m;
+            let mut so = a_out - lambda * m;
+            let mut dso = -m;
+            if let Some((inv_in, ds_in, inv_out, ds_out)) = next {
+                // Coupling to node j + 1 through element j: C = −K − λ m_off, C′ = −m_off.
+                let mo = MASS_OFF * e.mass;
+                let c_in = -e.k_in - Matrix2::identity() * (lambda * mo);
+                let x = c_in * inv_in; // C S⁻¹
+                si -= x * c_in.transpose();
+                // d(C S⁻¹ Cᵀ) = C′ S⁻¹ Cᵀ + C S⁻¹ C′ᵀ − C S⁻¹ S′ S⁻¹ Cᵀ
+                let xt = x * -mo;
+                dsi -= xt + xt.transpose() - x * ds_in * x.transpose();
+                let c_out = -e.k_out - lambda * mo;
+                let y = c_out * inv_out;
+                so -= y * c_out;
+                dso -= -2.0 * y * mo - y * ds_out * y;
+            }
+            if j == 0 {
+                let mut d = Matrix3::zeros();
+                let mut dd = Matrix3::zeros();
+                d.fixed_view_mut::<2, 2>(0, 0).copy_from(&si);
+                dd.fixed_view_mut::<2, 2>(0, 0).copy_from(&dsi);
+                d[(2, 2)] = so;
+                dd[(2, 2)] = dso;
+                return Some(Condensed {
+                    d,
+                    dd,
+                    neg_in,
+                    neg_out,
+                    p1_in,
+                    p1_out,
+                });
+            }
+            if j == 1 {
+                p1_in = (si, dsi);
+                p1_out = (so, dso);
+            }
+            neg_in += negatives2(&si);
+            neg_out += usize::from(so < 0.0);
+            if so == 0.0 {
+                return None;
+            }
+            next = Some((si.try_inverse()?, dsi, 1.0 / so, dso));
+        }
+        None
+    }
+}
+
+/// The cabin's system: every cable's chain, the cabin's own mass and the geometric stiffness.
+#[derive(Debug, Clone)]
+pub struct DynamicStiffness {
+    chains: Vec<Chain>,
+    /// The cabin's own 6×6 mass (for a point mass the rotation block is zero).
+    cabin: Matrix6<f64>,
+    /// `−Σ [fᵢ]× [rᵢ]×`, symmetrised (the moments' turn).
+    geometric: Matrix6<f64>,
+    rigid: bool,
+}
+
+/// `D(λ)` and what goes with it.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// `λ`, 1/s².
+    pub lambda: f64,
+    /// `D(λ)` (for a point mass the rotation block is the identity).
+    pub d: Matrix6<f64>,
+    /// `D′(λ)` (negative definite; zero in a point mass's rotation block).
+    pub dd: Matrix6<f64>,
+    /// The cables' modes below `λ` with the cabin held (`J₀`).
+    pub j0: usize,
+    /// Eigenvalues of `D(λ)`, ascending, and their vectors (columns, same order).
+    pub mu: Vector6<f64>,
+    /// Eigenvectors.
+    pub v: Matrix6<f64>,
+}
+
+impl Evaluation {
+    /// The Wittrick–Williams count: eigenvalues below `λ`.
+    pub fn count(&self) -> usize {
+        self.j0 + self.mu.iter().filter(|m| **m < 0.0).count()
+    }
+}
+
+/// `Tᵀ D T` with `T = [I  −[r]×]`.
+fn lift(d: &Matrix3<f64>, r: &Vector3<f64>) -> Matrix6<f64> {
+    let rx = r.cross_matrix();
+    let mut out = Matrix6::zeros();
+    let drx = d * rx;
+    out.fixed_view_mut::<3, 3>(0, 0).copy_from(d);
+    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-drx));
+    out.fixed_view_mut::<3, 3>(3, 0)
+        .copy_from(&(-drx.transpose()));
+    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-(rx * drx)));
+    out
+}
+
+/// Elements per cable for the mixed-mass chain: a string's frequencies up to
+/// `max_frequency_hz` within `tolerance` need `(κΔ)⁴/480 ≤ tolerance`.
+pub fn element_count(rule: Segments, l0: f64, t_min: f64, mu: f64) -> usize {
+    let n = match rule {
+        Segments::Fixed(n) => n,
+        Segments::Converged {
+            max_frequency_hz,
+            tolerance,
+        } => {
+            let c = (t_min.max(1.0) / mu).sqrt();
+            let d = (480.0 * tolerance).powf(0.25) * c
+                / (2.0 * std::f64::consts::PI * max_frequency_hz);
+            (l0 / d).ceil() as usize
+        }
+    };
+    n.clamp(SEGMENTS_MIN, SEGMENTS_MAX)
+}
+
+impl DynamicStiffness {
+    /// The system at the catenary equilibrium `solution` (every cable elastic).
+    pub fn new(system: &System, solution: &impl Posed, rule: Segments) -> Result<Self> {
+        let g = system.gravity_m_s2;
+        let rigid = system.body.dof() == 6 && system.body.inertia_kg_m2.is_some();
+        let pose = solution.pose();
+        let mut chains = Vec::with_capacity(system.cables.len());
+        let mut geometric = Matrix6::zeros();
+        for (i, (spec, c)) in system.cables.iter().zip(solution.cables()).enumerate() {
+            let Some(ea) = spec.params.ea_n else {
+                return Err(SolverError::invalid(
+                    FieldPath::new("system").key("cables").at(i).key("ea_n"),
+                    "the dynamic model needs an elastic cable: give ea_n",
+                ));
+            };
+            let w = spec.params.weight_n_per_m;
+            let mu = w / g;
+            let cs = &c.cable;
+            let (h, v) = (cs.horizontal_tension_n, cs.vertical_force_body_n);
+            let l0 = cs.unstretched_length_m;
+            let n = element_count(rule, l0, cs.tension_min_n(), mu);
+            let dl = l0 / n as f64;
+            let mut prev = Vector2::zeros();
+            let mut el = Vec::with_capacity(n);
+            for k in 0..n {
+                let (x, z) =
+                    crate::mechanics::cable::point_at(&spec.params, h, v, dl * (k + 1) as f64);
+                let next = Vector2::new(x, z);
+                let chord = next - prev;
+                prev = next;
+                let ell = chord.norm();
+                if !(ell > 0.0 && ell.is_finite()) {
+                    return Err(SolverError::NoConvergence {
+                        reason: format!("cable {i}: a degenerate element in the dynamic model"),
+                        iterations: 0,
+                        residual: 0.0,
+                    });
+                }
+                let e = chord / ell;
+                let s_mid = dl * (k as f64 + 0.5);
+                let t = (h * h + (v + w * s_mid).powi(2)).sqrt();
+                let last = k + 1 == n;
+                let ka = match (last, spec.backstay_length_m) {
+                    (true, Some(lb)) => ea / (dl + lb),
+                    _ => ea / dl,
+                };
+                let ee = e * e.transpose();
+                el.push(Element {
+                    k_in: ee * ka + (Matrix2::identity() - ee) * (t / ell),
+                    k_out: t / ell,
+                    mass: mu * dl,
+                });
+            }
+            let u = c.direction;
+            let nrm = u.cross(&Vector3::z());
+            let frame = Matrix3::from_columns(&[u, Vector3::z(), nrm]);
+            let r = if rigid {
+                c.attachment_world_m - pose.position_m
+            } else {
+                Vector3::zeros()
+            };
+            if rigid {
+                let f = u * h + Vector3::z() * v;
+                let kg = -(f.cross_matrix() * r.cross_matrix());
+                let mut b = geometric.fixed_view_mut::<3, 3>(3, 3);
+                b += (kg + kg.transpose()) * 0.5;
+            }
+            let chain = Chain { el, frame, r };
+            chains.push(chain);
+        }
+        let mut cabin = Matrix6::zeros();
+        cabin
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * system.body.mass_kg));
+        if let (true, Some(ib)) = (rigid, &system.body.inertia_kg_m2) {
+            let rot = pose.orientation.to_rotation_matrix();
+            cabin
+                .fixed_view_mut::<3, 3>(3, 3)
+                .copy_from(&(rot.matrix() * ib * rot.matrix().transpose()));
+        }
+        Ok(DynamicStiffness {
+            chains,
+            cabin,
+            geometric,
+            rigid,
+        })
+    }
+
+    /// Elements of each cable.
+    pub fn elements(&self) -> Vec<usize> {
+        self.chains.iter().map(|c| c.el.len()).collect()
+    }
+
+    /// Degrees of freedom of the discretised model: 3 per interior node, the end nodes ride on
+    /// the cabin (3 or 6 dof).
+    pub fn dof(&self) -> usize {
+        (if self.rigid { 6 } else { 3 })
+            + self
+                .chains
+                .iter()
+                .map(|c| 3 * (c.el.len() - 1))
+                .sum::<usize>()
+    }
+
+    /// The discretised model's stiffness and mass as dense matrices (the cabin's 6 dof, or 3
+    /// for a point mass, first; then every cable's interior nodes, 3 world coordinates each):
+    /// for checks of the condensation and the count against a dense eigensolver.
+    pub fn assemble(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+        let nb = if self.rigid { 6 } else { 3 };
+        let n = self.dof();
+        let mut k = DMatrix::zeros(n, n);
+        let mut m = DMatrix::zeros(n, n);
+        k.view_mut((0, 0), (nb, nb))
+            .copy_from(&self.geometric.view((0, 0), (nb, nb)));
+        m.view_mut((0, 0), (nb, nb))
+            .copy_from(&self.cabin.view((0, 0), (nb, nb)));
+        let mut base = nb;
+        for ch in &self.chains {
+            let ne = ch.el.len();
+            // World 3×3 blocks of an element's stiffness.
+            let block = |e: &Element| {
+                let mut local = Matrix3::zeros();
+                local.fixed_view_mut::<2, 2>(0, 0).copy_from(&e.k_in);
+                local[(2, 2)] = e.k_out;
+                ch.frame * local * ch.frame.transpose()
+            };
+            // Node j's map to the model's dof: node 0 rides on the cabin (`T = [I −[r]×]`),
+            // node ne is fixed.
+            let t = {
+                let mut t = DMatrix::zeros(3, nb);
+                t.view_mut((0, 0), (3, 3)).fill_with_identity();
+                if self.rigid {
+                    t.view_mut((0, 3), (3, 3))
+                        .copy_from(&(-ch.r.cross_matrix()));
+                }
+                t
+            };
+            let rows = |j: usize| base + 3 * (j - 1);
+            for (idx, e) in ch.el.iter().enumerate() {
+                let kb = block(e);
+                let (a, b) = (idx, idx + 1);
+                let md = MASS_DIAG * e.mass;
+                let mo = MASS_OFF * e.mass;
+                // [[K, −K], [−K, K]] and μΔ [[5, 1], [1, 5]]/12 on nodes a, b.
+                let pairs = [
+                    (a, a, 1.0, md),
+                    (a, b, -1.0, mo),
+                    (b, a, -1.0, mo),
+                    (b, b, 1.0, md),
+                ];
+                for (p, q, sk, sm) in pairs {
+                    if p == ne || q == ne {
+                        continue;
+                    }
+                    let kp = DMatrix::from_fn(3, 3, |r, c| sk * kb[(r, c)]);
+                    let mp = DMatrix::identity(3, 3) * sm;
+                    let tp = if p == 0 {
+                        t.clone()
+                    } else {
+                        DMatrix::identity(3, 3)
+                    };
+                    let tq = if q == 0 {
+                        t.clone()
+                    } else {
+                        DMatrix::identity(3, 3)
+                    };
+                    let (rp, rq) = (
+                        if p == 0 { 0 } else { rows(p) },
+                        if q == 0 { 0 } else { rows(q) },
+                    );
+                    let kk = tp.transpose() * &kp * &tq;
+                    let mm = tp.transpose() * &mp * &tq;
+                    let mut kv = k.view_mut((rp, rq), (kk.nrows(), kk.ncols()));
+                    kv += &kk;
+                    let mut mv = m.view_mut((rp, rq), (mm.nrows(), mm.ncols()));
+                    mv += &mm;
+                }
+            }
+            base += 3 * (ne - 1);
+        }
+        (k, m)
+    }
+
+    /// `D(λ)`, `D′(λ)` and the count at `λ` (`None` when an elimination meets an exactly
+    /// singular pivot).
+    pub fn evaluate(&self, lambda: f64) -> Option<Evaluation> {
+        let mut d = self.geometric - self.cabin * lambda;
+        let mut dd = -self.cabin;
+        let mut j0 = 0;
+        for ch in &self.chains {
+            let c = ch.condense(lambda)?;
+            j0 += c.neg_in + c.neg_out;
+            let dw = ch.frame * c.d * ch.frame.transpose();
+            let ddw = ch.frame * c.dd * ch.frame.transpose();
+            if self.rigid {
+                d += lift(&dw, &ch.r);
+                dd += lift(&ddw, &ch.r);
+            } else {
+                let mut b = d.fixed_view_mut::<3, 3>(0, 0);
+                b += dw;
+                let mut b = dd.fixed_view_mut::<3, 3>(0, 0);
+                b += ddw;
+            }
+        }
+        if !self.rigid {
+            for i in 3..6 {
+                d[(i, i)] = 1.0;
+            }
+        }
+        let d = 0.5 * (d + d.transpose());
+        let dd = 0.5 * (dd + dd.transpose());
+        if !d.iter().all(|x| x.is_finite()) || !dd.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        let eig = SymmetricEigen::new(d);
+        let mut order = [0usize, 1, 2, 3, 4, 5];
+        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+        let mu = Vector6::from_fn(|i, _| eig.eigenvalues[order[i]]);
+        let v = Matrix6::from_fn(|r, c| eig.eigenvectors[(r, order[c])]);
+        Some(Evaluation {
+            lambda,
+            d,
+            dd,
+            j0,
+            mu,
+            v,
+        })
+    }
+
+    /// The mode's description from the cabin's part `b` of its shape at `lambda`.
+    fn describe(&self, lambda: f64, b: Option<(&Vector6<f64>, &Matrix6<f64>)>) -> CoupledMode {
+        let frequency_hz = (lambda > 0.0 && lambda.is_finite())
+            .then(|| lambda.sqrt() / (2.0 * std::f64::consts::PI));
+        let Some((b, dd)) = b else {
+            return CoupledMode {
+                eigenvalue_s2: lambda,
+                frequency_hz,
+                body_shape: [0.0; 6],
+                dominant: 0,
+                cable_energy_share: 1.0,
+            };
+        };
+        let mut b = *b;
+        if !self.rigid {
+            b.fixed_rows_mut::<3>(3).fill(0.0);
+        }
+        let total = -b.dot(&(dd * b));
+        let mb = self.cabin * b;
+        let body_ke = b.dot(&mb);
+        let share = if total > 0.0 {
+            (1.0 - body_ke / total).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let mut dominant = 0;
+        let mut best = f64::NEG_INFINITY;
+        for i in 0..6 {
+            let s = b[i] * mb[i];
+            if s > best {
+                best = s;
+                dominant = i;
+            }
+        }
+        let big = b
+            .iter()
+            .fold(0.0f64, |acc, v| if v.abs() > acc.abs() { *v } else { acc });
+        let body_shape: [f64; 6] = if big != 0.0 {
+            std::array::from_fn(|i| b[i] / big)
+        } else {
+            [0.0; 6]
+        };
+        CoupledMode {
+            eigenvalue_s2: lambda,
+            frequency_hz,
+            body_shape,
+            dominant,
+            cable_energy_share: share,
+        }
+    }
+
+    /// The lowest `count` modes (fewer when the model has fewer), with the count just above the
+    /// highest (the report's `iterations` are the evaluations of `D(λ)`).
+    pub fn modes(&self, count: usize) -> Option<(Vec<CoupledMode>, ModesReport)> {
+        let dof = self.dof();
+        let count = count.min(dof - if self.rigid { 0 } else { 3 });
+        let mut evals = 0usize;
+        // Every evaluation so far: the brackets of the next roots.
+        let mut samples: Vec<Evaluation> = Vec::new();
+        let mut eval = |l: f64, samples: &mut Vec<Evaluation>| -> Option<usize> {
+            evals += 1;
+            samples.push(self.evaluate(l)?);
+
+            Some(samples.len() - 1)
+        };
+        // A lower bound: no eigenvalue below it.
+        let mut lo0 = 0.0;
+        let mut i0 = eval(0.0, &mut samples)?;
+        let mut tries = 0;
+        while samples[i0].count() > 0 {
+            lo0 = if lo0 == 0.0 { -1e-3 } else { lo0 * 10.0 };
+            i0 = eval(lo0, &mut samples)?;
+            tries += 1;
+            if tries > 12 {
+                return None;
+            }
+        }
+        let mut modes: Vec<CoupledMode> = Vec::with_capacity(count);
+        while modes.len() < count {
+            let k = modes.len() + 1;
+            let root = self.find_root(k, &mut samples, &mut eval)?;
+            let (lambda, at_pole) = match root {
+                Root::Pole(p) => (p, true),
+                Root::Curve(l) => (l, false),
+            };
+            // Every mode at this root (a multiple eigenvalue: to 1e-9).
+            let ip = eval(lambda + 1e-9 * lambda.abs().max(1e-9), &mut samples)?;
+            let probe = &samples[ip];
+            let above = probe.count().max(k);
+            let m = above + 1 - k;
+            let negative = probe.count() - probe.j0;
+            for i in 0..m.min(count - modes.len()) {
+                let idx = (negative + i).checked_sub(m);
+                modes.push(match (at_pole, idx) {
+                    (false, Some(idx)) if idx < 6 => {
+                        let b = probe.v.column(idx).into_owned();
+                        self.describe(lambda, Some((&b, &probe.dd)))
+                    }
+                    _ => self.describe(lambda, None),
+                });
+            }
+        }
+        let top = modes.last().map(|m| m.eigenvalue_s2).unwrap_or(0.0);
+        let it = eval(top + 1e-7 * top.abs().max(1e-9), &mut samples)?;
+        let sturm_count = samples[it].count();
+        Some((
+            modes,
+            ModesReport {
+                iterations: evals,
+                dof,
+                sturm_count,
+            },
+        ))
+    }
+
+    /// The `k`-th eigenvalue (1-based) given `samples` (one of them with fewer than `k`
+    /// eigenvalues below it).
+    fn find_root(
+        &self,
+        k: usize,
+        samples: &mut Vec<Evaluation>,
+        eval: &mut impl FnMut(f64, &mut Vec<Evaluation>) -> Option<usize>,
+    ) -> Option<Root> {
+        let mut last: Option<usize> = None;
+        let mut poles: Vec<f64> = Vec::new();
+        let mut prev_step = f64::INFINITY;
+        for _ in 0..200 {
+            // The bracket: the highest sample below the root, the lowest at or above it.
+            let mut lo: Option<usize> = None;
+            let mut hi: Option<usize> = None;
+            for (i, e) in samples.iter().enumerate() {
+                if e.count() < k {
+                    if lo.is_none_or(|j| e.lambda > samples[j].lambda) {
+                        lo = Some(i);
+                    }
+                } else if hi.is_none_or(|j| e.lambda < samples[j].lambda) {
+                    hi = Some(i);
+                }
+            }
+            let lo = lo?;
+            let (l_lo, j0_lo) = (samples[lo].lambda, samples[lo].j0);
+            if let Some(hi) = hi {
+                let l_hi = samples[hi].lambda;
+                if hi_width_done(l_lo, l_hi) {
+                    return Some(Root::Curve(l_hi));
+                }
+                if samples[hi].j0 != j0_lo {
+                    // A pole (a cable's mode with the cabin held) in between: find it, and
+                    // count on either side of it.
+                    let p = self.lowest_pole(l_lo, l_hi);
+                    let p = p?;
+                    let eps = 1e-11 * p.abs().max(1e-9);
+                    let b = eval((p - eps).max(l_lo), samples)?;
+                    let a = eval((p + eps).min(l_hi), samples)?;
+                    poles.push(p);
+                    if samples[b].count() < k && samples[a].count() >= k {
+                        return Some(Root::Pole(p));
+                    }
+                    last = None;
+                    continue;
+                }
+            }
+            // Within one interval between poles: Newton on the curve whose zero is the root.
+            let from = last.filter(|&i| i == lo || Some(i) == hi).unwrap_or(lo);
+            let e = &samples[from];
+            let l_hi = hi.map_or(f64::INFINITY, |h| samples[h].lambda);
+            let mut cand = None;
+            if k > j0_lo && k - j0_lo <= 6 {
+                let c = k - j0_lo - 1;
+                let vc = e.v.column(c).into_owned();
+                let slope = vc.dot(&(e.dd * vc));
+                if slope < 0.0 {
+                    let step = -e.mu[c] / slope;
+                    let x = e.lambda + step;
+                    if step.abs() <= 1e-10 * e.lambda.abs().max(1e-9) && x > l_lo && x <= l_hi {
+                        return Some(Root::Curve(x));
+                    }
+                    if x > l_lo && x < l_hi {
+                        cand = Some(x);
+                    } else if let Some(p) = poles
+                        .iter()
+                        .copied()
+                        .find(|&p| p >= l_hi && p - l_hi <= 1e-9 * p.abs().max(1e-9))
+                    {
+                        // The bracket ends at a pole: the curve as `α + β/(p − λ)` through
+                        // its value and slope at `lo` (how it dives there).
+                        let e = &samples[lo];
+                        let vc = e.v.column(c).into_owned();
+                        let slope = vc.dot(&(e.dd * vc));
+                        let beta = slope * (p - l_lo).powi(2);
+                        let alpha = e.mu[c] - beta / (p - l_lo);
+                        if alpha > 0.0 {
+                            let x = p + beta / alpha;
+                            if x > l_lo && x < l_hi {
+                                cand = Some(x);
+                            }
+                        }
+                    }
+                }
+            }
+            // Bisect when the steps stop shrinking (not yet in Newton's quadratic range).
+            if let Some(x) = cand {
+                let step = (x - e.lambda).abs();
+                if step > 0.5 * prev_step && l_hi.is_finite() {
+                    cand = None;
+                }
+                prev_step = step;
+            }
+            let x = match cand {
+                Some(x) => x,
+                None if l_hi.is_finite() => 0.5 * (l_lo + l_hi),
+                None => 2.0 * l_lo.abs().max(1e-3) + l_lo.abs(),
+            };
+            last = Some(eval(x, samples)?);
+        }
+        None
+    }
+
+    /// The lowest `λ` in `(a, b)` at which a cable's count with its end held grows (one of
+    /// the cables' counts differs between `a` and `b`): Newton on node 1's pivot (the last
+    /// eliminated before the end, which turns singular there), bracketed by the count.
+    fn lowest_pole(&self, a: f64, b: f64) -> Option<f64> {
+        let mut best = f64::INFINITY;
+        for ch in &self.chains {
+            let (Some(ca), Some(cb)) = (ch.condense(a), ch.condense(b)) else {
+                continue;
+            };
+            for plane in 0..2 {
+                let (na, nb) = if plane == 0 {
+                    (ca.neg_in, cb.neg_in)
+                } else {
+                    (ca.neg_out, cb.neg_out)
+                };
+                if nb == na {
+                    continue;
+                }
+                let (mut lo, mut hi) = (a, b.min(best));
+                if hi < b {
+                    // Only a pole below the lowest found so far matters.
+                    let Some(ch_hi) = ch.condense(hi) else {
+                        continue;
+                    };
+                    let n_hi = if plane == 0 {
+                        ch_hi.neg_in
+                    } else {
+                        ch_hi.neg_out
+                    };
+                    if n_hi == na {
+                        continue;
+                    }
+                }
+                let mut x = a;
+                for _ in 0..100 {
+                    // Exactly singular at the pole itself: x is it.
+                    let Some(c) = ch.condense(x) else { break };
+                    let (n, sigma, slope) = if plane == 0 {
+                        let (s, ds) = c.p1_in;
+                        let eig = s.symmetric_eigen();
+                        let i = if eig.eigenvalues[0] <= eig.eigenvalues[1] {
+                            0
+                        } else {
+                            1
+                        };
+                        let v = eig.eigenvectors.column(i).into_owned();
+                        (c.neg_in, eig.eigenvalues[i], v.dot(&(ds * v)))
+                    } else {
+                        (c.neg_out, c.p1_out.0, c.p1_out.1)
+                    };
+                    if n > na {
+                        hi = x;
+                    } else {
+                        lo = x;
+                    }
+                    let mut next = x - sigma / slope;
+                    if !(next > lo && next < hi && next.is_finite()) {
+                        next = 0.5 * (lo + hi);
+                    }
+                    if (next - x).abs() <= 1e-14 * x.abs().max(1e-9)
+                        || hi - lo <= 1e-14 * hi.abs().max(1e-9)
+                    {
+                        x = next;
+                        break;
+                    }
+                    x = next;
+                }
+                best = best.min(x);
+            }
+        }
+        best.is_finite().then_some(best)
+    }
+}
+
+/// Whether a bracket is narrower than the precision the roots are given to.
+fn hi_width_done(lo: f64, hi: f64) -> bool {
+    hi - lo <= 1e-12 * hi.abs().max(1e-9)
+}
+
+/// Where a root lies.
+enum Root {
+    /// At a pole of `D(λ)`: modes of the cables in which the cabin does not move.
+    Pole(f64),
+    /// A zero of one of `D(λ)`'s eigenvalues.
+    Curve(f64),
+}
+
+/// The lowest `count` coupled modes of `system` at the catenary equilibrium `solution`, by
+/// dynamic stiffness; also the elements of each cable.
+pub fn modes_by_dynamic_stiffness(
+    system: &System,
+    solution: &impl Posed,
+    count: usize,
+    rule: Segments,
+) -> Result<(Vec<CoupledMode>, ModesReport, Vec<usize>)> {
+    let ds = DynamicStiffness::new(system, solution, rule)?;
+    let (modes, report) = ds.modes(count).ok_or_else(|| SolverError::NoConvergence {
+        reason: "the dynamic-stiffness modes did not converge".into(),
+        residual: 0.0,
+        iterations: 200,
+    })?;
+    Ok((modes, report, ds.elements()))
+}
