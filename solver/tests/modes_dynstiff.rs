@@ -110,9 +110,11 @@ fn the_condensation_and_the_count_match_a_dense_eigensolver() {
             let rel = md.eigenvalue_s2 / dense[i] - 1.0;
             assert!(
                 rel.abs() <= 1e-8,
-                "{name}, mode {i}: λ = {} against the dense {}",
+                "{name}, mode {i}: λ = {} against the dense {} (all: {:?} against {:?})",
                 md.eigenvalue_s2,
-                dense[i]
+                dense[i],
+                modes.iter().map(|m| m.eigenvalue_s2).collect::<Vec<_>>(),
+                &dense[..14]
             );
         }
         for w in dense.windows(2).take(30) {

@@ -29,6 +29,20 @@ use crate::error::{FieldPath, Result, SolverError};
 use crate::mechanics::body::Posed;
 use crate::system::System;
 
+/// The approximations behind the modes by dynamic stiffness, as the answers state them.
+pub const APPROXIMATIONS: [&str; 4] = [
+    "modes of the coupled cabin–cable system linearised about the catenary model's static \
+     equilibrium; undamped",
+    "each cable discretised along its unstretched length into two-node elements: the lumped \
+     model's tangent (axial EA/ΔL, the tension T/ℓ across it, T the catenary's at the \
+     element's middle) and the mixed mass (the mean of the lumped and the consistent mass); no \
+     bending or torsional stiffness, no air drag or added mass",
+    "a backstay is a massless spring in series with the anchor element",
+    "the cables condensed onto the cabin as a function of ω² (dynamic stiffness, in-plane and \
+     out-of-plane apart); the modes where the cabin's 6×6 is singular, counted with \
+     Wittrick–Williams",
+];
+
 /// One element of a cable's chain.
 #[derive(Debug, Clone, Copy)]
 struct Element {
@@ -597,7 +611,7 @@ impl DynamicStiffness {
                     // count on either side of it.
                     let p = self.lowest_pole(l_lo, l_hi);
                     let p = p?;
-                    let eps = 1e-11 * p.abs().max(1e-9);
+                    let eps = 1e-9 * p.abs().max(1e-9);
                     let b = eval((p - eps).max(l_lo), samples)?;
                     let a = eval((p + eps).min(l_hi), samples)?;
                     poles.push(p);

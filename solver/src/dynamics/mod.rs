@@ -9,7 +9,8 @@
 //! * [`build`] — the model of a system at a catenary equilibrium (segment counts by a
 //!   convergence criterion), settled into its own equilibrium.
 //! * [`integrate`] — generalised-α steps with Newton and step control; the static settle.
-//! * [`modes`] — natural modes of the linearised model.
+//! * [`modes`] — natural modes of the linearised model (subspace iteration: the reference).
+//! * [`dynstiff`] — the same modes by dynamic stiffness (each cable condensed per ω²).
 //! * [`simulate`] — a run: the starting equilibrium, winch schedule and loads, samples.
 
 pub mod arrow;
