@@ -559,6 +559,37 @@ fn quasi_static_modes_are_the_fast_estimate_as_before() {
 }
 
 #[test]
+fn both_methods_give_the_coupled_modes() {
+    // The default (dynamic stiffness) against the reference (the lumped model's subspace
+    // iteration), 60 m east of the zenith: within the lumped model's discretisation error.
+    let pose = json!({"position_m": [60, 0, -161.67]});
+    let a = modes(json!({"preset": "fast-like", "pose": pose})).unwrap();
+    let b =
+        modes(json!({"preset": "fast-like", "pose": pose, "method": "lumped_subspace"})).unwrap();
+    assert_eq!(a.method.unwrap().as_str(), "dynamic_stiffness");
+    assert_eq!(b.method.unwrap().as_str(), "lumped_subspace");
+    let (da, db) = (a.dynamic_model.unwrap(), b.dynamic_model.unwrap());
+    assert_eq!((da.sturm_count, db.sturm_count), (12, 12));
+    assert!(da.dof < db.dof, "{} against {}", da.dof, db.dof);
+    assert!(da.approximations.iter().any(|s| s.contains("Wittrick")));
+    for (x, y) in a.modes.iter().zip(&b.modes) {
+        let (fx, fy) = (x.frequency_hz.unwrap(), y.frequency_hz.unwrap());
+        assert!((fx / fy - 1.0).abs() <= 0.002, "{fx} Hz against {fy} Hz");
+    }
+    // A method the server does not know is refused, naming the field.
+    let e = modes(json!({"preset": "fast-like", "pose": pose, "method": "exact"})).unwrap_err();
+    assert_eq!(
+        (e.code(), e.field().as_deref()),
+        (ErrorCode::InvalidRequest, Some("method")),
+        "{e}"
+    );
+    // The quasi-static answer names no method.
+    let q =
+        modes(json!({"preset": "fast-like", "pose": pose, "cable_model": "quasi_static"})).unwrap();
+    assert!(q.method.is_none());
+}
+
+#[test]
 fn modes_fields_belong_to_their_model() {
     let zenith = json!({"position_m": [0, 0, -161.67]});
     for (extra, field) in [
@@ -566,6 +597,10 @@ fn modes_fields_belong_to_their_model() {
         (
             json!({"cable_model": "quasi_static", "segments": 10}),
             "segments",
+        ),
+        (
+            json!({"cable_model": "quasi_static", "method": "lumped_subspace"}),
+            "method",
         ),
         (json!({"motion": {"velocity_m_s": [0.1, 0, 0]}}), "motion"),
         (json!({"count": 0}), "count"),

@@ -58,8 +58,9 @@ use crate::error::{ApiError, ErrorCode, finite};
 use crate::wire::system::weight;
 use crate::wire::{
     CableAnswer, CableRequest, CatalogueEntry, DeflectionJson, Equilibria, ForwardRequest,
-    InverseRequest, ModeJson, ModesAnswer, ModesRequest, PresetJson, SearchJson, SolutionJson,
-    Solutions, SolveAnswer, SystemJson, TrajectoryJson, WorkspaceJson, WorkspacePoint,
+    InverseRequest, ModeJson, ModesAnswer, ModesMethod, ModesRequest, PresetJson, SearchJson,
+    SolutionJson, Solutions, SolveAnswer, SystemJson, TrajectoryJson, WorkspaceJson,
+    WorkspacePoint,
 };
 use crate::{MAX_CURVE_POINTS, MAX_TRAJECTORY_SAMPLES};
 
@@ -263,6 +264,7 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
             for (name, given) in [
                 ("count", req.count.is_some()),
                 ("segments", req.segments.is_some()),
+                ("method", req.method.is_some()),
             ] {
                 if given {
                     return Err(SolverError::invalid(
@@ -297,7 +299,7 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
                 None => feedtrack_solver::dynamics::build::DEFAULT_SEGMENTS,
             };
             simulate::check_elastic(&sys, req.preset.is_some())?;
-            Some((count, rule))
+            Some((count, rule, req.method.unwrap_or_default()))
         }
     };
     let motion = req.motion.unwrap_or_default().to_motion();
@@ -330,10 +332,19 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
                 .collect::<Vec<_>>(),
             None,
         ),
-        Some((count, rule)) => {
+        Some((count, rule, method)) => {
+            // Bounded by the lumped model's segments (never fewer than the elements).
             simulate::check_model_size(&simulate::segment_counts(&sys, &sol, rule))?;
-            let (list, report, segments) =
-                feedtrack_solver::dynamics::simulate::modes_at(&sys, &sol, count, rule)?;
+            let (list, report, segments) = match method {
+                ModesMethod::DynamicStiffness => {
+                    feedtrack_solver::dynamics::dynstiff::modes_by_dynamic_stiffness(
+                        &sys, &sol, count, rule,
+                    )?
+                }
+                ModesMethod::LumpedSubspace => {
+                    feedtrack_solver::dynamics::simulate::modes_at(&sys, &sol, count, rule)?
+                }
+            };
             let modes = list
                 .iter()
                 .map(|md| {
@@ -356,7 +367,15 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
                     dof: report.dof,
                     sturm_count: report.sturm_count,
                     iterations: report.iterations,
-                    approximations: simulate::dynamic_modes_approximations(),
+                    approximations: match method {
+                        ModesMethod::DynamicStiffness => {
+                            feedtrack_solver::dynamics::dynstiff::APPROXIMATIONS
+                                .iter()
+                                .map(|s| s.to_string())
+                                .collect()
+                        }
+                        ModesMethod::LumpedSubspace => simulate::dynamic_modes_approximations(),
+                    },
                 }),
             )
         }
@@ -426,10 +445,19 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
         ],
         CableModel::Dynamic => vec![
             locked.to_string(),
-            format!(
-                "modes: the cables' own inertia and transverse motion included — {LINEARISED} \
-                 (dynamic_model.approximations)"
-            ),
+            match req.method.unwrap_or_default() {
+                ModesMethod::DynamicStiffness => {
+                    "modes: the cables' own inertia and transverse motion included — each \
+                     cable linearised about the catenary equilibrium and condensed onto the \
+                     cabin as a function of ω² (dynamic stiffness); undamped \
+                     (dynamic_model.approximations)"
+                        .to_string()
+                }
+                ModesMethod::LumpedSubspace => format!(
+                    "modes: the cables' own inertia and transverse motion included — \
+                     {LINEARISED} (dynamic_model.approximations)"
+                ),
+            },
             "stiffness, mass_matrix and deflection: the catenary model's, the mass_matrix with \
              each cable's quasi-static mass (Rayleigh's estimate), which the modes do not use"
                 .to_string(),
@@ -453,6 +481,7 @@ pub fn modes(req: &ModesRequest) -> Result<ModesAnswer, ApiError> {
         cable_model: req.cable_model,
         modes,
         dynamic_model,
+        method: (req.cable_model == CableModel::Dynamic).then(|| req.method.unwrap_or_default()),
         stability: s.stability,
         feasible: s.feasible,
         violations: s.violations,

@@ -21,7 +21,7 @@ pub use live::{
     CapMapJson, ClockJson, ControlJson, FrameCableJson, FrameJson, ScenarioJson,
     ScenarioSourceJson, SceneJson, ServerMessage,
 };
-pub use modes::{DeflectionJson, LoadJson, ModeJson, ModesAnswer, ModesRequest};
+pub use modes::{DeflectionJson, LoadJson, ModeJson, ModesAnswer, ModesMethod, ModesRequest};
 pub use plan::{
     ItemKindJson, ObservationJson, PlanAnswer, PlanCable, PlanItem, PlanRequest, PlanWarning,
     SlewJson, WarningKindJson,

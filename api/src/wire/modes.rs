@@ -14,6 +14,32 @@ pub const DEFAULT_MODE_COUNT: usize = 12;
 /// Most modes it gives.
 pub const MAX_MODE_COUNT: usize = 48;
 
+/// How `POST /modes` computes the `dynamic` modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(rename_all = "snake_case")]
+pub enum ModesMethod {
+    /// Each cable, linearised about the catenary, condensed onto the cabin as a function of ω²
+    /// (its dynamic stiffness; in-plane and out-of-plane apart, a chain of mixed-mass elements
+    /// eliminated per ω²); the modes where the cabin's 6×6 is singular, counted with
+    /// Wittrick–Williams. Fast (about a millisecond).
+    #[default]
+    DynamicStiffness,
+    /// Subspace iteration on the simulation's lumped-mass model settled into its own
+    /// equilibrium (3 dof per node, every node kept): the reference, tens of milliseconds.
+    LumpedSubspace,
+}
+
+impl ModesMethod {
+    /// The name on the wire.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ModesMethod::DynamicStiffness => "dynamic_stiffness",
+            ModesMethod::LumpedSubspace => "lumped_subspace",
+        }
+    }
+}
+
 /// `POST /modes`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
@@ -47,9 +73,13 @@ pub struct ModesRequest {
     #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 48))]
     pub count: Option<usize>,
     /// Segments per cable of the dynamic model (`dynamic` only; default: the criterion 0.5 Hz
-    /// within 0.2 %).
+    /// within 0.2 %: for `lumped_subspace` the lumped string's dispersion `(κΔ)²/24`, for
+    /// `dynamic_stiffness` the mixed-mass element's `(κΔ)⁴/480`, about a quarter as many).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub segments: Option<SegmentsJson>,
+    /// How the `dynamic` modes are computed (`dynamic` only; default `dynamic_stiffness`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<ModesMethod>,
 }
 
 /// An extra load on the body, at its centre of mass, world axes.
@@ -129,9 +159,15 @@ pub struct ModesAnswer {
     pub cable_model: CableModel,
     /// Natural modes, lowest first.
     pub modes: Vec<ModeJson>,
-    /// `dynamic` only: the lumped-mass model the modes are of.
+    /// `dynamic` only: the discretised model the modes are of (for `dynamic_stiffness`:
+    /// `segments` are the elements per cable, `dof` the discretised model's, `iterations` the
+    /// evaluations of the cabin's dynamic stiffness `D(ω²)`, `sturm_count` the
+    /// Wittrick–Williams count).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dynamic_model: Option<DynamicModelJson>,
+    /// `dynamic` only: how the modes were computed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<ModesMethod>,
     /// Stability of the equilibrium.
     pub stability: StabilityJson,
     /// True when no verdict is broken at this pose.
