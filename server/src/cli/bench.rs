@@ -39,6 +39,8 @@ enum Case {
     /// fast-like 1° × 1° workspace map with verdicts and lowest mode (time per map).
     #[value(name = "fast-like-workspace-1deg")]
     FastLikeWorkspace1deg,
+    /// fast-like coupled cabin–cable modes (dynamic stiffness) at a solved pose.
+    FastLikeDynamicModes,
 }
 
 impl Case {
@@ -50,6 +52,7 @@ impl Case {
             Case::FastLikeForward => "fast-like-forward",
             Case::FastLikeModes => "fast-like-modes",
             Case::FastLikeWorkspace1deg => "fast-like-workspace-1deg",
+            Case::FastLikeDynamicModes => "fast-like-dynamic-modes",
         }
     }
 }

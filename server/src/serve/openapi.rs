@@ -259,12 +259,13 @@ fn dynamic_requests(
     }
     if let Some(s) = schemas.get_mut("ModesRequest") {
         let mut rules = vec![
-            // count and segments are the dynamic model's.
+            // count, segments and method are the dynamic model's.
             json!({"not": {"required": ["cable_model"],
             "properties": {"cable_model": {"const": "quasi_static"}},
             "anyOf": [
                 {"required": ["count"], "properties": {"count": {"type": "integer"}}},
-                {"required": ["segments"], "properties": {"segments": {"not": {"type": "null"}}}}
+                {"required": ["segments"], "properties": {"segments": {"not": {"type": "null"}}}},
+                {"required": ["method"], "properties": {"method": {"not": {"type": "null"}}}}
             ]}}),
             // The dynamic modes are about a static equilibrium (cable_model absent: dynamic).
             json!({"not": {"required": ["motion"], "properties": {
