@@ -189,7 +189,8 @@ pub struct DynamicModelJson {
     /// Eigenvalues below (just above) the highest mode reported, counted by the factorisation
     /// (Sturm): equal to the number of modes when none was missed.
     pub sturm_count: usize,
-    /// Iterations of the subspace iteration.
+    /// Work of the method: iterations of the subspace iteration (`lumped_subspace`), or
+    /// evaluations of the condensed dynamic stiffness `D(ω²)` (`dynamic_stiffness`).
     pub iterations: usize,
     /// Approximations of the model.
     pub approximations: Vec<String>,
