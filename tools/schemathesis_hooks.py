@@ -74,6 +74,10 @@ INEXPRESSIBLE = {
     r"^loads\.(force_n|moment_n_m)$": "one vector per instant of t_s (the length of another field)",
     r"^segments$": "at most 2400 segments over all the cables of the chosen system (a product with "
     "the cable count, another field)",
+    r"^(winches|initial_pose)$": "not in a closed loop: a simulation with a trajectory starts in its "
+    "first pose and makes its own winch commands (another field)",
+    r"^(control|disturbances|budget)$": "only in a closed loop: with a trajectory (another field)",
+    r"^control\.rate_hz$": "at most 36 000 controller updates per run (a product with duration_s)",
 }
 
 
