@@ -100,10 +100,11 @@ fn feedback_beats_feedforward_in_gusty_wind() {
         &sys,
         spec(&sys, ControlMode::Feedback, Some(gusty()), 600.0),
     );
-    // 19.9 mm against 13.3 mm RMS (the issue asks for 3×: missed, see physics.md — the loop
-    // removes the mean drag and the slow gusts, not the sway's resonance).
+    // 19.9 mm against 8.2 mm RMS (the issue asks for 3×: missed, see physics.md — the pose
+    // loop removes the mean drag and the slow gusts, the tension feedback damps the sway
+    // partly).
     assert!(
-        fb.feed_error_rms_m * 1.4 <= ff.feed_error_rms_m,
+        fb.feed_error_rms_m * 2.2 <= ff.feed_error_rms_m,
         "feedback {:.2} mm RMS, feedforward {:.2} mm",
         fb.feed_error_rms_m * 1e3,
         ff.feed_error_rms_m * 1e3
@@ -155,4 +156,25 @@ fn a_winch_too_slow_for_the_move_is_a_budget_violation() {
     assert!(!slow.within_budget, "{slow:?}");
     assert!(slow.feed_error_max_m > 0.5, "{slow:?}");
     assert!(slow.at_speed_limit_s.iter().any(|t| *t > 10.0), "{slow:?}");
+}
+
+#[test]
+fn the_tension_feedback_damps_the_sway() {
+    // The same wind with and without the winches' tension feedback: 8.3 against 11.4 mm RMS
+    // over 300 s.
+    let sys = fast_like().system;
+    let with = run(
+        &sys,
+        spec(&sys, ControlMode::Feedback, Some(gusty()), 300.0),
+    )
+    .0;
+    let mut off = spec(&sys, ControlMode::Feedback, Some(gusty()), 300.0);
+    off.control.gains.tension_gain = 0.0;
+    let without = run(&sys, off).0;
+    assert!(
+        with.feed_error_rms_m * 1.2 <= without.feed_error_rms_m,
+        "with {:.2} mm, without {:.2} mm",
+        with.feed_error_rms_m * 1e3,
+        without.feed_error_rms_m * 1e3
+    );
 }

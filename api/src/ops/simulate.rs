@@ -274,6 +274,7 @@ fn closed_loop_of(
                 proportional: g.proportional,
                 damping_ratio: g.damping_ratio,
                 integral_ratio: g.integral_ratio,
+                tension_gain: g.tension_gain,
             };
         }
         if let Some(w) = c.winch {

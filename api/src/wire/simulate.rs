@@ -286,7 +286,8 @@ pub struct ControlJson {
     #[serde(default = "default_rate_hz")]
     #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 100.0))]
     pub rate_hz: f64,
-    /// Feedback gains (default: proportional 0.3, damping ratio 0, integral ratio 0.05).
+    /// Feedback gains (default: proportional 1, damping ratio 0, integral ratio 0.1, tension
+    /// gain 0.2).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gains: Option<GainsJson>,
     /// Every winch's servo (default: assumed 2 Hz, 0.5 m/s, 0.5 m/s², 0.1 mm).
@@ -314,7 +315,7 @@ fn default_max_correction_m() -> f64 {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct GainsJson {
-    /// Fraction of the measured error corrected through the statics, 0 to 10 (default 0.3).
+    /// Fraction of the measured error corrected through the statics, 0 to 10 (default 1).
     #[serde(default = "default_kp")]
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 10.0))]
     pub proportional: f64,
@@ -324,10 +325,19 @@ pub struct GainsJson {
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 2.0))]
     pub damping_ratio: f64,
     /// The integral's rate as a fraction of the mode's closed-loop frequency, 0 to 1 (default
-    /// 0.05).
+    /// 0.1).
     #[serde(default = "default_ri")]
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
     pub integral_ratio: f64,
+    /// Tension feedback at each winch (pays out in proportion to its anchor tension's excess
+    /// over the feedforward's, high-passed), 0 to 10 (default 0.2; 0: off; on the fast-like
+    /// preset the loop is unstable past about 0.3 at 10 Hz).
+    #[serde(default = "default_tg")]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 10.0))]
+    pub tension_gain: f64,
+}
+fn default_tg() -> f64 {
+    default_control().gains.tension_gain
 }
 fn default_kp() -> f64 {
     default_control().gains.proportional

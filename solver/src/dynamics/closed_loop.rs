@@ -44,12 +44,13 @@ pub enum ControlMode {
 /// delay limit gets the highest `k_p` that keeps it below (none when even `k_p = 0` is past
 /// it).
 ///
-/// The defaults (`k_p = 0.3`, `ζ = 0`, `r = 0.05`) are what kept the fast-like preset stable
-/// in the tests: a winch reaches the cabin through the cables' own transverse modes (≈ 0.2 Hz,
-/// the sway's band) and, faster than those, through their axial stiffness (many times the
-/// quasi-static), so the loop is kept well below them — it removes the wind's mean and slow
-/// gusts but does not damp the sway; every derivative gain tried (ζ = ±0.05 … 0.5) made the
-/// loop unstable.
+/// The defaults (`k_p = 1`, `ζ = 0`, `r = 0.1`, tension gain 0.2) are what worked on the
+/// fast-like preset in the tests: a winch reaches the cabin through the cables' own transverse
+/// modes (≈ 0.2 Hz, the sway's band) and, faster than those, through their axial stiffness
+/// (many times the quasi-static), so the pose loop is kept well below them — it removes the
+/// wind's mean and slow gusts — and the sway is damped by the tension feedback, collocated at
+/// each winch (unstable past a tension gain of about 0.3 at 10 Hz); every derivative gain
+/// tried (ζ = ±0.05 … 0.5) made the loop unstable.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains {
     /// Fraction of the measured error corrected through the statics (`k_p`, 0 to 10).
@@ -58,14 +59,20 @@ pub struct Gains {
     pub damping_ratio: f64,
     /// The integral's rate as a fraction of the closed-loop frequency (`r`, 0 to 1).
     pub integral_ratio: f64,
+    /// Tension feedback (integral force feedback at each winch, collocated with its anchor's
+    /// load cell): each winch pays out at `g_i (T_i − T_ff,i)` (high-passed), with
+    /// `g_i = tension_gain · ω₁ / k_i` (`ω₁` the lowest quasi-static mode, `k_i` the cable's
+    /// axial stiffness at its ends); 0: off.
+    pub tension_gain: f64,
 }
 
 impl Default for Gains {
     fn default() -> Self {
         Gains {
-            proportional: 0.3,
+            proportional: 1.0,
             damping_ratio: 0.0,
-            integral_ratio: 0.05,
+            integral_ratio: 0.1,
+            tension_gain: 0.2,
         }
     }
 }
@@ -106,6 +113,11 @@ pub const DELAY_PHASE_RAD: f64 = 0.6;
 /// Corner frequency of the corrections' two-stage low-pass, Hz: well below the cables' own
 /// transverse modes (≈ 0.2 Hz), through which a winch's length reaches the cabin.
 pub const CORRECTION_FILTER_HZ: f64 = 0.05;
+
+/// Corner of the tension feedback's high-pass, Hz.
+pub const TENSION_HIGHPASS_HZ: f64 = 0.02;
+/// Time over which a tension feedback's pay-out leaks away, s.
+pub const PAYOUT_LEAK_S: f64 = 50.0;
 
 /// Longest interval between two length commands handed to the model, s.
 pub const KNOT_MAX_S: f64 = 0.05;
@@ -149,7 +161,9 @@ pub const CONTROL_ASSUMPTIONS: [&str; 3] = [
      between the model's cabin and the commanded pose, taken at every controller update",
     "feedback: pose error → quasi-static modes at the commanded pose → PID per mode → length \
      corrections ΔL0 = J·u (J = ∂L0/∂pose of the inverse problem), clamped with the integral \
-     held (anti-windup); no tension feedback",
+     held (anti-windup); tension feedback: each winch pays out in proportion to its anchor \
+     tension's excess over the feedforward's (high-passed at 0.02 Hz), the load cells read \
+     exactly at every controller update",
     "the measured pose: Gaussian noise on each position coordinate, on each rotation \
      coordinate the same over an assumed 5 m target baseline; the derivative low-passed at 1 Hz",
 ];
@@ -199,7 +213,8 @@ impl ClosedLoopSpec {
         };
         within(g.clone().key("proportional"), c.gains.proportional, 10.0)?;
         within(g.clone().key("damping_ratio"), c.gains.damping_ratio, 2.0)?;
-        within(g.key("integral_ratio"), c.gains.integral_ratio, 1.0)?;
+        within(g.clone().key("integral_ratio"), c.gains.integral_ratio, 1.0)?;
+        within(g.key("tension_gain"), c.gains.tension_gain, 10.0)?;
         c.servo.validate(&ctl.clone().key("winch"))?;
         let d = FieldPath::new("disturbances").key("measurement");
         rate(d.clone().key("rate_hz"), c.measurement.rate_hz)?;
@@ -334,6 +349,9 @@ pub struct ClosedLoopRun {
     smooth: [DVector<f64>; 2],
     feedforward_m: Vec<f64>,
     corrections_m: Vec<f64>,
+    /// Tension feedback: per winch its pay-out and the low-passed tension error.
+    payout_m: Vec<f64>,
+    tension_lp_n: Vec<Option<f64>>,
     tick: usize,
     measurement: usize,
     next_out: usize,
@@ -514,6 +532,8 @@ impl ClosedLoopRun {
             smooth: [DVector::zeros(dof), DVector::zeros(dof)],
             feedforward_m: lengths,
             corrections_m: vec![0.0; n],
+            payout_m: vec![0.0; n],
+            tension_lp_n: vec![None; n],
             tick: 0,
             measurement: 0,
             next_out: 0,
@@ -671,6 +691,49 @@ impl ClosedLoopRun {
         Some(GainMatrices { p, i, d: dm })
     }
 
+    /// Tension feedback over the next `dt`: each winch pays out in proportion to its anchor
+    /// tension's excess over the feedforward's (high-passed at [`TENSION_HIGHPASS_HZ`]; the
+    /// pay-out itself leaks away over [`PAYOUT_LEAK_S`]), measured now.
+    fn tension_feedback(&mut self, sol: &Solution, now: &SimSample, dt: f64) {
+        let k = body_stiffness(&self.system, sol);
+        let m = mass_matrix(&self.system, sol);
+        let Some(w1) = modes(&k, &m)
+            .and_then(|ms| ms.first().and_then(|m| m.frequency_hz))
+            .map(|f| 2.0 * std::f64::consts::PI * f)
+        else {
+            return;
+        };
+        let a = 1.0 - libm::exp(-2.0 * std::f64::consts::PI * TENSION_HIGHPASS_HZ * dt);
+        let g = self.spec.control.gains.tension_gain;
+        for (i, c) in sol.cables.iter().enumerate() {
+            let cab = &c.cable;
+            let d = 1e-3;
+            let Ok(longer) = crate::mechanics::cable::solve_from_length(
+                cab.span_m,
+                cab.rise_m,
+                &cab.params,
+                cab.unstretched_length_m + d,
+                Some((cab.horizontal_tension_n, cab.vertical_force_body_n)),
+            ) else {
+                continue;
+            };
+            let mut flex = d / (cab.tension_anchor_n() - longer.tension_anchor_n()).max(1e-9);
+            if let Some((b, _)) = self.backstay[i] {
+                flex += b;
+            }
+            let err = now.cables[i].tension_anchor_n - cab.tension_anchor_n();
+            let lp = self.tension_lp_n[i].get_or_insert(err);
+            *lp += (err - *lp) * a;
+            let hp = err - *lp;
+            let p = &mut self.payout_m[i];
+            *p += dt * (g * w1 * flex * hp - *p / PAYOUT_LEAK_S);
+            *p = p.clamp(
+                -self.spec.control.max_correction_m,
+                self.spec.control.max_correction_m,
+            );
+        }
+    }
+
     /// `J = ∂L0/∂pose` at the inverse solver's last solution (N × dof).
     fn jacobian(&self) -> Option<DMatrix<f64>> {
         let n = self.system.cables.len();
@@ -726,6 +789,9 @@ impl ClosedLoopRun {
                 }
                 if self.spec.control.mode == ControlMode::Feedback {
                     gains = self.gains(&sol).zip(self.jacobian());
+                    if self.spec.control.gains.tension_gain > 0.0 {
+                        self.tension_feedback(&sol, &now, dt);
+                    }
                 }
             }
             Err(e) => {
@@ -800,6 +866,7 @@ impl ClosedLoopRun {
                 // The target moves on at the feedforward speed through the interval.
                 let target = self.feedforward_m[i]
                     + self.corrections_m[i]
+                    + self.payout_m[i]
                     + speeds[i] * ((k - 1) as f64 * h);
                 servo.advance(w, target, speeds[i], h, &mut self.stats[i]);
                 lengths[i] = w.length_m;
