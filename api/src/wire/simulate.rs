@@ -253,7 +253,7 @@ pub struct SimulateRequest {
     pub trajectory: Option<super::trajectory::TrajectoryJson>,
     /// Closed loop: the controller and the winches' servos (default: feedback at 10 Hz).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub control: Option<ControlJson>,
+    pub control: Option<LoopControlJson>,
     /// Closed loop: wind and the pose measurement.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub disturbances: Option<DisturbancesJson>,
@@ -274,11 +274,12 @@ pub enum ControlModeJson {
     Feedback,
 }
 
-/// The controller (physics.md, "Tracking control").
+/// The closed loop's controller (physics.md, "Tracking control"; `ControlJson` is the live
+/// socket's message).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
-pub struct ControlJson {
+pub struct LoopControlJson {
     /// `feedforward` or `feedback` (default).
     #[serde(default)]
     pub mode: ControlModeJson,
