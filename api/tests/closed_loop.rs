@@ -212,3 +212,31 @@ fn a_tight_budget_is_a_verdict_and_a_warning() {
     assert!(w.contains("budget"), "{w}");
     assert_eq!(a["summary"]["completed"], true);
 }
+
+#[test]
+fn the_quasi_static_plant_runs_the_same_loop() {
+    // Feedforward without disturbance: the quasi-static plant is the inverse problem's own
+    // model plus the cables' Rayleigh mass, so the feed stays within a millimetre of the command.
+    let mut v = base();
+    set(&mut v, "cable_model", json!("quasi_static"));
+    set(&mut v, "control", json!({"mode": "feedforward"}));
+    v.as_object_mut().unwrap().remove("disturbances");
+    let a = run(&v);
+    assert_eq!(a["model"]["cable_model"], "quasi_static");
+    assert_eq!(a["model"]["dof"], 6);
+    assert_eq!(a["model"]["segments"], json!([]));
+    let approx = a["model"]["approximations"].to_string();
+    assert!(
+        approx.contains("Rayleigh") && approx.contains("encoder"),
+        "{approx}"
+    );
+    let t = &a["summary"]["tracking"];
+    let rms = t["feed_error_mm"]["rms"].as_f64().unwrap();
+    assert!(rms > 0.0 && rms <= 1.0, "{t}");
+    assert_eq!(a["summary"]["completed"], true);
+    // In the gusty wind, feedback holds it too.
+    let mut w = base();
+    set(&mut w, "cable_model", json!("quasi_static"));
+    let b = run(&w);
+    assert_eq!(b["summary"]["tracking"]["verdict"], "within_budget");
+}

@@ -129,9 +129,22 @@ fn bad_fields_are_named_as_in_the_request() {
             "output_step_s",
         ),
         (
-            with(&base, "cable_model", json!("quasi_static")),
-            shape,
-            "cable_model",
+            with(
+                &with(&base, "cable_model", json!("quasi_static")),
+                "segments",
+                json!(20),
+            ),
+            invalid,
+            "segments",
+        ),
+        (
+            with(
+                &with(&base, "cable_model", json!("quasi_static")),
+                "damping",
+                json!({"structural_ratio": 0.5}),
+            ),
+            invalid,
+            "damping",
         ),
         (
             with(&base, "cable_model", json!("lumped")),
@@ -202,12 +215,13 @@ fn bad_fields_are_named_as_in_the_request() {
         let (c, f, message) = refusal(&req);
         assert_eq!((c, f.as_deref()), (code, Some(field)), "{req}: {message}");
     }
-    // The refusal of quasi_static says why.
-    let (_, _, message) = refusal(&with(&base, "cable_model", json!("quasi_static")));
-    assert!(
-        message.contains("not implemented for simulate"),
-        "{message}"
-    );
+    // What quasi_static refuses says why.
+    let (_, _, message) = refusal(&with(
+        &with(&base, "cable_model", json!("quasi_static")),
+        "segments",
+        json!(20),
+    ));
+    assert!(message.contains("for cable_model \"dynamic\""), "{message}");
     // A full system's inelastic cable is named where it is.
     let mut system = serde_json::to_value(ops::preset("fast-like").unwrap().system).unwrap();
     system["cables"][3]["ea_n"] = Value::Null;
@@ -705,4 +719,39 @@ fn a_run_beyond_the_cables_limits_says_so() {
         summary.warnings,
         summary.tension_range_n
     );
+}
+
+#[test]
+fn a_quasi_static_run_says_its_model_and_needs_no_elastic_cables() {
+    let base = json!({"preset": "fast-like", "duration_s": 30, "output_step_s": 1,
+        "cable_model": "quasi_static",
+        "winches": {"t_s": [0, 5, 25], "unstretched_lengths_m": [HOME, HOME,
+            [HOME[0] - 0.5, HOME[1], HOME[2], HOME[3], HOME[4], HOME[5]]]}});
+    let req: SimulateRequest = parse(base.to_string().as_bytes()).unwrap();
+    let a = ops::simulate(&req).unwrap();
+    let m = &a["model"];
+    assert_eq!(m["cable_model"], "quasi_static");
+    assert_eq!(
+        (m["dof"].as_u64(), m["segments"].clone()),
+        (Some(6), json!([]))
+    );
+    assert!(m["integrator"].as_str().unwrap().contains("Dormand"), "{m}");
+    assert!(m["approximations"].to_string().contains("Rayleigh"), "{m}");
+    assert_eq!(a["summary"]["completed"], true);
+    // Cable 1 hauled in: its tension rises, the cabin moves toward its anchor.
+    let s = a["samples"].as_array().unwrap();
+    let t0 = s[0]["cables"][0]["tension_body_n"].as_f64().unwrap();
+    let t1 = s[30]["cables"][0]["tension_body_n"].as_f64().unwrap();
+    assert!(t1 > t0 + 5_000.0, "{t0} → {t1}");
+    // The paper's inextensible point mass: the quasi-static model needs no ea_n.
+    let paper = json!({"preset": "paper-3-cable", "duration_s": 5, "output_step_s": 1,
+        "cable_model": "quasi_static"});
+    let req: SimulateRequest = parse(paper.to_string().as_bytes()).unwrap();
+    let p = ops::simulate(&req).unwrap();
+    assert_eq!(p["model"]["dof"], 3);
+    assert_eq!(p["samples"].as_array().unwrap().len(), 6);
+    // The same request without cable_model is the dynamic model's, which needs ea_n.
+    let mut dynamic = paper.clone();
+    dynamic.as_object_mut().unwrap().remove("cable_model");
+    assert_eq!(refusal(&dynamic).1.as_deref(), Some("cable_model"));
 }

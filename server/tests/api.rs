@@ -464,14 +464,21 @@ fn the_document_states_dates_durations_names_and_presets() {
         s["PlanRequest"]["properties"]["preset"]["enum"],
         json!(["fast-like"])
     );
-    // A simulation's bounds: the presets with elastic cables, the one cable model simulated,
-    // the time, the segments, the series.
+    // A simulation's bounds: every preset, the inelastic ones with the quasi-static model
+    // only, the time, the segments, the series.
     let sim = &s["SimulateRequest"];
     assert_eq!(
         sim["oneOf"][0]["properties"]["preset"]["enum"],
-        json!(["fast-like"])
+        json!(["paper-3-cable", "fast-like"])
     );
-    assert_eq!(sim["properties"]["cable_model"]["enum"], json!(["dynamic"]));
+    assert!(
+        sim["allOf"]
+            .to_string()
+            .contains(r#"{"preset":{"enum":["paper-3-cable"]},"cable_model":{"const":"dynamic"}}"#),
+        "{}",
+        sim["allOf"]
+    );
+    assert_eq!(s["CableModel"]["enum"], json!(["dynamic", "quasi_static"]));
     assert_eq!(sim["properties"]["duration_s"]["maximum"], 3600.0);
     assert_eq!(sim["properties"]["duration_s"]["exclusiveMinimum"], 0.0);
     assert_eq!(

@@ -139,7 +139,7 @@ async fn simulations_stream_alike_from_the_server_and_the_command_line() {
     let (status, _, text, _) = post(
         &s,
         &json!({"preset": "fast-like", "duration_s": 5, "output_step_s": 1,
-            "cable_model": "quasi_static"}),
+            "cable_model": "quasi_static", "segments": 20}),
         "application/json",
     )
     .await;
@@ -150,7 +150,7 @@ async fn simulations_stream_alike_from_the_server_and_the_command_line() {
             v["error"]["code"].as_str(),
             v["error"]["field"].as_str()
         ),
-        (422, Some("invalid_request"), Some("cable_model")),
+        (422, Some("invalid_input"), Some("segments")),
         "{v}"
     );
 }

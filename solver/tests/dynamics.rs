@@ -55,12 +55,12 @@ fn energy_is_conserved_without_damping() {
     spec.rho_inf = 1.0;
     spec.loads = Some(pulse(Vector3::x(), 20_000.0));
     let mut run = SimulationRun::new(&sys, spec).unwrap();
-    let e_rest = run.model().energy();
+    let e_rest = run.model().unwrap().energy();
     let mut after = Vec::new();
     while let Some(s) = run.next() {
         let s = s.unwrap();
         if s.t_s >= 3.0 {
-            after.push(run.model().energy());
+            after.push(run.model().unwrap().energy());
         }
     }
     let e0 = after[0];

@@ -13,10 +13,11 @@ use feedtrack_solver::dynamics::closed_loop::{
     LoopSample, Measurement,
 };
 use feedtrack_solver::dynamics::integrate::Tolerance;
+use feedtrack_solver::dynamics::quasi::{QUASI_STATIC_APPROXIMATIONS, QUASI_STATIC_INTEGRATOR};
 use feedtrack_solver::dynamics::servo::{SERVO_ASSUMPTIONS, Servo};
 use feedtrack_solver::dynamics::simulate::{
-    APPROXIMATIONS, DURATION_MAX_S, LoadSeries, SAMPLES_MAX, STEPS_MAX, SimSample, SimulationRun,
-    SimulationSpec, WinchSchedule, start_solution,
+    APPROXIMATIONS, DURATION_MAX_S, LoadSeries, PlantModel, SAMPLES_MAX, STEPS_MAX, SimSample,
+    SimulationRun, SimulationSpec, WinchSchedule, start_solution,
 };
 use feedtrack_solver::dynamics::wind::{WIND_ASSUMPTIONS, Wind};
 use feedtrack_solver::{FieldPath, Solution, SolverError, System};
@@ -40,6 +41,10 @@ pub const MAX_MODEL_SEGMENTS: usize = 2_400;
 pub const MAX_SEGMENT_STEPS: usize = 50_000_000;
 /// Largest answer of one simulation, estimated before the run, bytes.
 pub const MAX_SIMULATION_BYTES: usize = 256 * 1024 * 1024;
+/// What one cable of the quasi-static model costs in the work budget, in segments of the dynamic
+/// model (a step evaluates its catenary at 8 stages; a lumped step's Newton iterations cost
+/// about as much per segment).
+pub const QUASI_STATIC_SEGMENTS: usize = 8;
 /// Longest simulated time between two checks that the reader is still there, s: a longer
 /// `output_step_s` is run in pieces of at most this (the samples in between are not written).
 pub const MAX_CHECK_INTERVAL_S: f64 = 1.0;
@@ -131,12 +136,19 @@ pub(crate) fn check_model_size(counts: &[usize]) -> Result<(), ApiError> {
 /// The spec of a request, every field checked (errors name it as the request does).
 fn spec_of(req: &SimulateRequest) -> Result<SimulationSpec, ApiError> {
     if req.cable_model == CableModel::QuasiStatic {
-        return Err(ApiError::Shape {
-            field: Some("cable_model".into()),
-            message: "\"quasi_static\" is not implemented for simulate yet: the only cable model \
-                      simulated is \"dynamic\" (the lumped-mass model)"
-                .into(),
-        });
+        for (name, given) in [
+            ("segments", req.segments.is_some()),
+            ("damping", req.damping.is_some()),
+        ] {
+            if given {
+                return Err(SolverError::invalid(
+                    name,
+                    "is for cable_model \"dynamic\" (the quasi-static model's cables have no \
+                     segments and no damping)",
+                )
+                .into());
+            }
+        }
     }
     if req.output_step_s > DURATION_MAX_S {
         return Err(SolverError::invalid(
@@ -149,6 +161,12 @@ fn spec_of(req: &SimulateRequest) -> Result<SimulationSpec, ApiError> {
         .into());
     }
     let mut spec = SimulationSpec::new(req.duration_s, req.output_step_s);
+    if req.cable_model == CableModel::QuasiStatic {
+        spec.model = PlantModel::QuasiStatic;
+        // No damping of either kind: an explicit integrator, no cable states.
+        spec.damping_ratio = 0.0;
+        spec.rho_inf = 1.0;
+    }
     if let Some(p) = &req.initial_pose {
         spec.initial_pose = Some(p.to_pose().map_err(|e| e.under("initial_pose"))?);
     }
@@ -187,9 +205,11 @@ fn spec_of(req: &SimulateRequest) -> Result<SimulationSpec, ApiError> {
             moment_n_m: series(&l.moment_n_m),
         });
     }
-    let damping = req.damping.unwrap_or_default();
-    spec.damping_ratio = damping.structural_ratio;
-    spec.rho_inf = damping.numerical_rho_inf;
+    if spec.model == PlantModel::Dynamic {
+        let damping = req.damping.unwrap_or_default();
+        spec.damping_ratio = damping.structural_ratio;
+        spec.rho_inf = damping.numerical_rho_inf;
+    }
     if let Some(s) = req.segments {
         spec.segments = s.to_segments(&FieldPath::new("segments"))?;
     }
@@ -843,7 +863,10 @@ pub fn simulation_stream_within(
     check_counts(&spec, budget)?;
     // Its errors name the request's fields (duration_s, winches.…, loads.…, damping.…).
     spec.validate(&sys)?;
-    check_elastic(&sys, req.preset.is_some())?;
+    let quasi = spec.model == PlantModel::QuasiStatic;
+    if !quasi {
+        check_elastic(&sys, req.preset.is_some())?;
+    }
     let closed = closed_loop_of(req, &sys, &spec)?;
     let start = match &closed {
         Some(c) => {
@@ -861,9 +884,15 @@ pub fn simulation_stream_within(
         }
         None => start_solution(&sys, &spec)?,
     };
-    let counts = segment_counts(&sys, &start, spec.segments);
+    // The quasi-static model's cables are priced as QUASI_STATIC_SEGMENTS segments each.
+    let counts = if quasi {
+        vec![QUASI_STATIC_SEGMENTS; sys.cables.len()]
+    } else {
+        segment_counts(&sys, &start, spec.segments)
+    };
     // A closed loop's winches follow its trajectory: priced as if every cable could double.
     let bound = match &closed {
+        _ if quasi => counts.clone(),
         Some(_) => counts.iter().map(|n| 2 * n + 1).collect(),
         None => segment_bound(&counts, &start, &spec),
     };
@@ -889,7 +918,12 @@ pub fn simulation_stream_within(
     let samples = spec.sample_count();
     let every = (output_step_s / MAX_CHECK_INTERVAL_S).ceil().max(1.0) as usize;
     spec.output_step_s = output_step_s / every as f64;
-    let mut approximations: Vec<String> = APPROXIMATIONS.iter().map(|s| s.to_string()).collect();
+    let plant: &[&str] = if quasi {
+        &QUASI_STATIC_APPROXIMATIONS
+    } else {
+        &APPROXIMATIONS
+    };
+    let mut approximations: Vec<String> = plant.iter().map(|s| s.to_string()).collect();
     let run = match closed {
         Some(mut c) => {
             c.sim = spec;
@@ -909,14 +943,18 @@ pub fn simulation_stream_within(
         None => Runner::Open(Box::new(SimulationRun::from_start(&sys, spec, &start)?)),
     };
     let sim = run.sim();
-    let model = sim.model();
     let spec = sim.spec();
     let header = SimulationHeaderJson {
         model: SimulationModelJson {
-            cable_model: CableModel::Dynamic,
+            cable_model: req.cable_model,
             segments: sim.segments.clone(),
-            dof: 6 + 3 * model.cables.iter().map(|c| c.x.len()).sum::<usize>(),
-            integrator: INTEGRATOR.into(),
+            dof: sim.dof(),
+            integrator: if quasi {
+                QUASI_STATIC_INTEGRATOR
+            } else {
+                INTEGRATOR
+            }
+            .into(),
             rho_inf: spec.rho_inf,
             structural_damping_ratio: spec.damping_ratio,
             max_step_s: spec.max_step_s,

@@ -228,7 +228,9 @@ pub struct SimulateRequest {
     /// Damping (default: structural ratio 0.8, numerical ρ∞ 0.9).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damping: Option<DampingJson>,
-    /// The cable model: `dynamic` (the lumped-mass model; the only one simulated so far).
+    /// The cable model: `dynamic` (the lumped-mass model, the default) or `quasi_static` (the
+    /// cabin on cables that keep their static catenary, with Rayleigh's cable mass: no
+    /// `segments` or `damping`; inextensible cables allowed).
     #[serde(default)]
     pub cable_model: CableModel,
     /// Segments per cable (default: the criterion 0.5 Hz within 0.2 %).
@@ -671,17 +673,19 @@ impl Default for StepJson {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct SimulationModelJson {
-    /// `dynamic`.
+    /// The cable model integrated: `dynamic` or `quasi_static`.
     pub cable_model: CableModel,
-    /// Segments of each cable at the start.
+    /// Segments of each cable at the start (empty for `quasi_static`: no cable states).
     pub segments: Vec<usize>,
-    /// Degrees of freedom (3 per cable node, and the cabin's 6).
+    /// Degrees of freedom (`dynamic`: 3 per cable node and the cabin's 6; `quasi_static`: the
+    /// cabin's 6, or 3 for a point mass).
     pub dof: usize,
     /// The time integration.
     pub integrator: String,
-    /// Spectral radius of the integrator at infinite frequency.
+    /// Spectral radius of the integrator at infinite frequency (`quasi_static`: 1, an explicit
+    /// method without numerical damping).
     pub rho_inf: f64,
-    /// Structural damping ratio of the segments.
+    /// Structural damping ratio of the segments (`quasi_static`: 0).
     pub structural_damping_ratio: f64,
     /// Longest step, s.
     pub max_step_s: f64,

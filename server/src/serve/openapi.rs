@@ -196,8 +196,10 @@ fn shared_errors(doc: &mut Value) {
 
 /// What the dynamic cable model asks of `POST /simulate` and `POST /modes` (each enforced by
 /// the api too): elastic cables (the presets with `ea_n` on every cable; a system's cables each
-/// with `ea_n`), segment counts from 4 to 200, the winch and load series' ranges; for modes,
-/// `count` and `segments` only with the dynamic model, `motion` only with the quasi-static one.
+/// with `ea_n`) unless `cable_model` is `quasi_static`, segment counts from 4 to 200, the winch
+/// and load series' ranges; for modes, `count` and `segments` only with the dynamic model,
+/// `motion` only with the quasi-static one; for simulations, `segments` and `damping` only with
+/// the dynamic model.
 fn dynamic_requests(
     schemas: &mut serde_json::Map<String, Value>,
     presets: &[feedtrack_api::wire::PresetJson],
@@ -211,13 +213,7 @@ fn dynamic_requests(
             .map(|p| p.name.clone())
             .collect()
     };
-    let elastic_names = names(&elastic);
     let inelastic_names = names(&|p| !elastic(p));
-    let elastic_system = json!({"allOf": [
-        {"$ref": "#/components/schemas/SystemJson"},
-        {"properties": {"cables": {"items": {"required": ["ea_n"],
-            "properties": {"ea_n": {"type": "number"}}}}}}
-    ]});
     let seconds = json!({"type": "number", "minimum": 0.0,
         "maximum": feedtrack_api::ops::MAX_SERIES_T_S});
     let vector = json!({"type": "array", "minItems": 3, "maxItems": 3,
@@ -228,16 +224,29 @@ fn dynamic_requests(
         fixed["minimum"] = json!(feedtrack_solver::dynamics::build::SEGMENTS_MIN);
         fixed["maximum"] = json!(feedtrack_solver::dynamics::build::SEGMENTS_MAX);
     }
+    // The dynamic model (cable_model absent or "dynamic") needs elastic cables; segments and
+    // damping are its alone.
+    let needs_elastic = || {
+        let mut rules = vec![json!({"not": {"required": ["system"], "properties": {
+                "cable_model": {"const": "dynamic"},
+                "system": {"type": "object", "required": ["cables"], "properties": {"cables":
+                    {"contains": {"anyOf": [{"not": {"required": ["ea_n"]}},
+                        {"properties": {"ea_n": {"type": "null"}}}]}}}}}}})];
+        if !inelastic_names.is_empty() {
+            rules.push(json!({"not": {"required": ["preset"], "properties": {
+                "preset": {"enum": inelastic_names}, "cable_model": {"const": "dynamic"}}}}));
+        }
+        rules
+    };
     if let Some(s) = schemas.get_mut("SimulateRequest") {
-        s["oneOf"] = exactly_one(
-            "preset",
-            json!({"type": "string", "enum": elastic_names}),
-            "system",
-            elastic_system,
-        );
-        s["properties"]["cable_model"] = json!({"type": "string", "enum": ["dynamic"],
-            "description": "The cable model: `dynamic` (the lumped-mass model), the default and \
-            so far the only one simulated (`quasi_static` is refused)."});
+        let mut rules = needs_elastic();
+        rules.push(json!({"not": {"required": ["cable_model"],
+        "properties": {"cable_model": {"const": "quasi_static"}},
+        "anyOf": [
+            {"required": ["segments"], "properties": {"segments": {"not": {"type": "null"}}}},
+            {"required": ["damping"], "properties": {"damping": {"not": {"type": "null"}}}}
+        ]}}));
+        s["allOf"] = json!(rules);
     }
     if let Some(p) = schemas
         .get_mut("WinchesJson")
@@ -270,17 +279,9 @@ fn dynamic_requests(
             // The dynamic modes are about a static equilibrium (cable_model absent: dynamic).
             json!({"not": {"required": ["motion"], "properties": {
                 "motion": {"type": "object"}, "cable_model": {"const": "dynamic"}}}}),
-            // The dynamic model needs elastic cables.
-            json!({"not": {"required": ["system"], "properties": {
-                "cable_model": {"const": "dynamic"},
-                "system": {"type": "object", "required": ["cables"], "properties": {"cables":
-                    {"contains": {"anyOf": [{"not": {"required": ["ea_n"]}},
-                        {"properties": {"ea_n": {"type": "null"}}}]}}}}}}}),
         ];
-        if !inelastic_names.is_empty() {
-            rules.push(json!({"not": {"required": ["preset"], "properties": {
-                "preset": {"enum": inelastic_names}, "cable_model": {"const": "dynamic"}}}}));
-        }
+        // The dynamic model needs elastic cables.
+        rules.extend(needs_elastic());
         s["allOf"] = json!(rules);
     }
 }
@@ -329,6 +330,7 @@ fn tighten(doc: &mut Value) {
         "ForwardRequest",
         "TrajectoryRequest",
         "ModesRequest",
+        "SimulateRequest",
     ] {
         if let Some(s) = schemas.get_mut(name) {
             s["oneOf"] = exactly_one(

@@ -401,6 +401,12 @@ fn winch_lengths(solution: &Solution, backstay: &[Option<(f64, f64)>]) -> Vec<f6
 fn start_in_motion(system: &System, trajectory: &Trajectory, run: &mut SimulationRun) {
     const DT: f64 = 0.5;
     let (_, motion) = trajectory.at(0.0);
+    run.set_body_motion(motion.velocity_m_s, motion.angular_velocity_rad_s);
+    // The quasi-static model's cables have no state of their own.
+    let Some(lumped) = run.model() else {
+        return;
+    };
+    let segs: Vec<Vec<f64>> = lumped.cables.iter().map(|c| c.seg.clone()).collect();
     let Ok(mut solver) = InverseSolver::new(system.clone()) else {
         return;
     };
@@ -410,11 +416,11 @@ fn start_in_motion(system: &System, trajectory: &Trajectory, run: &mut Simulatio
         Some(
             sol.cables
                 .iter()
-                .zip(&run.model().cables)
-                .map(|(c, lc)| {
-                    (1..lc.seg.len())
+                .zip(&segs)
+                .map(|(c, seg)| {
+                    (1..seg.len())
                         .map(|j| {
-                            let s: f64 = lc.seg[..j].iter().sum();
+                            let s: f64 = seg[..j].iter().sum();
                             let (sx, sz) = crate::mechanics::cable::point_at(
                                 &c.cable.params,
                                 c.cable.horizontal_tension_n,
@@ -431,11 +437,9 @@ fn start_in_motion(system: &System, trajectory: &Trajectory, run: &mut Simulatio
     let (Some(before), Some(after)) = (shape(-DT), shape(DT)) else {
         return;
     };
-    let m = run.model_mut();
-    m.body.v = motion.velocity_m_s;
-    if m.rigid() {
-        m.body.w = motion.angular_velocity_rad_s;
-    }
+    let Some(m) = run.model_mut() else {
+        return;
+    };
     for ((c, a), b) in m.cables.iter_mut().zip(&after).zip(&before) {
         for ((v, xa), xb) in c.v.iter_mut().zip(a).zip(b) {
             *v = (xa - xb) / (2.0 * DT);
@@ -480,12 +484,7 @@ impl ClosedLoopRun {
         }
         start_in_motion(system, &spec.trajectory, &mut run);
         // The model's backstays hold its settled anchor tensions (T₀).
-        let backstay: Vec<Option<(f64, f64)>> = run
-            .model()
-            .cables
-            .iter()
-            .map(|c| c.backstay.map(|(lb, t0)| (lb / c.ea, t0)))
-            .collect();
+        let backstay: Vec<Option<(f64, f64)>> = run.backstays().to_vec();
         // The winches already turning at the trajectory's first speeds (as the model moves).
         let (pose0, motion0, sky0) = spec.trajectory.at_sky(0.0);
         let speeds = match solve_at(&mut inverse, &spec.trajectory, &pose0, &motion0, sky0).0 {

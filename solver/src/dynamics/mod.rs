@@ -11,7 +11,9 @@
 //! * [`integrate`] — generalised-α steps with Newton and step control; the static settle.
 //! * [`modes`] — natural modes of the linearised model (subspace iteration: the reference).
 //! * [`dynstiff`] — the same modes by dynamic stiffness (each cable condensed per ω²).
-//! * [`simulate`] — a run: the starting equilibrium, winch schedule and loads, samples.
+//! * [`quasi`] — the cabin on quasi-static catenaries in motion (explicit Runge–Kutta).
+//! * [`simulate`] — a run (either model): the starting equilibrium, winch schedule and loads,
+//!   samples.
 //! * [`wind`], [`servo`], [`closed_loop`] — tracking control: Kaimal gusts and the cabin's
 //!   drag, the winches' servos, and a trajectory followed by feedforward and feedback.
 
@@ -22,6 +24,7 @@ pub mod dynstiff;
 pub mod integrate;
 pub mod lumped;
 pub mod modes;
+pub mod quasi;
 pub mod servo;
 pub mod simulate;
 pub mod wind;

@@ -1,7 +1,9 @@
 //! A time-domain simulation of the cabin on its cables: the lumped model started at rest in its
 //! equilibrium, driven by the winches' commanded lengths (piecewise linear in time) and external
 //! loads on the cabin, integrated with generalised-α steps under error control, sampled at a
-//! fixed output step. Streams: [`SimulationRun`] yields one [`SimSample`] at a time.
+//! fixed output step (or the quasi-static model, [`crate::dynamics::quasi`], with explicit
+//! Runge–Kutta steps under the same control). Streams: [`SimulationRun`] yields one
+//! [`SimSample`] at a time.
 
 use nalgebra::{Vector3, Vector6};
 
@@ -9,6 +11,7 @@ use crate::dynamics::build::{DEFAULT_DAMPING_RATIO, DEFAULT_SEGMENTS, Segments, 
 use crate::dynamics::integrate::{Alpha, Drive, StepFailure, Tolerance, Work, step};
 use crate::dynamics::lumped::Lumped;
 use crate::dynamics::modes::{CoupledMode, ModesReport, coupled_modes};
+use crate::dynamics::quasi::QuasiStatic;
 use crate::error::{FieldPath, Result, SolverError, finite, positive};
 use crate::mechanics::forward::ForwardSolver;
 use crate::mechanics::inverse::InverseSolver;
@@ -70,6 +73,18 @@ pub struct SimulationSpec {
     /// from the previous sample; with a backstay, the spans take in `(L_b/EA)(T − T₀)` as in
     /// the dynamic model).
     pub commanded: bool,
+    /// The cable model integrated.
+    pub model: PlantModel,
+}
+
+/// The cable model a run integrates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlantModel {
+    /// The lumped-mass model ([`crate::dynamics::lumped`]): the cables' own dynamics.
+    #[default]
+    Dynamic,
+    /// The cabin on quasi-static catenaries ([`crate::dynamics::quasi`]).
+    QuasiStatic,
 }
 
 /// The step control's default tolerances: 0.1 mm and 10 µrad of local error per step (the
@@ -86,6 +101,8 @@ pub const DURATION_MAX_S: f64 = 3600.0;
 pub const SAMPLES_MAX: usize = 100_000;
 /// Smallest step the control may take, s (below it the run stops with an error).
 pub const STEP_MIN_S: f64 = 1e-5;
+/// Points of a quasi-static cable's curve in a sample (with `curves`).
+pub const QUASI_CURVE_POINTS: usize = 33;
 /// Most integration steps of one run (the bound of its work).
 pub const STEPS_MAX: usize = 2_000_000;
 
@@ -106,6 +123,7 @@ impl SimulationSpec {
             curves: false,
             max_steps: STEPS_MAX,
             commanded: false,
+            model: PlantModel::Dynamic,
         }
     }
 
@@ -359,11 +377,9 @@ pub struct RunStats {
 /// A simulation in progress: an iterator of samples.
 #[derive(Debug)]
 pub struct SimulationRun {
-    model: Lumped,
+    plant: Plant,
     drive: Schedule,
     spec: SimulationSpec,
-    alpha: Alpha,
-    work: Work,
     t: f64,
     h: f64,
     next: usize,
@@ -371,10 +387,23 @@ pub struct SimulationRun {
     stats: RunStats,
     failed: bool,
     forward: Option<ForwardSolver>,
+    /// Every cable's backstay `(L_b/EA, T₀)`.
+    backstays: Vec<Option<(f64, f64)>>,
     /// The starting equilibrium's pose (the lumped model's own).
     pub start: Pose,
-    /// Segment count of every cable at the start.
+    /// Segment count of every cable at the start (empty for the quasi-static model).
     pub segments: Vec<usize>,
+}
+
+/// The model a run integrates, and its integrator's state.
+#[derive(Debug)]
+enum Plant {
+    Lumped {
+        model: Box<Lumped>,
+        alpha: Alpha,
+        work: Box<Work>,
+    },
+    Quasi(Box<QuasiStatic>),
 }
 
 /// The stated approximations of the dynamic model (for answers).
@@ -433,7 +462,37 @@ impl SimulationRun {
             t_s: vec![0.0],
             lengths_m: vec![solution.unstretched_lengths_m()],
         });
-        let model = lumped_at(system, solution, spec.segments, spec.damping_ratio)?;
+        let (plant, start, segments, backstays) = match spec.model {
+            PlantModel::Dynamic => {
+                let model = lumped_at(system, solution, spec.segments, spec.damping_ratio)?;
+                let start = Pose {
+                    position_m: model.body.p,
+                    orientation: model.body.q,
+                };
+                let segments = model.cables.iter().map(|c| c.seg.len()).collect();
+                let backstays = model
+                    .cables
+                    .iter()
+                    .map(|c| c.backstay.map(|(lb, t0)| (lb / c.ea, t0)))
+                    .collect();
+                let plant = Plant::Lumped {
+                    model: Box::new(model),
+                    alpha: Alpha::new(spec.rho_inf),
+                    work: Box::default(),
+                };
+                (plant, start, segments, backstays)
+            }
+            PlantModel::QuasiStatic => {
+                let q = QuasiStatic::at_rest(system, solution);
+                let backstays = q.backstays();
+                (
+                    Plant::Quasi(Box::new(q)),
+                    solution.pose.clone(),
+                    Vec::new(),
+                    backstays,
+                )
+            }
+        };
         let forward = if spec.commanded {
             let mut f = ForwardSolver::new(system.clone())?;
             f.solve(&winches.lengths_m[0], Some(&solution.pose))?;
@@ -441,11 +500,6 @@ impl SimulationRun {
         } else {
             None
         };
-        let start = Pose {
-            position_m: model.body.p,
-            orientation: model.body.q,
-        };
-        let segments = model.cables.iter().map(|c| c.seg.len()).collect();
         let samples = spec.sample_count();
         Ok(SimulationRun {
             drive: Schedule {
@@ -453,25 +507,56 @@ impl SimulationRun {
                 loads: spec.loads.clone(),
                 extra: None,
             },
-            alpha: Alpha::new(spec.rho_inf),
             h: spec.max_step_s.min(0.01),
             spec,
-            model,
-            work: Work::default(),
+            plant,
             t: 0.0,
             next: 0,
             samples,
             stats: RunStats::default(),
             failed: false,
             forward,
+            backstays,
             start,
             segments,
         })
     }
 
-    /// The model now.
-    pub fn model(&self) -> &Lumped {
-        &self.model
+    /// The lumped model now (`None`: the run integrates the quasi-static model).
+    pub fn model(&self) -> Option<&Lumped> {
+        match &self.plant {
+            Plant::Lumped { model, .. } => Some(model),
+            Plant::Quasi(_) => None,
+        }
+    }
+
+    /// The quasi-static model now (`None`: the run integrates the lumped model).
+    pub fn quasi_static(&self) -> Option<&QuasiStatic> {
+        match &self.plant {
+            Plant::Quasi(q) => Some(q),
+            Plant::Lumped { .. } => None,
+        }
+    }
+
+    /// Degrees of freedom of the model integrated.
+    pub fn dof(&self) -> usize {
+        match &self.plant {
+            Plant::Lumped { model, .. } => {
+                6 + 3 * model.cables.iter().map(|c| c.x.len()).sum::<usize>()
+            }
+            Plant::Quasi(q) => {
+                if q.rigid() {
+                    6
+                } else {
+                    3
+                }
+            }
+        }
+    }
+
+    /// Every cable's backstay `(L_b/EA, T₀)` (the anchor tension it was settled at).
+    pub fn backstays(&self) -> &[Option<(f64, f64)>] {
+        &self.backstays
     }
 
     /// The run's statistics so far.
@@ -494,9 +579,31 @@ impl SimulationRun {
         &self.spec
     }
 
-    /// The model, to set its state before the first step (a run that starts in motion).
-    pub fn model_mut(&mut self) -> &mut Lumped {
-        &mut self.model
+    /// The lumped model, to set its state before the first step (a run that starts in motion;
+    /// `None` for the quasi-static model: [`SimulationRun::set_body_motion`]).
+    pub fn model_mut(&mut self) -> Option<&mut Lumped> {
+        match &mut self.plant {
+            Plant::Lumped { model, .. } => Some(model),
+            Plant::Quasi(_) => None,
+        }
+    }
+
+    /// Sets the cabin's velocity and angular velocity (world) before the first step.
+    pub fn set_body_motion(&mut self, v: Vector3<f64>, w: Vector3<f64>) {
+        match &mut self.plant {
+            Plant::Lumped { model, .. } => {
+                model.body.v = v;
+                if model.rigid() {
+                    model.body.w = w;
+                }
+            }
+            Plant::Quasi(q) => {
+                q.v = v;
+                if q.rigid() {
+                    q.w = w;
+                }
+            }
+        }
     }
 
     /// The simulated time reached, s.
@@ -518,7 +625,7 @@ impl SimulationRun {
     pub fn command(&mut self, t: f64, lengths: &[f64]) -> Result<()> {
         let w = &mut self.drive.winches;
         let last = w.t_s.last().copied().unwrap_or(f64::NEG_INFINITY);
-        if t.is_nan() || t <= last + 1e-9 || lengths.len() != self.model.cables.len() {
+        if t.is_nan() || t <= last + 1e-9 || lengths.len() != self.backstays.len() {
             return Err(SolverError::invalid(
                 "winches",
                 format!("a command at t = {t} s must follow the last one (t = {last} s)"),
@@ -562,47 +669,67 @@ impl SimulationRun {
     fn sample(&mut self) -> SimSample {
         let commanded = match self.forward.as_mut() {
             Some(f) => {
-                let n = self.model.cables.len();
-                let mut l = vec![0.0; n];
+                let mut l = vec![0.0; self.backstays.len()];
                 self.drive.winches(self.t, &mut l);
-                commanded_equilibrium(f, &self.model, &l)
+                commanded_equilibrium(f, &self.backstays, &l)
             }
             None => None,
         };
-        let m = &self.model;
-        let cfg = m.config();
-        let forces = m.evaluate(&cfg, self.spec.damping_ratio > 0.0, None);
-        let levers = m.levers(&m.body.q);
-        let cables = m
-            .cables
-            .iter()
-            .enumerate()
-            .map(|(i, c)| {
-                let t = &forces.tension[i];
-                let ta = *t.last().unwrap_or(&0.0);
-                SimCable {
-                    unstretched_length_m: c.unstretched_length_m(ta),
-                    tension_body_n: t[0],
-                    tension_anchor_n: ta,
-                    min_segment_tension_n: t.iter().fold(f64::INFINITY, |m, x| m.min(*x)),
-                    points_m: self.spec.curves.then(|| {
-                        let mut pts = Vec::with_capacity(c.x.len() + 2);
-                        pts.push(m.body.p + levers[i]);
-                        pts.extend(c.x.iter().copied());
-                        pts.push(c.anchor);
-                        pts
-                    }),
-                }
-            })
-            .collect();
+        let (pose, velocity_m_s, angular_velocity_rad_s, cables) = match &mut self.plant {
+            Plant::Lumped { model, .. } => {
+                let m = &**model;
+                let cfg = m.config();
+                let forces = m.evaluate(&cfg, self.spec.damping_ratio > 0.0, None);
+                let levers = m.levers(&m.body.q);
+                let cables = m
+                    .cables
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| {
+                        let t = &forces.tension[i];
+                        let ta = *t.last().unwrap_or(&0.0);
+                        SimCable {
+                            unstretched_length_m: c.unstretched_length_m(ta),
+                            tension_body_n: t[0],
+                            tension_anchor_n: ta,
+                            min_segment_tension_n: t.iter().fold(f64::INFINITY, |m, x| m.min(*x)),
+                            points_m: self.spec.curves.then(|| {
+                                let mut pts = Vec::with_capacity(c.x.len() + 2);
+                                pts.push(m.body.p + levers[i]);
+                                pts.extend(c.x.iter().copied());
+                                pts.push(c.anchor);
+                                pts
+                            }),
+                        }
+                    })
+                    .collect();
+                let pose = Pose {
+                    position_m: m.body.p,
+                    orientation: m.body.q,
+                };
+                (pose, m.body.v, m.body.w, cables)
+            }
+            Plant::Quasi(q) => {
+                // The state was reached by a step whose stages solved these cables: they solve.
+                let solved = q.cables_at(self.t, &self.drive).unwrap_or_default();
+                let cables = solved
+                    .iter()
+                    .map(|c| SimCable {
+                        unstretched_length_m: c.cable.unstretched_length_m,
+                        tension_body_n: c.cable.tension_body_n(),
+                        tension_anchor_n: c.cable.tension_anchor_n(),
+                        min_segment_tension_n: c.cable.tension_min_n(),
+                        points_m: self.spec.curves.then(|| c.curve_world(QUASI_CURVE_POINTS)),
+                    })
+                    .collect();
+                (q.pose(), q.v, q.w, cables)
+            }
+        };
         SimSample {
             t_s: self.t,
-            pose: Pose {
-                position_m: m.body.p,
-                orientation: m.body.q,
-            },
-            velocity_m_s: m.body.v,
-            angular_velocity_rad_s: m.body.w,
+            pose,
+            velocity_m_s,
+            angular_velocity_rad_s,
             cables,
             commanded,
         }
@@ -615,6 +742,11 @@ impl SimulationRun {
         // Within a nanosecond (relative to the instant) is on it: no sliver steps, whose
         // β h² would turn rounding into accelerations.
         let eps = 1e-9 * t_end.abs().max(1.0);
+        // The order of the local error estimate (the step's growth with the error).
+        let order = match self.plant {
+            Plant::Lumped { .. } => 3.0,
+            Plant::Quasi(_) => 5.0,
+        };
         while t_end - self.t > eps {
             if self.stats.steps + self.stats.rejected >= cap {
                 return Err(SolverError::Stopped {
@@ -644,16 +776,19 @@ impl SimulationRun {
                 h = fit(h, k - self.t);
             }
             h = fit(h, remaining);
-            let r = step(
-                &mut self.model,
-                self.t,
-                h,
-                &self.alpha,
-                &self.drive,
-                damping,
-                &self.spec.tolerance,
-                &mut self.work,
-            );
+            let r = match &mut self.plant {
+                Plant::Lumped { model, alpha, work } => step(
+                    model,
+                    self.t,
+                    h,
+                    alpha,
+                    &self.drive,
+                    damping,
+                    &self.spec.tolerance,
+                    work,
+                ),
+                Plant::Quasi(q) => q.step(self.t, h, &self.drive, &self.spec.tolerance),
+            };
             match r {
                 Ok(rep) if rep.error <= 1.0 => {
                     self.t += h;
@@ -668,7 +803,7 @@ impl SimulationRun {
                     s.max_error = s.max_error.max(rep.error);
                     // Grow by at most 2 (a step cut short by an output instant keeps the old h).
                     let grow = if rep.error > 0.0 {
-                        (0.9 * rep.error.powf(-1.0 / 3.0)).min(2.0)
+                        (0.9 * rep.error.powf(-1.0 / order)).min(2.0)
                     } else {
                         2.0
                     };
@@ -680,7 +815,7 @@ impl SimulationRun {
                 Ok(rep) => {
                     // Error too large: the step was undone; retried shorter.
                     self.stats.rejected += 1;
-                    self.h = h * (0.9 * rep.error.powf(-1.0 / 3.0)).max(0.2);
+                    self.h = h * (0.9 * rep.error.powf(-1.0 / order)).max(0.2);
                     if self.h < STEP_MIN_S {
                         return Err(SolverError::NoConvergence {
                             reason: format!(
@@ -717,15 +852,19 @@ impl SimulationRun {
 /// The forward problem's equilibrium for commanded lengths `cmd`: with backstays, the spans'
 /// lengths `cmd + (L_b/EA)(T_anchor − T₀)` by fixed-point iteration on the anchor tensions
 /// (`L_b/EA` is about 10⁻⁶ per kN: three or four solves).
-fn commanded_equilibrium(f: &mut ForwardSolver, model: &Lumped, cmd: &[f64]) -> Option<Pose> {
+fn commanded_equilibrium(
+    f: &mut ForwardSolver,
+    backstays: &[Option<(f64, f64)>],
+    cmd: &[f64],
+) -> Option<Pose> {
     let mut lengths = cmd.to_vec();
     let mut pose = None;
     for _ in 0..8 {
         let sol = f.solve(&lengths, None).ok()?;
         let mut change: f64 = 0.0;
-        for (i, c) in model.cables.iter().enumerate() {
-            if let Some((lb, t0)) = c.backstay {
-                let l = cmd[i] + lb / c.ea * (sol.cables[i].cable.tension_anchor_n() - t0);
+        for (i, b) in backstays.iter().enumerate() {
+            if let Some((cb, t0)) = *b {
+                let l = cmd[i] + cb * (sol.cables[i].cable.tension_anchor_n() - t0);
                 change = change.max((l - lengths[i]).abs());
                 lengths[i] = l;
             }
