@@ -78,6 +78,8 @@ INEXPRESSIBLE = {
     "first pose and makes its own winch commands (another field)",
     r"^(control|disturbances|budget)$": "only in a closed loop: with a trajectory (another field)",
     r"^control\.rate_hz$": "at most 36 000 controller updates per run (a product with duration_s)",
+    r"^(plan\.)?simulate\.(duration_s|control\.rate_hz)$": "a plan's closed loops make at most "
+    "36 000 controller updates in all (a sum over the observations' durations times the rate)",
 }
 
 
@@ -88,13 +90,16 @@ INEXPRESSIBLE = {
 # cable (each number stays within its schema's range, so the case stays schema-valid). Negative
 # cases are left as generated.
 SIMULATE = "/api/v1/simulate"
+# A plan's closed-loop prediction likewise: at most 5 s of each observation simulated.
+PLAN = "/api/v1/plan"
+SCHEDULES = "/api/v1/schedules"
 
 
 @schemathesis.hook
 def map_case(ctx, case):
     meta = case.meta
     if (
-        case.operation.path != SIMULATE
+        case.operation.path not in (SIMULATE, PLAN, SCHEDULES)
         or meta is None
         or not meta.generation.mode.is_positive
         or not isinstance(case.body, dict)
@@ -102,6 +107,12 @@ def map_case(ctx, case):
         return case
     body = case.body
     number = lambda x: isinstance(x, (int, float)) and not isinstance(x, bool)
+    if case.operation.path in (PLAN, SCHEDULES):
+        plan = body.get("plan") if case.operation.path == SCHEDULES else body
+        sim = plan.get("simulate") if isinstance(plan, dict) else None
+        if isinstance(sim, dict):
+            sim["duration_s"] = min(sim["duration_s"], 5) if number(sim.get("duration_s")) else 5
+        return case
     if number(body.get("duration_s")):
         body["duration_s"] = min(body["duration_s"], 5)
         if number(body.get("output_step_s")):

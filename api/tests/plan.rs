@@ -5,6 +5,7 @@ use feedtrack_api::ops as api;
 use feedtrack_api::wire::{ItemKindJson, PlanAnswer, PlanRequest, WarningKindJson};
 use feedtrack_solver::astro::Utc;
 use serde_json::json;
+use std::time::{Duration, Instant};
 
 #[path = "../../solver/tests/common/mod.rs"]
 mod common;
@@ -161,4 +162,189 @@ fn plan_inputs_are_checked() {
         {"source": {"ra_deg": 1, "dec_deg": 1}, "start_utc": "soon", "duration_s": 60}]})),
         "observations[0].start_utc"
     );
+}
+
+/// Two sources through the zenith (transiting at START and 20 min later), 10 min each, with a
+/// closed-loop prediction.
+fn with_simulate(simulate: serde_json::Value) -> serde_json::Value {
+    let (d1, d2) = (25.65, 20.0);
+    let later = Utc::parse(START, "start")
+        .unwrap()
+        .plus_seconds(1200.0)
+        .to_iso();
+    json!({"preset": "fast-like", "step_s": 60, "observations": [
+        {"source": {"ra_deg": transiting_ra(d1), "dec_deg": d1, "name": "first"},
+         "start_utc": START, "duration_s": 600},
+        {"source": {"ra_deg": transiting_ra(d1) + 5.0, "dec_deg": d2, "name": "second"},
+         "start_utc": later, "duration_s": 600}],
+        "simulate": simulate})
+}
+
+#[test]
+fn a_plan_predicts_each_observation_s_tracking_error() {
+    let gusty = json!({"duration_s": 60,
+        "disturbances": {"wind": {"mean_speed_m_s": 8, "seed": 1},
+                         "measurement": {"noise_mm": 2, "seed": 1}}});
+    let p = plan(with_simulate(gusty.clone()));
+    let observations: Vec<_> = p
+        .items
+        .iter()
+        .filter(|i| i.kind == ItemKindJson::Observation)
+        .collect();
+    assert_eq!(observations.len(), 2);
+    for o in &observations {
+        let t = o.tracking.as_ref().expect("tracking");
+        assert_eq!(t.simulated_s, 60.0);
+        let s = t.summary.as_ref().unwrap_or_else(|| panic!("{t:?}"));
+        // 60 s at 10 Hz, the first update at 0.
+        assert_eq!(s.updates, 601);
+        assert!(
+            s.feed_error_mm.rms > 0.0 && s.feed_error_mm.rms < 100.0,
+            "{s:?}"
+        );
+    }
+    // Slews carry none.
+    assert!(
+        p.items
+            .iter()
+            .filter(|i| i.kind == ItemKindJson::Slew)
+            .all(|i| i.tracking.is_none())
+    );
+    // The same seeds, the same prediction.
+    assert_eq!(plan(with_simulate(gusty.clone())), p);
+    // A budget the loop cannot hold is a warning on the item.
+    let mut tight = gusty.clone();
+    tight["budget"] = json!({"feed_error_mm": 0.5});
+    let q = plan(with_simulate(tight));
+    for o in q
+        .items
+        .iter()
+        .filter(|i| i.kind == ItemKindJson::Observation)
+    {
+        assert!(!o.ok);
+        assert!(
+            o.warnings
+                .iter()
+                .any(|w| w.kind == WarningKindJson::TrackingBudget),
+            "{:?}",
+            o.warnings
+        );
+    }
+    assert!(q.items_with_warnings >= 2);
+}
+
+#[test]
+fn a_plan_s_closed_loop_is_the_simulation_of_its_track() {
+    let p = plan(with_simulate(
+        json!({"duration_s": 30, "control": {"mode": "feedforward"}}),
+    ));
+    let o = &p.items[0];
+    let s = o.tracking.as_ref().unwrap().summary.as_ref().unwrap();
+    let v = with_simulate(json!({}));
+    let first = &v["observations"][0];
+    let req: feedtrack_api::wire::SimulateRequest = serde_json::from_value(json!({
+        "preset": "fast-like", "duration_s": 30, "output_step_s": 30,
+        "trajectory": {"type": "track", "source": first["source"], "start_utc": first["start_utc"],
+                       "duration_s": 30, "step_s": 60},
+        "control": {"mode": "feedforward"}}))
+    .unwrap();
+    let direct = api::simulate(&req).unwrap();
+    // (`api::simulate` re-reads its own JSON: the last digit of a number may differ.)
+    fn close(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+        match (a, b) {
+            (serde_json::Value::Number(x), serde_json::Value::Number(y)) => {
+                let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+                (x - y).abs() <= 1e-12 * x.abs().max(y.abs())
+            }
+            (serde_json::Value::Array(x), serde_json::Value::Array(y)) => {
+                x.len() == y.len() && x.iter().zip(y).all(|(x, y)| close(x, y))
+            }
+            (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
+                x.len() == y.len() && x.iter().all(|(k, v)| y.get(k).is_some_and(|w| close(v, w)))
+            }
+            _ => a == b,
+        }
+    }
+    let mine = serde_json::to_value(s).unwrap();
+    assert!(
+        close(&mine, &direct["summary"]["tracking"]),
+        "{mine} vs {}",
+        direct["summary"]["tracking"]
+    );
+    // Feedforward without disturbance: within a millimetre.
+    assert!(s.feed_error_mm.rms <= 1.0, "{s:?}");
+}
+
+#[test]
+fn a_plan_s_simulate_fields_and_work_are_checked_before_any_solve() {
+    let refusal = |sim: serde_json::Value| {
+        let req: PlanRequest = serde_json::from_value(with_simulate(sim)).unwrap();
+        let e = api::plan(&req).unwrap_err();
+        (e.code().as_str().to_string(), e.field())
+    };
+    for (sim, code, field) in [
+        (
+            json!({"duration_s": 0}),
+            "invalid_input",
+            "simulate.duration_s",
+        ),
+        (
+            json!({"duration_s": 4000}),
+            "invalid_input",
+            "simulate.duration_s",
+        ),
+        (
+            json!({"control": {"rate_hz": 0}}),
+            "invalid_input",
+            "simulate.control.rate_hz",
+        ),
+        (
+            json!({"disturbances": {"wind": {"mean_speed_m_s": -1}}}),
+            "invalid_input",
+            "simulate.disturbances.wind.mean_speed_m_s",
+        ),
+        (
+            json!({"budget": {"feed_error_mm": 0}}),
+            "invalid_input",
+            "simulate.budget.feed_error_mm",
+        ),
+        // Two observations of 600 s at 10 Hz: 12 000 updates; at 40 Hz, 48 000: over the limit.
+        (
+            json!({"duration_s": 3600, "control": {"rate_hz": 40}}),
+            "too_many_samples",
+            "simulate.duration_s",
+        ),
+    ] {
+        let t = Instant::now();
+        assert_eq!(
+            refusal(sim.clone()),
+            (code.to_string(), Some(field.to_string())),
+            "{sim}"
+        );
+        assert!(
+            t.elapsed() < Duration::from_millis(500),
+            "{sim}: {:?}",
+            t.elapsed()
+        );
+    }
+}
+
+#[test]
+fn an_observation_without_an_equilibrium_at_its_start_says_why_it_has_no_prediction() {
+    // The README's example: at 18:00 UTC its second source is 43.6° from the zenith.
+    let mut v: serde_json::Value =
+        serde_json::from_str(include_str!("../../examples/requests/plan.json")).unwrap();
+    v["simulate"] = json!({"duration_s": 10});
+    let p = plan(v);
+    let second = &p.items[2];
+    assert_eq!(
+        (second.name.as_str(), second.kind),
+        ("B0329+54", ItemKindJson::Observation)
+    );
+    let t = second.tracking.as_ref().unwrap();
+    assert!(t.summary.is_none());
+    let why = t.unsimulated_reason.as_deref().unwrap();
+    assert!(why.contains("beyond the 40° limit"), "{why}");
+    // The first is up: predicted.
+    assert!(p.items[0].tracking.as_ref().unwrap().summary.is_some());
 }

@@ -4,11 +4,17 @@ use feedtrack_solver::ops::plan::{self, Observation, PlanOptions, SlewLimits};
 use feedtrack_solver::ops::trajectory::Trajectory;
 use feedtrack_solver::{FieldPath, SolverError, System, fixtures::presets};
 
-use crate::error::ApiError;
+use serde_json::{Value, json};
+
+use crate::error::{ApiError, ErrorCode};
+use crate::wire::plan::{PlanSimulateJson, PlanTrackingJson, WarningKindJson};
+use crate::wire::simulate::{BudgetVerdict, SimulateRequest};
 use crate::wire::trajectory::{NO_SKY, track};
 use crate::wire::{
     Detail, ObservationJson, PlanAnswer, PlanCable, PlanItem, PlanRequest, PlanWarning, SampleJson,
 };
+
+use super::simulate::{MAX_CONTROL_UPDATES, SimNext, simulation_stream_within};
 
 fn name_of(o: &ObservationJson) -> String {
     o.source
@@ -137,7 +143,22 @@ pub fn plan_until(
             SolverError::invalid(FieldPath::new("observations").at(k), "not a track").into(),
         );
     }
+    // The closed loop's fields and work checked before anything is solved.
+    if let Some(sim) = &req.simulate {
+        check_simulate(req, sim, budget)?;
+    }
     let items = plan::plan_until(&sys, &obs, &options(req), keep_going)?;
+    let mut tracking: Vec<Option<PlanTrackingJson>> = match &req.simulate {
+        Some(sim) => {
+            let runs = feedtrack_solver::parallel::map(req.observations.len(), |k| {
+                predict(req, sim, k, budget, keep_going)
+            });
+            runs.into_iter()
+                .map(|r| r.map(Some))
+                .collect::<Result<_, _>>()?
+        }
+        None => vec![None; req.observations.len()],
+    };
     let items: Vec<PlanItem> = items
         .into_iter()
         .map(|it| PlanItem {
@@ -159,6 +180,12 @@ pub fn plan_until(
                 )
             }),
             time_above_zenith_limit_s: it.time_above_zenith_limit_s,
+            tracking: match it.kind {
+                plan::ItemKind::Observation => {
+                    tracking.get_mut(it.index).and_then(Option::take)
+                }
+                plan::ItemKind::Slew => None,
+            },
             cables: it
                 .cables
                 .iter()
@@ -192,6 +219,7 @@ pub fn plan_until(
             },
         })
         .collect();
+    let items: Vec<PlanItem> = items.into_iter().map(with_budget_warning).collect();
     let earth_orientation = req.observations.first().and_then(|o| {
         feedtrack_solver::astro::Utc::parse(&o.start_utc, "start_utc")
             .ok()
@@ -203,6 +231,13 @@ pub fn plan_until(
             })
     });
     let mut assumptions = sys.assumptions.clone();
+    if req.simulate.is_some() {
+        assumptions.push(
+            "simulate: the servo, wind, drag and measurement defaults of POST /simulate are \
+             assumed unless given (its answer's model.approximations lists them)"
+                .into(),
+        );
+    }
     assumptions.push(format!(
         "slew limits {} m/s and {} m/s², winch speed limit {} m/s (defaults assumed unless given)",
         req.slew.max_speed_m_s, req.slew.max_acceleration_m_s2, req.max_winch_speed_m_s
@@ -215,4 +250,164 @@ pub fn plan_until(
         earth_orientation,
         assumptions,
     })
+}
+
+/// Seconds of observation `k` the closed loop simulates.
+fn simulated_s(req: &PlanRequest, sim: &PlanSimulateJson, k: usize) -> f64 {
+    sim.duration_s.min(req.observations[k].duration_s)
+}
+
+/// The `POST /simulate` request of observation `k`'s closed loop (`trajectory`: its track
+/// from its start; `None`: a probe at the zenith, for checking the fields alone).
+fn simulate_request(
+    req: &PlanRequest,
+    sim: &PlanSimulateJson,
+    trajectory: Value,
+    duration_s: f64,
+) -> Result<SimulateRequest, ApiError> {
+    let mut v = json!({
+        "preset": req.preset, "duration_s": duration_s, "output_step_s": duration_s,
+        "cable_model": sim.cable_model, "trajectory": trajectory,
+    });
+    let put = |v: &mut Value, key: &str, x: Result<Value, serde_json::Error>| match x {
+        Ok(x) if !x.is_null() => {
+            v[key] = x;
+            Ok(())
+        }
+        Ok(_) => Ok(()),
+        Err(e) => Err(ApiError::new(ErrorCode::Internal, e.to_string())),
+    };
+    put(&mut v, "control", serde_json::to_value(sim.control))?;
+    put(
+        &mut v,
+        "disturbances",
+        serde_json::to_value(sim.disturbances),
+    )?;
+    put(&mut v, "budget", serde_json::to_value(sim.budget))?;
+    serde_json::from_value(v).map_err(|e| ApiError::Shape {
+        field: Some("simulate".into()),
+        message: e.to_string(),
+    })
+}
+
+/// An error of the closed loop's request, named as the plan names it: `simulate.…` for its
+/// own fields, `observations[k]` for the track's.
+fn in_plan(e: ApiError, k: Option<usize>) -> ApiError {
+    let field = e.field().map(|f| match (f.split(['.', '[']).next(), k) {
+        (Some("trajectory"), Some(k)) => format!("observations[{k}]"),
+        (Some("duration_s" | "output_step_s"), _) => "simulate.duration_s".into(),
+        (Some("preset"), _) => "preset".into(),
+        _ => format!("simulate.{f}"),
+    });
+    ApiError::Other {
+        code: e.code(),
+        message: e.to_string(),
+        field,
+    }
+}
+
+/// The closed loop's fields (on a probe at the zenith, whose equilibrium every preset with a
+/// reflector has) and its work: every observation's simulated seconds at `control.rate_hz`
+/// together within [`MAX_CONTROL_UPDATES`].
+fn check_simulate(
+    req: &PlanRequest,
+    sim: &PlanSimulateJson,
+    budget: &super::Budget,
+) -> Result<(), ApiError> {
+    if !(sim.duration_s > 0.0 && sim.duration_s <= 3600.0) {
+        return Err(SolverError::invalid(
+            FieldPath::new("simulate").key("duration_s"),
+            format!("must be > 0 and at most 3600 s, got {}", sim.duration_s),
+        )
+        .into());
+    }
+    let probe = json!({"type": "focal_arc", "azimuth_deg": 0, "zenith_start_deg": 0,
+        "zenith_end_deg": 0, "duration_s": 1, "step_s": 1});
+    simulation_stream_within(&simulate_request(req, sim, probe, 1.0)?, budget)
+        .map_err(|e| in_plan(e, None))?;
+    let rate = sim.control.map_or(10.0, |c| c.rate_hz);
+    let seconds: f64 = (0..req.observations.len())
+        .map(|k| simulated_s(req, sim, k))
+        .sum();
+    let updates = seconds * rate;
+    if updates > MAX_CONTROL_UPDATES as f64 {
+        return Err(ApiError::Other {
+            code: ErrorCode::TooManySamples,
+            field: Some("simulate.duration_s".into()),
+            message: format!(
+                "the plan's closed loops would make {updates:.0} controller updates ({seconds:.0} \
+                 s of observations at {rate} Hz); at most {MAX_CONTROL_UPDATES} per plan (a \
+                 shorter simulate.duration_s simulates each observation's first seconds only)"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Observation `k`'s closed loop: its track's first seconds, run to the end; a track without
+/// an equilibrium at its start, or a run that fails, is a reason rather than an error.
+fn predict(
+    req: &PlanRequest,
+    sim: &PlanSimulateJson,
+    k: usize,
+    budget: &super::Budget,
+    keep_going: &(dyn Fn() -> bool + Sync),
+) -> Result<PlanTrackingJson, ApiError> {
+    let o = &req.observations[k];
+    let d = simulated_s(req, sim, k);
+    let source = serde_json::to_value(&o.source)
+        .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
+    let traj = json!({"type": "track", "source": source, "start_utc": o.start_utc,
+        "duration_s": d, "step_s": req.step_s});
+    let unsimulated = |why: String| PlanTrackingJson {
+        simulated_s: d,
+        summary: None,
+        unsimulated_reason: Some(why),
+    };
+    let mut stream = match simulation_stream_within(&simulate_request(req, sim, traj, d)?, budget) {
+        Ok(s) => s,
+        // The fields were checked on the probe: what remains is the track's (its start not
+        // observable, without an equilibrium, …).
+        Err(e) => return Ok(unsimulated(format!("no closed loop: {e}"))),
+    };
+    loop {
+        match stream.next_sample(&mut || keep_going()) {
+            SimNext::Sample(_) => {}
+            SimNext::Done => break,
+            SimNext::Failed(e) => return Ok(unsimulated(e.to_string())),
+            SimNext::Stopped => {
+                return Err(SolverError::Stopped {
+                    reason: "the plan took longer than allowed".into(),
+                }
+                .into());
+            }
+        }
+    }
+    Ok(PlanTrackingJson {
+        simulated_s: d,
+        summary: stream.summary().tracking,
+        unsimulated_reason: None,
+    })
+}
+
+/// An observation whose predicted feed error is over its budget gets a `tracking_budget`
+/// warning (at the update of its largest error is not known: at its start) and is not ok.
+fn with_budget_warning(mut it: PlanItem) -> PlanItem {
+    if let Some(t) = it.tracking.as_ref().and_then(|t| t.summary.as_ref())
+        && t.verdict == BudgetVerdict::OverBudget
+    {
+        it.warnings.push(PlanWarning {
+            kind: WarningKindJson::TrackingBudget,
+            t_s: 0.0,
+            utc: it.start_utc.clone(),
+            cable: None,
+            message: format!(
+                "the closed loop's feed error reaches {:.1} mm (RMS {:.1} mm), over its {:.0} mm \
+                 budget",
+                t.feed_error_mm.max, t.feed_error_mm.rms, t.budget_mm
+            ),
+        });
+        it.ok = false;
+    }
+    it
 }

@@ -47,6 +47,8 @@ pub enum WarningKindJson {
     Clearance,
     /// The equilibrium is not stable.
     Unstable,
+    /// The closed loop's predicted feed error exceeds its budget (`simulate`).
+    TrackingBudget,
 }
 
 impl From<WarningKind> for WarningKindJson {
@@ -76,6 +78,7 @@ impl WarningKindJson {
             WarningKindJson::NoTime => "no_time",
             WarningKindJson::Clearance => "clearance",
             WarningKindJson::Unstable => "unstable",
+            WarningKindJson::TrackingBudget => "tracking_budget",
         }
     }
 }
@@ -151,6 +154,54 @@ pub struct PlanRequest {
     /// Include every sample of every track and slew (compact form).
     #[serde(default)]
     pub include_samples: bool,
+    /// Predict each observation's tracking error: its first `duration_s` run in closed loop
+    /// (as `POST /simulate` with the observation's track), each observation then carrying
+    /// `tracking`, and a `tracking_budget` warning when the feed leaves the budget.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub simulate: Option<PlanSimulateJson>,
+}
+
+/// A plan's closed-loop prediction: what `POST /simulate` takes besides the trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+#[serde(deny_unknown_fields)]
+pub struct PlanSimulateJson {
+    /// Seconds of each observation simulated from its start (default 600; an observation
+    /// shorter than this is simulated whole). All observations together: at most
+    /// `3600 × 10 / control.rate_hz` s.
+    #[serde(default = "default_plan_simulated_s")]
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 3600.0))]
+    pub duration_s: f64,
+    /// The plant: `dynamic` (default) or `quasi_static`, as `POST /simulate`'s.
+    #[serde(default)]
+    pub cable_model: super::simulate::CableModel,
+    /// The controller and the winches' servos (default: feedback at 10 Hz).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control: Option<super::simulate::LoopControlJson>,
+    /// Wind and the pose measurement (default: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disturbances: Option<super::simulate::DisturbancesJson>,
+    /// The feed error budget (default 100 mm, the cable stage's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub budget: Option<super::simulate::BudgetJson>,
+}
+
+/// The default simulated seconds of each observation of a plan.
+pub fn default_plan_simulated_s() -> f64 {
+    600.0
+}
+
+/// An observation's predicted tracking (`simulate`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
+pub struct PlanTrackingJson {
+    /// Seconds simulated from the observation's start.
+    pub simulated_s: f64,
+    /// The closed loop's totals (`null` when it could not run: see `unsimulated_reason`).
+    pub summary: Option<super::simulate::TrackingSummaryJson>,
+    /// Why there is no summary (no equilibrium at the track's start, the run failed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unsimulated_reason: Option<String>,
 }
 
 fn default_plan_step() -> f64 {
@@ -228,6 +279,9 @@ pub struct PlanItem {
     pub max_winch_speed_m_s: Option<f64>,
     /// Limits broken, each at its first time.
     pub warnings: Vec<PlanWarning>,
+    /// The predicted tracking of an observation (with the request's `simulate`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracking: Option<PlanTrackingJson>,
     /// No warning.
     pub ok: bool,
     /// The samples (with `include_samples`).
