@@ -597,6 +597,49 @@ fn simulate_telemetry_reports_refusals_and_fails_when_nothing_is_answered() {
     );
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("deviation"), "{stdout}\n{stderr}");
+    assert!(stderr.contains("a simulated dynamic plant"), "{stderr}");
+    // The quasi-static plant in wind, with load cells: every deviation a finite number.
+    let (code, stdout, stderr) = simulate(
+        &s.base,
+        &[
+            "--token",
+            "right",
+            "--duration-s",
+            "2",
+            "--rate-hz",
+            "10",
+            "--plant",
+            "quasi-static",
+            "--wind-m-s",
+            "8",
+            "--tensions",
+        ],
+    );
+    assert_eq!(code, 0, "{stderr}");
+    let deviations: Vec<f64> = stdout
+        .lines()
+        .filter_map(|l| {
+            l.split("deviation ")
+                .nth(1)?
+                .split(' ')
+                .next()?
+                .parse()
+                .ok()
+        })
+        .collect();
+    assert!(!deviations.is_empty(), "{stdout}\n{stderr}");
+    assert!(
+        deviations.iter().all(|d| d.is_finite() && *d >= 0.0),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("quasi-static plant") && stderr.contains("wind 8 m/s"),
+        "{stderr}"
+    );
+    // Its numbers are checked before it connects.
+    let (code, _, stderr) = simulate(&s.base, &["--wind-m-s=-1", "--duration-s", "1"]);
+    assert_ne!(code, 0);
+    assert!(stderr.contains("--wind-m-s"), "{stderr}");
 
     // No server at all.
     let port = std::net::TcpListener::bind("127.0.0.1:0")

@@ -74,9 +74,12 @@ enum Command {
     Catalogue,
     /// Send simulated encoder readings to a running server (a demo and test client).
     ///
-    /// Follows the server's live stream and sends each frame's commanded cable lengths with
-    /// noise and a slow drift as telemetry (the `telemetry` op on the socket); prints each
-    /// measured deviation. Not a model of real encoders.
+    /// Follows the server's live stream with a simulated telescope: the cabin on its cables
+    /// (`--plant dynamic`, the default, or `quasi-static`), each winch a servo chasing the
+    /// frames' commanded lengths, in an optional gusty wind; sends its encoder lengths (and,
+    /// with --tensions, its anchor tensions) with noise as telemetry (the `telemetry` op on the
+    /// socket) and prints each measured deviation. `--plant none` sends the commanded lengths
+    /// with noise and a slow drift instead. The servo and wind numbers are assumptions.
     SimulateTelemetry(simulate::Args),
     /// Print the OpenAPI 3.1 document of the HTTP API (as served at /api/v1/openapi.json).
     Openapi,

@@ -1,13 +1,20 @@
-//! `feedtrack simulate-telemetry`: a stand-in for the winch encoders, for demos and tests. It
-//! follows the live stream of a running server and sends, at `--rate-hz`, each frame's
-//! commanded unstretched lengths with Gaussian noise and a slow drift (and the anchor tensions
-//! as load cells, with `--tensions`) as `telemetry` messages on the same socket, printing each
-//! answer's deviation. It is not a model of real encoders.
+//! `feedtrack simulate-telemetry`: a stand-in for the telescope's winch encoders and load
+//! cells, for demos and tests. It follows the live stream of a running server: by default a
+//! simulated plant (`--plant dynamic`, the solver's [`Follower`]: the cabin on its cables, each
+//! winch a servo chasing the frames' commanded lengths, an optional gusty wind) runs in real
+//! time, and at `--rate-hz` its encoder lengths (and anchor tensions as load cells, with
+//! `--tensions`) are sent with Gaussian noise as `telemetry` messages on the same socket, each
+//! answer's deviation printed; so the measured cabin moves as a real one would. `--plant none`
+//! sends the frames' own commanded lengths with noise and a slow drift instead.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
+use feedtrack_solver::dynamics::follow::{FOLLOW_MAX_S, Follower};
+use feedtrack_solver::dynamics::servo::Servo;
+use feedtrack_solver::dynamics::simulate::PlantModel;
+use feedtrack_solver::dynamics::wind::Wind;
 use futures_util::{SinkExt, StreamExt};
 use tokio_tungstenite::tungstenite::Message;
 
@@ -35,9 +42,28 @@ pub struct Args {
     /// The server's token (default: FEEDTRACK_TOKEN).
     #[arg(long, env = "FEEDTRACK_TOKEN", hide_env_values = true)]
     token: Option<String>,
-    /// Seed of the noise.
+    /// Seed of the noise (and of the wind's gusts).
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// The telescope simulated: `dynamic` (the lumped-mass cables), `quasi-static`, or `none`
+    /// (the frames' commanded lengths with noise and drift: no plant).
+    #[arg(long, value_enum, default_value_t = PlantArg::Dynamic)]
+    plant: PlantArg,
+    /// Mean wind speed on the simulated cabin, m/s (Kaimal gusts, the drag of POST /simulate;
+    /// 0: calm).
+    #[arg(long, default_value_t = 0.0)]
+    wind_m_s: f64,
+    /// Where the wind blows from, degrees from north through east.
+    #[arg(long, default_value_t = 0.0)]
+    wind_direction_deg: f64,
+}
+
+/// `--plant`.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum PlantArg {
+    Dynamic,
+    QuasiStatic,
+    None,
 }
 
 /// xorshift64* with Box–Muller: reproducible noise without a dependency.
@@ -75,6 +101,13 @@ pub fn run(args: Args) -> anyhow::Result<ExitCode> {
             10_000.0,
         ),
         ("--rate-hz", args.rate_hz, 0.1, 20.0),
+        ("--wind-m-s", args.wind_m_s, 0.0, 40.0),
+        (
+            "--wind-direction-deg",
+            args.wind_direction_deg,
+            -360.0,
+            360.0,
+        ),
     ] {
         if !(v.is_finite() && (lo..=hi).contains(&v)) {
             bail!("{name} must be in [{lo}, {hi}], got {v}");
@@ -211,11 +244,44 @@ async fn simulate(args: Args) -> anyhow::Result<ExitCode> {
     let mut next = Instant::now();
     let (mut sent, mut answered) = (0u64, 0u64);
     let mut failures = Failures::new();
-    eprintln!(
-        "simulate-telemetry: following {ws}, {} Hz, noise {} mm, drift {} mm/min (a demo, not \
-         a model of real encoders)",
-        args.rate_hz, args.noise_mm, args.drift_mm_per_min
-    );
+    let model = match args.plant {
+        PlantArg::Dynamic => Some(PlantModel::Dynamic),
+        PlantArg::QuasiStatic => Some(PlantModel::QuasiStatic),
+        PlantArg::None => None,
+    };
+    // The gusts of the whole run (at most an hour; calm after it, or after a restart's hour).
+    let wind = (args.wind_m_s > 0.0).then_some((
+        Wind {
+            mean_speed_m_s: args.wind_m_s,
+            direction_deg: args.wind_direction_deg,
+            turbulence_intensity: 0.15,
+            seed: args.seed,
+        },
+        args.duration_s.unwrap_or(3600.0) + 1.0,
+    ));
+    // The live scenario's system (from its `scenario` message) and the plant following it.
+    let mut system: Option<(u64, feedtrack_solver::System)> = None;
+    let mut plant: Option<Plant> = None;
+    match model {
+        Some(_) => eprintln!(
+            "simulate-telemetry: following {ws}, {} Hz: a simulated {} plant (servos 2 Hz, 0.5 \
+             m/s, 0.5 m/s², 0.1 mm: assumed; wind {} m/s from {}°), encoder noise {} mm",
+            args.rate_hz,
+            if args.plant == PlantArg::Dynamic {
+                "dynamic"
+            } else {
+                "quasi-static"
+            },
+            args.wind_m_s,
+            args.wind_direction_deg,
+            args.noise_mm
+        ),
+        None => eprintln!(
+            "simulate-telemetry: following {ws}, {} Hz, noise {} mm, drift {} mm/min (no plant: \
+             the commanded lengths with noise)",
+            args.rate_hz, args.noise_mm, args.drift_mm_per_min
+        ),
+    }
     loop {
         let msg = tokio::select! {
             _ = &mut end => break,
@@ -251,6 +317,104 @@ async fn simulate(args: Args) -> anyhow::Result<ExitCode> {
             }
         };
         match v["type"].as_str() {
+            Some("scenario") => {
+                let id = v["scenario_id"].as_u64().unwrap_or(0);
+                match serde_json::from_value::<feedtrack_api::wire::SystemJson>(v["system"].clone())
+                    .map_err(|e| e.to_string())
+                    .and_then(|s| {
+                        feedtrack_api::ops::resolve(&None, &Some(s)).map_err(|e| e.to_string())
+                    }) {
+                    Ok(sys) => system = Some((id, sys)),
+                    Err(e) => failures.report(
+                        "system",
+                        &format!("the scenario's system cannot be simulated: {e}"),
+                    ),
+                }
+                plant = None;
+                continue;
+            }
+            Some("frame") if model.is_some() => {
+                // Every frame moves the plant on (its commands at the frame rate).
+                let (Some(m), Some((id, sys))) = (model, &system) else {
+                    continue;
+                };
+                let Some(target) = frame_lengths(&v) else {
+                    continue;
+                };
+                let now = started.elapsed().as_secs_f64();
+                let fresh = match &plant {
+                    Some(p) => {
+                        p.scenario_id != *id
+                            || p.follower.time() + p.t0 + FOLLOW_MAX_S < now
+                            || p.cables != target.len()
+                    }
+                    None => true,
+                };
+                if fresh {
+                    match Follower::new(sys, &target, m, Servo::default(), wind) {
+                        Ok(f) => {
+                            plant = Some(Plant {
+                                follower: f,
+                                t0: now,
+                                scenario_id: *id,
+                                cables: target.len(),
+                            })
+                        }
+                        Err(e) => {
+                            failures.report("plant", &format!("cannot start the plant: {e}"));
+                            plant = None;
+                            continue;
+                        }
+                    }
+                }
+                if let Some(p) = plant.as_mut()
+                    && let Err(e) = p.follower.follow(now - p.t0, &target)
+                {
+                    failures.report("plant", &format!("the plant stopped: {e}"));
+                    plant = None;
+                }
+                if Instant::now() < next {
+                    continue;
+                }
+                next += every;
+                if next < Instant::now() {
+                    next = Instant::now() + every;
+                }
+                let Some(p) = plant.as_mut() else {
+                    continue;
+                };
+                let lengths: Vec<f64> = p
+                    .follower
+                    .encoders()
+                    .iter()
+                    .map(|l| l + 1e-3 * args.noise_mm * noise.gauss())
+                    .collect();
+                let utc = match (v["mode"].as_str(), v["utc"].as_str()) {
+                    (Some("now"), Some(u)) => u.to_string(),
+                    _ => wall_utc(),
+                };
+                let mut op = serde_json::json!({
+                    "op": "telemetry", "utc": utc, "unstretched_lengths_m": lengths,
+                });
+                if args.tensions {
+                    let t: Vec<f64> = p
+                        .follower
+                        .snapshot()
+                        .cables
+                        .iter()
+                        .map(|c| (c.tension_anchor_n * (1.0 + 0.005 * noise.gauss())).max(0.0))
+                        .collect();
+                    op["tensions_n"] = serde_json::json!(t);
+                }
+                if let Some(t) = &args.token {
+                    op["token"] = serde_json::json!(t);
+                }
+                if let Err(e) = tx.send(Message::Text(op.to_string().into())).await {
+                    failures.report("send", &format!("cannot send a measurement: {e}"));
+                    break;
+                }
+                sent += 1;
+            }
             Some("measured") => {
                 answered += 1;
                 let m = &v["measured"];
@@ -346,4 +510,22 @@ async fn simulate(args: Args) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The plant following the live run, and what it was started for.
+struct Plant {
+    follower: Follower,
+    /// Seconds since the start of `simulate-telemetry` at the plant's time 0.
+    t0: f64,
+    scenario_id: u64,
+    cables: usize,
+}
+
+/// A frame's commanded unstretched lengths (`None`: a frame without them, parked or failed).
+fn frame_lengths(v: &serde_json::Value) -> Option<Vec<f64>> {
+    let cables = v["cables"].as_array().filter(|c| !c.is_empty())?;
+    cables
+        .iter()
+        .map(|c| c["unstretched_length_m"].as_f64().filter(|l| *l > 0.0))
+        .collect()
 }

@@ -16,11 +16,13 @@
 //!   samples.
 //! * [`wind`], [`servo`], [`closed_loop`] — tracking control: Kaimal gusts and the cabin's
 //!   drag, the winches' servos, and a trajectory followed by feedforward and feedback.
+//! * [`follow`] — a plant following winch commands as they come (the live demo's telescope).
 
 pub mod arrow;
 pub mod build;
 pub mod closed_loop;
 pub mod dynstiff;
+pub mod follow;
 pub mod integrate;
 pub mod lumped;
 pub mod modes;

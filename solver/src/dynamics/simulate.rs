@@ -642,6 +642,18 @@ impl SimulationRun {
         Ok(())
     }
 
+    /// Drops the winch commands no step from `t` on needs (all before the last one at or
+    /// before `t`): a caller commanding as it goes ([`SimulationRun::command`]) keeps the
+    /// schedule short over a long run.
+    pub fn forget_commands_before(&mut self, t: f64) {
+        let w = &mut self.drive.winches;
+        let keep_from = w.t_s.partition_point(|&x| x <= t).saturating_sub(1);
+        if keep_from > 0 {
+            w.t_s.drain(..keep_from);
+            w.lengths_m.drain(..keep_from);
+        }
+    }
+
     /// Integrates up to `t` (at or after [`SimulationRun::time`]); after an error the run
     /// stays failed.
     pub fn advance_to(&mut self, t: f64) -> Result<()> {
