@@ -345,6 +345,8 @@ fn an_observation_without_an_equilibrium_at_its_start_says_why_it_has_no_predict
     assert!(t.summary.is_none());
     let why = t.unsimulated_reason.as_deref().unwrap();
     assert!(why.contains("beyond the 40° limit"), "{why}");
+    // Nothing of it was simulated (not the 10 s asked).
+    assert_eq!(t.simulated_s, 0.0);
     // The first is up: predicted.
     assert!(p.items[0].tracking.as_ref().unwrap().summary.is_some());
 }

@@ -359,8 +359,9 @@ fn predict(
         .map_err(|e| ApiError::new(ErrorCode::Internal, e.to_string()))?;
     let traj = json!({"type": "track", "source": source, "start_utc": o.start_utc,
         "duration_s": d, "step_s": req.step_s});
-    let unsimulated = |why: String| PlanTrackingJson {
-        simulated_s: d,
+    // `simulated_s`: the seconds actually simulated (0 when the loop could not start).
+    let unsimulated = |simulated_s: f64, why: String| PlanTrackingJson {
+        simulated_s,
         summary: None,
         unsimulated_reason: Some(why),
     };
@@ -368,13 +369,14 @@ fn predict(
         Ok(s) => s,
         // The fields were checked on the probe: what remains is the track's (its start not
         // observable, without an equilibrium, …).
-        Err(e) => return Ok(unsimulated(format!("no closed loop: {e}"))),
+        Err(e) => return Ok(unsimulated(0.0, format!("no closed loop: {e}"))),
     };
+    let mut reached_s = 0.0;
     loop {
         match stream.next_sample(&mut || keep_going()) {
-            SimNext::Sample(_) => {}
+            SimNext::Sample(s) => reached_s = s.t_s,
             SimNext::Done => break,
-            SimNext::Failed(e) => return Ok(unsimulated(e.to_string())),
+            SimNext::Failed(e) => return Ok(unsimulated(reached_s, e.to_string())),
             SimNext::Stopped => {
                 return Err(SolverError::Stopped {
                     reason: "the plan took longer than allowed".into(),

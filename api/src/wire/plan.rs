@@ -195,7 +195,8 @@ pub fn default_plan_simulated_s() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct PlanTrackingJson {
-    /// Seconds simulated from the observation's start.
+    /// Seconds simulated from the observation's start (0 when the loop could not start;
+    /// where a failed run stopped).
     pub simulated_s: f64,
     /// The closed loop's totals (`null` when it could not run: see `unsimulated_reason`).
     pub summary: Option<super::simulate::TrackingSummaryJson>,
