@@ -21,12 +21,13 @@
 //! `(k − J₀)`-th of them, found by Newton within a bracket kept by the count (bisection when a
 //! step leaves it). The mode's kinetic energy is `−vᵀ D′(λ) v`, the cabin's part `vᵀ M_cabin v`.
 
-use nalgebra::{DMatrix, Matrix2, Matrix3, Matrix6, SymmetricEigen, Vector2, Vector3, Vector6};
+use nalgebra::{DMatrix, Matrix2, Matrix3, Matrix6, Vector2, Vector3, Vector6};
 
 use crate::dynamics::build::{SEGMENTS_MAX, SEGMENTS_MIN, Segments};
 use crate::dynamics::modes::{CoupledMode, ModesReport};
 use crate::error::{FieldPath, Result, SolverError};
 use crate::mechanics::body::Posed;
+use crate::mechanics::eigen::sym_eigen;
 use crate::system::System;
 
 /// The approximations behind the modes by dynamic stiffness, as the answers state them.
@@ -63,33 +64,57 @@ struct Chain {
     frame: Matrix3<f64>,
     /// The attachment's offset from the centre of mass, world (zero for a point mass).
     r: Vector3<f64>,
+    /// Per node `j` (0 the end, `N − 1` the last interior one), what the elimination needs at
+    /// every `λ`, formed once.
+    nodes: Vec<NodeData>,
+    /// The frame's columns lifted to the cabin, `Tᵀ f = [f; r × f]` (`[f; 0]` for a point
+    /// mass): the end's 3×3 `d` (cable frame) enters `D` as `Σ d_ab F_a F_bᵀ`.
+    lifted: [[f64; 6]; 3],
+}
+
+/// One node of a chain and the element towards the anchor (`j → j + 1`), symmetric 2×2s as
+/// `[s00, s01, s11]`.
+#[derive(Debug, Clone, Copy)]
+struct NodeData {
+    /// In-plane stiffness on the node (its two elements), out-of-plane, and its mass.
+    a_in: [f64; 3],
+    a_out: f64,
+    m: f64,
+    /// The element towards the anchor: in-plane, out-of-plane stiffness and the mass's
+    /// off-diagonal `μΔL/12`.
+    k_in: [f64; 3],
+    k_out: f64,
+    mo: f64,
 }
 
 /// Diagonal and off-diagonal weights of the element mass: `(5/12, 1/12)` mixed.
 const MASS_DIAG: f64 = 5.0 / 12.0;
 const MASS_OFF: f64 = 1.0 / 12.0;
 
-/// The condensed end of one cable at one `λ`.
+/// The condensed end of one cable at one `λ` (symmetric 2×2s as `[s00, s01, s11]`).
+#[derive(Debug, Clone, Copy)]
 struct Condensed {
-    /// 3×3 end stiffness in the cable frame, and its `λ`-derivative.
-    d: Matrix3<f64>,
-    dd: Matrix3<f64>,
+    /// In-plane end stiffness (coordinates `u`, `e_z`) and its `λ`-derivative.
+    d_in: [f64; 3],
+    dd_in: [f64; 3],
+    /// Out-of-plane end stiffness and its derivative.
+    d_out: f64,
+    dd_out: f64,
     /// Negative pivots of the elimination (the cable's modes below `λ`, its end held), in
     /// plane and out of it.
     neg_in: usize,
     neg_out: usize,
     /// Node 1's pivot (in plane a 2×2) and its derivative: it turns singular at the cable's
     /// modes with its end held.
-    p1_in: (Matrix2<f64>, Matrix2<f64>),
+    p1_in: ([f64; 3], [f64; 3]),
     p1_out: (f64, f64),
 }
 
-/// Negative eigenvalues of a symmetric 2×2.
-fn negatives2(s: &Matrix2<f64>) -> usize {
-    let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
+/// Negative eigenvalues of a symmetric 2×2 with determinant `det`.
+fn negatives2(s: &[f64; 3], det: f64) -> usize {
     if det < 0.0 {
         1
-    } else if s[(0, 0)] + s[(1, 1)] < 0.0 {
+    } else if s[0] + s[2] < 0.0 {
         2
     } else {
         0
@@ -97,53 +122,82 @@ fn negatives2(s: &Matrix2<f64>) -> usize {
 }
 
 impl Chain {
+    /// The per-node data of the elements `el` (body side first).
+    fn node_data(el: &[Element]) -> Vec<NodeData> {
+        let sym = |k: &Matrix2<f64>| [k[(0, 0)], 0.5 * (k[(0, 1)] + k[(1, 0)]), k[(1, 1)]];
+        (0..el.len())
+            .map(|j| {
+                let e = &el[j];
+                let k = sym(&e.k_in);
+                let (mut a_in, mut a_out, mut m) = (k, e.k_out, MASS_DIAG * e.mass);
+                if j > 0 {
+                    let p = &el[j - 1];
+                    let kp = sym(&p.k_in);
+                    for (a, b) in a_in.iter_mut().zip(kp) {
+                        *a += b;
+                    }
+                    a_out += p.k_out;
+                    m += MASS_DIAG * p.mass;
+                }
+                NodeData {
+                    a_in,
+                    a_out,
+                    m,
+                    k_in: k,
+                    k_out: e.k_out,
+                    mo: MASS_OFF * e.mass,
+                }
+            })
+            .collect()
+    }
+
     fn condense(&self, lambda: f64) -> Option<Condensed> {
-        let n = self.el.len();
-        // S_j = A_j − C_j S_{j+1}⁻¹ C_jᵀ from the last interior node (n − 1) to the end node 0
-        // (node n, the anchor, is fixed); in-plane 2×2 blocks, out-of-plane scalars. With each
-        // S_j its λ-derivative. `next` holds node j + 1's S⁻¹ and S′.
+        let n = self.nodes.len();
+        // S_j = A_j − C_j S_{j+1}⁻¹ C_j from the last interior node (n − 1) to the end node 0
+        // (node n, the anchor, is fixed); in-plane 2×2 blocks, out-of-plane scalars, each with
+        // its λ-derivative. With `C` symmetric and `Y = C S⁻¹`: `C S⁻¹ C = Y C` and
+        // `S′_j = −m I + m_o (Y + Yᵀ) + Y S′_{j+1} Yᵀ` (`C′ = −m_o I`).
         let (mut neg_in, mut neg_out) = (0, 0);
-        let mut p1_in = (Matrix2::zeros(), Matrix2::zeros());
+        let mut p1_in = ([0.0; 3], [0.0; 3]);
         let mut p1_out = (0.0, 0.0);
-        let mut next: Option<(Matrix2<f64>, Matrix2<f64>, f64, f64)> = None;
+        // Node j + 1's S⁻¹ and S′ (in plane), 1/s and s′ (out of plane).
+        let (mut x, mut dx, mut xo, mut dxo) = ([0.0; 3], [0.0; 3], 0.0, 0.0);
         for j in (0..n).rev() {
-            // Node j sits between element j − 1 (absent for j = 0) and element j.
-            let e = &self.el[j];
-            let (mut a_in, mut a_out, mut m) = (e.k_in, e.k_out, MASS_DIAG * e.mass);
-            if j > 0 {
-                let p = &self.el[j - 1];
-                a_in += p.k_in;
-                a_out += p.k_out;
-                m += MASS_DIAG * p.mass;
-            }
-            let mut si = a_in - Matrix2::identity() * (lambda * m);
-            let mut dsi = -Matrix2::identity() * m;
-            let mut so = a_out - lambda * m;
-            let mut dso = -m;
-            if let Some((inv_in, ds_in, inv_out, ds_out)) = next {
-                // Coupling to node j + 1 through element j: C = −K − λ m_off, C′ = −m_off.
-                let mo = MASS_OFF * e.mass;
-                let c_in = -e.k_in - Matrix2::identity() * (lambda * mo);
-                let x = c_in * inv_in; // C S⁻¹
-                si -= x * c_in.transpose();
-                // d(C S⁻¹ Cᵀ) = C′ S⁻¹ Cᵀ + C S⁻¹ C′ᵀ − C S⁻¹ S′ S⁻¹ Cᵀ
-                let xt = x * -mo;
-                dsi -= xt + xt.transpose() - x * ds_in * x.transpose();
-                let c_out = -e.k_out - lambda * mo;
-                let y = c_out * inv_out;
-                so -= y * c_out;
-                dso -= -2.0 * y * mo - y * ds_out * y;
+            let nd = &self.nodes[j];
+            let lm = lambda * nd.m;
+            let mut s = [nd.a_in[0] - lm, nd.a_in[1], nd.a_in[2] - lm];
+            let mut ds = [-nd.m, 0.0, -nd.m];
+            let mut so = nd.a_out - lm;
+            let mut dso = -nd.m;
+            if j + 1 < n {
+                let mo = nd.mo;
+                let lmo = lambda * mo;
+                let c = [-nd.k_in[0] - lmo, -nd.k_in[1], -nd.k_in[2] - lmo];
+                let y00 = c[0] * x[0] + c[1] * x[1];
+                let y01 = c[0] * x[1] + c[1] * x[2];
+                let y10 = c[1] * x[0] + c[2] * x[1];
+                let y11 = c[1] * x[1] + c[2] * x[2];
+                s[0] -= y00 * c[0] + y01 * c[1];
+                s[1] -= y00 * c[1] + y01 * c[2];
+                s[2] -= y10 * c[1] + y11 * c[2];
+                let z00 = y00 * dx[0] + y01 * dx[1];
+                let z01 = y00 * dx[1] + y01 * dx[2];
+                let z10 = y10 * dx[0] + y11 * dx[1];
+                let z11 = y10 * dx[1] + y11 * dx[2];
+                ds[0] += 2.0 * mo * y00 + z00 * y00 + z01 * y01;
+                ds[1] += mo * (y01 + y10) + z00 * y10 + z01 * y11;
+                ds[2] += 2.0 * mo * y11 + z10 * y10 + z11 * y11;
+                let co = -nd.k_out - lmo;
+                let yo = co * xo;
+                so -= yo * co;
+                dso += 2.0 * mo * yo + yo * yo * dxo;
             }
             if j == 0 {
-                let mut d = Matrix3::zeros();
-                let mut dd = Matrix3::zeros();
-                d.fixed_view_mut::<2, 2>(0, 0).copy_from(&si);
-                dd.fixed_view_mut::<2, 2>(0, 0).copy_from(&dsi);
-                d[(2, 2)] = so;
-                dd[(2, 2)] = dso;
                 return Some(Condensed {
-                    d,
-                    dd,
+                    d_in: s,
+                    dd_in: ds,
+                    d_out: so,
+                    dd_out: dso,
                     neg_in,
                     neg_out,
                     p1_in,
@@ -151,17 +205,40 @@ impl Chain {
                 });
             }
             if j == 1 {
-                p1_in = (si, dsi);
+                p1_in = (s, ds);
                 p1_out = (so, dso);
             }
-            neg_in += negatives2(&si);
+            let det = s[0] * s[2] - s[1] * s[1];
+            neg_in += negatives2(&s, det);
             neg_out += usize::from(so < 0.0);
-            if so == 0.0 {
+            if so == 0.0 || det == 0.0 || !det.is_finite() {
                 return None;
             }
-            next = Some((si.try_inverse()?, dsi, 1.0 / so, dso));
+            let inv = 1.0 / det;
+            x = [s[2] * inv, -s[1] * inv, s[0] * inv];
+            dx = ds;
+            xo = 1.0 / so;
+            dxo = dso;
         }
         None
+    }
+
+    /// Adds the condensed end `c` lifted to the cabin (`Σ d_ab F_a F_bᵀ`, lower triangle) to
+    /// `d` and its derivative to `dd`.
+    fn add_lifted(&self, c: &Condensed, d: &mut [[f64; 6]; 6], dd: &mut [[f64; 6]; 6]) {
+        let [fu, fz, fn_] = &self.lifted;
+        let add = |out: &mut [[f64; 6]; 6], s: &[f64; 3], so: f64| {
+            for i in 0..6 {
+                let gu = s[0] * fu[i] + s[1] * fz[i];
+                let gz = s[1] * fu[i] + s[2] * fz[i];
+                let gn = so * fn_[i];
+                for (j, o) in out[i].iter_mut().enumerate().take(i + 1) {
+                    *o += gu * fu[j] + gz * fz[j] + gn * fn_[j];
+                }
+            }
+        };
+        add(d, &c.d_in, c.d_out);
+        add(dd, &c.dd_in, c.dd_out);
     }
 }
 
@@ -200,17 +277,23 @@ impl Evaluation {
     }
 }
 
-/// `Tᵀ D T` with `T = [I  −[r]×]`.
-fn lift(d: &Matrix3<f64>, r: &Vector3<f64>) -> Matrix6<f64> {
-    let rx = r.cross_matrix();
-    let mut out = Matrix6::zeros();
-    let drx = d * rx;
-    out.fixed_view_mut::<3, 3>(0, 0).copy_from(d);
-    out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-drx));
-    out.fixed_view_mut::<3, 3>(3, 0)
-        .copy_from(&(-drx.transpose()));
-    out.fixed_view_mut::<3, 3>(3, 3).copy_from(&(-(rx * drx)));
-    out
+/// The lower eigenvalue of the symmetric 2×2 `[s00, s01, s11]` and its unit eigenvector.
+fn lowest2(s: &[f64; 3]) -> (f64, [f64; 2]) {
+    let half = 0.5 * (s[0] - s[2]);
+    let rad = half.hypot(s[1]);
+    let sigma = 0.5 * (s[0] + s[2]) - rad;
+    // (s − σ I) v = 0: v ∝ (s01, σ − s00) or (σ − s11, s01), the better conditioned.
+    let (a, b) = if half <= 0.0 {
+        (rad - half, -s[1])
+    } else {
+        (-s[1], rad + half)
+    };
+    let norm = a.hypot(b);
+    if norm > 0.0 {
+        (sigma, [a / norm, b / norm])
+    } else {
+        (sigma, [1.0, 0.0])
+    }
 }
 
 /// Elements per cable for the mixed-mass chain: a string's frequencies up to
@@ -298,8 +381,18 @@ impl DynamicStiffness {
                 let mut b = geometric.fixed_view_mut::<3, 3>(3, 3);
                 b += (kg + kg.transpose()) * 0.5;
             }
-            let chain = Chain { el, frame, r };
-            chains.push(chain);
+            let lifted = [u, Vector3::z(), nrm].map(|f| {
+                let m = r.cross(&f);
+                [f[0], f[1], f[2], m[0], m[1], m[2]]
+            });
+            let nodes = Chain::node_data(&el);
+            chains.push(Chain {
+                el,
+                frame,
+                r,
+                nodes,
+                lifted,
+            });
         }
         let mut cabin = Matrix6::zeros();
         cabin
@@ -417,43 +510,44 @@ impl DynamicStiffness {
     /// `D(λ)`, `D′(λ)` and the count at `λ` (`None` when an elimination meets an exactly
     /// singular pivot).
     pub fn evaluate(&self, lambda: f64) -> Option<Evaluation> {
-        let mut d = self.geometric - self.cabin * lambda;
-        let mut dd = -self.cabin;
+        // Lower triangles, accumulated on plain arrays.
+        let mut d = [[0.0; 6]; 6];
+        let mut dd = [[0.0; 6]; 6];
+        for i in 0..6 {
+            for j in 0..=i {
+                d[i][j] = self.geometric[(i, j)] - lambda * self.cabin[(i, j)];
+                dd[i][j] = -self.cabin[(i, j)];
+            }
+        }
         let mut j0 = 0;
         for ch in &self.chains {
             let c = ch.condense(lambda)?;
             j0 += c.neg_in + c.neg_out;
-            let dw = ch.frame * c.d * ch.frame.transpose();
-            let ddw = ch.frame * c.dd * ch.frame.transpose();
-            if self.rigid {
-                d += lift(&dw, &ch.r);
-                dd += lift(&ddw, &ch.r);
-            } else {
-                let mut b = d.fixed_view_mut::<3, 3>(0, 0);
-                b += dw;
-                let mut b = dd.fixed_view_mut::<3, 3>(0, 0);
-                b += ddw;
-            }
+            ch.add_lifted(&c, &mut d, &mut dd);
         }
         if !self.rigid {
-            for i in 3..6 {
-                d[(i, i)] = 1.0;
+            for (i, row) in d.iter_mut().enumerate().skip(3) {
+                row[..i].fill(0.0);
+                row[i] = 1.0;
             }
         }
-        let d = 0.5 * (d + d.transpose());
-        let dd = 0.5 * (dd + dd.transpose());
-        if !d.iter().all(|x| x.is_finite()) || !dd.iter().all(|x| x.is_finite()) {
+        for i in 0..6 {
+            for j in 0..i {
+                d[j][i] = d[i][j];
+                dd[j][i] = dd[i][j];
+            }
+        }
+        if !d.iter().flatten().all(|x| x.is_finite()) || !dd.iter().flatten().all(|x| x.is_finite())
+        {
             return None;
         }
-        let eig = SymmetricEigen::new(d);
-        let mut order = [0usize, 1, 2, 3, 4, 5];
-        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-        let mu = Vector6::from_fn(|i, _| eig.eigenvalues[order[i]]);
-        let v = Matrix6::from_fn(|r, c| eig.eigenvectors[(r, order[c])]);
+        let eig = sym_eigen(&d, true);
+        let mu = Vector6::from(eig.values);
+        let v = Matrix6::from_fn(|r, c| eig.vectors[c][r]);
         Some(Evaluation {
             lambda,
-            d,
-            dd,
+            d: Matrix6::from_fn(|r, c| d[r][c]),
+            dd: Matrix6::from_fn(|r, c| dd[r][c]),
             j0,
             mu,
             v,
@@ -717,14 +811,10 @@ impl DynamicStiffness {
                     let Some(c) = ch.condense(x) else { break };
                     let (n, sigma, slope) = if plane == 0 {
                         let (s, ds) = c.p1_in;
-                        let eig = s.symmetric_eigen();
-                        let i = if eig.eigenvalues[0] <= eig.eigenvalues[1] {
-                            0
-                        } else {
-                            1
-                        };
-                        let v = eig.eigenvectors.column(i).into_owned();
-                        (c.neg_in, eig.eigenvalues[i], v.dot(&(ds * v)))
+                        let (sigma, v) = lowest2(&s);
+                        let slope = v[0] * (ds[0] * v[0] + ds[1] * v[1])
+                            + v[1] * (ds[1] * v[0] + ds[2] * v[1]);
+                        (c.neg_in, sigma, slope)
                     } else {
                         (c.neg_out, c.p1_out.0, c.p1_out.1)
                     };
