@@ -264,9 +264,11 @@ pub struct Evaluation {
     pub dd: Matrix6<f64>,
     /// The cables' modes below `λ` with the cabin held (`J₀`).
     pub j0: usize,
-    /// Eigenvalues of `D(λ)`, ascending, and their vectors (columns, same order).
+    /// Eigenvalues `δ` of the linearised problem `D(λ) φ = δ (−D′(λ)) φ`, ascending: as many
+    /// negative as `D(λ)` has negative eigenvalues (Sylvester), and `λ + δ` Newton's estimates
+    /// of the roots near `λ`.
     pub mu: Vector6<f64>,
-    /// Eigenvectors.
+    /// Their vectors `φ` (columns, same order), normalised to `φᵀ(−D′)φ = 1`.
     pub v: Matrix6<f64>,
 }
 
@@ -541,9 +543,7 @@ impl DynamicStiffness {
         {
             return None;
         }
-        let eig = sym_eigen(&d, true);
-        let mu = Vector6::from(eig.values);
-        let v = Matrix6::from_fn(|r, c| eig.vectors[c][r]);
+        let (mu, v) = linearised(&d, &dd, self.rigid)?;
         Some(Evaluation {
             lambda,
             d: Matrix6::from_fn(|r, c| d[r][c]),
@@ -632,9 +632,11 @@ impl DynamicStiffness {
             }
         }
         let mut modes: Vec<CoupledMode> = Vec::with_capacity(count);
+        // The poles found so far (cables' modes with the cabin held).
+        let mut poles: Vec<f64> = Vec::new();
         while modes.len() < count {
             let k = modes.len() + 1;
-            let root = self.find_root(k, &mut samples, &mut eval)?;
+            let root = self.find_root(k, &mut samples, &mut poles, &mut eval)?;
             let (lambda, at_pole) = match root {
                 Root::Pole(p) => (p, true),
                 Root::Curve(l) => (l, false),
@@ -671,15 +673,26 @@ impl DynamicStiffness {
 
     /// The `k`-th eigenvalue (1-based) given `samples` (one of them with fewer than `k`
     /// eigenvalues below it).
+    ///
+    /// The curve: `φ(λ) = μ_{k − J₀(λ)}(λ)`, the eigenvalue of `D(λ)` whose zero is the root.
+    /// It is continuous across a pole where `D` keeps its rank (the eigenvalue that dives to
+    /// `−∞` below the pole comes back from `+∞` above it as the highest one, and `J₀` grows by
+    /// one), so the iteration needs no pole unless the root sits at one. Each step fits
+    /// `a + b/(p − λ)` to the curve's value and slope at the newest sample and its value at the
+    /// one before (a pole `p` it finds itself; a straight line, Newton's step, when the samples
+    /// show none), inside the bracket kept by the count.
     fn find_root(
         &self,
         k: usize,
         samples: &mut Vec<Evaluation>,
+        poles: &mut Vec<f64>,
         eval: &mut impl FnMut(f64, &mut Vec<Evaluation>) -> Option<usize>,
     ) -> Option<Root> {
         let mut last: Option<usize> = None;
-        let mut poles: Vec<f64> = Vec::new();
+        // The sample the step to `last` was predicted from (none after a bisection).
+        let mut before: Option<usize> = None;
         let mut prev_step = f64::INFINITY;
+        let mut slow = 0usize;
         for _ in 0..200 {
             // The bracket: the highest sample below the root, the lowest at or above it.
             let mut lo: Option<usize> = None;
@@ -695,77 +708,127 @@ impl DynamicStiffness {
             }
             let lo = lo?;
             let (l_lo, j0_lo) = (samples[lo].lambda, samples[lo].j0);
-            if let Some(hi) = hi {
-                let l_hi = samples[hi].lambda;
-                if hi_width_done(l_lo, l_hi) {
-                    return Some(Root::Curve(l_hi));
-                }
-                if samples[hi].j0 != j0_lo {
-                    // A pole (a cable's mode with the cabin held) in between: find it, and
-                    // count on either side of it.
-                    let p = self.lowest_pole(l_lo, l_hi);
-                    let p = p?;
-                    let eps = 1e-9 * p.abs().max(1e-9);
-                    let b = eval((p - eps).max(l_lo), samples)?;
-                    let a = eval((p + eps).min(l_hi), samples)?;
-                    poles.push(p);
-                    if samples[b].count() < k && samples[a].count() >= k {
-                        return Some(Root::Pole(p));
-                    }
-                    last = None;
-                    continue;
-                }
-            }
-            // Within one interval between poles: Newton on the curve whose zero is the root.
-            let from = last.filter(|&i| i == lo || Some(i) == hi).unwrap_or(lo);
-            let e = &samples[from];
             let l_hi = hi.map_or(f64::INFINITY, |h| samples[h].lambda);
+            if hi.is_some() && hi_width_done(l_lo, l_hi) {
+                return Some(Root::Curve(l_hi));
+            }
+            let from = last.filter(|&i| i == lo || Some(i) == hi).unwrap_or(lo);
+            // From the newest sample in the bracket, else from its lower end; the second point
+            // of the fit the sample the step came from, else the bracket's other end.
             let mut cand = None;
-            if k > j0_lo && k - j0_lo <= 6 {
-                let c = k - j0_lo - 1;
-                let vc = e.v.column(c).into_owned();
-                let slope = vc.dot(&(e.dd * vc));
-                if slope < 0.0 {
-                    let step = -e.mu[c] / slope;
-                    let x = e.lambda + step;
-                    if step.abs() <= 1e-10 * e.lambda.abs().max(1e-9) && x > l_lo && x <= l_hi {
-                        return Some(Root::Curve(x));
-                    }
-                    if x > l_lo && x < l_hi {
-                        cand = Some(x);
-                    } else if let Some(p) = poles
+            let mut origin = from;
+            for start in [from, lo] {
+                let Some((f1, s1)) = curve(&samples[start], k) else {
+                    continue;
+                };
+                let x1 = samples[start].lambda;
+                let other = if start == lo { hi } else { Some(lo) };
+                let mut x = x1 - f1 / s1;
+                let prior = before.filter(|_| start == from);
+                // A bracket that ends just below a pole found before: the curve as a line plus
+                // that pole, through value and slope at `x1` and the value at the end.
+                let at_pole = hi.and_then(|h| {
+                    let l = samples[h].lambda;
+                    let p = poles
                         .iter()
                         .copied()
-                        .find(|&p| p >= l_hi && p - l_hi <= 1e-9 * p.abs().max(1e-9))
+                        .find(|&p| p >= l && p - l <= 1e-8 * p.abs().max(1e-9) && x1 < l)?;
+                    let (f2, _) = curve(&samples[h], k)?;
+                    pole_root(x1, f1, s1, l, f2, p).filter(|&r| r > l_lo && r < l_hi)
+                });
+                let seconds = if let Some(r) = at_pole {
+                    x = r;
+                    [None, None]
+                } else {
+                    [prior, other.filter(|_| prior.is_none())]
+                };
+                for b in seconds.into_iter().flatten() {
+                    let Some((f2, _)) = curve(&samples[b], k) else {
+                        continue;
+                    };
+                    if let Some(r) = rational_root(x1, f1, s1, samples[b].lambda, f2)
+                        && r > l_lo
+                        && r < l_hi
                     {
-                        // The bracket ends at a pole: the curve as `α + β/(p − λ)` through
-                        // its value and slope at `lo` (how it dives there).
-                        let e = &samples[lo];
-                        let vc = e.v.column(c).into_owned();
-                        let slope = vc.dot(&(e.dd * vc));
-                        let beta = slope * (p - l_lo).powi(2);
-                        let alpha = e.mu[c] - beta / (p - l_lo);
-                        if alpha > 0.0 {
-                            let x = p + beta / alpha;
-                            if x > l_lo && x < l_hi {
-                                cand = Some(x);
-                            }
-                        }
+                        x = r;
+                        break;
                     }
                 }
+                let step = (x - x1).abs();
+                let scale = x1.abs().max(1e-9);
+                if x > l_lo && x <= l_hi {
+                    // Converged: the step itself, or the error it leaves (the steps shrinking
+                    // quadratically, ten times over), below the roots' precision.
+                    let prior = before
+                        .filter(|_| start == from)
+                        .map(|b| (x1 - samples[b].lambda).abs());
+                    let tiny = step <= 1e-10 * scale
+                        || prior.is_some_and(|p| {
+                            step < 1e-2 * p && 10.0 * step * (step / p).powi(2) <= 1e-13 * scale
+                        });
+                    if tiny {
+                        return Some(Root::Curve(x));
+                    }
+                }
+                if x > l_lo && x < l_hi {
+                    cand = Some(x);
+                    origin = start;
+                    break;
+                }
             }
-            // Bisect when the steps stop shrinking (not yet in Newton's quadratic range).
+            // Steps that stop shrinking (not yet converging fast): bisect, and look for a pole
+            // in the bracket (the root may sit at one).
             if let Some(x) = cand {
-                let step = (x - e.lambda).abs();
+                let step = (x - samples[origin].lambda).abs();
                 if step > 0.5 * prev_step && l_hi.is_finite() {
-                    cand = None;
+                    slow += 1;
+                    if slow >= 2 {
+                        cand = None;
+                        slow = 0;
+                    }
+                } else {
+                    slow = 0;
                 }
                 prev_step = step;
             }
+            if cand.is_none()
+                && let Some(h) = hi
+                && samples[h].j0 != j0_lo
+                && !poles.iter().any(|&p| p > l_lo && p < l_hi)
+            {
+                // A pole (a cable's mode with the cabin held) in between: find it, and count
+                // on either side of it.
+                let p = self.lowest_pole(l_lo, l_hi)?;
+                poles.push(p);
+                let eps = 1e-9 * p.abs().max(1e-9);
+                if !(p - eps > l_lo && p + eps < l_hi) {
+                    // Not inside the bracket (the search met its end): bisect instead.
+                    before = None;
+                    last = Some(eval(0.5 * (l_lo + l_hi), samples)?);
+                    continue;
+                }
+                let b = eval((p - eps).max(l_lo), samples)?;
+                let a = eval((p + eps).min(l_hi), samples)?;
+                if samples[b].count() < k && samples[a].count() >= k {
+                    return Some(Root::Pole(p));
+                }
+                last = None;
+                before = None;
+                continue;
+            }
             let x = match cand {
-                Some(x) => x,
-                None if l_hi.is_finite() => 0.5 * (l_lo + l_hi),
-                None => 2.0 * l_lo.abs().max(1e-3) + l_lo.abs(),
+                Some(x) => {
+                    before = Some(origin);
+                    x
+                }
+                None => {
+                    before = None;
+                    if l_hi.is_finite() {
+                        0.5 * (l_lo + l_hi)
+                    } else {
+                        2.0 * l_lo.abs().max(1e-3) + l_lo.abs()
+                    }
+                }
             };
             last = Some(eval(x, samples)?);
         }
@@ -840,6 +903,147 @@ impl DynamicStiffness {
         }
         best.is_finite().then_some(best)
     }
+}
+
+/// The eigenvalues `δ` (ascending) and vectors of `D(λ) φ = δ (−D′(λ)) φ`, the linearised
+/// problem at `λ`: `λ + δ` are Newton's estimates of the roots near `λ`, taken on the matrix
+/// rather than on each eigenvalue of `D` (two of which may nearly cross); by Sylvester's law
+/// of inertia as many `δ` as eigenvalues of `D` are negative. For a point mass the rotation
+/// block (identity in `D`) is given the identity in `−D′` too.
+fn linearised(
+    d: &[[f64; 6]; 6],
+    dd: &[[f64; 6]; 6],
+    rigid: bool,
+) -> Option<(Vector6<f64>, Matrix6<f64>)> {
+    // Cholesky of B = −D′ = L Lᵀ (lower triangles).
+    let mut l = [[0.0; 6]; 6];
+    for i in 0..6 {
+        for j in 0..=i {
+            let b = if !rigid && i >= 3 {
+                f64::from(u8::from(i == j))
+            } else {
+                -dd[i][j]
+            };
+            let mut sum = b;
+            for k in 0..j {
+                sum -= l[i][k] * l[j][k];
+            }
+            if i == j {
+                if sum.is_nan() || sum <= 0.0 {
+                    return None;
+                }
+                l[i][i] = sum.sqrt();
+            } else {
+                l[i][j] = sum / l[j][j];
+            }
+        }
+    }
+    // C = L⁻¹ D L⁻ᵀ: W = L⁻¹ D (forward substitution on each column), then C = W L⁻ᵀ.
+    let mut w = *d;
+    for col in 0..6 {
+        for i in 0..6 {
+            let mut sum = w[i][col];
+            for k in 0..i {
+                sum -= l[i][k] * w[k][col];
+            }
+            w[i][col] = sum / l[i][i];
+        }
+    }
+    let mut c = [[0.0; 6]; 6];
+    for row in 0..6 {
+        for i in 0..6 {
+            let mut sum = w[row][i];
+            for k in 0..i {
+                sum -= l[i][k] * c[row][k];
+            }
+            c[row][i] = sum / l[i][i];
+        }
+    }
+    let eig = sym_eigen(&c, true);
+    // φ = L⁻ᵀ y (back substitution).
+    let mut v = Matrix6::zeros();
+    for (col, y) in eig.vectors.iter().enumerate() {
+        let mut phi = [0.0; 6];
+        for i in (0..6).rev() {
+            let mut sum = y[i];
+            for k in i + 1..6 {
+                sum -= l[k][i] * phi[k];
+            }
+            phi[i] = sum / l[i][i];
+        }
+        for (i, p) in phi.iter().enumerate() {
+            v[(i, col)] = *p;
+        }
+    }
+    Some((Vector6::from(eig.values), v))
+}
+
+/// The curve whose zero is the `k`-th root at the sample `e`: its value and slope (`None`
+/// when `D(λ)` there has no such eigenvalue, or it does not fall).
+fn curve(e: &Evaluation, k: usize) -> Option<(f64, f64)> {
+    if k <= e.j0 || k - e.j0 > 6 {
+        return None;
+    }
+    let c = k - e.j0 - 1;
+    // `φ` is normalised to `φᵀ(−D′)φ = 1`: `φᵀDφ/φᵀφ = δ/|φ|²` is the Rayleigh quotient of
+    // `D` (it dives to −∞ at a pole, where `δ` itself would go to zero), its slope
+    // `φᵀD′φ/φᵀφ = −1/|φ|²`, and Newton's step on it `δ`.
+    let n2 = e.v.column(c).norm_squared();
+    (n2 > 0.0 && e.mu[c].is_finite()).then(|| (e.mu[c] / n2, -1.0 / n2))
+}
+
+/// The zero of `a + b/(p − λ)` through value `f1` and slope `s1` at `x1` and value `f2` at
+/// `x2` (`None` when the samples show no such curve, or its zero is beyond its pole).
+fn rational_root(x1: f64, f1: f64, s1: f64, x2: f64, f2: f64) -> Option<f64> {
+    // With u = p − λ: b = s1 u1², and f2 − f1 = b (1/u2 − 1/u1) gives u1 = Δ d / (Δ − s1 d).
+    let d = x2 - x1;
+    let delta = f2 - f1;
+    let den = delta - s1 * d;
+    if d == 0.0 || den == 0.0 {
+        return None;
+    }
+    let u1 = delta * d / den;
+    let b = s1 * u1 * u1;
+    let a = f1 - b / u1;
+    if a == 0.0 || !u1.is_finite() {
+        return None;
+    }
+    let p = x1 + u1;
+    let x = p + b / a;
+    // The zero on the samples' side of the pole.
+    let same_side = (x1 < p) == (x < p);
+    (x.is_finite() && same_side).then_some(x)
+}
+
+/// The zero below the pole `p` of `a + c (λ − x1) + b/(p − λ)` through value `f1` and slope
+/// `s1` at `x1` and value `f2` at `x2` (both below `p`).
+fn pole_root(x1: f64, f1: f64, s1: f64, x2: f64, f2: f64, p: f64) -> Option<f64> {
+    let (u1, u2, d) = (p - x1, p - x2, x2 - x1);
+    let den = 1.0 / u2 - 1.0 / u1 - d / (u1 * u1);
+    if !(u1 > 0.0 && u2 > 0.0 && den != 0.0) {
+        return None;
+    }
+    let b = (f2 - f1 - s1 * d) / den;
+    let c = s1 - b / (u1 * u1);
+    let a = f1 - b / u1;
+    // (a + c t)(u1 − t) + b = 0 with t = λ − x1: c t² + (a − c u1) t − (a u1 + b) = 0, the
+    // root with 0 < t < u1 nearest x1.
+    let (qa, qb, qc) = (c, a - c * u1, -(a * u1 + b));
+    let roots: [f64; 2] = if qa.abs() <= 1e-300 {
+        [-qc / qb, f64::NAN]
+    } else {
+        let disc = qb * qb - 4.0 * qa * qc;
+        if disc < 0.0 {
+            return None;
+        }
+        let q = -0.5 * (qb + qb.signum() * disc.sqrt());
+        [q / qa, qc / q]
+    };
+    roots
+        .into_iter()
+        .filter(|t| t.is_finite() && *t > 0.0 && *t < u1)
+        .min_by(f64::total_cmp)
+        .map(|t| x1 + t)
 }
 
 /// Whether a bracket is narrower than the precision the roots are given to.
