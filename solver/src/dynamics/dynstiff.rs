@@ -18,8 +18,11 @@
 //! eliminations (the cables' modes with the cabin held, `J₀`) plus the negative eigenvalues of
 //! `D(λ)`. Between two poles the sorted eigenvalues of `D(λ)` fall monotonically
 //! (`D′(λ) = −Φᵀ M Φ` is negative definite), so the `k`-th mode is the zero of the
-//! `(k − J₀)`-th of them, found by Newton within a bracket kept by the count (bisection when a
-//! step leaves it). The mode's kinetic energy is `−vᵀ D′(λ) v`, the cabin's part `vᵀ M_cabin v`.
+//! `(k − J₀)`-th of them. Each step solves the linearised problem `D φ = δ (−D′) φ` at the
+//! newest sample (Newton on the matrix: `λ + δ`, with the same inertia as `D`), refined by a
+//! rational fit of the curve `φᵀDφ/φᵀφ` through the sample before, inside a bracket kept by
+//! the count (bisection when the steps stop shrinking). The mode's kinetic energy is
+//! `−vᵀ D′(λ) v`, the cabin's part `vᵀ M_cabin v`.
 
 use nalgebra::{DMatrix, Matrix2, Matrix3, Matrix6, Vector2, Vector3, Vector6};
 
@@ -67,9 +70,11 @@ struct Chain {
     /// Per node `j` (0 the end, `N − 1` the last interior one), what the elimination needs at
     /// every `λ`, formed once.
     nodes: Vec<NodeData>,
-    /// The frame's columns lifted to the cabin, `Tᵀ f = [f; r × f]` (`[f; 0]` for a point
-    /// mass): the end's 3×3 `d` (cable frame) enters `D` as `Σ d_ab F_a F_bᵀ`.
-    lifted: [[f64; 6]; 3],
+    /// With the frame's columns lifted to the cabin, `F = Tᵀ f = [f; r × f]` (`[f; 0]` for a
+    /// point mass), the end's `d` (cable frame) enters `D` as `Σ d_ab F_a F_bᵀ`: the packed lower
+    /// triangles of `F_u F_uᵀ`, `F_u F_zᵀ + F_z F_uᵀ`, `F_z F_zᵀ` and `F_n F_nᵀ`, the
+    /// weights of `d00`, `d01`, `d11` and `d22`.
+    outer: [[f64; 21]; 4],
 }
 
 /// One node of a chain and the element towards the anchor (`j → j + 1`), symmetric 2×2s as
@@ -151,7 +156,9 @@ impl Chain {
             .collect()
     }
 
-    fn condense(&self, lambda: f64) -> Option<Condensed> {
+    /// The end's condensed stiffness at `lambda` (node 1's pivot too with `P1`).
+    #[inline]
+    fn condense<const P1: bool>(&self, lambda: f64) -> Option<Condensed> {
         let n = self.nodes.len();
         // S_j = A_j − C_j S_{j+1}⁻¹ C_j from the last interior node (n − 1) to the end node 0
         // (node n, the anchor, is fixed); in-plane 2×2 blocks, out-of-plane scalars, each with
@@ -204,7 +211,7 @@ impl Chain {
                     p1_out,
                 });
             }
-            if j == 1 {
+            if P1 && j == 1 {
                 p1_in = (s, ds);
                 p1_out = (so, dso);
             }
@@ -223,23 +230,25 @@ impl Chain {
         None
     }
 
-    /// Adds the condensed end `c` lifted to the cabin (`Σ d_ab F_a F_bᵀ`, lower triangle) to
-    /// `d` and its derivative to `dd`.
-    fn add_lifted(&self, c: &Condensed, d: &mut [[f64; 6]; 6], dd: &mut [[f64; 6]; 6]) {
-        let [fu, fz, fn_] = &self.lifted;
-        let add = |out: &mut [[f64; 6]; 6], s: &[f64; 3], so: f64| {
-            for i in 0..6 {
-                let gu = s[0] * fu[i] + s[1] * fz[i];
-                let gz = s[1] * fu[i] + s[2] * fz[i];
-                let gn = so * fn_[i];
-                for (j, o) in out[i].iter_mut().enumerate().take(i + 1) {
-                    *o += gu * fu[j] + gz * fz[j] + gn * fn_[j];
-                }
-            }
-        };
-        add(d, &c.d_in, c.d_out);
-        add(dd, &c.dd_in, c.dd_out);
+    /// Adds the condensed end `c` lifted to the cabin to `d` and its derivative to `dd` (packed
+    /// lower triangles).
+    #[inline]
+    fn add_lifted(&self, c: &Condensed, d: &mut [f64; 21], dd: &mut [f64; 21]) {
+        let [o0, o1, o2, o3] = &self.outer;
+        let (w, dw) = (
+            [c.d_in[0], c.d_in[1], c.d_in[2], c.d_out],
+            [c.dd_in[0], c.dd_in[1], c.dd_in[2], c.dd_out],
+        );
+        for i in 0..21 {
+            d[i] += w[0] * o0[i] + w[1] * o1[i] + w[2] * o2[i] + w[3] * o3[i];
+            dd[i] += dw[0] * o0[i] + dw[1] * o1[i] + dw[2] * o2[i] + dw[3] * o3[i];
+        }
     }
+}
+
+/// Index of `(i, j)`, `j ≤ i`, in a packed lower triangle of a 6×6.
+const fn packed(i: usize, j: usize) -> usize {
+    i * (i + 1) / 2 + j
 }
 
 /// The cabin's system: every cable's chain, the cabin's own mass and the geometric stiffness.
@@ -270,12 +279,14 @@ pub struct Evaluation {
     pub mu: Vector6<f64>,
     /// Their vectors `φ` (columns, same order), normalised to `φᵀ(−D′)φ = 1`.
     pub v: Matrix6<f64>,
+    /// [`Evaluation::count`], counted once.
+    below: usize,
 }
 
 impl Evaluation {
     /// The Wittrick–Williams count: eigenvalues below `λ`.
     pub fn count(&self) -> usize {
-        self.j0 + self.mu.iter().filter(|m| **m < 0.0).count()
+        self.below
     }
 }
 
@@ -383,17 +394,27 @@ impl DynamicStiffness {
                 let mut b = geometric.fixed_view_mut::<3, 3>(3, 3);
                 b += (kg + kg.transpose()) * 0.5;
             }
-            let lifted = [u, Vector3::z(), nrm].map(|f| {
+            let [fu, fz, fnr] = [u, Vector3::z(), nrm].map(|f| {
                 let m = r.cross(&f);
                 [f[0], f[1], f[2], m[0], m[1], m[2]]
             });
+            let mut outer = [[0.0; 21]; 4];
+            for i in 0..6 {
+                for j in 0..=i {
+                    let k = packed(i, j);
+                    outer[0][k] = fu[i] * fu[j];
+                    outer[1][k] = fu[i] * fz[j] + fz[i] * fu[j];
+                    outer[2][k] = fz[i] * fz[j];
+                    outer[3][k] = fnr[i] * fnr[j];
+                }
+            }
             let nodes = Chain::node_data(&el);
             chains.push(Chain {
                 el,
                 frame,
                 r,
                 nodes,
-                lifted,
+                outer,
             });
         }
         let mut cabin = Matrix6::zeros();
@@ -512,20 +533,28 @@ impl DynamicStiffness {
     /// `D(λ)`, `D′(λ)` and the count at `λ` (`None` when an elimination meets an exactly
     /// singular pivot).
     pub fn evaluate(&self, lambda: f64) -> Option<Evaluation> {
-        // Lower triangles, accumulated on plain arrays.
-        let mut d = [[0.0; 6]; 6];
-        let mut dd = [[0.0; 6]; 6];
+        // Packed lower triangles, accumulated on plain arrays.
+        let mut dp = [0.0; 21];
+        let mut ddp = [0.0; 21];
         for i in 0..6 {
             for j in 0..=i {
-                d[i][j] = self.geometric[(i, j)] - lambda * self.cabin[(i, j)];
-                dd[i][j] = -self.cabin[(i, j)];
+                dp[packed(i, j)] = self.geometric[(i, j)] - lambda * self.cabin[(i, j)];
+                ddp[packed(i, j)] = -self.cabin[(i, j)];
             }
         }
         let mut j0 = 0;
         for ch in &self.chains {
-            let c = ch.condense(lambda)?;
+            let c = ch.condense::<false>(lambda)?;
             j0 += c.neg_in + c.neg_out;
-            ch.add_lifted(&c, &mut d, &mut dd);
+            ch.add_lifted(&c, &mut dp, &mut ddp);
+        }
+        let mut d = [[0.0; 6]; 6];
+        let mut dd = [[0.0; 6]; 6];
+        for i in 0..6 {
+            for j in 0..=i {
+                d[i][j] = dp[packed(i, j)];
+                dd[i][j] = ddp[packed(i, j)];
+            }
         }
         if !self.rigid {
             for (i, row) in d.iter_mut().enumerate().skip(3) {
@@ -544,7 +573,9 @@ impl DynamicStiffness {
             return None;
         }
         let (mu, v) = linearised(&d, &dd, self.rigid)?;
+        let below = j0 + mu.iter().filter(|m| **m < 0.0).count();
         Some(Evaluation {
+            below,
             lambda,
             d: Matrix6::from_fn(|r, c| d[r][c]),
             dd: Matrix6::from_fn(|r, c| dd[r][c]),
@@ -634,6 +665,8 @@ impl DynamicStiffness {
         let mut modes: Vec<CoupledMode> = Vec::with_capacity(count);
         // The poles found so far (cables' modes with the cabin held).
         let mut poles: Vec<f64> = Vec::new();
+        // The count just above the highest mode so far (its probe's).
+        let mut sturm_count = samples[i0].count();
         while modes.len() < count {
             let k = modes.len() + 1;
             let root = self.find_root(k, &mut samples, &mut poles, &mut eval)?;
@@ -644,6 +677,7 @@ impl DynamicStiffness {
             // Every mode at this root (a multiple eigenvalue: to 1e-9).
             let ip = eval(lambda + 1e-9 * lambda.abs().max(1e-9), &mut samples)?;
             let probe = &samples[ip];
+            sturm_count = probe.count();
             let above = probe.count().max(k);
             let m = above + 1 - k;
             let negative = probe.count() - probe.j0;
@@ -658,9 +692,6 @@ impl DynamicStiffness {
                 });
             }
         }
-        let top = modes.last().map(|m| m.eigenvalue_s2).unwrap_or(0.0);
-        let it = eval(top + 1e-7 * top.abs().max(1e-9), &mut samples)?;
-        let sturm_count = samples[it].count();
         Some((
             modes,
             ModesReport {
@@ -841,7 +872,7 @@ impl DynamicStiffness {
     fn lowest_pole(&self, a: f64, b: f64) -> Option<f64> {
         let mut best = f64::INFINITY;
         for ch in &self.chains {
-            let (Some(ca), Some(cb)) = (ch.condense(a), ch.condense(b)) else {
+            let (Some(ca), Some(cb)) = (ch.condense::<true>(a), ch.condense::<true>(b)) else {
                 continue;
             };
             for plane in 0..2 {
@@ -856,7 +887,7 @@ impl DynamicStiffness {
                 let (mut lo, mut hi) = (a, b.min(best));
                 if hi < b {
                     // Only a pole below the lowest found so far matters.
-                    let Some(ch_hi) = ch.condense(hi) else {
+                    let Some(ch_hi) = ch.condense::<true>(hi) else {
                         continue;
                     };
                     let n_hi = if plane == 0 {
@@ -871,7 +902,9 @@ impl DynamicStiffness {
                 let mut x = a;
                 for _ in 0..100 {
                     // Exactly singular at the pole itself: x is it.
-                    let Some(c) = ch.condense(x) else { break };
+                    let Some(c) = ch.condense::<true>(x) else {
+                        break;
+                    };
                     let (n, sigma, slope) = if plane == 0 {
                         let (s, ds) = c.p1_in;
                         let (sigma, v) = lowest2(&s);
