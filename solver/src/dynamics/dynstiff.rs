@@ -572,7 +572,7 @@ impl DynamicStiffness {
         {
             return None;
         }
-        let (mu, v) = linearised(&d, &dd, self.rigid)?;
+        let (mu, v) = linearised(&d, &dd, self.rigid).unwrap_or_else(|| by_eigen(&d, &dd));
         let below = j0 + mu.iter().filter(|m| **m < 0.0).count();
         Some(Evaluation {
             below,
@@ -1009,6 +1009,33 @@ fn linearised(
         }
     }
     Some((Vector6::from(eig.values), v))
+}
+
+/// What [`linearised`] gives, from the eigenpairs `(μ, w)` of `D` alone: `δ = μ/s` and
+/// `φ = w/√s` with `s = −wᵀD′w`, in the order of `μ` (when `−D′`, huge in a pole's direction
+/// and rounded, fails its Cholesky factorisation).
+fn by_eigen(d: &[[f64; 6]; 6], dd: &[[f64; 6]; 6]) -> (Vector6<f64>, Matrix6<f64>) {
+    let eig = sym_eigen(d, true);
+    let mut mu = Vector6::from(eig.values);
+    let mut v = Matrix6::zeros();
+    for (c, w) in eig.vectors.iter().enumerate() {
+        let mut s = 0.0;
+        for i in 0..6 {
+            for j in 0..6 {
+                s -= w[i] * dd[i][j] * w[j];
+            }
+        }
+        let (scale, div) = if s > 0.0 && s.is_finite() {
+            (1.0 / s.sqrt(), s)
+        } else {
+            (1.0, 1.0)
+        };
+        mu[c] /= div;
+        for i in 0..6 {
+            v[(i, c)] = w[i] * scale;
+        }
+    }
+    (mu, v)
 }
 
 /// The curve whose zero is the `k`-th root at the sample `e`: its value and slope (`None`
