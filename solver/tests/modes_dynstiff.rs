@@ -183,3 +183,43 @@ fn the_chain_converges_at_second_order() {
         e1 / e2
     );
 }
+
+#[test]
+fn every_mode_is_found_over_the_cap() {
+    // The iteration (steps, fits, poles, the probe's count) against the dense eigensolver of
+    // the same discretised model at poses all over the focal cap, with and without backstays:
+    // the 12 lowest eigenvalues to 1e-8 and the count just above the highest.
+    for sys in [fast(), without_backstays(fast())] {
+        let refl = sys.reflector.clone().unwrap();
+        for zenith_deg in [10.0f64, 25.0, 40.0] {
+            for k in 0..12 {
+                let azimuth = (30.0 * k as f64 + 7.5).to_radians();
+                let pose = refl.focal_pose(azimuth, zenith_deg.to_radians());
+                let sol = solved(&sys, &pose);
+                let ds = DynamicStiffness::new(&sys, &sol, DEFAULT_SEGMENTS).unwrap();
+                let (kk, m) = ds.assemble();
+                let l = m.clone().cholesky().unwrap();
+                let li = l.l().try_inverse().unwrap();
+                let a = &li * &kk * li.transpose();
+                let a = 0.5 * (&a + a.transpose());
+                let mut dense: Vec<f64> = a.symmetric_eigen().eigenvalues.iter().copied().collect();
+                dense.sort_by(f64::total_cmp);
+                let (modes, report) = ds.modes(12).unwrap();
+                let name = format!("{zenith_deg}° at azimuth {k}");
+                assert_eq!(modes.len(), 12, "{name}");
+                for (i, md) in modes.iter().enumerate() {
+                    let rel = md.eigenvalue_s2 / dense[i] - 1.0;
+                    assert!(
+                        rel.abs() <= 1e-8,
+                        "{name}, mode {i}: λ = {} against the dense {}",
+                        md.eigenvalue_s2,
+                        dense[i]
+                    );
+                }
+                let top = modes[11].eigenvalue_s2;
+                let above = dense.iter().filter(|x| **x <= top * (1.0 + 1e-9)).count();
+                assert_eq!(report.sturm_count, above, "{name}");
+            }
+        }
+    }
+}

@@ -643,7 +643,7 @@ impl DynamicStiffness {
         let count = count.min(dof - if self.rigid { 0 } else { 3 });
         let mut evals = 0usize;
         // Every evaluation so far: the brackets of the next roots.
-        let mut samples: Vec<Evaluation> = Vec::new();
+        let mut samples: Vec<Evaluation> = Vec::with_capacity(16 * count + 16);
         let mut eval = |l: f64, samples: &mut Vec<Evaluation>| -> Option<usize> {
             evals += 1;
             samples.push(self.evaluate(l)?);
@@ -667,6 +667,7 @@ impl DynamicStiffness {
         let mut poles: Vec<f64> = Vec::new();
         // The count just above the highest mode so far (its probe's).
         let mut sturm_count = samples[i0].count();
+        let mut retries = 0usize;
         while modes.len() < count {
             let k = modes.len() + 1;
             let root = self.find_root(k, &mut samples, &mut poles, &mut eval)?;
@@ -676,6 +677,15 @@ impl DynamicStiffness {
             };
             // Every mode at this root (a multiple eigenvalue: to 1e-9).
             let ip = eval(lambda + 1e-9 * lambda.abs().max(1e-9), &mut samples)?;
+            if samples[ip].count() < k {
+                // The count just above does not hold the root: not converged yet (the probe
+                // is the bracket's new lower end).
+                retries += 1;
+                if retries > 50 {
+                    return None;
+                }
+                continue;
+            }
             let probe = &samples[ip];
             sturm_count = probe.count();
             let above = probe.count().max(k);
@@ -789,13 +799,16 @@ impl DynamicStiffness {
                 let scale = x1.abs().max(1e-9);
                 if x > l_lo && x <= l_hi {
                     // Converged: the step itself, or the error it leaves (the steps shrinking
-                    // quadratically, ten times over), below the roots' precision.
+                    // quadratically, ten times over, after a step already within 1e-4), below
+                    // the roots' precision (the probe just above then confirms it).
                     let prior = before
                         .filter(|_| start == from)
                         .map(|b| (x1 - samples[b].lambda).abs());
                     let tiny = step <= 1e-10 * scale
                         || prior.is_some_and(|p| {
-                            step < 1e-2 * p && 10.0 * step * (step / p).powi(2) <= 1e-13 * scale
+                            p <= 1e-4 * scale
+                                && step < 1e-2 * p
+                                && 10.0 * step * (step / p).powi(2) <= 1e-13 * scale
                         });
                     if tiny {
                         return Some(Root::Curve(x));
