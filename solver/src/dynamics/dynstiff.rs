@@ -96,15 +96,10 @@ struct NodeData {
 const MASS_DIAG: f64 = 5.0 / 12.0;
 const MASS_OFF: f64 = 1.0 / 12.0;
 
-/// The condensed end of one cable at one `λ` (symmetric 2×2s as `[s00, s01, s11]`).
+/// One cable's elimination at one `λ`, for the pole search (symmetric 2×2s as
+/// `[s00, s01, s11]`; the end itself is condensed by [`condense_lanes`]).
 #[derive(Debug, Clone, Copy)]
 struct Condensed {
-    /// In-plane end stiffness (coordinates `u`, `e_z`) and its `λ`-derivative.
-    d_in: [f64; 3],
-    dd_in: [f64; 3],
-    /// Out-of-plane end stiffness and its derivative.
-    d_out: f64,
-    dd_out: f64,
     /// Negative pivots of the elimination (the cable's modes below `λ`, its end held), in
     /// plane and out of it.
     neg_in: usize,
@@ -156,9 +151,10 @@ impl Chain {
             .collect()
     }
 
-    /// The end's condensed stiffness at `lambda` (node 1's pivot too with `P1`).
+    /// The elimination's counts and node 1's pivot at `lambda` (the end's stiffness as
+    /// [`condense_lanes`] forms it).
     #[inline]
-    fn condense<const P1: bool>(&self, lambda: f64) -> Option<Condensed> {
+    fn condense(&self, lambda: f64) -> Option<Condensed> {
         let n = self.nodes.len();
         // S_j = A_j − C_j S_{j+1}⁻¹ C_j from the last interior node (n − 1) to the end node 0
         // (node n, the anchor, is fixed); in-plane 2×2 blocks, out-of-plane scalars, each with
@@ -170,6 +166,15 @@ impl Chain {
         // Node j + 1's S⁻¹ and S′ (in plane), 1/s and s′ (out of plane).
         let (mut x, mut dx, mut xo, mut dxo) = ([0.0; 3], [0.0; 3], 0.0, 0.0);
         for j in (0..n).rev() {
+            if j == 0 {
+                // The end node itself: not needed.
+                return Some(Condensed {
+                    neg_in,
+                    neg_out,
+                    p1_in,
+                    p1_out,
+                });
+            }
             let nd = &self.nodes[j];
             let lm = lambda * nd.m;
             let mut s = [nd.a_in[0] - lm, nd.a_in[1], nd.a_in[2] - lm];
@@ -199,19 +204,7 @@ impl Chain {
                 so -= yo * co;
                 dso += 2.0 * mo * yo + yo * yo * dxo;
             }
-            if j == 0 {
-                return Some(Condensed {
-                    d_in: s,
-                    dd_in: ds,
-                    d_out: so,
-                    dd_out: dso,
-                    neg_in,
-                    neg_out,
-                    p1_in,
-                    p1_out,
-                });
-            }
-            if P1 && j == 1 {
+            if j == 1 {
                 p1_in = (s, ds);
                 p1_out = (so, dso);
             }
@@ -230,20 +223,163 @@ impl Chain {
         None
     }
 
-    /// Adds the condensed end `c` lifted to the cabin to `d` and its derivative to `dd` (packed
-    /// lower triangles).
+    /// Adds the condensed end `w` (`d00`, `d01`, `d11`, `d22`) lifted to the cabin to `d` and
+    /// its derivative `dw` to `dd` (packed lower triangles).
     #[inline]
-    fn add_lifted(&self, c: &Condensed, d: &mut [f64; 21], dd: &mut [f64; 21]) {
+    fn add_lifted(&self, w: [f64; 4], dw: [f64; 4], d: &mut [f64; 21], dd: &mut [f64; 21]) {
         let [o0, o1, o2, o3] = &self.outer;
-        let (w, dw) = (
-            [c.d_in[0], c.d_in[1], c.d_in[2], c.d_out],
-            [c.dd_in[0], c.dd_in[1], c.dd_in[2], c.dd_out],
-        );
         for i in 0..21 {
             d[i] += w[0] * o0[i] + w[1] * o1[i] + w[2] * o2[i] + w[3] * o3[i];
             dd[i] += dw[0] * o0[i] + dw[1] * o1[i] + dw[2] * o2[i] + dw[3] * o3[i];
         }
     }
+}
+
+/// Chains condensed side by side in [`evaluate`](DynamicStiffness::evaluate): each chain's
+/// elimination is one long dependency chain (a division per node), so several at once keep
+/// the processor busy.
+const LANES: usize = 6;
+
+/// One node of up to [`LANES`] chains side by side (a lane per chain), as [`NodeData`]. A
+/// chain shorter than the group's longest is padded on the anchor side with nodes of unit
+/// stiffness, no mass and no coupling, and its last interior node's coupling (to the fixed
+/// anchor) is zero: the padding changes none of its numbers. Lanes without a chain are all
+/// padding.
+#[derive(Debug, Clone, Copy)]
+struct LaneNode {
+    a_in: [[f64; LANES]; 3],
+    a_out: [f64; LANES],
+    m: [f64; LANES],
+    k_in: [[f64; LANES]; 3],
+    k_out: [f64; LANES],
+    mo: [f64; LANES],
+}
+
+/// The ends of a group's chains at one `λ`, per lane.
+#[derive(Debug, Clone, Copy)]
+struct LaneEnds {
+    d_in: [[f64; LANES]; 3],
+    dd_in: [[f64; LANES]; 3],
+    d_out: [f64; LANES],
+    dd_out: [f64; LANES],
+    /// Negative pivots, in plane and out of it together.
+    neg: [usize; LANES],
+}
+
+/// The lanes of the chains `chains` (at most [`LANES`]).
+fn lane_nodes(chains: &[Chain]) -> Vec<LaneNode> {
+    let n = chains.iter().map(|c| c.nodes.len()).max().unwrap_or(0);
+    (0..n)
+        .map(|j| {
+            let mut ln = LaneNode {
+                a_in: [[1.0; LANES], [0.0; LANES], [1.0; LANES]],
+                a_out: [1.0; LANES],
+                m: [0.0; LANES],
+                k_in: [[0.0; LANES]; 3],
+                k_out: [0.0; LANES],
+                mo: [0.0; LANES],
+            };
+            for (l, ch) in chains.iter().enumerate() {
+                let Some(nd) = ch.nodes.get(j) else {
+                    continue;
+                };
+                for r in 0..3 {
+                    ln.a_in[r][l] = nd.a_in[r];
+                }
+                ln.a_out[l] = nd.a_out;
+                ln.m[l] = nd.m;
+                if j + 1 < ch.nodes.len() {
+                    for r in 0..3 {
+                        ln.k_in[r][l] = nd.k_in[r];
+                    }
+                    ln.k_out[l] = nd.k_out;
+                    ln.mo[l] = nd.mo;
+                }
+            }
+            ln
+        })
+        .collect()
+}
+
+/// [`Chain::condense`] of every lane of `nodes` at once, the same arithmetic lane by lane
+/// (`None` when any meets an exactly singular pivot).
+#[inline]
+fn condense_lanes(nodes: &[LaneNode], lambda: f64) -> Option<LaneEnds> {
+    let n = nodes.len();
+    let mut neg = [0usize; LANES];
+    let mut bad = false;
+    let mut x = [[0.0; LANES]; 3];
+    let mut dx = [[0.0; LANES]; 3];
+    let mut xo = [0.0; LANES];
+    let mut dxo = [0.0; LANES];
+    for j in (0..n).rev() {
+        let nd = &nodes[j];
+        let mut s = [[0.0; LANES]; 3];
+        let mut ds = [[0.0; LANES]; 3];
+        let mut so = [0.0; LANES];
+        let mut dso = [0.0; LANES];
+        for l in 0..LANES {
+            let lm = lambda * nd.m[l];
+            s[0][l] = nd.a_in[0][l] - lm;
+            s[1][l] = nd.a_in[1][l];
+            s[2][l] = nd.a_in[2][l] - lm;
+            ds[0][l] = -nd.m[l];
+            ds[1][l] = 0.0;
+            ds[2][l] = -nd.m[l];
+            so[l] = nd.a_out[l] - lm;
+            dso[l] = -nd.m[l];
+        }
+        if j + 1 < n {
+            for l in 0..LANES {
+                let mo = nd.mo[l];
+                let lmo = lambda * mo;
+                let c = [-nd.k_in[0][l] - lmo, -nd.k_in[1][l], -nd.k_in[2][l] - lmo];
+                let xl = [x[0][l], x[1][l], x[2][l]];
+                let dxl = [dx[0][l], dx[1][l], dx[2][l]];
+                let y00 = c[0] * xl[0] + c[1] * xl[1];
+                let y01 = c[0] * xl[1] + c[1] * xl[2];
+                let y10 = c[1] * xl[0] + c[2] * xl[1];
+                let y11 = c[1] * xl[1] + c[2] * xl[2];
+                s[0][l] -= y00 * c[0] + y01 * c[1];
+                s[1][l] -= y00 * c[1] + y01 * c[2];
+                s[2][l] -= y10 * c[1] + y11 * c[2];
+                let z00 = y00 * dxl[0] + y01 * dxl[1];
+                let z01 = y00 * dxl[1] + y01 * dxl[2];
+                let z10 = y10 * dxl[0] + y11 * dxl[1];
+                let z11 = y10 * dxl[1] + y11 * dxl[2];
+                ds[0][l] += 2.0 * mo * y00 + z00 * y00 + z01 * y01;
+                ds[1][l] += mo * (y01 + y10) + z00 * y10 + z01 * y11;
+                ds[2][l] += 2.0 * mo * y11 + z10 * y10 + z11 * y11;
+                let co = -nd.k_out[l] - lmo;
+                let yo = co * xo[l];
+                so[l] -= yo * co;
+                dso[l] += 2.0 * mo * yo + yo * yo * dxo[l];
+            }
+        }
+        if j == 0 {
+            return (!bad).then_some(LaneEnds {
+                d_in: s,
+                dd_in: ds,
+                d_out: so,
+                dd_out: dso,
+                neg,
+            });
+        }
+        for l in 0..LANES {
+            let sl = [s[0][l], s[1][l], s[2][l]];
+            let det = sl[0] * sl[2] - sl[1] * sl[1];
+            neg[l] += negatives2(&sl, det) + usize::from(so[l] < 0.0);
+            bad |= so[l] == 0.0 || det == 0.0 || !det.is_finite();
+            let inv = 1.0 / det;
+            x[0][l] = sl[2] * inv;
+            x[1][l] = -sl[1] * inv;
+            x[2][l] = sl[0] * inv;
+            xo[l] = 1.0 / so[l];
+        }
+        dx = ds;
+        dxo = dso;
+    }
+    None
 }
 
 /// Index of `(i, j)`, `j ≤ i`, in a packed lower triangle of a 6×6.
@@ -255,6 +391,8 @@ const fn packed(i: usize, j: usize) -> usize {
 #[derive(Debug, Clone)]
 pub struct DynamicStiffness {
     chains: Vec<Chain>,
+    /// The chains in groups of [`LANES`], side by side.
+    lanes: Vec<Vec<LaneNode>>,
     /// The cabin's own 6×6 mass (for a point mass the rotation block is zero).
     cabin: Matrix6<f64>,
     /// `−Σ [fᵢ]× [rᵢ]×`, symmetrised (the moments' turn).
@@ -427,8 +565,10 @@ impl DynamicStiffness {
                 .fixed_view_mut::<3, 3>(3, 3)
                 .copy_from(&(rot.matrix() * ib * rot.matrix().transpose()));
         }
+        let lanes = chains.chunks(LANES).map(lane_nodes).collect();
         Ok(DynamicStiffness {
             chains,
+            lanes,
             cabin,
             geometric,
             rigid,
@@ -543,10 +683,27 @@ impl DynamicStiffness {
             }
         }
         let mut j0 = 0;
-        for ch in &self.chains {
-            let c = ch.condense::<false>(lambda)?;
-            j0 += c.neg_in + c.neg_out;
-            ch.add_lifted(&c, &mut dp, &mut ddp);
+        for (group, nodes) in self.chains.chunks(LANES).zip(&self.lanes) {
+            let ends = condense_lanes(nodes, lambda)?;
+            for (l, ch) in group.iter().enumerate() {
+                j0 += ends.neg[l];
+                ch.add_lifted(
+                    [
+                        ends.d_in[0][l],
+                        ends.d_in[1][l],
+                        ends.d_in[2][l],
+                        ends.d_out[l],
+                    ],
+                    [
+                        ends.dd_in[0][l],
+                        ends.dd_in[1][l],
+                        ends.dd_in[2][l],
+                        ends.dd_out[l],
+                    ],
+                    &mut dp,
+                    &mut ddp,
+                );
+            }
         }
         let mut d = [[0.0; 6]; 6];
         let mut dd = [[0.0; 6]; 6];
@@ -675,8 +832,25 @@ impl DynamicStiffness {
                 Root::Pole(p) => (p, true),
                 Root::Curve(l) => (l, false),
             };
-            // Every mode at this root (a multiple eigenvalue: to 1e-9).
-            let ip = eval(lambda + 1e-9 * lambda.abs().max(1e-9), &mut samples)?;
+            // Every mode at this root (a multiple eigenvalue: to 1e-9), counted just above it:
+            // by a sample already there when one counts the root (the last step's, or the
+            // pole's upper side), else by a probe; for the highest root always by the probe
+            // (its count is the report's).
+            let near = 1e-9 * lambda.abs().max(1e-9);
+            let above_root = (modes.len() + 1 < count)
+                .then(|| {
+                    (0..samples.len())
+                        .filter(|&i| {
+                            let e = &samples[i];
+                            e.lambda >= lambda && e.lambda - lambda <= near && e.count() >= k
+                        })
+                        .max_by(|&a, &b| samples[a].lambda.total_cmp(&samples[b].lambda))
+                })
+                .flatten();
+            let ip = match above_root {
+                Some(i) => i,
+                None => eval(lambda + near, &mut samples)?,
+            };
             if samples[ip].count() < k {
                 // The count just above does not hold the root: not converged yet (the probe
                 // is the bracket's new lower end).
@@ -885,7 +1059,7 @@ impl DynamicStiffness {
     fn lowest_pole(&self, a: f64, b: f64) -> Option<f64> {
         let mut best = f64::INFINITY;
         for ch in &self.chains {
-            let (Some(ca), Some(cb)) = (ch.condense::<true>(a), ch.condense::<true>(b)) else {
+            let (Some(ca), Some(cb)) = (ch.condense(a), ch.condense(b)) else {
                 continue;
             };
             for plane in 0..2 {
@@ -900,7 +1074,7 @@ impl DynamicStiffness {
                 let (mut lo, mut hi) = (a, b.min(best));
                 if hi < b {
                     // Only a pole below the lowest found so far matters.
-                    let Some(ch_hi) = ch.condense::<true>(hi) else {
+                    let Some(ch_hi) = ch.condense(hi) else {
                         continue;
                     };
                     let n_hi = if plane == 0 {
@@ -915,7 +1089,7 @@ impl DynamicStiffness {
                 let mut x = a;
                 for _ in 0..100 {
                     // Exactly singular at the pole itself: x is it.
-                    let Some(c) = ch.condense::<true>(x) else {
+                    let Some(c) = ch.condense(x) else {
                         break;
                     };
                     let (n, sigma, slope) = if plane == 0 {
