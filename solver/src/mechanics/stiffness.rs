@@ -37,7 +37,7 @@ use crate::system::{CableSpec, System};
 /// The closure of a solved cable at its end (`s = L0`): the flexibility `F` both its stiffness
 /// and its quasi-static mass start from.
 #[inline(always)]
-fn end_closure(c: &CableResult) -> Closure {
+pub(crate) fn end_closure(c: &CableResult) -> Closure {
     let cs = &c.cable;
     closure(
         &cs.params,
@@ -138,14 +138,14 @@ pub fn cable_end_stiffness(system: &System, index: usize, solution: &impl Posed)
 /// A body's 6×6 summed over its cables by 3×3 blocks: `tt`, `tr` (the lower-left block is its
 /// transpose) and `rr`.
 #[derive(Clone, Copy)]
-struct Blocks {
+pub(crate) struct Blocks {
     tt: Matrix3<f64>,
     tr: Matrix3<f64>,
     rr: Matrix3<f64>,
 }
 
 impl Blocks {
-    fn zeros() -> Self {
+    pub(crate) fn zeros() -> Self {
         Self::new(Matrix3::zeros(), Matrix3::zeros())
     }
 
@@ -186,7 +186,7 @@ impl Blocks {
 
     /// The symmetric 6×6 (the rotation block symmetrised: the geometric terms are symmetric
     /// only summed at a static equilibrium).
-    fn finish(&self) -> M6 {
+    pub(crate) fn finish(&self) -> M6 {
         let mut out = M6::zeros();
         out.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.tt);
         out.fixed_view_mut::<3, 3>(0, 3).copy_from(&self.tr);
@@ -235,6 +235,23 @@ pub fn stiffness6(system: &System, solution: &impl Posed) -> M6 {
         k.add(&end_stiffness(spec, c, end), r, r.map(|r| geometric(c, &r)));
     });
     k.finish()
+}
+
+impl Blocks {
+    /// [`stiffness6`]'s term of one cable, its end closure given (what `verdict::Judge`
+    /// shares with the clearance): the same operations in the same order, so the same sum.
+    #[inline(always)]
+    pub(crate) fn add_end(
+        &mut self,
+        system: &System,
+        solution: &impl Posed,
+        spec: &CableSpec,
+        c: &CableResult,
+        end: &Closure,
+    ) {
+        let r = (system.body.dof() == 6).then(|| c.attachment_world_m - solution.pose().position_m);
+        self.add(&end_stiffness(spec, c, end), r, r.map(|r| geometric(c, &r)));
+    }
 }
 
 /// [`stiffness6`] and [`mass6`] together, each cable's end closure computed once (what the
@@ -440,15 +457,16 @@ pub fn stability(system: &System, solution: &impl Posed) -> Stability {
 /// The stiffness with rotations expressed as displacements at `l` (all entries in N/m): the
 /// `dof × dof` block of `S K S`, `S = diag(1, 1, 1, 1/l, 1/l, 1/l)`.
 fn scaled(k: &M6, l: f64) -> M6 {
-    let s = M6::from_diagonal(&nalgebra::SVector::<f64, 6>::from([
-        1.0,
-        1.0,
-        1.0,
-        1.0 / l,
-        1.0 / l,
-        1.0 / l,
-    ]));
-    s * k * s
+    let d = [1.0, 1.0, 1.0, 1.0 / l, 1.0 / l, 1.0 / l];
+    if d[3].is_finite() && k.iter().all(|x| x.is_finite()) {
+        // Entry by entry, `(s_i k_ij) s_j`: the products with the diagonal's zeros add exact
+        // zeros, so this is bitwise the matrix product below (a test checks), without its
+        // 2 × 216 multiplications.
+        M6::from_fn(|i, j| d[i] * k[(i, j)] * d[j])
+    } else {
+        let s = M6::from_diagonal(&nalgebra::SVector::<f64, 6>::from(d));
+        s * k * s
+    }
 }
 
 /// True when the (scaled) stiffness is positive definite beyond rounding: its Cholesky
@@ -719,4 +737,35 @@ pub fn deflection(k: &DMatrix<f64>, wrench: &[f64]) -> Option<Vec<f64>> {
     x.iter()
         .all(|v| v.is_finite())
         .then(|| x.iter().copied().collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The entry-by-entry scaling is bitwise the product with the diagonal matrices.
+    #[test]
+    fn scaling_by_entries_is_the_matrix_product() {
+        let mut x = 0.123_f64;
+        for case in 0..2000 {
+            let k = M6::from_fn(|_, _| {
+                x = (x * 7919.0 + 0.377).fract();
+                (x - 0.5) * 10f64.powi((case % 13) - 6)
+            });
+            let l = 0.5 + 20.0 * x;
+            let s = M6::from_diagonal(&nalgebra::SVector::<f64, 6>::from([
+                1.0,
+                1.0,
+                1.0,
+                1.0 / l,
+                1.0 / l,
+                1.0 / l,
+            ]));
+            let want = s * k * s;
+            let got = scaled(&k, l);
+            for (a, b) in got.iter().zip(want.iter()) {
+                assert_eq!(a.to_bits(), b.to_bits(), "case {case}");
+            }
+        }
+    }
 }

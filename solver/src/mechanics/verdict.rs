@@ -13,11 +13,11 @@
 
 use nalgebra::Vector3;
 
-use crate::mechanics::body::Posed;
+use crate::mechanics::body::{CableResult, Posed};
 use crate::mechanics::cable::point_at;
 use crate::mechanics::linalg::M6;
 use crate::mechanics::stiffness::{
-    Stability, is_stable, length_scale_m, stability_scaled, stiffness6,
+    Blocks, Stability, end_closure, is_stable, length_scale_m, stability_scaled, stiffness6,
 };
 use crate::system::{Reflector, System};
 
@@ -35,6 +35,13 @@ pub enum ViolationKind {
 }
 
 impl ViolationKind {
+    /// Every kind, in the order of [`judge_kinds`]'s answer (`kind as usize`).
+    pub const ALL: [ViolationKind; 4] = [
+        ViolationKind::MinTension,
+        ViolationKind::MaxTension,
+        ViolationKind::Clearance,
+        ViolationKind::Unstable,
+    ];
     /// Name used on the wire.
     pub fn as_str(&self) -> &'static str {
         match self {
@@ -143,44 +150,17 @@ pub fn judge(system: &System, eq: &impl Posed) -> Verdicts {
     }
     if let Some(r) = &system.reflector {
         for (k, c) in cables.iter().enumerate() {
-            let cs = &c.cable;
-            let at = |s: f64| {
-                let (x, z) = point_at(
-                    &cs.params,
-                    cs.horizontal_tension_n,
-                    cs.vertical_force_body_n,
-                    s,
-                );
-                c.attachment_world_m + c.direction * x + Vector3::z() * z
-            };
-            let stretch = 1.0 + cs.tension_max_n() * cs.params.compliance();
-            let (gap, point) = min_along(
-                cs.unstretched_length_m,
-                stretch,
-                at,
-                |p| surface_gap(r, p),
-                |p| surface_indicators(r, p),
-                |ind| surface_region(r, ind),
-            );
+            let (gap, point) = cable_gap(r, c);
             clearances.push(Clearance {
                 cable: Some(k),
                 gap_m: gap,
                 point_m: point,
             });
         }
-        let radius = if system.body.is_point_mass() {
-            0.0
-        } else {
-            system
-                .cables
-                .iter()
-                .map(|c| c.attachment_m.norm())
-                .fold(0.0, f64::max)
-        };
-        let centre = eq.pose().position_m;
+        let (gap, centre) = cabin_gap(system, r, eq);
         clearances.push(Clearance {
             cable: None,
-            gap_m: surface_gap(r, &centre) - radius,
+            gap_m: gap,
             point_m: centre,
         });
         for c in &clearances {
@@ -215,6 +195,338 @@ pub fn judge(system: &System, eq: &impl Posed) -> Verdicts {
         length_scale_m,
         dof,
         clearances,
+    }
+}
+
+/// The exact smallest gap of one cable's sagging curve above the reflector and the ground, with
+/// its point (see [`min_along`]).
+fn cable_gap(r: &Reflector, c: &CableResult) -> (f64, Vector3<f64>) {
+    let cs = &c.cable;
+    let at = |s: f64| {
+        let (x, z) = point_at(
+            &cs.params,
+            cs.horizontal_tension_n,
+            cs.vertical_force_body_n,
+            s,
+        );
+        c.attachment_world_m + c.direction * x + Vector3::z() * z
+    };
+    let stretch = 1.0 + cs.tension_max_n() * cs.params.compliance();
+    min_along(
+        cs.unstretched_length_m,
+        stretch,
+        at,
+        |p| surface_gap(r, p),
+        |p| surface_indicators(r, p),
+        |ind| surface_region(r, ind),
+    )
+}
+
+/// The cabin's gap: a sphere of the largest attachment radius about its centre of mass (a
+/// point mass: its centre).
+fn cabin_gap(system: &System, r: &Reflector, eq: &impl Posed) -> (f64, Vector3<f64>) {
+    let centre = eq.pose().position_m;
+    (surface_gap(r, &centre) - cabin_radius_m(system), centre)
+}
+
+/// The cabin's radius: its largest attachment radius (0 for a point mass).
+fn cabin_radius_m(system: &System) -> f64 {
+    if system.body.is_point_mass() {
+        0.0
+    } else {
+        system
+            .cables
+            .iter()
+            .map(|c| c.attachment_m.norm())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Which kinds of verdict an equilibrium breaks, indexed as [`ViolationKind::ALL`]: exactly the
+/// kinds of [`judge`]'s violations, without the numbers (see [`Judge`], which this builds for
+/// one equilibrium).
+pub fn judge_kinds(system: &System, eq: &impl Posed) -> [bool; 4] {
+    Judge::new(system).kinds(eq)
+}
+
+/// The verdicts' kinds for many equilibria of one system (the Python batch), its constants
+/// computed once. Where [`judge`] searches every cable for its exact smallest gap,
+/// [`Judge::kinds`] first tries a certified lower bound ([`cable_clear`]) and runs that search
+/// only for a cable the bound cannot clear; the tension limits and the stability (the same
+/// Cholesky test, no eigenvalues) are [`judge`]'s. So the kinds are exactly those of
+/// [`judge`]'s violations (`solver/tests/verdict_kinds.rs`).
+#[derive(Debug, Clone)]
+pub struct Judge<'a> {
+    system: &'a System,
+    length_scale_m: f64,
+    dof: usize,
+    cabin_radius_m: f64,
+    bound: Option<(&'a Reflector, Bound)>,
+}
+
+impl<'a> Judge<'a> {
+    /// The constants of `system`'s verdicts.
+    pub fn new(system: &'a System) -> Self {
+        Judge {
+            system,
+            length_scale_m: length_scale_m(system),
+            dof: system.body.dof(),
+            cabin_radius_m: cabin_radius_m(system),
+            bound: system
+                .reflector
+                .as_ref()
+                .map(|r| (r, Bound::new(r, r.clearance_m))),
+        }
+    }
+
+    /// Which kinds of verdict `eq` breaks, indexed as [`ViolationKind::ALL`].
+    pub fn kinds(&self, eq: &impl Posed) -> [bool; 4] {
+        let cables = eq.cables();
+        let mut kinds = [false; 4];
+        for (c, spec) in cables.iter().zip(&self.system.cables) {
+            if let Some((lo, hi)) = spec.tension_limits_n {
+                kinds[ViolationKind::MinTension as usize] |= c.cable.tension_min_n() < lo;
+                kinds[ViolationKind::MaxTension as usize] |= c.cable.tension_max_n() > hi;
+            }
+        }
+        // Every cable's closure at its end, once: the stiffness's flexibility and the curve's
+        // far end (six at a time, as the stiffness computes them).
+        let mut stiffness = Blocks::zeros();
+        let mut near = false;
+        for (specs, chunk) in self.system.cables.chunks(6).zip(cables.chunks(6)) {
+            let mut ends = [None; 6];
+            for (e, c) in ends.iter_mut().zip(chunk) {
+                *e = Some(end_closure(c));
+            }
+            for ((spec, c), end) in specs.iter().zip(chunk).zip(ends.iter().flatten()) {
+                stiffness.add_end(self.system, eq, spec, c, end);
+                if let Some((r, bound)) = &self.bound
+                    && !near
+                {
+                    near = !bound.clears(c, (end.x, end.z)) && cable_gap(r, c).0 < r.clearance_m;
+                }
+            }
+        }
+        if let Some((r, _)) = &self.bound {
+            near |= surface_gap(r, &eq.pose().position_m) - self.cabin_radius_m < r.clearance_m;
+            kinds[ViolationKind::Clearance as usize] = near;
+        }
+        kinds[ViolationKind::Unstable as usize] =
+            !is_stable(&stiffness.finish(), self.length_scale_m, self.dof);
+        kinds
+    }
+}
+
+/// Margin of the certificate in [`cable_clear`], m: far above the rounding of the points and of
+/// the gaps (about 1e-13 m at these sizes) and the closure residual of a converged cable.
+const CERTIFICATE_MARGIN_M: f64 = 1e-6;
+/// Margin of the cone's side in [`cable_clear`], m.
+const CONE_MARGIN_M: f64 = 1e-6;
+/// Smallest piece [`cable_clear`] bisects to (a sixty-fourth of the cable) before it leaves the
+/// cable to the exact search.
+const CERTIFICATE_DEPTH: u32 = 6;
+
+/// True when every point of the cable's curve is provably at least `limit` above the surface
+/// (so [`min_along`] would find no gap below it, since what it reports is the gap at a point
+/// of the curve); false when this cannot be shown (then the exact search decides).
+///
+/// On a piece of the cable between arc lengths `s_a < s_b` the curve is a convex plane arc
+/// (its slope `(V + w s)/H` grows with `s`) turning by less than 180°, so it lies in the
+/// triangle of its end points and the meeting point of its end tangents. Over a convex
+/// polygon the gap is bounded below by functions whose minimum is at a vertex:
+///
+/// - `R − |P − C|` (concave) everywhere: it is the gap wherever the cap's formula holds, and
+///   below the rim's distance inside the sphere (the rim lies on it) and any positive gap
+///   outside it; with a ground plane, `P_z − z_g` too (linear), unless every vertex is inside
+///   the aperture's cylinder (convex), where the ground is not counted;
+/// - `P_z − max(z_rim, z_g)` (linear) outside the cap's cone, where the gap is the rim's
+///   distance (at least the height above the rim's plane) or the ground's, whichever is less
+///   (`P_z − z_rim` alone inside the cylinder).
+///
+/// The triangle is cleared by the first over all of it, or cut by the cone's tangent plane at
+/// the piece's azimuth (the cone is convex and lies on one side) into a part on the cone's
+/// side, cleared by the first, and a part beyond, cleared by the second. A triangle neither
+/// clears is cut in two at the middle of its arc, down to [`CERTIFICATE_DEPTH`]. The
+/// comparisons keep [`CERTIFICATE_MARGIN_M`] and [`CONE_MARGIN_M`] of room for rounding.
+pub fn cable_clear(r: &Reflector, c: &CableResult, limit: f64) -> bool {
+    let cs = &c.cable;
+    let end = point_at(
+        &cs.params,
+        cs.horizontal_tension_n,
+        cs.vertical_force_body_n,
+        cs.unstretched_length_m,
+    );
+    Bound::new(r, limit).clears(c, end)
+}
+
+/// The constants of [`cable_clear`] for one reflector and margin.
+#[derive(Debug, Clone, Copy)]
+struct Bound {
+    /// The margin plus [`CERTIFICATE_MARGIN_M`]; NaN when the margin is not finite.
+    limit: f64,
+    center: Vector3<f64>,
+    /// `R − limit`: the sphere's term clears a vertex with `|P − C| ≤ reach`.
+    reach: f64,
+    /// The aperture's radius less the margin of the cylinder's test.
+    inner: f64,
+    ground_z_m: Option<f64>,
+    /// `max(z_rim, z_g)`.
+    z_plane: f64,
+    /// The rim's plane.
+    z_rim: f64,
+    /// The cap's cone: `sin α = A / 2R`.
+    sin_a: f64,
+    cos_a: f64,
+}
+
+impl Bound {
+    fn new(r: &Reflector, limit: f64) -> Self {
+        let limit = if limit.is_finite() {
+            limit + CERTIFICATE_MARGIN_M
+        } else {
+            f64::NAN
+        };
+        let half = 0.5 * r.aperture_m;
+        let rim_depth = (r.radius_m * r.radius_m - half * half).max(0.0).sqrt();
+        let z_rim = r.center_m.z - rim_depth;
+        let sin_a = (half / r.radius_m).min(1.0);
+        Bound {
+            limit,
+            center: r.center_m,
+            reach: r.radius_m - limit,
+            inner: (half - CERTIFICATE_MARGIN_M).max(0.0),
+            ground_z_m: r.ground_z_m,
+            z_plane: r.ground_z_m.map_or(z_rim, |zg| zg.max(z_rim)),
+            z_rim,
+            sin_a,
+            cos_a: (1.0 - sin_a * sin_a).max(0.0).sqrt(),
+        }
+    }
+
+    /// True when the triangle `p` (the far end of its piece last) is provably at least `limit`
+    /// above the surface. The cap's cone lies on one side of its tangent plane at the far
+    /// vertex's azimuth (`σ = n·(P − C) ≥ 0`, `n = −(cos α ρ̂, sin α)`); the triangle is cut
+    /// by the plane `σ = −2 µm`: the part beyond it is outside the cone (the rim's plane
+    /// bounds it), the rest is bounded by the sphere. Each part is convex, so each bound's
+    /// minimum over it is at one of its vertices (the triangle's and the cut's).
+    #[inline]
+    fn clears_triangle(&self, p: [Vector3<f64>; 3]) -> bool {
+        let Bound {
+            limit,
+            center,
+            reach,
+            inner,
+            z_plane,
+            z_rim,
+            sin_a,
+            cos_a,
+            ..
+        } = *self;
+        let d = p.map(|p| p - center);
+        let far = d[2].xy();
+        let rho = far.norm();
+        let (ux, uy) = if rho > 0.0 {
+            (far.x / rho, far.y / rho)
+        } else {
+            (1.0, 0.0)
+        };
+        let sigma = d.map(|d| -cos_a * (ux * d.x + uy * d.y) - sin_a * d.z);
+        let cut = -2.0 * CONE_MARGIN_M;
+        // The sphere's bound over a set of vertices: each within `reach` of the centre, and
+        // inside the aperture's cylinder or above the ground (when there is one).
+        #[derive(Clone, Copy)]
+        struct Sphere {
+            within: bool,
+            in_cylinder: bool,
+            above_ground: bool,
+        }
+        let see = |f: &mut Sphere, d: &Vector3<f64>| {
+            f.within &= d.norm_squared() <= reach * reach;
+            f.in_cylinder &= d.xy().norm_squared() < inner * inner;
+            if let Some(zg) = self.ground_z_m {
+                f.above_ground &= d.z + center.z - zg >= limit;
+            }
+        };
+        let holds = |f: &Sphere| f.within && (f.in_cylinder || f.above_ground);
+        let fresh = Sphere {
+            within: reach >= 0.0,
+            in_cylinder: true,
+            above_ground: true,
+        };
+        // The whole triangle, and the part on the cone's side of the cut.
+        let (mut whole, mut near) = (fresh, fresh);
+        // Beyond the cut, outside the cone: above the rim's plane and the ground's, or above
+        // the rim's alone where every vertex is inside the aperture's cylinder (no ground
+        // counted there).
+        let (mut above_plane, mut above_rim, mut beyond_in_cylinder) = (true, true, true);
+        let mut beyond = |d: &Vector3<f64>| {
+            let z = d.z + center.z;
+            above_plane &= z - z_plane >= limit;
+            above_rim &= z - z_rim >= limit;
+            beyond_in_cylinder &= d.xy().norm_squared() < inner * inner;
+        };
+        for i in 0..3 {
+            let j = (i + 1) % 3;
+            see(&mut whole, &d[i]);
+            if sigma[i] >= cut {
+                see(&mut near, &d[i]);
+            }
+            if sigma[i] <= cut {
+                beyond(&d[i]);
+            }
+            if (sigma[i] - cut) * (sigma[j] - cut) < 0.0 {
+                let q = d[i] + (d[j] - d[i]) * ((sigma[i] - cut) / (sigma[i] - sigma[j]));
+                see(&mut near, &q);
+                beyond(&q);
+            }
+        }
+        holds(&whole) || (holds(&near) && (above_plane || (above_rim && beyond_in_cylinder)))
+    }
+
+    /// [`cable_clear`] with these constants, the curve's far end `end` = `(x, z)` at `L0` given
+    /// (as the closure computes it).
+    fn clears(&self, c: &CableResult, end: (f64, f64)) -> bool {
+        let cs = &c.cable;
+        let (h, v, len) = (
+            cs.horizontal_tension_n,
+            cs.vertical_force_body_n,
+            cs.unstretched_length_m,
+        );
+        let w = cs.params.weight_n_per_m;
+        if !(h > 0.0 && w > 0.0 && len > 0.0 && self.limit.is_finite()) {
+            return false;
+        }
+        let world = |x: f64, z: f64| c.attachment_world_m + c.direction * x + Vector3::z() * z;
+        // Pieces (s, x, z) of the curve still to clear, with their depth.
+        type Node = (f64, f64, f64);
+        let mut todo: [(Node, Node, u32); CERTIFICATE_DEPTH as usize + 1] =
+            [((0.0, 0.0, 0.0), (len, end.0, end.1), 0); CERTIFICATE_DEPTH as usize + 1];
+        let mut count = 1;
+        while count > 0 {
+            count -= 1;
+            let (a, b, depth) = todo[count];
+            // The end tangents (H, V + w s) meet at a + λ t_a, λ = ((b − a) × t_b) / (t_a × t_b),
+            // t_a × t_b = H w (s_b − s_a) > 0.
+            let (ta, tb) = (v + w * a.0, v + w * b.0);
+            let lambda = ((b.1 - a.1) * tb - (b.2 - a.2) * h) / (h * w * (b.0 - a.0));
+            let apex = (a.1 + lambda * h, a.2 + lambda * ta);
+            let cleared = lambda.is_finite()
+                && lambda >= 0.0
+                && self.clears_triangle([world(a.1, a.2), world(apex.0, apex.1), world(b.1, b.2)]);
+            if !cleared {
+                if depth == CERTIFICATE_DEPTH {
+                    return false;
+                }
+                let s = 0.5 * (a.0 + b.0);
+                let (x, z) = point_at(&cs.params, h, v, s);
+                let m = (s, x, z);
+                // Depth first, the anchor's half on top: at most one pending piece per depth.
+                todo[count] = (a, m, depth + 1);
+                todo[count + 1] = (m, b, depth + 1);
+                count += 2;
+            }
+        }
+        true
     }
 }
 
