@@ -121,6 +121,15 @@ def workspace(
     return answer
 
 
+def _with_status(out: Dict[str, Any]) -> Dict[str, Any]:
+    """The batch's ``status`` (N,) str array from its indices into the distinct names (the
+    array ``np.asarray`` makes of the list of N names, without building that list)."""
+    index = out.pop("status_index")
+    names = out.pop("status_names")
+    out["status"] = np.asarray(names)[index] if len(index) else np.asarray([])
+    return out
+
+
 def _array2(name: str, a: Any, width: Optional[int]) -> np.ndarray:
     """``a`` as a C-contiguous float64 (N, width) array; one row may be given as (width,)."""
     try:
@@ -186,8 +195,7 @@ def inverse(
     out = _feedtrack.inverse_batch(
         _dumps(_system_fields(system)), p, warm=bool(warm), verdicts=bool(verdicts), **given
     )
-    out["status"] = np.asarray(out["status"])
-    return out
+    return _with_status(out)
 
 
 def forward(
@@ -227,8 +235,7 @@ def forward(
     arr = _array2("lengths", lengths, None)
     init = None if initial_pose is None else _dumps(initial_pose)
     out = _feedtrack.forward_batch(_dumps(sysf), arr, init, warm=bool(warm))
-    out["status"] = np.asarray(out["status"])
-    return out
+    return _with_status(out)
 
 
 def _pose(pose: Any) -> Any:

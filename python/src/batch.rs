@@ -17,9 +17,11 @@ use std::collections::BTreeMap;
 
 use feedtrack_api::wire::{OrientationJson, PoseJson, SystemJson};
 use feedtrack_api::{ApiError, ErrorCode, MAX_TRAJECTORY_SAMPLES, ops, parse};
+use feedtrack_solver::mechanics::body::AtPose;
+use feedtrack_solver::mechanics::verdict::Judge;
 use feedtrack_solver::{
     CableResult, FieldPath, ForwardSolver, InverseSolver, Motion, Pose, Solution, SolverError,
-    System, Verdicts, ViolationKind,
+    System, ViolationKind,
 };
 use nalgebra::Vector3;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
@@ -186,7 +188,15 @@ impl Rows {
             per_cable: (0..CABLE_COLUMNS.len())
                 .map(|_| Vec::with_capacity(capacity * cables))
                 .collect(),
-            ..Default::default()
+            rates: Vec::with_capacity(if has_rates { capacity * cables } else { 0 }),
+            position: Vec::with_capacity(3 * capacity),
+            quaternion: Vec::with_capacity(4 * capacity),
+            feasible: Vec::with_capacity(capacity),
+            violations: Vec::with_capacity(4 * capacity),
+            iterations: Vec::with_capacity(capacity),
+            residual: Vec::with_capacity(capacity),
+            status: Vec::with_capacity(capacity),
+            errors: Vec::new(),
         }
     }
 
@@ -198,22 +208,29 @@ impl Rows {
             residual_n: s.residual_n,
             iterations: s.iterations,
         };
-        self.push_cables(row, &solved, Some(&s.verdicts), rates);
+        let mut kinds = [false; 4];
+        for x in &s.verdicts.violations {
+            kinds[kind_column(x.kind)] = true;
+        }
+        self.push_cables(row, &solved, Some(kinds), rates);
     }
 
-    /// Appends a solved row (with its verdicts, or `None`: not judged, status `solved`), or a
-    /// `not_finite` one when a number is not finite.
+    /// Appends a solved row (with the kinds of verdict it breaks, indexed as
+    /// [`VIOLATION_KINDS`], or `None`: not judged, status `solved`), or a `not_finite` one when
+    /// a number is not finite.
     fn push_cables(
         &mut self,
         row: usize,
         s: &Solved<'_>,
-        verdicts: Option<&Verdicts>,
+        kinds: Option<[bool; 4]>,
         rates: Option<&[f64]>,
     ) {
-        let mut values: Vec<[f64; CABLE_COLUMNS.len()]> = Vec::with_capacity(self.cables);
+        // Pushed straight into the columns, taken back if a number is not finite.
+        let before = self.per_cable[0].len();
+        let mut finite = true;
         for c in s.cables {
             let k = &c.cable;
-            values.push([
+            let values = [
                 k.unstretched_length_m,
                 k.horizontal_tension_n,
                 k.vertical_force_body_n,
@@ -223,7 +240,11 @@ impl Rows {
                 k.tension_anchor_n(),
                 k.tension_max_n(),
                 k.tension_min_n(),
-            ]);
+            ];
+            for (col, x) in self.per_cable.iter_mut().zip(values) {
+                finite &= x.is_finite();
+                col.push(x);
+            }
         }
         let p = s.pose;
         let q = p.orientation;
@@ -236,11 +257,14 @@ impl Rows {
             q.j,
             q.k,
         ];
-        let finite = values.iter().flatten().all(|x| x.is_finite())
+        let finite = finite
             && pose.iter().all(|x| x.is_finite())
             && s.residual_n.is_finite()
             && rates.is_none_or(|r| r.iter().all(|x| x.is_finite()));
         if !finite {
+            for col in &mut self.per_cable {
+                col.truncate(before);
+            }
             self.push_error(
                 row,
                 ErrorCode::NotFinite,
@@ -249,31 +273,18 @@ impl Rows {
             );
             return;
         }
-        for v in &values {
-            for (col, x) in self.per_cable.iter_mut().zip(v) {
-                col.push(*x);
-            }
-        }
         if let Some(r) = rates {
             self.rates.extend_from_slice(r);
         }
         self.position.extend_from_slice(&pose[..3]);
         self.quaternion.extend_from_slice(&pose[3..]);
-        let mut kinds = [false; 4];
-        let status = match verdicts {
-            Some(v) => {
-                for x in &v.violations {
-                    kinds[kind_column(x.kind)] = true;
-                }
-                if v.violations.is_empty() {
-                    "ok"
-                } else {
-                    "limits"
-                }
-            }
+        let status = match kinds {
+            Some(k) if k.iter().any(|x| *x) => "limits",
+            Some(_) => "ok",
             None => "solved",
         };
-        self.violations.extend_from_slice(&kinds);
+        self.violations
+            .extend_from_slice(&kinds.unwrap_or_default());
         self.feasible.push(status == "ok");
         self.iterations.push(s.iterations as u64);
         self.residual.push(s.residual_n);
@@ -301,6 +312,18 @@ impl Rows {
     fn push_solver_error(&mut self, row: usize, e: SolverError, rates: bool) {
         let e = ApiError::from(e);
         self.push_error(row, e.code(), e.to_string(), rates);
+    }
+
+    /// The pieces' rows in order, appended to the first (given room for all of them).
+    fn concat(parts: Vec<Rows>, cables: usize, has_rates: bool) -> Rows {
+        let mut parts = parts.into_iter();
+        let mut all = parts
+            .next()
+            .unwrap_or_else(|| Rows::new(cables, has_rates, 0));
+        for p in parts {
+            all.append(p);
+        }
+        all
     }
 
     fn append(&mut self, mut other: Rows) {
@@ -357,7 +380,22 @@ impl Rows {
         }
         d.set_item("iterations", PyArray1::from_vec(py, self.iterations))?;
         d.set_item("residual_n", PyArray1::from_vec(py, self.residual))?;
-        d.set_item("status", self.status)?;
+        // The statuses as indices into the distinct names (the wrapper makes the string array):
+        // a list of N Python strings costs more than the solves of a warm batch.
+        let mut names: Vec<&'static str> = Vec::new();
+        let index: Vec<u8> = self
+            .status
+            .iter()
+            .map(|s| match names.iter().position(|x| x == s) {
+                Some(i) => i as u8,
+                None => {
+                    names.push(s);
+                    (names.len() - 1) as u8
+                }
+            })
+            .collect();
+        d.set_item("status_index", PyArray1::from_vec(py, index))?;
+        d.set_item("status_names", names)?;
         let errors: BTreeMap<usize, String> = self.errors.into_iter().collect();
         d.set_item("errors", errors)?;
         Ok(d)
@@ -433,7 +471,12 @@ pub fn inverse_batch<'py>(
         let pieces = pieces(poses.len(), warm);
         let parts = feedtrack_solver::parallel::map(pieces.len(), |k| {
             let range = pieces[k].clone();
-            let mut out = Rows::new(cables, moving, range.len());
+            // The first piece is given room for every row: the others are appended to it.
+            let mut out = Rows::new(
+                cables,
+                moving,
+                if k == 0 { poses.len() } else { range.len() },
+            );
             let Ok(mut solver) = InverseSolver::new(sys.clone()) else {
                 // Checked above; kept total rather than unwrapped.
                 for i in range {
@@ -441,60 +484,60 @@ pub fn inverse_batch<'py>(
                 }
                 return out;
             };
+            // The verdicts' kinds (the exact judge's, its clearance search only where a
+            // certified bound cannot clear a cable), the system's constants once per piece.
+            let judge = Judge::new(&sys);
+            let mut solved = Vec::with_capacity(cables);
             for i in range {
                 if !warm {
                     solver.reset();
                 }
                 let m = motion_at(i);
-                // Winch speeds for a moving pose, as POST /inverse gives them: exact for its
-                // velocities, the load held steady.
-                let rates = |solver: &InverseSolver| -> Result<Option<Vec<f64>>, ()> {
-                    match moving {
-                        true => solver
-                            .length_rates(&m, Default::default())
-                            .map(Some)
-                            .ok_or(()),
-                        false => Ok(None),
-                    }
-                };
-                let singular = "the equilibrium matrix is singular: no winch speeds";
-                if verdicts {
-                    match solver.solve(&poses[i], &m) {
-                        Ok(s) => match rates(&solver) {
-                            Ok(r) => out.push(i, &s, r.as_deref()),
-                            Err(()) => {
-                                out.push_error(i, ErrorCode::NoEquilibrium, singular.into(), true)
+                match solver.solve_into(&poses[i], &m, &mut solved) {
+                    Ok((iterations, residual_n)) => {
+                        // Winch speeds for a moving pose, as POST /inverse gives them: exact
+                        // for its velocities, the load held steady.
+                        let rates = match moving {
+                            true => match solver.length_rates(&m, Default::default()) {
+                                Some(r) => Some(r),
+                                None => {
+                                    out.push_error(
+                                        i,
+                                        ErrorCode::NoEquilibrium,
+                                        "the equilibrium matrix is singular: no winch speeds"
+                                            .into(),
+                                        true,
+                                    );
+                                    continue;
+                                }
+                            },
+                            false => None,
+                        };
+                        let row = Solved {
+                            cables: &solved,
+                            pose: &poses[i],
+                            residual_n,
+                            iterations,
+                        };
+                        let kinds = verdicts.then(|| {
+                            let k = judge.kinds(&AtPose {
+                                pose: &poses[i],
+                                cables: &solved,
+                            });
+                            let mut columns = [false; 4];
+                            for (kind, broken) in ViolationKind::ALL.into_iter().zip(k) {
+                                columns[kind_column(kind)] = broken;
                             }
-                        },
-                        Err(e) => out.push_solver_error(i, e, moving),
+                            columns
+                        });
+                        out.push_cables(i, &row, kinds, rates.as_deref());
                     }
-                } else {
-                    match solver.solve_unjudged(&poses[i], &m) {
-                        Ok(u) => match rates(&solver) {
-                            Ok(r) => {
-                                let solved = Solved {
-                                    cables: &u.cables,
-                                    pose: &poses[i],
-                                    residual_n: u.residual_n,
-                                    iterations: u.iterations,
-                                };
-                                out.push_cables(i, &solved, None, r.as_deref())
-                            }
-                            Err(()) => {
-                                out.push_error(i, ErrorCode::NoEquilibrium, singular.into(), true)
-                            }
-                        },
-                        Err(e) => out.push_solver_error(i, e, moving),
-                    }
+                    Err(e) => out.push_solver_error(i, e, moving),
                 }
             }
             out
         });
-        let mut all = Rows::new(cables, moving, 0);
-        for p in parts {
-            all.append(p);
-        }
-        all
+        Rows::concat(parts, cables, moving)
     });
     answer.into_dict(py, false, verdicts)
 }
@@ -535,7 +578,8 @@ pub fn forward_batch<'py>(
         let pieces = pieces(n, warm);
         let parts = feedtrack_solver::parallel::map(pieces.len(), |k| {
             let range = pieces[k].clone();
-            let mut out = Rows::new(cables, moving, range.len());
+            // The first piece is given room for every row: the others are appended to it.
+            let mut out = Rows::new(cables, moving, if k == 0 { n } else { range.len() });
             let Ok(mut solver) = ForwardSolver::new(sys.clone()) else {
                 for i in range {
                     out.push_error(i, ErrorCode::Internal, "the system".into(), false);
@@ -556,11 +600,7 @@ pub fn forward_batch<'py>(
             }
             out
         });
-        let mut all = Rows::new(cables, moving, 0);
-        for p in parts {
-            all.append(p);
-        }
-        all
+        Rows::concat(parts, cables, moving)
     });
     answer.into_dict(py, true, true)
 }

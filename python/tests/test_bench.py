@@ -63,12 +63,14 @@ def test_bench_inverse_100k(capsys):
                    f"median {median * 1e3:.0f} ms = {N / median / 1e3:.0f} k/s; CPU {LAST_CPU_S / N * 1e6:.2f} "
                    f"µs a pose over all threads, load average {os.getloadavg()[0]:.1f} on "
                    f"{os.cpu_count()} cores")
-    best, _, judged = best_of(lambda: ft.inverse("fast-like", POSES), rounds=1)
+    best, median, judged = best_of(lambda: ft.inverse("fast-like", POSES))
     np.testing.assert_array_equal(judged["unstretched_length_m"], out["unstretched_length_m"])
     ok = int((judged["status"] == "ok").sum())
     report(capsys, f"feedtrack.inverse fast-like, {N} poses, every verdict (as POST /inverse): "
-                   f"{best * 1e3:.0f} ms = {N / best / 1e3:.1f} k solves/s ({ok} ok, {N - ok} "
-                   f"with a verdict broken)")
+                   f"best {best * 1e3:.0f} ms = {N / best / 1e3:.0f} k solves/s, median "
+                   f"{median * 1e3:.0f} ms = {N / median / 1e3:.0f} k/s; CPU "
+                   f"{LAST_CPU_S / N * 1e6:.2f} µs a pose over all threads ({ok} ok, {N - ok} "
+                   f"with a verdict broken), load average {os.getloadavg()[0]:.1f}")
 
 
 def test_bench_beside_moorpy(capsys):

@@ -1,5 +1,6 @@
 //! `InverseSolver::solve_unjudged` gives the numbers of `solve` (the same code path), only
-//! without the verdicts: checked bitwise along a path over the focal cap, warm and cold.
+//! without the verdicts, and `solve_into` its cables and force residual (the Python batch's
+//! hot path): checked bitwise along a path over the focal cap, warm and cold.
 
 use feedtrack_solver::fixtures::presets;
 use feedtrack_solver::{InverseSolver, Motion, Pose};
@@ -10,7 +11,9 @@ fn unjudged_is_the_solution_without_its_verdicts() {
     for name in ["fast-like", "paper-3-cable"] {
         let sys = presets::preset(name).unwrap().system;
         let mut judged = InverseSolver::new(sys.clone()).unwrap();
-        let mut bare = InverseSolver::new(sys).unwrap();
+        let mut bare = InverseSolver::new(sys.clone()).unwrap();
+        let mut into = InverseSolver::new(sys).unwrap();
+        let mut cables = vec![];
         let motion = Motion {
             velocity_m_s: Vector3::new(0.01, -0.02, 0.0),
             ..Default::default()
@@ -27,10 +30,18 @@ fn unjudged_is_the_solution_without_its_verdicts() {
             if i == 20 {
                 judged.reset();
                 bare.reset();
+                into.reset();
             }
             let s = judged.solve(&pose, &motion).unwrap();
             let u = bare.solve_unjudged(&pose, &motion).unwrap();
             assert_eq!(s.cables, u.cables, "{name} pose {i}");
+            let (it, residual) = into.solve_into(&pose, &motion, &mut cables).unwrap();
+            assert_eq!(cables, u.cables, "{name} pose {i}");
+            assert_eq!(
+                (it, residual.to_bits()),
+                (u.iterations, u.residual_n.to_bits()),
+                "{name} pose {i}"
+            );
             assert_eq!(
                 (
                     s.residual_n,

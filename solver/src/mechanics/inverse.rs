@@ -28,10 +28,11 @@ mod search;
 pub use search::{ITERATION_BUDGET, InverseSet, SearchKind, SearchReport};
 
 use crate::error::{Result, SolverError};
+use crate::mechanics::body::CableResult;
 use crate::mechanics::body::{CableGeometry, cable_geometry, eliminate, external_load};
 use crate::mechanics::cable::{VERTICAL_SPAN_M, closure, inextensible_from_h};
 use crate::mechanics::linalg::{M6, V6};
-use crate::mechanics::solution::{Solution, Unjudged, assemble, unjudged};
+use crate::mechanics::solution::{Solution, Unjudged, assemble, cable_result, unjudged};
 use crate::system::{Motion, Pose, System};
 
 const MAX_ITER: usize = 60;
@@ -60,6 +61,8 @@ pub struct InverseSolver {
     trial_eval: Vec<Eval>,
     /// What the last solve searched.
     last_search: SearchReport,
+    /// The d'Alembert load of the last solve.
+    load: (Vector3<f64>, Vector3<f64>),
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -105,6 +108,7 @@ impl InverseSolver {
             eval: vec![Eval::default(); n],
             trial_eval: vec![Eval::default(); n],
             last_search: SearchReport::warm(0),
+            load: (Vector3::zeros(), Vector3::zeros()),
         })
     }
 
@@ -210,6 +214,26 @@ impl InverseSolver {
         ))
     }
 
+    /// [`InverseSolver::solve_unjudged`]'s cables written into `cables` (emptied first, its
+    /// buffer reused) from the geometry the solve computed, and its force residual: the same
+    /// numbers, without the closure residuals and without allocating (the Python batch's hot
+    /// path). Returns the iterations and the force residual, N.
+    pub fn solve_into(
+        &mut self,
+        pose: &Pose,
+        motion: &Motion,
+        cables: &mut Vec<CableResult>,
+    ) -> Result<(usize, f64)> {
+        let iterations = self.solve_state(pose, motion)?;
+        cables.clear();
+        let mut force = self.load.0;
+        for (k, (g, &state)) in self.geo.iter().zip(&self.state).enumerate() {
+            force += g.u * state.0 + Vector3::z() * state.1;
+            cables.push(cable_result(&self.system, k, g, state, iterations));
+        }
+        Ok((iterations, force.norm()))
+    }
+
     /// Solves and keeps the result only as internal state (the bench's hot path);
     /// returns the iterations. [`InverseSolver::solve`] builds the full [`Solution`].
     pub fn solve_state(&mut self, pose: &Pose, motion: &Motion) -> Result<usize> {
@@ -217,6 +241,7 @@ impl InverseSolver {
         motion.validate("motion")?;
         self.set_geometry(pose)?;
         let load = external_load(&self.system, pose, motion);
+        self.load = load;
         if self.history_len > 0 {
             self.predict(pose);
             if let Ok(it) = self.newton(load) {

@@ -1,6 +1,6 @@
 //! What the inverse and forward solvers return: the converged equilibrium and its verdicts.
 
-use crate::mechanics::body::{CableResult, Posed, cable_geometry, external_load};
+use crate::mechanics::body::{CableGeometry, CableResult, Posed, cable_geometry, external_load};
 use crate::mechanics::cable::CableSolution;
 use crate::mechanics::stiffness::Stability;
 use crate::mechanics::verdict::{Verdicts, judge};
@@ -90,30 +90,15 @@ pub(crate) fn unjudged(
     let mut moment = m_ext;
     let mut closure_res: f64 = 0.0;
     let mut cables = Vec::with_capacity(states.len());
-    for (k, &(h, v, l0)) in states.iter().enumerate() {
+    for (k, &state) in states.iter().enumerate() {
         let g = cable_geometry(system, pose, k);
-        let spec = &system.cables[k];
-        let f = g.u * h + nalgebra::Vector3::z() * v;
+        let f = g.u * state.0 + nalgebra::Vector3::z() * state.1;
         force += f;
         moment += g.lever.cross(&f);
-        let cable = CableSolution {
-            span_m: g.span,
-            rise_m: g.rise,
-            params: spec.params,
-            unstretched_length_m: l0,
-            horizontal_tension_n: h,
-            vertical_force_body_n: v,
-            iterations,
-        };
-        let (rx, rz) = cable.closure_residual_m();
+        let c = cable_result(system, k, &g, state, iterations);
+        let (rx, rz) = c.cable.closure_residual_m();
         closure_res = closure_res.max(rx.abs()).max(rz.abs());
-        cables.push(CableResult {
-            index: k,
-            anchor_m: spec.anchor_m,
-            attachment_world_m: g.attachment_world,
-            direction: g.u,
-            cable,
-        });
+        cables.push(c);
     }
     Unjudged {
         cables,
@@ -125,6 +110,33 @@ pub(crate) fn unjudged(
         },
         closure_residual_m: closure_res,
         iterations,
+    }
+}
+
+/// Cable `k` at its geometry `g` and converged state `(H, V, L0)`.
+#[inline]
+pub(crate) fn cable_result(
+    system: &System,
+    k: usize,
+    g: &CableGeometry,
+    (h, v, l0): (f64, f64, f64),
+    iterations: usize,
+) -> CableResult {
+    let spec = &system.cables[k];
+    CableResult {
+        index: k,
+        anchor_m: spec.anchor_m,
+        attachment_world_m: g.attachment_world,
+        direction: g.u,
+        cable: CableSolution {
+            span_m: g.span,
+            rise_m: g.rise,
+            params: spec.params,
+            unstretched_length_m: l0,
+            horizontal_tension_n: h,
+            vertical_force_body_n: v,
+            iterations,
+        },
     }
 }
 
