@@ -148,12 +148,15 @@ struct Solved<'a> {
     iterations: usize,
 }
 
-/// Per-row answers of one piece, in row order.
-#[derive(Default)]
-struct Rows {
+/// Every row's answers, allocated once for all N rows; each piece writes its own rows through
+/// its [`Rows`] (no piece's answers are copied afterwards).
+struct Columns {
+    n: usize,
     cables: usize,
     /// Whether the rows carry winch speeds (a moving pose).
     has_rates: bool,
+    /// Whether the rows carry the pose (the forward problem's answer).
+    has_pose: bool,
     /// Per pose × cable, row-major, one vector per column of [`CABLE_COLUMNS`].
     per_cable: Vec<Vec<f64>>,
     rates: Vec<f64>,
@@ -165,6 +168,35 @@ struct Rows {
     residual: Vec<f64>,
     status: Vec<&'static str>,
     errors: Vec<(usize, String)>,
+}
+
+/// One piece's rows of [`Columns`], written in order from its first.
+struct Rows<'a> {
+    cables: usize,
+    /// The next row to write, counted from the piece's first.
+    next: usize,
+    per_cable: Vec<&'a mut [f64]>,
+    rates: &'a mut [f64],
+    position: &'a mut [f64],
+    quaternion: &'a mut [f64],
+    feasible: &'a mut [bool],
+    violations: &'a mut [bool],
+    iterations: &'a mut [u64],
+    residual: &'a mut [f64],
+    status: &'a mut [&'static str],
+    errors: Vec<(usize, String)>,
+}
+
+/// `s` cut into consecutive pieces of `lens[k] × width` elements.
+fn cut<'a, T>(mut s: &'a mut [T], lens: &[usize], width: usize) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(lens.len());
+    for &len in lens {
+        let at = (len * width).min(s.len());
+        let (head, tail) = std::mem::take(&mut s).split_at_mut(at);
+        out.push(head);
+        s = tail;
+    }
+    out
 }
 
 /// The per-cable columns, with the API's names (`cables[].…`).
@@ -180,179 +212,88 @@ const CABLE_COLUMNS: [&str; 9] = [
     "tension_min_n",
 ];
 
-impl Rows {
-    fn new(cables: usize, has_rates: bool, capacity: usize) -> Self {
-        Rows {
+impl Columns {
+    fn new(n: usize, cables: usize, has_rates: bool, has_pose: bool) -> Self {
+        let pose_rows = if has_pose { n } else { 0 };
+        Columns {
+            n,
             cables,
             has_rates,
+            has_pose,
             per_cable: (0..CABLE_COLUMNS.len())
-                .map(|_| Vec::with_capacity(capacity * cables))
+                .map(|_| vec![0.0; n * cables])
                 .collect(),
-            rates: Vec::with_capacity(if has_rates { capacity * cables } else { 0 }),
-            position: Vec::with_capacity(3 * capacity),
-            quaternion: Vec::with_capacity(4 * capacity),
-            feasible: Vec::with_capacity(capacity),
-            violations: Vec::with_capacity(4 * capacity),
-            iterations: Vec::with_capacity(capacity),
-            residual: Vec::with_capacity(capacity),
-            status: Vec::with_capacity(capacity),
+            rates: vec![0.0; if has_rates { n * cables } else { 0 }],
+            position: vec![0.0; 3 * pose_rows],
+            quaternion: vec![0.0; 4 * pose_rows],
+            feasible: vec![false; n],
+            violations: vec![false; 4 * n],
+            iterations: vec![0; n],
+            residual: vec![0.0; n],
+            status: vec![""; n],
             errors: Vec::new(),
         }
     }
 
-    /// Appends a judged solution's row (see [`Rows::push_cables`]).
-    fn push(&mut self, row: usize, s: &Solution, rates: Option<&[f64]>) {
-        let solved = Solved {
-            cables: &s.cables,
-            pose: &s.pose,
-            residual_n: s.residual_n,
-            iterations: s.iterations,
-        };
-        let mut kinds = [false; 4];
-        for x in &s.verdicts.violations {
-            kinds[kind_column(x.kind)] = true;
-        }
-        self.push_cables(row, &solved, Some(kinds), rates);
-    }
-
-    /// Appends a solved row (with the kinds of verdict it breaks, indexed as
-    /// [`VIOLATION_KINDS`], or `None`: not judged, status `solved`), or a `not_finite` one when
-    /// a number is not finite.
-    fn push_cables(
+    /// Each piece's rows (`ranges`: consecutive, from 0), each in a mutex for the thread that
+    /// takes it.
+    fn pieces(
         &mut self,
-        row: usize,
-        s: &Solved<'_>,
-        kinds: Option<[bool; 4]>,
-        rates: Option<&[f64]>,
-    ) {
-        // Pushed straight into the columns, taken back if a number is not finite.
-        let before = self.per_cable[0].len();
-        let mut finite = true;
-        for c in s.cables {
-            let k = &c.cable;
-            let values = [
-                k.unstretched_length_m,
-                k.horizontal_tension_n,
-                k.vertical_force_body_n,
-                k.vertical_force_anchor_n(),
-                c.azimuth_deg(),
-                k.tension_body_n(),
-                k.tension_anchor_n(),
-                k.tension_max_n(),
-                k.tension_min_n(),
-            ];
-            for (col, x) in self.per_cable.iter_mut().zip(values) {
-                finite &= x.is_finite();
-                col.push(x);
-            }
-        }
-        let p = s.pose;
-        let q = p.orientation;
-        let pose = [
-            p.position_m.x,
-            p.position_m.y,
-            p.position_m.z,
-            q.w,
-            q.i,
-            q.j,
-            q.k,
-        ];
-        let finite = finite
-            && pose.iter().all(|x| x.is_finite())
-            && s.residual_n.is_finite()
-            && rates.is_none_or(|r| r.iter().all(|x| x.is_finite()));
-        if !finite {
-            for col in &mut self.per_cable {
-                col.truncate(before);
-            }
-            self.push_error(
-                row,
-                ErrorCode::NotFinite,
-                "the answer holds a number that is not finite".into(),
-                rates.is_some(),
-            );
-            return;
-        }
-        if let Some(r) = rates {
-            self.rates.extend_from_slice(r);
-        }
-        self.position.extend_from_slice(&pose[..3]);
-        self.quaternion.extend_from_slice(&pose[3..]);
-        let status = match kinds {
-            Some(k) if k.iter().any(|x| *x) => "limits",
-            Some(_) => "ok",
-            None => "solved",
-        };
-        self.violations
-            .extend_from_slice(&kinds.unwrap_or_default());
-        self.feasible.push(status == "ok");
-        self.iterations.push(s.iterations as u64);
-        self.residual.push(s.residual_n);
-        self.status.push(status);
+        ranges: &[std::ops::Range<usize>],
+    ) -> Vec<std::sync::Mutex<Option<Rows<'_>>>> {
+        let lens: Vec<usize> = ranges.iter().map(|r| r.len()).collect();
+        let c = self.cables;
+        let pose_lens: Vec<usize> = lens
+            .iter()
+            .map(|l| if self.has_pose { *l } else { 0 })
+            .collect();
+        let rate_lens: Vec<usize> = lens
+            .iter()
+            .map(|l| if self.has_rates { *l } else { 0 })
+            .collect();
+        let mut per_cable: Vec<std::vec::IntoIter<&mut [f64]>> = self
+            .per_cable
+            .iter_mut()
+            .map(|col| cut(col, &lens, c).into_iter())
+            .collect();
+        let mut rates = cut(&mut self.rates, &rate_lens, c).into_iter();
+        let mut position = cut(&mut self.position, &pose_lens, 3).into_iter();
+        let mut quaternion = cut(&mut self.quaternion, &pose_lens, 4).into_iter();
+        let mut feasible = cut(&mut self.feasible, &lens, 1).into_iter();
+        let mut violations = cut(&mut self.violations, &lens, 4).into_iter();
+        let mut iterations = cut(&mut self.iterations, &lens, 1).into_iter();
+        let mut residual = cut(&mut self.residual, &lens, 1).into_iter();
+        let mut status = cut(&mut self.status, &lens, 1).into_iter();
+        (0..lens.len())
+            .map(|_| {
+                std::sync::Mutex::new(Some(Rows {
+                    cables: c,
+                    next: 0,
+                    per_cable: per_cable
+                        .iter_mut()
+                        .map(|it| it.next().unwrap_or_default())
+                        .collect(),
+                    rates: rates.next().unwrap_or_default(),
+                    position: position.next().unwrap_or_default(),
+                    quaternion: quaternion.next().unwrap_or_default(),
+                    feasible: feasible.next().unwrap_or_default(),
+                    violations: violations.next().unwrap_or_default(),
+                    iterations: iterations.next().unwrap_or_default(),
+                    residual: residual.next().unwrap_or_default(),
+                    status: status.next().unwrap_or_default(),
+                    errors: Vec::new(),
+                }))
+            })
+            .collect()
     }
 
-    /// Appends a row the solver refused: zeros, its code as the status, its message kept.
-    fn push_error(&mut self, row: usize, code: ErrorCode, message: String, rates: bool) {
-        for col in &mut self.per_cable {
-            col.extend(std::iter::repeat_n(0.0, self.cables));
-        }
-        if rates {
-            self.rates.extend(std::iter::repeat_n(0.0, self.cables));
-        }
-        self.position.extend_from_slice(&[0.0; 3]);
-        self.quaternion.extend_from_slice(&[0.0; 4]);
-        self.violations.extend_from_slice(&[false; 4]);
-        self.feasible.push(false);
-        self.iterations.push(0);
-        self.residual.push(0.0);
-        self.status.push(code.as_str());
-        self.errors.push((row, message));
-    }
-
-    fn push_solver_error(&mut self, row: usize, e: SolverError, rates: bool) {
-        let e = ApiError::from(e);
-        self.push_error(row, e.code(), e.to_string(), rates);
-    }
-
-    /// The pieces' rows in order, appended to the first (given room for all of them).
-    fn concat(parts: Vec<Rows>, cables: usize, has_rates: bool) -> Rows {
-        let mut parts = parts.into_iter();
-        let mut all = parts
-            .next()
-            .unwrap_or_else(|| Rows::new(cables, has_rates, 0));
-        for p in parts {
-            all.append(p);
-        }
-        all
-    }
-
-    fn append(&mut self, mut other: Rows) {
-        for (a, b) in self.per_cable.iter_mut().zip(other.per_cable.iter_mut()) {
-            a.append(b);
-        }
-        self.rates.append(&mut other.rates);
-        self.position.append(&mut other.position);
-        self.quaternion.append(&mut other.quaternion);
-        self.feasible.append(&mut other.feasible);
-        self.violations.append(&mut other.violations);
-        self.iterations.append(&mut other.iterations);
-        self.residual.append(&mut other.residual);
-        self.status.append(&mut other.status);
-        self.errors.append(&mut other.errors);
-    }
-
-    /// The dict of arrays. `pose`: include the (found) pose columns (the forward problem).
-    /// `judged`: include `feasible` and `violations` (not when the verdicts were not asked).
-    fn into_dict<'py>(
-        self,
-        py: Python<'py>,
-        pose: bool,
-        judged: bool,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let n = self.feasible.len();
+    /// The dict of arrays. `judged`: include `feasible` and `violations` (not when the
+    /// verdicts were not asked); the pose columns when the rows carry them.
+    fn into_dict<'py>(self, py: Python<'py>, judged: bool) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.n;
         let c = self.cables;
         let d = PyDict::new(py);
-        if pose {
+        if self.has_pose {
             d.set_item(
                 "position_m",
                 PyArray1::from_vec(py, self.position).reshape([n, 3])?,
@@ -399,6 +340,146 @@ impl Rows {
         let errors: BTreeMap<usize, String> = self.errors.into_iter().collect();
         d.set_item("errors", errors)?;
         Ok(d)
+    }
+}
+
+impl Rows<'_> {
+    /// Writes a judged solution's row (see [`Rows::push_cables`]).
+    fn push(&mut self, row: usize, s: &Solution, rates: Option<&[f64]>) {
+        let solved = Solved {
+            cables: &s.cables,
+            pose: &s.pose,
+            residual_n: s.residual_n,
+            iterations: s.iterations,
+        };
+        let mut kinds = [false; 4];
+        for x in &s.verdicts.violations {
+            kinds[kind_column(x.kind)] = true;
+        }
+        self.push_cables(row, &solved, Some(kinds), rates);
+    }
+
+    /// Writes a solved row (with the kinds of verdict it breaks, indexed as
+    /// [`VIOLATION_KINDS`], or `None`: not judged, status `solved`), or a `not_finite` one when
+    /// a number is not finite.
+    fn push_cables(
+        &mut self,
+        row: usize,
+        s: &Solved<'_>,
+        kinds: Option<[bool; 4]>,
+        rates: Option<&[f64]>,
+    ) {
+        let (i, c) = (self.next, self.cables);
+        let mut finite = true;
+        for (j, cr) in s.cables.iter().enumerate().take(c) {
+            let k = &cr.cable;
+            let values = [
+                k.unstretched_length_m,
+                k.horizontal_tension_n,
+                k.vertical_force_body_n,
+                k.vertical_force_anchor_n(),
+                cr.azimuth_deg(),
+                k.tension_body_n(),
+                k.tension_anchor_n(),
+                k.tension_max_n(),
+                k.tension_min_n(),
+            ];
+            for (col, x) in self.per_cable.iter_mut().zip(values) {
+                finite &= x.is_finite();
+                if let Some(slot) = col.get_mut(i * c + j) {
+                    *slot = x;
+                }
+            }
+        }
+        let p = s.pose;
+        let q = p.orientation;
+        let pose = [
+            p.position_m.x,
+            p.position_m.y,
+            p.position_m.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+        ];
+        let finite = finite
+            && pose.iter().all(|x| x.is_finite())
+            && s.residual_n.is_finite()
+            && rates.is_none_or(|r| r.iter().all(|x| x.is_finite()));
+        if !finite {
+            // Over what was written: zeros.
+            self.push_error(
+                row,
+                ErrorCode::NotFinite,
+                "the answer holds a number that is not finite".into(),
+            );
+            return;
+        }
+        if let (Some(r), Some(out)) = (rates, self.rates.get_mut(i * c..(i + 1) * c)) {
+            out.copy_from_slice(&r[..c.min(r.len())]);
+        }
+        if let Some(out) = self.position.get_mut(3 * i..3 * i + 3) {
+            out.copy_from_slice(&pose[..3]);
+        }
+        if let Some(out) = self.quaternion.get_mut(4 * i..4 * i + 4) {
+            out.copy_from_slice(&pose[3..]);
+        }
+        let status = match kinds {
+            Some(k) if k.iter().any(|x| *x) => "limits",
+            Some(_) => "ok",
+            None => "solved",
+        };
+        if let Some(out) = self.violations.get_mut(4 * i..4 * i + 4) {
+            out.copy_from_slice(&kinds.unwrap_or_default());
+        }
+        self.finish(status == "ok", s.iterations as u64, s.residual_n, status);
+    }
+
+    /// The row's last columns, and on to the next row.
+    fn finish(&mut self, feasible: bool, iterations: u64, residual: f64, status: &'static str) {
+        let i = self.next;
+        if let Some(x) = self.feasible.get_mut(i) {
+            *x = feasible;
+        }
+        if let Some(x) = self.iterations.get_mut(i) {
+            *x = iterations;
+        }
+        if let Some(x) = self.residual.get_mut(i) {
+            *x = residual;
+        }
+        if let Some(x) = self.status.get_mut(i) {
+            *x = status;
+        }
+        self.next += 1;
+    }
+
+    /// Writes a row the solver refused: zeros, its code as the status, its message kept.
+    fn push_error(&mut self, row: usize, code: ErrorCode, message: String) {
+        let (i, c) = (self.next, self.cables);
+        for col in &mut self.per_cable {
+            if let Some(out) = col.get_mut(i * c..(i + 1) * c) {
+                out.fill(0.0);
+            }
+        }
+        if let Some(out) = self.rates.get_mut(i * c..(i + 1) * c) {
+            out.fill(0.0);
+        }
+        if let Some(out) = self.position.get_mut(3 * i..3 * i + 3) {
+            out.fill(0.0);
+        }
+        if let Some(out) = self.quaternion.get_mut(4 * i..4 * i + 4) {
+            out.fill(0.0);
+        }
+        if let Some(out) = self.violations.get_mut(4 * i..4 * i + 4) {
+            out.fill(false);
+        }
+        self.finish(false, 0, 0.0, code.as_str());
+        self.errors.push((row, message));
+    }
+
+    fn push_solver_error(&mut self, row: usize, e: SolverError) {
+        let e = ApiError::from(e);
+        self.push_error(row, e.code(), e.to_string());
     }
 }
 
@@ -469,20 +550,19 @@ pub fn inverse_batch<'py>(
     let cables = sys.cables.len();
     let answer = py.detach(|| {
         let pieces = pieces(poses.len(), warm);
-        let parts = feedtrack_solver::parallel::map(pieces.len(), |k| {
+        let mut columns = Columns::new(poses.len(), cables, moving, false);
+        let slots = columns.pieces(&pieces);
+        let errors = feedtrack_solver::parallel::map(pieces.len(), |k| {
             let range = pieces[k].clone();
-            // The first piece is given room for every row: the others are appended to it.
-            let mut out = Rows::new(
-                cables,
-                moving,
-                if k == 0 { poses.len() } else { range.len() },
-            );
+            let Some(mut out) = slots[k].lock().ok().and_then(|mut s| s.take()) else {
+                return Vec::new();
+            };
             let Ok(mut solver) = InverseSolver::new(sys.clone()) else {
                 // Checked above; kept total rather than unwrapped.
                 for i in range {
-                    out.push_error(i, ErrorCode::Internal, "the system".into(), moving);
+                    out.push_error(i, ErrorCode::Internal, "the system".into());
                 }
-                return out;
+                return out.errors;
             };
             // The verdicts' kinds (the exact judge's, its clearance search only where a
             // certified bound cannot clear a cable), the system's constants once per piece.
@@ -506,7 +586,6 @@ pub fn inverse_batch<'py>(
                                         ErrorCode::NoEquilibrium,
                                         "the equilibrium matrix is singular: no winch speeds"
                                             .into(),
-                                        true,
                                     );
                                     continue;
                                 }
@@ -532,14 +611,16 @@ pub fn inverse_batch<'py>(
                         });
                         out.push_cables(i, &row, kinds, rates.as_deref());
                     }
-                    Err(e) => out.push_solver_error(i, e, moving),
+                    Err(e) => out.push_solver_error(i, e),
                 }
             }
-            out
+            out.errors
         });
-        Rows::concat(parts, cables, moving)
+        drop(slots);
+        columns.errors = errors.into_iter().flatten().collect();
+        columns
     });
-    answer.into_dict(py, false, verdicts)
+    answer.into_dict(py, verdicts)
 }
 
 /// `forward_batch(system_json, lengths, initial_pose_json=None, warm=False)`: see
@@ -572,19 +653,21 @@ pub fn forward_batch<'py>(
     })();
     let (sys, l, init) = checked.map_err(|e| to_py(py, &e))?;
     let cables = sys.cables.len();
-    let moving = false;
     let n = l.len().checked_div(cables).unwrap_or(0);
     let answer = py.detach(|| {
         let pieces = pieces(n, warm);
-        let parts = feedtrack_solver::parallel::map(pieces.len(), |k| {
+        let mut columns = Columns::new(n, cables, false, true);
+        let slots = columns.pieces(&pieces);
+        let errors = feedtrack_solver::parallel::map(pieces.len(), |k| {
             let range = pieces[k].clone();
-            // The first piece is given room for every row: the others are appended to it.
-            let mut out = Rows::new(cables, moving, if k == 0 { n } else { range.len() });
+            let Some(mut out) = slots[k].lock().ok().and_then(|mut s| s.take()) else {
+                return Vec::new();
+            };
             let Ok(mut solver) = ForwardSolver::new(sys.clone()) else {
                 for i in range {
-                    out.push_error(i, ErrorCode::Internal, "the system".into(), false);
+                    out.push_error(i, ErrorCode::Internal, "the system".into());
                 }
-                return out;
+                return out.errors;
             };
             for i in range {
                 if !warm {
@@ -594,13 +677,15 @@ pub fn forward_batch<'py>(
                     Ok(s) => out.push(i, &s, None),
                     Err(e) => {
                         solver.reset();
-                        out.push_solver_error(i, e, false)
+                        out.push_solver_error(i, e)
                     }
                 }
             }
-            out
+            out.errors
         });
-        Rows::concat(parts, cables, moving)
+        drop(slots);
+        columns.errors = errors.into_iter().flatten().collect();
+        columns
     });
-    answer.into_dict(py, true, true)
+    answer.into_dict(py, true)
 }

@@ -41,10 +41,20 @@ fn main() -> Result<(), feedtrack_solver::SolverError> {
         }
     }
     let n = poses.len() as f64;
+    // The batch's two pieces each start cold (the whole search).
+    for start in [0, poses.len() / 2] {
+        let mut solver = InverseSolver::new(sys.clone())?;
+        let c = std::time::Instant::now();
+        solver.solve_state(&poses[start], &Motion::default())?;
+        println!(
+            "cold solve at pose {start}: {:.1} ms wall",
+            c.elapsed().as_secs_f64() * 1e3
+        );
+    }
     let m = Motion::default();
     let kinds = Judge::new(&sys);
     let ways = if exact { 4 } else { 3 };
-    let (mut broken, mut violations) = (0, 0);
+    let (mut broken, mut violations, mut iterations) = (0, 0, 0);
     let mut cpu = [0.0; 4];
     for _ in 0..3 {
         for (way, cpu) in cpu.iter_mut().enumerate().take(ways) {
@@ -52,7 +62,7 @@ fn main() -> Result<(), feedtrack_solver::SolverError> {
             let c = cpu_s();
             for p in &poses {
                 if way == 0 {
-                    solver.solve_state(p, &m)?;
+                    iterations += solver.solve_state(p, &m)?;
                     continue;
                 }
                 let u = solver.solve_unjudged(p, &m)?;
@@ -70,9 +80,13 @@ fn main() -> Result<(), feedtrack_solver::SolverError> {
         }
     }
     println!(
-        "CPU µs a pose: solve_state {:.2}, solve_unjudged {:.2}, + Judge::kinds {:.2} ({broken} \
+        "{:.2} Newton iterations a pose; CPU µs a pose: solve_state {:.2}, solve_unjudged {:.2}, + Judge::kinds {:.2} ({broken} \
          kinds broken), + judge {:.2} ({violations} violations; `exact` to run it)",
-        cpu[0], cpu[1], cpu[2], cpu[3]
+        iterations as f64 / (3.0 * n),
+        cpu[0],
+        cpu[1],
+        cpu[2],
+        cpu[3]
     );
     Ok(())
 }
