@@ -174,11 +174,12 @@ def inverse(
     ``warm=True`` (default) solves each pose from the previous one in its piece of the array,
     as a trajectory is solved (the equilibrium continuous with it; fast); ``warm=False`` runs
     the API's whole cold search at every pose, as ``POST /inverse`` does for one (~1 ms each).
-    ``verdicts=False`` skips the verdicts (tension limits, the exact clearance of every cable
-    above the reflector, stability), which take most of a solve's time (tens to hundreds of
-    µs a pose against about one for the equilibrium itself): the same numbers, without
-    ``feasible``, ``violations`` and ``violation_kinds``, and ``status`` ``solved`` for a
-    solved pose.
+    The verdicts (tension limits, clearance of every cable above the reflector, stability)
+    are the kinds ``POST /inverse`` reports, each cable's clearance first cleared by a
+    certified bound and searched exactly only where the bound cannot clear it; they add about
+    1.4 µs of CPU a pose to the ~2 µs of a warm solve (fast-like, README "Python").
+    ``verdicts=False`` skips them: the same numbers, without ``feasible``, ``violations`` and
+    ``violation_kinds``, and ``status`` ``solved`` for a solved pose.
 
     An input the API would refuse raises ``FeedtrackError`` naming its row
     (``quaternions[17]``). At most ``MAX_POSES`` poses.

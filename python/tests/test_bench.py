@@ -48,6 +48,14 @@ def best_of(f, rounds=3):
 LAST_CPU_S = 0.0
 
 
+def cpu_bound():
+    """What the best round's CPU time allows on this machine's cores were they all free
+    (cores / CPU seconds a pose over all threads): a bound derived from the measured CPU time,
+    not a wall time (on a shared machine the wall time includes waiting for the cores)."""
+    cores = os.cpu_count() or 1
+    return f"{cores / (LAST_CPU_S / N) / 1e3:.0f} k/s CPU-bound on {cores} free cores"
+
+
 # 100 000 poses over the focal cap to 30° from the zenith, raster ordered: every one has an
 # equilibrium (beyond ~35° some have none, and a refusal is only given after the whole cold
 # search, tens of ms each).
@@ -61,15 +69,15 @@ def test_bench_inverse_100k(capsys):
     report(capsys, f"feedtrack.inverse fast-like, {N} poses, verdicts=False (lengths, tensions, "
                    f"anchor forces): best {best * 1e3:.0f} ms = {N / best / 1e3:.0f} k solves/s, "
                    f"median {median * 1e3:.0f} ms = {N / median / 1e3:.0f} k/s; CPU {LAST_CPU_S / N * 1e6:.2f} "
-                   f"µs a pose over all threads, load average {os.getloadavg()[0]:.1f} on "
-                   f"{os.cpu_count()} cores")
+                   f"µs a pose over all threads ({cpu_bound()}), load average "
+                   f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     best, median, judged = best_of(lambda: ft.inverse("fast-like", POSES))
     np.testing.assert_array_equal(judged["unstretched_length_m"], out["unstretched_length_m"])
     ok = int((judged["status"] == "ok").sum())
     report(capsys, f"feedtrack.inverse fast-like, {N} poses, every verdict (as POST /inverse): "
                    f"best {best * 1e3:.0f} ms = {N / best / 1e3:.0f} k solves/s, median "
                    f"{median * 1e3:.0f} ms = {N / median / 1e3:.0f} k/s; CPU "
-                   f"{LAST_CPU_S / N * 1e6:.2f} µs a pose over all threads ({ok} ok, {N - ok} "
+                   f"{LAST_CPU_S / N * 1e6:.2f} µs a pose over all threads ({cpu_bound()}; {ok} ok, {N - ok} "
                    f"with a verdict broken), load average {os.getloadavg()[0]:.1f}")
 
 
