@@ -414,6 +414,7 @@ async fn viewer(backend: &str, mode: &str) {
         std::fs::write(Path::new(&dir).join(format!("{backend}-{mode}.png")), page).unwrap();
     }
     check_pixels(&shot, &label);
+    console::home_view_checks(&c, &label).await;
     pause_and_play(&c, &label).await;
     // The plan timeline: the default plan's observations (sources up now, each checked
     // before running) and the slews between them, warnings marked.

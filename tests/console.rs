@@ -670,3 +670,57 @@ pub async fn stale_and_reconnect(driver: &Driver, backend: &str) {
     server.shutdown.cancel();
     let _ = server.task.await;
 }
+
+/// The first view frames what an operator looks at: the six anchors (so the cables) and the
+/// cabin span most of the canvas in its tighter dimension, all of them on it, and the cabin
+/// is drawn larger than the few pixels of the old whole-scene view.
+pub async fn home_view_checks(c: &Client, label: &str) {
+    let v = js(c, "const o = window.feedtrack.overlay; const cv = document.getElementById('canvas'); return [o, cv.clientWidth, cv.clientHeight]").await;
+    let (o, w, h) = (&v[0], v[1].as_f64().unwrap(), v[2].as_f64().unwrap());
+    let mut pts: Vec<[f64; 2]> = o["anchors"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{label}: no overlay: {v}"))
+        .iter()
+        .map(|p| [p[0].as_f64().unwrap(), p[1].as_f64().unwrap()])
+        .collect();
+    assert_eq!(pts.len(), 6, "{label}: six anchors on screen: {v}");
+    let cabin = [
+        o["cabin"][0].as_f64().unwrap(),
+        o["cabin"][1].as_f64().unwrap(),
+    ];
+    pts.push(cabin);
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for [x, y] in &pts {
+        (x0, x1, y0, y1) = (x0.min(*x), x1.max(*x), y0.min(*y), y1.max(*y));
+    }
+    let fill = ((x1 - x0) / w).max((y1 - y0) / h);
+    let cabin_px = o["cabin_px"].as_f64().unwrap();
+    eprintln!(
+        "{label}: first view: anchors and cabin span {:.0} % × {:.0} % of the {w}×{h} canvas, cabin {cabin_px:.1} px across (radius)",
+        100.0 * (x1 - x0) / w,
+        100.0 * (y1 - y0) / h
+    );
+    assert!(
+        x0 >= 0.0 && x1 <= w && y0 >= 0.0 && y1 <= h,
+        "{label}: an anchor or the cabin off the canvas: {v}"
+    );
+    assert!(
+        fill >= 0.8,
+        "{label}: the cables fill {:.0} % of the canvas",
+        100.0 * fill
+    );
+    assert!(
+        (cabin[0] - 0.5 * w).abs() < 0.2 * w && (cabin[1] - 0.5 * h).abs() < 0.3 * h,
+        "{label}: the cabin far from the middle: {v}"
+    );
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS")
+        && let Ok(el) = c.find(Locator::Id("view")).await
+        && let Ok(png) = el.screenshot().await
+    {
+        std::fs::write(
+            std::path::Path::new(&dir).join(format!("home-{}.png", label.replace('/', "-"))),
+            png,
+        )
+        .unwrap();
+    }
+}

@@ -2,7 +2,7 @@
 // arrow, a scale bar at the point looked at, and a marker that keeps the cabin visible at any
 // zoom (and says PARKED when the instant has no solution). Positions come from the viewer
 // (`Viewer.overlay`: the camera's projection of the solver's geometry).
-import { $, cableColor } from './state.js';
+import { $, cableColor, state } from './state.js';
 
 const labels = { towers: [], cables: [] };
 const NICE_M = [1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000, 20000];
@@ -42,6 +42,7 @@ function place(el, p) {
  * reason when the frame has no solution. */
 export function drawOverlay(viewer, w, h, parkedWhy) {
   const o = JSON.parse(viewer.overlay(w, h));
+  state.overlay = o;
   if (!o.anchors) return;
   ensure(labels.towers, o.anchors.length, 'tower', (i) => 'T' + (i + 1));
   ensure(labels.cables, o.cables.length, 'cable', (i) => String(i + 1), cableColor);

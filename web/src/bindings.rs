@@ -49,6 +49,10 @@ pub struct Viewer {
     cabin: Option<([f32; 3], f32)>,
     /// A simulation being played back: while it is, live frames are kept, not drawn.
     playback: Option<Playback>,
+    /// Where the first view looks (following the cabin ends there).
+    home_target: Vector3<f32>,
+    /// The view is still the first one (untouched): a resize frames it again for the new shape.
+    at_home: bool,
 }
 
 #[wasm_bindgen]
@@ -82,6 +86,8 @@ impl Viewer {
             labels: vec![],
             cabin: None,
             playback: None,
+            home_target: Vector3::zeros(),
+            at_home: true,
         })
     }
 
@@ -115,7 +121,7 @@ impl Viewer {
         self.r
             .set_static(&self.stat.segments, &self.stat.mesh, &self.stat.transparent);
         if scn.scenario_id != self.scenario_id {
-            self.camera = self.home_camera(&system);
+            self.go_home(&system);
             self.trail.clear();
         }
         self.scenario_id = scn.scenario_id;
@@ -261,6 +267,7 @@ impl Viewer {
     pub fn focus_cabin(&mut self, radii: f32) {
         if let Some((c, r)) = self.cabin {
             self.follow = true;
+            self.at_home = false;
             self.camera.target = Vector3::from(c);
             self.camera.distance = radii * r.max(1.0);
             self.camera.zoom(1.0);
@@ -287,7 +294,15 @@ impl Viewer {
 
     /// The canvas's drawing size changed (device pixels, device pixel ratio).
     pub fn resize(&mut self, width: u32, height: u32, pixel_ratio: f32) {
+        let before = self.r.size();
         self.r.resize(width, height, pixel_ratio);
+        if self.at_home
+            && self.r.size() != before
+            && let Some(system) = self.system.take()
+        {
+            self.go_home(&system);
+            self.system = Some(system);
+        }
         self.dirty = true;
     }
 
@@ -299,20 +314,23 @@ impl Viewer {
         } else {
             self.camera.rotate(dx, dy);
         }
+        self.at_home = false;
         self.dirty = true;
     }
 
     /// Zoom by `factor` (wheel or pinch).
     pub fn zoom(&mut self, factor: f32) {
         self.camera.zoom(factor);
+        self.at_home = false;
         self.dirty = true;
     }
 
     /// Toggles following the cabin; returns the new state.
     pub fn toggle_follow(&mut self) -> bool {
         self.follow = !self.follow;
+        self.at_home = false;
         if !self.follow {
-            self.camera.target = self.stat.center;
+            self.camera.target = self.home_target;
         } else if let Some((c, _)) = self.cabin {
             // The cabin drawn: the frame's, or the simulated one in a playback.
             self.camera.target = Vector3::from(c);
@@ -324,8 +342,9 @@ impl Viewer {
 
     /// Back to the scenario's first view (and stop following the cabin).
     pub fn reset_view(&mut self) {
-        if let Some(system) = &self.system {
-            self.camera = self.home_camera(system);
+        if let Some(system) = self.system.take() {
+            self.go_home(&system);
+            self.system = Some(system);
         }
         self.follow = false;
         self.dirty = true;
@@ -417,8 +436,17 @@ impl Viewer {
 }
 
 impl Viewer {
-    /// The scenario's first view, with zoom limits: never nearer than three cabin radii (the
-    /// camera stays outside the cabin), never farther than twenty scene radii.
+    /// Back to the first view.
+    fn go_home(&mut self, system: &System) {
+        self.camera = self.home_camera(system);
+        self.home_target = self.camera.target;
+        self.at_home = true;
+    }
+
+    /// The scenario's first view: the anchors and the cabin along its path framed to fill the
+    /// canvas (`StaticScene::framing_points`), looking north from the south, down 26°; with
+    /// zoom limits: never nearer than three cabin radii (the camera stays outside the cabin),
+    /// never farther than twenty scene radii.
     fn home_camera(&self, system: &System) -> OrbitCamera {
         let ring = system
             .cables
@@ -426,8 +454,15 @@ impl Viewer {
             .map(|c| c.attachment_m.xy().norm())
             .fold(0.0, f64::max) as f32;
         let r = self.stat.radius;
-        OrbitCamera::new(self.stat.center, 2.6 * r)
-            .with_limits((3.0 * ring).max(0.02 * r), 20.0 * r)
+        let (w, h) = self.r.size();
+        let mut cam = OrbitCamera::new(self.stat.center, 2.6 * r);
+        cam.yaw = std::f32::consts::FRAC_PI_2;
+        cam.framed(
+            &self.stat.framing_points(system),
+            w as f32 / h.max(1) as f32,
+            0.94,
+        )
+        .with_limits((3.0 * ring).max(0.02 * r), 20.0 * r)
     }
 }
 

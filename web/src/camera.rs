@@ -46,6 +46,79 @@ impl OrbitCamera {
         self
     }
 
+    /// This camera moved (its target and distance; its direction and field of view kept) so
+    /// that every point of `points` is on screen, within `fill` of the half-width and
+    /// half-height (normalised device coordinates) for a viewport of `aspect` (width / height),
+    /// as near as that allows (the points span ±`fill` in the tighter dimension) and centred
+    /// in both; the target is the middle of the points' depths, on the view's axis.
+    ///
+    /// In the view's frame (right r, up u, forward f) a point p is within ±fill across when
+    /// `|(p − e)·r| · tx ≤ fill · (p − e)·f` for the eye e: two half-planes per point whose
+    /// normals are the same for every point, so the eyes that hold all of them form a wedge
+    /// (the r–f plane, and likewise the u–f plane) whose apex is found exactly. The eye goes to
+    /// the nearer of the two apexes' depths; across the looser dimension it is then moved
+    /// (which changes no point's depth nor its place in the other dimension) until the points'
+    /// extremes there are symmetric.
+    pub fn framed(mut self, points: &[Vector3<f32>], aspect: f32, fill: f32) -> Self {
+        if points.is_empty() || !(aspect.is_finite() && aspect > 0.0) {
+            return self;
+        }
+        let fill = fill.clamp(0.05, 1.0);
+        let (r, u, f) = (self.right(), self.up(), self.forward());
+        let ty = 1.0 / (0.5 * self.fov_y).tan();
+        let k = [ty / aspect / fill, ty / fill];
+        // Each point in the view's frame: across (r), up (u), along (f), in f64.
+        let q: Vec<[f64; 3]> = points
+            .iter()
+            .map(|p| [p.dot(&r) as f64, p.dot(&u) as f64, p.dot(&f) as f64])
+            .collect();
+        let (c0, c1) = q
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p[2]), b.max(p[2])));
+        let extent = points
+            .iter()
+            .fold(0.0f32, |m, p| m.max((p - points[0]).norm()))
+            .max(1e-3) as f64;
+        // Per dimension the wedge's apex: (the eye's coordinate there, its depth).
+        let apex = |i: usize| {
+            let k = k[i] as f64;
+            let lo = q.iter().map(|p| p[2] - k * p[i]).fold(f64::MAX, f64::min);
+            let hi = q.iter().map(|p| p[2] + k * p[i]).fold(f64::MAX, f64::min);
+            ((hi - lo) / (2.0 * k), 0.5 * (lo + hi))
+        };
+        let (ax, ay) = (apex(0), apex(1));
+        // A hair behind, so that no point is at the eye.
+        let depth = ax.1.min(ay.1).min(c0 - 1e-3 * extent);
+        let mut eye = [ax.0, ay.0];
+        // The looser dimension centred: the sum of its extremes falls as the eye moves along it.
+        let loose = usize::from(ax.1 < ay.1);
+        let sum = |e: f64| {
+            let (mut a, mut b) = (f64::MAX, f64::MIN);
+            for p in &q {
+                let x = (p[loose] - e) / (p[2] - depth);
+                (a, b) = (a.min(x), b.max(x));
+            }
+            a + b
+        };
+        let (mut lo, mut hi) = (eye[loose] - 2.0 * extent, eye[loose] + 2.0 * extent);
+        if sum(lo) >= 0.0 && sum(hi) <= 0.0 {
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if sum(mid) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            eye[loose] = 0.5 * (lo + hi);
+        }
+        let distance = (0.5 * (c0 + c1) - depth).max(1e-3 * extent);
+        let e = r * eye[0] as f32 + u * eye[1] as f32 + f * depth as f32;
+        self.distance = distance as f32;
+        self.target = e + f * self.distance;
+        self
+    }
+
     /// `p` on screen: normalised device coordinates (x right, y up, in ±1 when visible), or
     /// `None` when behind the camera.
     pub fn project(&self, p: Vector3<f32>, aspect: f32, scene_radius: f32) -> Option<[f32; 2]> {
@@ -154,6 +227,40 @@ mod tests {
         assert!(r.dot(&f).abs() < 1e-5 && u.dot(&f).abs() < 1e-5 && r.dot(&u).abs() < 1e-5);
         let p = project(&c, Vector3::zeros());
         assert!(p.x.abs() < 1e-5 && p.y.abs() < 1e-5);
+    }
+
+    #[test]
+    fn framing_fills_the_view_with_every_point() {
+        // A ring of towers 600 m across and a cabin 150 m below, as the fast-like preset.
+        let mut pts: Vec<Vector3<f32>> = (0..6)
+            .map(|k| {
+                let a = (90.0 + 60.0 * k as f32).to_radians();
+                Vector3::new(300.0 * a.cos(), 300.0 * a.sin(), -20.0)
+            })
+            .collect();
+        pts.push(Vector3::new(0.0, 0.0, -160.0));
+        for aspect in [0.6, 1.0, 1.6, 2.5] {
+            let c = OrbitCamera::new(Vector3::new(50.0, 50.0, -300.0), 1000.0)
+                .framed(&pts, aspect, 0.9);
+            let ndc: Vec<[f32; 2]> = pts
+                .iter()
+                .map(|p| c.project(*p, aspect, 400.0).unwrap())
+                .collect();
+            let (mut x0, mut x1, mut y0, mut y1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
+            for [x, y] in &ndc {
+                (x0, x1, y0, y1) = (x0.min(*x), x1.max(*x), y0.min(*y), y1.max(*y));
+            }
+            assert!(
+                x0 >= -0.9001 && x1 <= 0.9001 && y0 >= -0.9001 && y1 <= 0.9001,
+                "{aspect}: {ndc:?}"
+            );
+            // Filled in the tighter dimension, centred in both.
+            assert!((x1 - x0).max(y1 - y0) > 1.79, "{aspect}: {ndc:?}");
+            assert!(
+                (x0 + x1).abs() < 2e-3 && (y0 + y1).abs() < 2e-3,
+                "{aspect}: {ndc:?}"
+            );
+        }
     }
 
     #[test]

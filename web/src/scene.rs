@@ -56,6 +56,44 @@ pub struct StaticScene {
     pub path_t: Vec<f64>,
 }
 
+impl StaticScene {
+    /// What the first view frames: the cable anchors and the cabin wherever the scenario's
+    /// path takes it (each path point with the cabin's attachment ring around it), or its home
+    /// pose without a path. The reflector and the ground may be cut by the view's edges: the
+    /// cables and the cabin are what an operator looks at.
+    pub fn framing_points(&self, system: &System) -> Vec<Vector3<f32>> {
+        let ring = system
+            .cables
+            .iter()
+            .map(|c| c.attachment_m.norm())
+            .fold(0.0, f64::max) as f32;
+        let mut pts: Vec<Vector3<f32>> = system
+            .cables
+            .iter()
+            .map(|c| c.anchor_m.cast::<f32>())
+            .collect();
+        let mut cabin: Vec<Vector3<f32>> = self.path.iter().map(|p| Vector3::from(*p)).collect();
+        if cabin.is_empty()
+            && let Some(h) = &system.home_pose
+        {
+            cabin.push(h.position_m.cast::<f32>());
+        }
+        for c in cabin {
+            for d in [
+                Vector3::x(),
+                -Vector3::x(),
+                Vector3::y(),
+                -Vector3::y(),
+                Vector3::z(),
+                -Vector3::z(),
+            ] {
+                pts.push(c + d * ring);
+            }
+        }
+        pts
+    }
+}
+
 /// Rounds a tension range outward to 10 kN (or 100 N for light systems).
 fn nice_range(lo: f64, hi: f64) -> (f64, f64) {
     let step = if hi > 2e4 {
