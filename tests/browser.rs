@@ -570,6 +570,18 @@ async fn simulation_playback_offline() {
     let _ = server.task.await;
 }
 
+/// A closed loop computed by the server, played back with its commanded pose and feed error.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn closed_loop_playback_live() {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, base, driver)) = browser_env().await else {
+        return;
+    };
+    simulate::closed_loop_playback(&driver, &base, "webgl").await;
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn now_mode_in_the_live_page() {
     let _one = ONE_BROWSER.lock().await;

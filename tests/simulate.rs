@@ -423,3 +423,85 @@ pub async fn playback(driver: &Driver, base: &str, mode: &str) {
     }
     c.close().await.unwrap();
 }
+
+/// A closed loop played back (live): the panel's "closed loop" scenario computed by the server;
+/// the ghost is the trajectory's commanded pose, the plots are the feed error with the budget
+/// line drawn in the plotting area and each winch's correction, and the note says the run's
+/// RMS and largest error and its verdict.
+pub async fn closed_loop_playback(driver: &Driver, base: &str, backend: &str) {
+    let label = format!("{backend}/closed loop");
+    let c = session(driver, backend).await;
+    c.goto(&format!("{base}/?backend={backend}&mode=live"))
+        .await
+        .unwrap();
+    wait_frames(&c, 10.0).await;
+    js(&c, "document.getElementById('sim-open').click(); const s = document.getElementById('sim-scenario'); s.value = 'track'; s.dispatchEvent(new Event('change')); return true").await;
+    wait_js(
+        &c,
+        "return document.getElementById('sim-request').dataset.scenario === 'track'",
+        "the closed loop's request",
+        30,
+    )
+    .await;
+    let text = js(&c, "return document.getElementById('sim-request').value").await;
+    let req: Value = serde_json::from_str(text.as_str().unwrap()).unwrap();
+    assert_eq!(req["trajectory"]["type"], "focal_arc", "{label}: {req}");
+    let s = simulate(&c, &req).await;
+    assert_eq!(s["status"], "playing", "{label}: {s}");
+    assert_eq!(s["closed_loop"], true, "{label}: {s}");
+    assert_eq!(s["loop_samples"], s["count"], "{label}: {s}");
+    let tracking = &s["summary"]["tracking"];
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    pause(&c).await;
+    let v = js(&c, "const p = window.feedtrack.simPlot; return [p.titles, p.lines, window.feedtrack.plotLayout()[2].labels.length, window.feedtrack.plotLayout()[2].outNote, document.getElementById('sim-note').textContent, document.getElementById('sim-ghost-what').textContent, document.getElementById('sim-ghost-key').hidden, document.getElementById('pose').textContent]").await;
+    eprintln!("{label}: {v}");
+    // The Cabin panel says the sample's feed error (not "commanded: not found").
+    let pose = v[7].as_str().unwrap();
+    assert!(
+        pose.contains("− commanded pose")
+            && pose.contains("mm (budget 100 mm)")
+            && !pose.contains("not found"),
+        "{label}: {pose}"
+    );
+    let titles = v[0].as_array().unwrap();
+    assert!(
+        titles[1].as_str().unwrap().contains("winch correction"),
+        "{label}: {v}"
+    );
+    assert!(
+        titles[2].as_str().unwrap().contains("feed error"),
+        "{label}: {v}"
+    );
+    assert_eq!(v[1], json!(["budget 100 mm"]), "{label}: {v}");
+    assert_eq!(v[2], 1, "{label}: the budget line drawn in the plot: {v}");
+    assert_eq!(v[3], "", "{label}: {v}");
+    let f = &tracking["feed_error_mm"];
+    let want = format!(
+        "feed error RMS {:.1} mm, max {:.1} mm — within the 100 mm budget",
+        f["rms"].as_f64().unwrap(),
+        f["max"].as_f64().unwrap()
+    );
+    assert!(
+        v[4].as_str().unwrap().contains(&want),
+        "{label}: «{want}»: {v}"
+    );
+    assert!(
+        v[5].as_str().unwrap().starts_with("commanded pose"),
+        "{label}: {v}"
+    );
+    assert_eq!(v[6], false, "{label}: {v}");
+    let (on, off) = ghost_difference(&c, &format!("closed-loop-{backend}")).await;
+    eprintln!("{label}: ghost pixels {on} shown, {off} hidden");
+    assert!(
+        on > off + 20,
+        "{label}: the commanded pose's ghost ({on} vs {off})"
+    );
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS") {
+        std::fs::write(
+            Path::new(&dir).join(format!("closed-loop-{backend}.png")),
+            c.screenshot().await.unwrap(),
+        )
+        .unwrap();
+    }
+    c.close().await.unwrap();
+}

@@ -31,11 +31,13 @@ const cableSeries = (n) => Array.from({ length: n }, (_, i) => ({
   label: String(i + 1), stroke: cableColor(i), width: i < 3 ? 2 : 1.6, dash: i < 3 ? undefined : [5, 3],
 }));
 
-function makePlot(el, title, unit, n, fmt, lines, minSpan, series = cableSeries(n)) {
+function makePlot(el, title, unit, n, fmt, lines, minSpan, series = cableSeries(n), include = []) {
   // The y range fits the data (so that the cables can be told apart), widened to a limit
-  // that is near; a limit out of range is written at the edge it lies beyond.
+  // that is near (and to every value of `include`); a limit out of range is written at the
+  // edge it lies beyond.
   const range = (u, lo, hi) => {
     if (lo == null || hi == null) return [0, 1];
+    for (const v of include) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
     // At least `minSpan` tall, so that the axis keeps readable ticks.
     if (hi - lo < minSpan) {
       const mid = 0.5 * (lo + hi);
@@ -216,7 +218,9 @@ export function drawPlots() {
 /** A simulation's whole run in the plots (sample times `t`, s): `tension` and `length` per
  * cable (kN, m), `offset` the cabin's offset {label, data: [mm]} series (x, y, z; from the
  * commanded equilibrium, or from the start without it). */
-export function showSimPlots({ t, tension, length, offset, offsetTitle }) {
+export function showSimPlots({ t, tension, length, offset, offsetTitle, lengthPlot, offsetLines }) {
+  // lengthPlot: another middle plot ({title, unit, fmt, minSpan}: a closed loop's corrections);
+  // offsetLines: limit lines of the last one (a closed loop's budget), always in its range.
   const n = tension.length;
   plot.cables = n;
   plot.utc = false;
@@ -225,16 +229,21 @@ export function showSimPlots({ t, tension, length, offset, offsetTitle }) {
   const axes = ['#ff6b6b', '#7ee787', '#5cc8ff'];
   plot.u = [
     makePlot($('plot-tension'), 'SIMULATED tension at the cabin', 'kN', n, (v) => v.toFixed(2), lim, 1),
-    makePlot($('plot-length'), 'SIMULATED unstretched length', 'm', n, (v) => v.toFixed(3), () => [], 0.1),
-    makePlot($('plot-rate'), offsetTitle, 'mm', offset.length, (v) => v.toFixed(1), () => [], 2,
-      offset.map((o, i) => ({ label: o.label, stroke: axes[i % axes.length], width: 1.8 }))),
+    lengthPlot
+      ? makePlot($('plot-length'), lengthPlot.title, lengthPlot.unit, n, lengthPlot.fmt, () => [], lengthPlot.minSpan)
+      : makePlot($('plot-length'), 'SIMULATED unstretched length', 'm', n, (v) => v.toFixed(3), () => [], 0.1),
+    makePlot($('plot-rate'), offsetTitle, 'mm', offset.length, (v) => v.toFixed(1), offsetLines || (() => []), 2,
+      offset.map((o, i) => ({ label: o.label, stroke: axes[i % axes.length], width: 1.8 })),
+      // The budget line always in view: the feed error's axis from 0 to past it.
+      offsetLines ? [0, ...offsetLines().map((l) => 1.05 * l[0])] : []),
   ];
   plot.sim = true;
   plot.marker = t.length ? t[0] : null;
   plot.u[0].setData([t, ...tension]);
   plot.u[1].setData([t, ...length]);
   plot.u[2].setData([t, ...offset.map((o) => o.data)]);
-  state.simPlot = { points: t.length, series: [n, n, offset.length] };
+  state.simPlot = { points: t.length, series: [n, n, offset.length], titles: [$('plot-tension'), $('plot-length'), $('plot-rate')].map((e) => e.textContent.split('\n')[0]),
+    lines: (offsetLines ? offsetLines() : []).map((l) => l[1]) };
 }
 
 /** The simulation's sample shown: its line on the plots and its values in their legends. */

@@ -44,6 +44,22 @@ const SCENARIOS = {
       curves: true, commanded: true,
     }),
   },
+  track: {
+    label: 'closed loop: a focal arc 0° → 2° in an 8 m/s gusty wind (assumed), feedback at 10 Hz',
+    what: 'closed loop — the feed along a focal arc from the zenith to 2° (north) over 60 s, feedback at 10 Hz from a pose measured at 10 Hz, 2 mm noise, 0.1 s late, in an assumed 8 m/s wind from 30° (15 % gusts); budget 100 mm',
+    needsLengths: false,
+    request: (preset) => ({
+      preset, duration_s: 60, output_step_s: 0.2,
+      trajectory: { type: 'focal_arc', azimuth_deg: 0, zenith_start_deg: 0, zenith_end_deg: 2, duration_s: 60, step_s: 1 },
+      control: { mode: 'feedback', rate_hz: 10 },
+      disturbances: {
+        wind: { mean_speed_m_s: 8, direction_deg: 30, turbulence_intensity: 0.15, seed: 1 },
+        measurement: { rate_hz: 10, noise_mm: 2, latency_s: 0.1, seed: 1 },
+      },
+      budget: { feed_error_mm: 100 },
+      curves: true,
+    }),
+  },
 };
 
 let transportRef = null;
@@ -136,6 +152,8 @@ async function fillRequest() {
   }
   try {
     const L = sc.needsLengths ? await homeLengths(scn.preset, pose) : null;
+    // Another scenario chosen meanwhile: its own fill writes the box.
+    if ($('sim-scenario').value !== key) return;
     $('sim-request').value = JSON.stringify(sc.request(scn.preset, pose, L), null, 1);
     $('sim-request').dataset.scenario = key;
     $('sim-request').dataset.edited = 'false';
@@ -299,8 +317,11 @@ function start(text, answer, req, meta) {
   const samples = answer.samples;
   const n = samples[0].cables.length;
   const times = samples.map((s) => s.t_s);
-  const withCommanded = samples.filter((s) => s.commanded).length;
-  const asked = req.commanded === true || withCommanded > 0;
+  // A closed loop (a `trajectory`): its samples' `control` — the ghost is the commanded pose,
+  // the plots the feed error against the budget and the winches' corrections.
+  const loop = samples.filter((s) => s.control).length;
+  const withCommanded = loop || samples.filter((s) => s.commanded).length;
+  const asked = loop > 0 || req.commanded === true || withCommanded > 0;
   pb = {
     answer, req, meta, times, n, index: -1, shownAt: 0,
     duration: times[times.length - 1],
@@ -315,13 +336,30 @@ function start(text, answer, req, meta) {
   const offset = ['x (east)', 'y (north)', 'z (up)'].map((label, i) => ({
     label, data: samples.map((s) => { const r = ref(s); return r ? 1000 * (p(s)[i] - r[i]) : null; }),
   }));
-  showSimPlots({
-    t: times,
-    tension: Array.from({ length: n }, (_, i) => samples.map((s) => s.cables[i].tension_body_n / 1000)),
-    length: Array.from({ length: n }, (_, i) => samples.map((s) => s.cables[i].unstretched_length_m)),
-    offset,
-    offsetTitle: withCommanded ? 'SIMULATED cabin − commanded equilibrium' : 'SIMULATED cabin − its start',
-  });
+  const tension = Array.from({ length: n }, (_, i) => samples.map((s) => s.cables[i].tension_body_n / 1000));
+  const tracking = (answer.summary || {}).tracking;
+  pb.loop = loop > 0;
+  if (loop) {
+    const budget = tracking ? tracking.budget_mm : (req.budget && req.budget.feed_error_mm) || 100;
+    pb.budget = budget;
+    showSimPlots({
+      t: times,
+      tension,
+      length: Array.from({ length: n }, (_, i) => samples.map((s) => (s.control ? 1000 * s.control.winches[i].correction_m : null))),
+      lengthPlot: { title: 'SIMULATED winch correction (feedback)', unit: 'mm', fmt: (v) => v.toFixed(1), minSpan: 2 },
+      offset: [{ label: 'feed error', data: samples.map((s) => (s.control ? s.control.feed_error_mm : null)) }],
+      offsetTitle: 'SIMULATED feed error (from the commanded pose)',
+      offsetLines: () => [[budget, `budget ${budget} mm`]],
+    });
+  } else {
+    showSimPlots({
+      t: times,
+      tension,
+      length: Array.from({ length: n }, (_, i) => samples.map((s) => s.cables[i].unstretched_length_m)),
+      offset,
+      offsetTitle: withCommanded ? 'SIMULATED cabin − commanded equilibrium' : 'SIMULATED cabin − its start',
+    });
+  }
   document.body.classList.add('playback');
   $('sim-bar').hidden = false;
   $('sim-badge').hidden = false;
@@ -339,6 +377,18 @@ function start(text, answer, req, meta) {
   $('sim-note').textContent = note.join(' · ');
   $('sim-note').hidden = !note.length;
   $('sim-ghost-key').hidden = !withCommanded;
+  $('sim-ghost-what').textContent = loop ? "commanded pose (the trajectory's; ghost)" : 'commanded equilibrium (ghost)';
+  $('sim-ghost').parentElement.title = loop ? "the commanded pose: where the trajectory wants the cabin at this instant (the feed error is the cabin's distance from it)"
+    : "the commanded equilibrium: the catenary model's static equilibrium for the commanded lengths";
+  if (loop && tracking) {
+    const f = tracking.feed_error_mm;
+    note.unshift(`feed error RMS ${f.rms.toFixed(1)} mm, max ${f.max.toFixed(1)} mm — ${tracking.verdict === 'over_budget' ? 'OVER' : 'within'} the ${tracking.budget_mm} mm budget`);
+    $('sim-note').textContent = note.join(' · ');
+    $('sim-note').hidden = false;
+    $('sim-note').dataset.verdict = tracking.verdict;
+  } else {
+    delete $('sim-note').dataset.verdict;
+  }
   $('sim-ghost').disabled = !withCommanded;
   const model = answer.model || {};
   const how = meta.source === 'file' ? `played from ${meta.what}`
@@ -351,6 +401,7 @@ function start(text, answer, req, meta) {
     active: true, status: 'playing', source: meta.source, count: samples.length, duration_s: pb.duration,
     commanded_asked: asked, commanded_supported: asked && !meta.commandedRefused, commanded_samples: withCommanded,
     computed_ms: meta.ms, request: req, summary, error: answer.error || null, start_m: pb.start,
+    closed_loop: loop > 0, loop_samples: loop,
   });
   disableLive(true);
   $('clock').dataset.replay = 'sim';
@@ -492,13 +543,16 @@ function showSample(k) {
   const fromStart = sub(p, pb.start);
   const q = s.pose.orientation.quaternion_wxyz;
   const tilt = Math.acos(Math.max(-1, Math.min(1, 1 - 2 * (q[1] * q[1] + q[2] * q[2])))) * 180 / Math.PI;
-  const cmd = s.commanded ? s.commanded.position_m : null;
+  // The ghost's pose: a closed loop's commanded pose (the trajectory's), else the commanded
+  // equilibrium.
+  const cmd = s.control ? s.control.commanded_pose.position_m : s.commanded ? s.commanded.position_m : null;
   const mm = (v) => v.map((x) => (1000 * x).toFixed(1)).join(', ') + ' mm';
   const items = [
     ['t', `${s.t_s.toFixed(2)} s (simulated)`],
     ['x, y, z', p.map((x) => x.toFixed(4)).join(', ') + ' m'],
     ['from start', mm(fromStart)],
-    ['commanded', cmd ? `${mm(sub(p, cmd))} (|Δ| ${(1000 * norm(sub(p, cmd))).toFixed(1)} mm)` : (pb.withCommanded ? 'not found at this instant' : 'not in this answer')],
+    [s.control ? '− commanded pose' : 'commanded', cmd ? `${mm(sub(p, cmd))} (|Δ| ${(1000 * norm(sub(p, cmd))).toFixed(1)} mm)` : (pb.withCommanded ? 'not found at this instant' : 'not in this answer')],
+    ...(s.control ? [['feed error', `${s.control.feed_error_mm.toFixed(1)} mm (budget ${pb.budget} mm)`]] : []),
     ['speed', `${(1000 * norm(s.velocity_m_s)).toFixed(1)} mm/s`],
     ['tilt', tilt.toFixed(4) + '°'],
     ['status', 'simulation sample'],

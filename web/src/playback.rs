@@ -42,6 +42,14 @@ struct SampleView {
     cables: Vec<SimCableJson>,
     #[serde(default)]
     commanded: Option<PoseJson>,
+    /// A closed loop's control part: its `commanded_pose` (the trajectory's) is the ghost.
+    #[serde(default)]
+    control: Option<ControlView>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+struct ControlView {
+    commanded_pose: PoseJson,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -69,7 +77,8 @@ pub struct SimFrame {
     pub pose: Pose,
     /// Every cable.
     pub cables: Vec<SimCableFrame>,
-    /// The commanded equilibrium, when the answer carries it for this sample.
+    /// The ghost: a closed loop's commanded pose (the trajectory's, `control.commanded_pose`),
+    /// else the commanded equilibrium when the answer carries it for this sample.
     pub commanded: Option<Pose>,
 }
 
@@ -102,7 +111,12 @@ impl Playback {
                 .pose
                 .to_pose()
                 .map_err(|e| format!("sample {k}: pose: {e}"))?;
-            let commanded = match &s.commanded {
+            let commanded = match s
+                .control
+                .as_ref()
+                .map(|c| &c.commanded_pose)
+                .or(s.commanded.as_ref())
+            {
                 Some(p) => Some(
                     p.to_pose()
                         .map_err(|e| format!("sample {k}: commanded: {e}"))?,
@@ -428,6 +442,29 @@ mod tests {
         // Hidden on request.
         let plain = build_sim_dynamic(&system, &pb, 1, &stat, false);
         assert_eq!(plain.segments.len() + ghost.len(), d.segments.len());
+    }
+
+    #[test]
+    fn a_closed_loops_ghost_is_its_commanded_pose() {
+        let (system, stat) = setup();
+        // A closed loop's sample: `control.commanded_pose` 2 m north (not the cabin, not the
+        // commanded equilibrium at home).
+        let mut a: serde_json::Value = serde_json::from_str(&answer(&system, true)).unwrap();
+        let home = system.default_pose().position_m;
+        for s in a["samples"].as_array_mut().unwrap() {
+            s["control"] = json!({"commanded_pose": {"position_m": [home.x, home.y + 2.0, home.z]},
+                                  "feed_error_mm": 300.0, "tilt_error_deg": 0.0, "winches": []});
+        }
+        let pb = Playback::from_answer(&a.to_string(), system.cables.len()).unwrap();
+        let d = build_sim_dynamic(&system, &pb, 1, &stat, true);
+        let rings: Vec<&Segment> = d
+            .segments
+            .iter()
+            .filter(|s| s.c0 == COMMANDED)
+            .take(COMMANDED_RING_SEGMENTS)
+            .collect();
+        let mean_y = rings.iter().map(|s| s.p0[1] as f64).sum::<f64>() / rings.len() as f64;
+        assert!((mean_y - (home.y + 2.0)).abs() < 0.05, "{mean_y}");
     }
 
     #[test]
