@@ -570,6 +570,57 @@ async fn simulation_playback_offline() {
     let _ = server.task.await;
 }
 
+async fn now_mode_in_the_live_page(backend: &str) {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, base, driver)) = browser_env().await else {
+        return;
+    };
+    now_mode_in_the_page(&driver, &base, &server.addr.to_string(), backend).await;
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn now_mode_in_the_live_page_webgl() {
+    now_mode_in_the_live_page("webgl").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn now_mode_in_the_live_page_webgpu() {
+    now_mode_in_the_live_page("webgpu").await;
+}
+
+async fn parked_item_in_the_live_page(backend: &str) {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, base, driver)) = browser_env().await else {
+        return;
+    };
+    parked_item_in_the_page(&driver, &base, backend).await;
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn parked_item_in_the_live_page_webgl() {
+    parked_item_in_the_live_page("webgl").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn parked_item_in_the_live_page_webgpu() {
+    parked_item_in_the_live_page("webgpu").await;
+}
+
+/// The plan editor's predicted feed error per row (issues 22/23), in each backend.
+async fn plan_prediction_in_the_live_page(backend: &str) {
+    let _one = ONE_BROWSER.lock().await;
+    let Some((server, base, driver)) = browser_env().await else {
+        return;
+    };
+    console::plan_prediction(&driver, &base, backend).await;
+    server.shutdown.cancel();
+    let _ = server.task.await;
+}
+
 /// A closed loop computed by the server, played back with its commanded pose and feed error.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn closed_loop_playback_live() {
@@ -583,25 +634,13 @@ async fn closed_loop_playback_live() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn now_mode_in_the_live_page() {
-    let _one = ONE_BROWSER.lock().await;
-    let Some((server, base, driver)) = browser_env().await else {
-        return;
-    };
-    now_mode_in_the_page(&driver, &base, &server.addr.to_string()).await;
-    server.shutdown.cancel();
-    let _ = server.task.await;
+async fn plan_prediction_webgl() {
+    plan_prediction_in_the_live_page("webgl").await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn parked_item_in_the_live_page() {
-    let _one = ONE_BROWSER.lock().await;
-    let Some((server, base, driver)) = browser_env().await else {
-        return;
-    };
-    parked_item_in_the_page(&driver, &base).await;
-    server.shutdown.cancel();
-    let _ = server.task.await;
+async fn plan_prediction_webgpu() {
+    plan_prediction_in_the_live_page("webgpu").await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -670,9 +709,9 @@ fn zenith_plan() -> Value {
 
 /// The live page in now mode: the badge, the source, the timeline, the measured ghost, and
 /// the Now / Replay buttons.
-async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str) {
-    let c = session(driver, "webgl").await;
-    c.goto(&format!("{base}/?backend=webgl&mode=live"))
+async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str, backend: &str) {
+    let c = session(driver, backend).await;
+    c.goto(&format!("{base}/?backend={backend}&mode=live"))
         .await
         .unwrap();
     wait_frames(&c, 10.0).await;
@@ -877,9 +916,9 @@ async fn now_mode_in_the_page(driver: &Driver, base: &str, addr: &str) {
 /// A schedule whose first source is beyond the zenith limit now: the panel and the header say
 /// parked and until when (never "tracking"), the timeline marks the item in the plan editor's
 /// warning colour, and the sky panel draws the source's pass in now mode too.
-async fn parked_item_in_the_page(driver: &Driver, base: &str) {
-    let c = session(driver, "webgl").await;
-    c.goto(&format!("{base}/?backend=webgl&mode=live"))
+async fn parked_item_in_the_page(driver: &Driver, base: &str, backend: &str) {
+    let c = session(driver, backend).await;
+    c.goto(&format!("{base}/?backend={backend}&mode=live"))
         .await
         .unwrap();
     wait_frames(&c, 10.0).await;
@@ -979,7 +1018,7 @@ async fn parked_item_in_the_page(driver: &Driver, base: &str) {
 /// The Schedules panel: the plan editor's plan stored, activated, deactivated and deleted from
 /// the page — with the token asked once when the server has one —, "Now" offered only while a
 /// schedule is active, an ended schedule not offered for activation, a refusal said in words.
-async fn schedules_in_the_page(driver: &Driver, token: Option<&str>) {
+async fn schedules_in_the_page(driver: &Driver, token: Option<&str>, backend: &str) {
     let mut cfg = config::load(
         None,
         Some("127.0.0.1:0".parse().unwrap()),
@@ -991,12 +1030,12 @@ async fn schedules_in_the_page(driver: &Driver, token: Option<&str>) {
     let server = serve::start(cfg).await.unwrap();
     let base = format!("http://{}", server.addr);
     let label = if token.is_some() {
-        "schedules/token"
+        format!("{backend}/schedules/token")
     } else {
-        "schedules"
+        format!("{backend}/schedules")
     };
-    let c = session(driver, "webgl").await;
-    c.goto(&format!("{base}/?backend=webgl&mode=live"))
+    let c = session(driver, backend).await;
+    c.goto(&format!("{base}/?backend={backend}&mode=live"))
         .await
         .unwrap();
     wait_frames(&c, 10.0).await;
@@ -1013,11 +1052,12 @@ async fn schedules_in_the_page(driver: &Driver, token: Option<&str>) {
         json!([true, 0, false]),
         "{label}: no schedule, no Now: {v}"
     );
-    // The plan editor's plan (a source at the zenith now) stored under a name.
+    // The plan editor's plan (a source at the zenith now, with the editor's own simulate
+    // block) stored under a name.
     let plan = zenith_plan();
     let script = format!(
-        "document.getElementById('plan-request').value = {}; document.getElementById('sched-name').value = 'from the page'; document.getElementById('sched-store').click(); return true",
-        json!(serde_json::to_string(&plan["plan"]).unwrap())
+        "const ta = document.getElementById('plan-request'); const p = {}; p.simulate = JSON.parse(ta.value).simulate; ta.value = JSON.stringify(p); document.getElementById('sched-name').value = 'from the page'; document.getElementById('sched-store').click(); return true",
+        serde_json::to_string(&plan["plan"]).unwrap()
     );
     js(&c, &script).await;
     if let Some(t) = token {
@@ -1042,13 +1082,49 @@ async fn schedules_in_the_page(driver: &Driver, token: Option<&str>) {
     )
     .await;
     let row = "document.querySelector('#sched-list tbody tr')";
-    let v = js(&c, &format!("const r = {row}; return [r.cells[2].textContent, r.cells[3].textContent, [...r.querySelectorAll('button')].map(b => b.textContent)]")).await;
+    let v = js(&c, &format!("const r = {row}; return [r.cells[2].textContent, r.cells[3].textContent, [...r.querySelectorAll('button')].map(b => b.textContent), r.cells[4].textContent, r.dataset.verdict, r.dataset.id]")).await;
     assert!(
         v[0].as_str().unwrap().ends_with("UTC"),
         "{label}: the window: {v}"
     );
     assert_eq!(v[1], "none", "{label}: its warnings: {v}");
     assert_eq!(v[2], json!(["Activate", "Delete"]), "{label}: {v}");
+    // Its predicted feed error, as its stored report says (the worst observation).
+    let stored: Value = reqwest::Client::new()
+        .get(format!(
+            "{base}/api/v1/schedules/{}",
+            v[5].as_str().unwrap()
+        ))
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let worst = stored["report"]["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|i| {
+            i["tracking"]["summary"]["feed_error_mm"]
+                .as_object()
+                .cloned()
+        })
+        .max_by(|a, b| {
+            a["max"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&b["max"].as_f64().unwrap())
+        })
+        .expect("the stored report predicts the feed error");
+    let want = format!(
+        "max {:.0} mm, RMS {:.1} mm · within 100 mm",
+        worst["max"].as_f64().unwrap(),
+        worst["rms"].as_f64().unwrap()
+    );
+    eprintln!("{label}: predicted: {}", v[3]);
+    assert_eq!(v[3], want.as_str(), "{label}: {v}");
+    assert_eq!(v[4], "within_budget", "{label}: {v}");
     assert_eq!(
         js(
             &c,
@@ -1122,8 +1198,12 @@ async fn schedules_in_the_page(driver: &Driver, token: Option<&str>) {
         "return window.feedtrack.schedules",
     )
     .await;
-    let v = js(&c, &format!("const r = {row}; return [r.cells[1].textContent, r.cells[4].textContent, [...r.querySelectorAll('button')].map(b => b.textContent)]")).await;
-    assert_eq!(v, json!(["yesterday", "ended", ["Delete"]]), "{label}: {v}");
+    let v = js(&c, &format!("const r = {row}; return [r.cells[1].textContent, r.cells[5].textContent, [...r.querySelectorAll('button')].map(b => b.textContent), r.cells[4].textContent]")).await;
+    assert_eq!(
+        v,
+        json!(["yesterday", "ended", ["Delete"], "not predicted"]),
+        "{label}: {v}"
+    );
     if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS")
         && let Ok(png) = c.screenshot().await
     {
@@ -1203,14 +1283,23 @@ async fn schedules_in_the_page(driver: &Driver, token: Option<&str>) {
     let _ = server.task.await;
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn schedules_panel_live() {
+async fn schedules_panel_live(backend: &str) {
     let _one = ONE_BROWSER.lock().await;
     let Some((server, _, driver)) = browser_env().await else {
         return;
     };
     server.shutdown.cancel();
     let _ = server.task.await;
-    schedules_in_the_page(&driver, None).await;
-    schedules_in_the_page(&driver, Some("s3cret-token")).await;
+    schedules_in_the_page(&driver, None, backend).await;
+    schedules_in_the_page(&driver, Some("s3cret-token"), backend).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn schedules_panel_live_webgl() {
+    schedules_panel_live("webgl").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn schedules_panel_live_webgpu() {
+    schedules_panel_live("webgpu").await;
 }

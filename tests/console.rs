@@ -724,3 +724,120 @@ pub async fn home_view_checks(c: &Client, label: &str) {
         .unwrap();
     }
 }
+
+/// The plan editor's rows solved as soon as they are checked (no "Run plan"): each
+/// observation's tension and winch speed and, from the plan's `simulate` block, its predicted
+/// feed error (RMS, max) and verdict, equal to what the server answers for the same request;
+/// the assumptions said under the rows; an over-budget row in the warning colour.
+pub async fn plan_prediction(driver: &Driver, base: &str, backend: &str) {
+    let label = format!("{backend}/plan prediction");
+    let c = session(driver, backend).await;
+    c.goto(&format!("{base}/?backend={backend}&mode=live"))
+        .await
+        .unwrap();
+    wait_frames(&c, 10.0).await;
+    js(
+        &c,
+        "document.getElementById('plan-box').open = true; return true",
+    )
+    .await;
+    let rows_done = "const rs = [...document.querySelectorAll('#plan-rows tbody tr')]; return rs.length > 0 && !window.feedtrack.planRowsSolving && rs.every(r => !!r.dataset.verdict)";
+    let dump = "return [window.feedtrack.planRowsSolving, [...document.querySelectorAll('#plan-rows tbody tr')].map(r => r.cells[6].textContent)]";
+    wait_within(&c, rows_done, "every row's predicted feed error", 90, dump).await;
+    let v = js(&c, "return [document.getElementById('plan-request').value, [...document.querySelectorAll('#plan-rows tbody tr')].map(r => [r.cells[6].textContent, r.dataset.verdict, r.querySelector('.tracking') ? getComputedStyle(r.querySelector('.tracking')).color : '']), document.getElementById('plan-sim-note').textContent, document.getElementById('plan-sim-note').dataset.on, !!window.feedtrack.plan, document.querySelectorAll('#plan-timeline .item').length]").await;
+    let request: serde_json::Value = serde_json::from_str(v[0].as_str().unwrap()).unwrap();
+    let note = v[2].as_str().unwrap();
+    eprintln!("{label}: note: {note}");
+    assert_eq!(v[3], "true", "{label}: {v}");
+    for words in [
+        "first 120 s of each observation only",
+        "Assumed: wind 8 m/s",
+        "pose measured at 10 Hz, 2 mm noise, 0.1 s late",
+        "budget 100 mm",
+    ] {
+        assert!(
+            note.contains(words),
+            "{label}: the note lacks «{words}»: {note}"
+        );
+    }
+    assert_eq!(
+        (v[4].clone(), v[5].clone()),
+        (json!(false), json!(0)),
+        "{label}: solved without Run plan: {v}"
+    );
+    assert_eq!(request["simulate"]["duration_s"], 120, "{label}: {request}");
+    // The server's answer to the same request: the rows say its numbers.
+    let answer: serde_json::Value = reqwest::Client::new()
+        .post(format!("{base}/api/v1/plan"))
+        .json(&request)
+        .send()
+        .await
+        .unwrap()
+        .json()
+        .await
+        .unwrap();
+    let obs: Vec<&serde_json::Value> = answer["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|i| i["kind"] == "observation")
+        .collect();
+    let rows = v[1].as_array().unwrap();
+    assert_eq!(rows.len(), obs.len(), "{label}: {v}");
+    for (r, it) in rows.iter().zip(&obs) {
+        let s = &it["tracking"]["summary"];
+        let text = r[0].as_str().unwrap();
+        let want = format!(
+            "feed error, first 120 s: RMS {:.1} mm, max {:.1} mm",
+            s["feed_error_mm"]["rms"].as_f64().unwrap(),
+            s["feed_error_mm"]["max"].as_f64().unwrap()
+        );
+        eprintln!("{label}: row: {text}");
+        assert!(text.contains(&want), "{label}: «{want}» not in «{text}»");
+        assert!(
+            text.contains("T ≤ ") && text.contains("winch ≤ "),
+            "{label}: {text}"
+        );
+        assert_eq!(r[1], s["verdict"], "{label}: {r}");
+        assert_eq!(
+            s["verdict"], "within_budget",
+            "{label}: the default plan in 8 m/s: {s}"
+        );
+        assert!(text.contains("within the 100 mm budget"), "{label}: {text}");
+    }
+    save(&c, "plan-box", &format!("plan-prediction-{backend}")).await;
+    // A budget of 1 mm: every row over it, said in words and in the warning colour of the
+    // editor's other violations.
+    js(&c, "const ta = document.getElementById('plan-request'); const r = JSON.parse(ta.value); r.simulate.budget = {feed_error_mm: 1}; ta.value = JSON.stringify(r, null, 1); ta.dispatchEvent(new Event('input')); return true").await;
+    wait_within(
+        &c,
+        "const rs = [...document.querySelectorAll('#plan-rows tbody tr')]; return !window.feedtrack.planRowsSolving && rs.every(r => r.dataset.verdict === 'over_budget')",
+        "the rows over a 1 mm budget",
+        90,
+        dump,
+    )
+    .await;
+    let v = js(&c, "const warn = document.createElement('td'); warn.className = 'check warn'; document.querySelector('#plan-rows tbody tr').append(warn); const want = getComputedStyle(warn).color; warn.remove(); return [want, [...document.querySelectorAll('#plan-rows .tracking')].map(e => [e.textContent, getComputedStyle(e).color]), document.getElementById('plan-sim-note').textContent]").await;
+    for t in v[1].as_array().unwrap() {
+        assert!(
+            t[0].as_str().unwrap().contains("OVER the 1 mm budget"),
+            "{label}: {t}"
+        );
+        assert_eq!(t[1], v[0], "{label}: not in the warning colour: {v}");
+    }
+    assert!(
+        v[2].as_str().unwrap().contains("budget 1 mm"),
+        "{label}: {v}"
+    );
+    save(&c, "plan-box", &format!("plan-prediction-over-{backend}")).await;
+    c.close().await.unwrap();
+}
+
+async fn save(c: &Client, id: &str, name: &str) {
+    if let Ok(dir) = std::env::var("FEEDTRACK_SCREENSHOTS")
+        && let Ok(el) = c.find(Locator::Id(id)).await
+        && let Ok(png) = el.screenshot().await
+    {
+        std::fs::write(std::path::Path::new(&dir).join(format!("{name}.png")), png).unwrap();
+    }
+}

@@ -1,7 +1,10 @@
 // The observation-plan panel: an editable request, checked per observation as it is edited
 // (is the source within the zenith limit over its whole window?), planned by the transport
 // (the server's POST /api/v1/plan live, the wasm planner offline), and its timeline on a UTC
-// axis with a now-marker and the warnings marked, listed per item.
+// axis with a now-marker and the warnings marked, listed per item. Each row is also solved
+// as soon as it is checked (the same plan request, debounced): its tension and winch speed and,
+// live, its predicted feed error from the plan's `simulate` block (the server runs each
+// observation's first seconds in closed loop; the page computes nothing of it).
 import { catalogue_json, source_pass_json } from '../pkg/feedtrack_web.js';
 import { $, state, hhmmss } from './state.js';
 
@@ -28,7 +31,47 @@ export function defaultPlan(nowMs = Date.now()) {
       start_utc: new Date(Math.ceil(start / 1000) * 1000).toISOString(), duration_s: Math.floor(dur / 1000) });
     t = start + dur + 600e3;
   }
-  return { preset: 'fast-like', step_s: 60, observations: obs };
+  return { preset: 'fast-like', step_s: 60, observations: obs, simulate: structuredClone(DEFAULT_SIMULATE) };
+}
+
+/** The editor's default prediction, sent with every plan (and so stored with a schedule): the
+ * first 120 s of each observation in closed loop (kept short: it is solved at every edit), in
+ * an assumed 8 m/s gusty wind, the pose measured at 10 Hz with 2 mm noise and 0.1 s late,
+ * against the cable stage's 100 mm budget. Editable in the JSON; the note under the rows says
+ * what the current block assumes. */
+export const DEFAULT_SIMULATE = {
+  duration_s: 120,
+  cable_model: 'dynamic',
+  disturbances: {
+    wind: { mean_speed_m_s: 8, direction_deg: 0, turbulence_intensity: 0.15 },
+    measurement: { rate_hz: 10, noise_mm: 2, latency_s: 0.1 },
+  },
+  budget: { feed_error_mm: 100 },
+};
+
+const num = (x, d) => (x === undefined || x === null ? d : Number(x));
+
+/** What a plan's `simulate` block assumes, in words (the defaults of POST /simulate filled in
+ * as the server fills them), or why nothing is predicted. */
+export function simulateNote(plan, mode) {
+  const sim = plan && plan.simulate;
+  if (!sim) return { on: false, text: 'Predicted feed error: none (the plan\'s JSON has no simulate block).' };
+  if (mode === 'offline') {
+    return { on: false, text: 'Predicted feed error: not computed in the offline page (the live server\'s POST /plan predicts it: open the live page). The rows show the plan\'s tensions and winch speeds only.' };
+  }
+  const d = sim.disturbances || {};
+  const w = d.wind, m = d.measurement || {};
+  const c = sim.control || {};
+  const wind = w ? `wind ${num(w.mean_speed_m_s, 0)} m/s from ${num(w.direction_deg, 0)}° (compass; gusts ${Math.round(100 * num(w.turbulence_intensity, 0.15))} %)` : 'no wind';
+  const meas = `pose measured at ${num(m.rate_hz, 10)} Hz, ${num(m.noise_mm, 2)} mm noise, ${num(m.latency_s, 0.1)} s late`;
+  const ctl = `${c.mode || 'feedback'} control at ${num(c.rate_hz, 10)} Hz`;
+  const budget = num(sim.budget && sim.budget.feed_error_mm, 100);
+  return {
+    on: true,
+    seconds: num(sim.duration_s, 600),
+    budget,
+    text: `Predicted feed error: the first ${num(sim.duration_s, 600)} s of each observation only, simulated in closed loop (${sim.cable_model || 'dynamic'} cables, ${ctl}). Assumed: ${wind}; ${meas}; budget ${budget} mm. Change them in the plan's simulate block (JSON).`,
+  };
 }
 
 /** Per observation, before running: the source within the zenith limit over its window? */
@@ -89,6 +132,88 @@ function showCheck() {
     className: c.ok ? 'ok' : 'warn', textContent: (c.ok ? '✓ ' : '⚠ ') + c.text,
   })));
   showRowChecks(list);
+  showNote();
+  solveSoon();
+}
+
+function showNote() {
+  const n = simulateNote(planOf(), transportRef ? transportRef.mode : '');
+  const el = $('plan-sim-note');
+  el.textContent = n.text;
+  el.dataset.on = String(n.on);
+}
+
+// --- Each row solved as soon as it is checked: the plan request, debounced; an answer that
+// is not for the JSON shown any more is dropped. ---
+
+let transportRef = null;
+let solveTimer = null;
+let solveSeq = 0;
+/** The latest request asked and its answer (a promise): the rows' solve and "Run plan" share
+ * it, so one edit costs one solve; a failure is not kept. */
+let asked = { text: null, promise: null };
+
+/** The request as the transport is asked it (offline: without the closed loop, which only
+ * the live server's POST /plan runs for the editor). */
+function requestText(text) {
+  if (!transportRef || transportRef.mode !== 'offline') return text;
+  try {
+    const p = JSON.parse(text);
+    if (p && typeof p === 'object' && p.simulate) {
+      delete p.simulate;
+      return JSON.stringify(p);
+    }
+  } catch (_) { /* refused as it is */ }
+  return text;
+}
+
+function planFor(text) {
+  if (asked.text === text) return asked.promise;
+  const promise = transportRef.plan(requestText(text));
+  asked = { text, promise };
+  promise.catch(() => { if (asked.promise === promise) asked = { text: null, promise: null }; });
+  return promise;
+}
+
+function solveSoon() {
+  if (!transportRef) return;
+  clearTimeout(solveTimer);
+  const text = $('plan-request').value;
+  const p = planOf();
+  if (!p || !Array.isArray(p.observations) || !p.observations.length) return;
+  const sim = simulateNote(p, transportRef.mode);
+  for (const r of $('plan-rows').tBodies[0].rows) {
+    delete r.dataset.verdict;
+    delete r.dataset.feedRmsMm;
+    delete r.dataset.feedMaxMm;
+    r.cells[6].append(Object.assign(document.createElement('div'), {
+      className: 'solved pending',
+      textContent: sim.on ? `solving… (feed error: first ${sim.seconds} s in closed loop)` : 'solving…',
+    }));
+  }
+  state.planRowsSolving = true;
+  solveTimer = setTimeout(() => solveNow(text), asked.text === text ? 0 : 400);
+}
+
+async function solveNow(text) {
+  const seq = ++solveSeq;
+  let answer = null, error = null;
+  try {
+    answer = await planFor(text);
+  } catch (e) {
+    error = e;
+  }
+  if (seq !== solveSeq || $('plan-request').value !== text) return;
+  state.planRowsSolving = false;
+  if (error) {
+    for (const r of $('plan-rows').tBodies[0].rows) {
+      r.cells[6].querySelectorAll('.solved').forEach((e) => e.remove());
+      r.cells[6].append(Object.assign(document.createElement('div'), { className: 'solved warn', textContent: '⚠ not solved: ' + String(error.message || error) }));
+    }
+    return;
+  }
+  state.planRowsAnswer = answer;
+  showSolvedRows(answer);
 }
 
 // --- The rows: one observation a row, in step with the JSON (the advanced view). ---
@@ -194,6 +319,7 @@ function showRowChecks(list) {
 }
 
 export function setupPlan(transport) {
+  transportRef = transport;
   $('plan-request').value = JSON.stringify(defaultPlan(), null, 1);
   readRows();
   let timer = null;
@@ -219,7 +345,7 @@ async function runPlan(transport) {
   showCheck();
   let answer;
   try {
-    answer = await transport.plan(text);
+    answer = await planFor(text);
   } catch (e) {
     // The last plan's timeline goes: it is not this request's.
     state.plan = null;
@@ -231,27 +357,57 @@ async function runPlan(transport) {
   }
   state.plan = answer;
   drawPlan(answer);
-  showSolvedRows(answer);
+  if ($('plan-request').value === text) {
+    clearTimeout(solveTimer);
+    state.planRowsSolving = false;
+    state.planRowsAnswer = answer;
+    showSolvedRows(answer);
+  }
 }
 
-/** The solved plan in each observation's row: its highest tension and winch speed, and the
- * limits it breaks (from the plan's report; nothing is computed here). */
+/** An observation's predicted tracking (the plan's `tracking`), in words: RMS and largest
+ * feed error and the verdict against the budget; null without a prediction. */
+export function trackingText(t) {
+  if (!t) return null;
+  const s = t.summary;
+  if (!s) return { over: true, verdict: 'unsimulated', text: `⚠ feed error not predicted: ${t.unsimulated_reason || 'no closed loop'}` };
+  const over = s.verdict === 'over_budget';
+  const f = s.feed_error_mm;
+  return {
+    over, verdict: s.verdict, rms: f.rms, max: f.max,
+    text: `${over ? '⚠ ' : ''}feed error, first ${Math.round(t.simulated_s)} s: RMS ${f.rms.toFixed(1)} mm, max ${f.max.toFixed(1)} mm — ${over ? 'OVER' : 'within'} the ${s.budget_mm} mm budget`,
+  };
+}
+
+/** The solved plan in each observation's row: its highest tension and winch speed, the
+ * limits it breaks and its predicted feed error (from the plan's report; nothing is computed
+ * here). */
 function showSolvedRows(answer) {
   const rows = $('plan-rows').tBodies[0].rows;
+  for (const r of rows) r.cells[6].querySelectorAll('.solved').forEach((e) => e.remove());
   for (const it of answer.items) {
     if (it.kind !== 'observation' || !rows[it.index]) continue;
     const tmax = Math.max(...it.cables.map((c) => (c.tension_max_n == null ? -Infinity : c.tension_max_n)));
     const parts = [];
     if (isFinite(tmax)) parts.push(`T ≤ ${(tmax / 1000).toFixed(0)} kN`);
     if (it.max_winch_speed_m_s != null) parts.push(`winch ≤ ${(it.max_winch_speed_m_s * 1000).toFixed(1)} mm/s`);
-    const kinds = [...new Set(it.warnings.map((w) => w.kind))];
+    // An over-budget feed error is said in words on its own line below.
+    const kinds = [...new Set(it.warnings.map((w) => w.kind).filter((k) => k !== 'tracking_budget'))];
     const el = Object.assign(document.createElement('div'), {
       className: 'solved' + (kinds.length ? ' warn' : ''),
       textContent: (kinds.length ? '⚠ ' + kinds.join(', ') + ' · ' : 'solved: ') + parts.join(' · '),
     });
     const cell = rows[it.index].cells[6];
-    cell.querySelector('.solved')?.remove();
     cell.append(el);
+    const tr = trackingText(it.tracking);
+    const row = rows[it.index];
+    if (tr) {
+      cell.append(Object.assign(document.createElement('div'), { className: 'solved tracking' + (tr.over ? ' warn' : ''), textContent: tr.text }));
+      row.dataset.verdict = tr.verdict;
+      if (tr.rms !== undefined) { row.dataset.feedRmsMm = String(tr.rms); row.dataset.feedMaxMm = String(tr.max); }
+    } else {
+      delete row.dataset.verdict;
+    }
   }
 }
 

@@ -124,6 +124,29 @@ function windowText(s) {
   return `${day(a)} ${hhmmss(a).slice(0, 5)}–${day(a) === day(b) ? '' : day(b) + ' '}${hhmmss(b).slice(0, 5)} UTC`;
 }
 
+/** A stored schedule's predicted feed error (its report's `tracking`, the worst observation):
+ * {text, over, title}, or "not predicted" when it was stored without a simulate block. */
+export function predictedText(report) {
+  const obs = report ? report.items.filter((i) => i.kind === 'observation') : [];
+  const withT = obs.filter((i) => i.tracking);
+  if (!report) return { text: '…', over: false, title: '', verdict: '' };
+  if (!withT.length) return { text: 'not predicted', over: false, title: 'stored without a simulate block', verdict: 'none' };
+  const summ = withT.filter((i) => i.tracking.summary);
+  const missing = withT.length - summ.length;
+  const worst = summ.reduce((a, i) => (!a || i.tracking.summary.feed_error_mm.max > a.tracking.summary.feed_error_mm.max ? i : a), null);
+  const over = summ.filter((i) => i.tracking.summary.verdict === 'over_budget').length;
+  const title = withT.map((i) => {
+    const t = i.tracking;
+    return t.summary ? `${i.name}: RMS ${t.summary.feed_error_mm.rms.toFixed(1)} mm, max ${t.summary.feed_error_mm.max.toFixed(1)} mm over its first ${Math.round(t.simulated_s)} s (budget ${t.summary.budget_mm} mm)`
+      : `${i.name}: not predicted (${t.unsimulated_reason || 'no closed loop'})`;
+  }).join('\n');
+  if (!worst) return { text: `⚠ not predicted (${missing})`, over: true, title, verdict: 'unsimulated' };
+  const s = worst.tracking.summary;
+  let text = `${over ? '⚠ ' : ''}max ${s.feed_error_mm.max.toFixed(0)} mm, RMS ${s.feed_error_mm.rms.toFixed(1)} mm · ${over ? `OVER the ${s.budget_mm} mm budget (${over} obs.)` : `within ${s.budget_mm} mm`}`;
+  if (missing) text += ` · ⚠ ${missing} not predicted`;
+  return { text, over: over > 0 || missing > 0, title, verdict: over ? 'over_budget' : missing ? 'unsimulated' : 'within_budget' };
+}
+
 function row(s, detail) {
   const tr = document.createElement('tr');
   tr.dataset.id = String(s.id);
@@ -137,7 +160,12 @@ function row(s, detail) {
     .map((i) => `${i.kind} ${i.name}: ${[...new Set(i.warnings.map((w) => w.kind))].join(', ')}`).join('\n') : '';
   const w = cell(warnText, warn ? 'warn' : '');
   w.title = warnTitle;
-  tr.append(cell(String(s.id)), cell(s.name), cell(windowText(s), 'mono'), w, cell(st, s.active ? 'good' : ''));
+  const pr = predictedText(detail && detail.report);
+  const p = cell(pr.text, pr.over ? 'warn' : '');
+  p.title = pr.title;
+  p.className += ' predicted';
+  tr.dataset.verdict = pr.verdict;
+  tr.append(cell(String(s.id)), cell(s.name), cell(windowText(s), 'mono'), w, p, cell(st, s.active ? 'good' : ''));
   const ops = document.createElement('td');
   if (s.active) {
     ops.append(button('Deactivate', 'the live run goes back to replay; the schedule stays stored',
@@ -177,7 +205,8 @@ export async function refresh() {
   $('sched-prev').disabled = pages.index === 0;
   $('sched-next').disabled = pages.next === null;
   $('sched-page').textContent = list.length ? `page ${pages.index + 1}` : '';
-  state.schedules = list.map((s, k) => ({ ...s, items_with_warnings: details[k] && details[k].report ? details[k].report.items_with_warnings : null }));
+  state.schedules = list.map((s, k) => ({ ...s, items_with_warnings: details[k] && details[k].report ? details[k].report.items_with_warnings : null,
+    predicted: predictedText(details[k] && details[k].report).text }));
   // Whether any schedule is active: the page's list may not hold it.
   let active = list.some((s) => s.active);
   if (!active && pages.index > 0) {
