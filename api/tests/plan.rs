@@ -231,6 +231,26 @@ fn a_plan_predicts_each_observation_s_tracking_error() {
         );
     }
     assert!(q.items_with_warnings >= 2);
+    // CSV: each observation's rows carry its prediction, a slew's are empty.
+    let csv = feedtrack_api::encode::plan::plan_csv(&q).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (rms, verdict) = (col("feed_error_rms_mm"), col("tracking_verdict"));
+    for line in csv.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells[0] == "observation" {
+            let o = &q.items[q.items.iter().position(|i| i.name == cells[2]).unwrap()];
+            let s = o.tracking.as_ref().unwrap().summary.as_ref().unwrap();
+            assert_eq!(
+                cells[rms].parse::<f64>().unwrap(),
+                s.feed_error_mm.rms,
+                "{line}"
+            );
+            assert_eq!(cells[verdict], "over_budget", "{line}");
+        } else {
+            assert_eq!((cells[rms], cells[verdict]), ("", ""), "{line}");
+        }
+    }
 }
 
 #[test]

@@ -1,11 +1,14 @@
 //! A plan as CSV (one row per item and cable, RFC 4180 quoting by the `csv` crate) and as
-//! NDJSON (one item per line).
+//! NDJSON (one item per line). With the request's `simulate`, each observation's rows also
+//! carry its predicted feed error and verdict (empty where there is none: a slew, a plan
+//! without `simulate`, an observation whose loop could not start).
 
 use super::Num;
 use crate::wire::PlanAnswer;
+use crate::wire::simulate::BudgetVerdict;
 
 /// Columns of the plan CSV.
-pub const PLAN_CSV_HEADER: [&str; 11] = [
+pub const PLAN_CSV_HEADER: [&str; 14] = [
     "kind",
     "index",
     "name",
@@ -17,6 +20,9 @@ pub const PLAN_CSV_HEADER: [&str; 11] = [
     "max_length_rate_m_s",
     "time_above_zenith_limit_s",
     "warnings",
+    "feed_error_rms_mm",
+    "feed_error_max_mm",
+    "tracking_verdict",
 ];
 
 /// CSV of a plan: one row per item and cable.
@@ -33,6 +39,20 @@ pub fn plan_csv(p: &PlanAnswer) -> Result<String, csv::Error> {
             crate::wire::ItemKindJson::Observation => "observation",
             crate::wire::ItemKindJson::Slew => "slew",
         };
+        let summary = it.tracking.as_ref().and_then(|t| t.summary.as_ref());
+        let (rms, max, verdict) = summary
+            .map(|s| {
+                (
+                    Num(s.feed_error_mm.rms).to_string(),
+                    Num(s.feed_error_mm.max).to_string(),
+                    match s.verdict {
+                        BudgetVerdict::WithinBudget => "within_budget",
+                        BudgetVerdict::OverBudget => "over_budget",
+                    }
+                    .to_string(),
+                )
+            })
+            .unwrap_or_default();
         for c in &it.cables {
             w.write_record([
                 kind.to_string(),
@@ -53,6 +73,9 @@ pub fn plan_csv(p: &PlanAnswer) -> Result<String, csv::Error> {
                     .unwrap_or_default(),
                 Num(it.time_above_zenith_limit_s).to_string(),
                 warnings.join(" "),
+                rms.clone(),
+                max.clone(),
+                verdict.clone(),
             ])?;
         }
     }
