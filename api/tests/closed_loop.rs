@@ -95,6 +95,17 @@ fn every_new_field_is_named_when_refused() {
             json!(0),
             "disturbances.measurement.rate_hz",
         ),
+        // Seeds are int64 in the contract (Schemathesis sent 2^63 to a plan's simulate).
+        (
+            "disturbances.wind.seed",
+            json!(9_223_372_036_854_775_808u64),
+            "disturbances.wind.seed",
+        ),
+        (
+            "disturbances.measurement.seed",
+            json!(u64::MAX),
+            "disturbances.measurement.seed",
+        ),
         (
             "budget",
             json!({"feed_error_mm": 0}),

@@ -328,6 +328,12 @@ fn a_plan_s_simulate_fields_and_work_are_checked_before_any_solve() {
             "invalid_input",
             "simulate.budget.feed_error_mm",
         ),
+        // Schemathesis: a seed beyond int64 accepted while no observation was simulated.
+        (
+            json!({"disturbances": {"wind": {"mean_speed_m_s": 8, "seed": 9_223_372_036_854_775_808u64}}}),
+            "invalid_input",
+            "simulate.disturbances.wind.seed",
+        ),
         // Two observations of 600 s at 10 Hz: 12 000 updates; at 40 Hz, 48 000: over the limit.
         (
             json!({"duration_s": 3600, "control": {"rate_hz": 40}}),

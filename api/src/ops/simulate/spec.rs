@@ -179,6 +179,19 @@ pub(super) fn closed_loop_of(
     }
     let mut wind = None;
     if let Some(d) = &req.disturbances {
+        // The seeds are int64 in the contract (JSON Schema's integers): a larger u64 is refused.
+        for (what, seed) in [
+            ("wind", d.wind.map(|w| w.seed)),
+            ("measurement", d.measurement.map(|m| m.seed)),
+        ] {
+            if let Some(seed) = seed.filter(|s| *s > i64::MAX as u64) {
+                return Err(SolverError::invalid(
+                    FieldPath::new("disturbances").key(what).key("seed"),
+                    format!("must be from 0 to {}, got {seed}", i64::MAX),
+                )
+                .into());
+            }
+        }
         if let Some(m) = d.measurement {
             control.measurement = Measurement {
                 rate_hz: m.rate_hz,
