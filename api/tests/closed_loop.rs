@@ -123,6 +123,15 @@ fn every_new_field_is_named_when_refused() {
         let (_, f, msg) = refusal(&v);
         assert_eq!(f.as_deref(), Some(field), "{path} = {value}: {msg}");
     }
+    // Schemathesis: a budget of 5e-324 mm underflowed to 0 m and was refused as "got 0";
+    // the contract's least budget, 0.001 mm, is checked in mm, as sent, and accepted.
+    let mut v = base();
+    set(&mut v, "budget", json!({"feed_error_mm": 5e-324}));
+    let (_, f, msg) = refusal(&v);
+    assert_eq!(f.as_deref(), Some("budget.feed_error_mm"), "{msg}");
+    assert!(msg.contains("got 5e-324") && msg.contains("0.001"), "{msg}");
+    set(&mut v, "budget", json!({"feed_error_mm": 0.001}));
+    assert!(start(&v).is_ok());
     // Unknown fields are refused by name too.
     let mut v = base();
     set(&mut v, "control.gain", json!(1));

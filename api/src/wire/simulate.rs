@@ -458,9 +458,10 @@ fn default_latency() -> f64 {
 #[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct BudgetJson {
-    /// Largest feed error, mm (default 100; the verdict compares the run's largest).
+    /// Largest feed error, mm (default 100; 0.001 to 1e6; the verdict compares the run's
+    /// largest).
     #[serde(default = "default_budget")]
-    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0, maximum = 1e6))]
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.001, maximum = 1e6))]
     pub feed_error_mm: f64,
 }
 fn default_budget() -> f64 {

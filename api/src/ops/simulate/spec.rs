@@ -4,6 +4,9 @@
 
 use super::*;
 
+/// The smallest feed error budget, mm (a micrometre; the contract's minimum).
+pub const MIN_BUDGET_MM: f64 = 1e-3;
+
 /// The spec of a request, every field checked (errors name it as the request does).
 pub(super) fn spec_of(req: &SimulateRequest) -> Result<SimulationSpec, ApiError> {
     if req.cable_model == CableModel::QuasiStatic {
@@ -207,7 +210,19 @@ pub(super) fn closed_loop_of(
             seed: w.seed,
         });
     }
-    let budget_m = req.budget.map_or(100.0, |b| b.feed_error_mm) / 1e3;
+    let budget_mm = req.budget.map_or(100.0, |b| b.feed_error_mm);
+    // Checked in mm, as sent: a tiny budget must not underflow to 0 m and be refused as 0.
+    if !(MIN_BUDGET_MM..=1e6).contains(&budget_mm) {
+        return Err(SolverError::invalid(
+            FieldPath::new("budget").key("feed_error_mm"),
+            format!(
+                "must be from {MIN_BUDGET_MM} to 1e6 mm, got {}",
+                crate::encode::Num(budget_mm)
+            ),
+        )
+        .into());
+    }
+    let budget_m = budget_mm / 1e3;
     let spec = ClosedLoopSpec {
         trajectory,
         control,
