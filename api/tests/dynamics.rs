@@ -755,3 +755,24 @@ fn a_quasi_static_run_says_its_model_and_needs_no_elastic_cables() {
     dynamic.as_object_mut().unwrap().remove("cable_model");
     assert_eq!(refusal(&dynamic).1.as_deref(), Some("cable_model"));
 }
+
+#[test]
+fn a_system_whose_home_pose_overflows_is_not_finite_not_an_invalid_pose() {
+    // Schemathesis (seed 2): anchors near 1e308 make the home pose (their centroid) infinite;
+    // the refusal named `pose.position_m`, a field nobody sent, as invalid.
+    let cable = |x: f64, y: f64| {
+        json!({"anchor_m": [x, y, 0.0], "ea_n": 1.8e8,
+               "linear_density_kg_per_m": 9.0})
+    };
+    let v = json!({"duration_s": 5, "output_step_s": 1,
+        "system": {"body": {"mass_kg": 30000},
+                   "cables": [cable(1.5e308, 0.0), cable(1.5e308, 1.0), cable(-1.0, 1.5e308)]}});
+    let Err(e) = start(&v) else {
+        panic!("accepted");
+    };
+    assert_eq!(
+        (e.code(), e.field().as_deref()),
+        (ErrorCode::NotFinite, Some("system")),
+        "{e}"
+    );
+}

@@ -657,7 +657,25 @@ pub fn simulation_stream_within(
             );
             sol.map_err(|e| e.under("trajectory"))?
         }
-        None => start_solution(&sys, &spec)?,
+        None => {
+            // The home pose is the system's (from its anchors), not a field sent: beyond
+            // floating range it is the magnitudes' fault, not an invalid pose.
+            let home = sys.default_pose();
+            if spec.initial_pose.is_none()
+                && !(home.position_m.iter().all(|x| x.is_finite())
+                    && home.orientation.coords.iter().all(|x| x.is_finite()))
+            {
+                return Err(ApiError::Other {
+                    code: ErrorCode::NotFinite,
+                    field: Some("system".into()),
+                    message: "the system's home pose (from its anchors) is not a finite number: \
+                              the anchors are beyond what the solver can represent (check their \
+                              magnitudes, or give initial_pose)"
+                        .into(),
+                });
+            }
+            start_solution(&sys, &spec)?
+        }
     };
     // The quasi-static model's cables are priced as QUASI_STATIC_SEGMENTS segments each.
     let counts = if quasi {
