@@ -136,6 +136,10 @@ def _allowed(status: int, body) -> bool:
         return False
     if status == 404 and code == "not_found":
         return True
+    # The server's state, not the request: the live run changed less than 500 ms ago (a
+    # stateful sequence activates and deactivates schedules back to back).
+    if status == 429 and code == "rate_limited":
+        return True
     if status == 422 and code in PHYSICS:
         return True
     if status == 422 and code in ("invalid_input", "invalid_request"):
